@@ -1,0 +1,144 @@
+"""Pipeline configuration: the dataclasses a preset fills, and loading presets from ``pipelines/``.
+
+A preset is a TOML file under ``pipelines/`` (a named configuration instance, nerfstudio-style),
+validated against ``schemas/preset.schema.json``. The field and guidance tables are passed as-is to
+the chosen field / guidance, whose own Config dataclass (beside its class) reads them: that keeps the
+guidance peers independent of each other and of this module.
+"""
+
+from __future__ import annotations
+
+import json
+import tomllib
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+from .errors import InputError, UsageError
+from .paths import PIPELINES_DIR, SCHEMAS_DIR
+
+
+@dataclass(frozen=True)
+class RenderConfig:
+    """How views of an object are sampled (the authors' release: fovy 25-45 deg, elevation -20..45)."""
+
+    views: int = 12  # ray-cast once per object and reused every iteration
+    batch: int = 1  # views rendered per iteration
+    fovy_deg: tuple[float, float] = (25.0, 45.0)
+    elevation_deg: tuple[float, float] = (-20.0, 45.0)
+    # Camera distance as a multiple of the bounding-sphere radius, chosen so the object fills the view.
+    distance_factor: float = 1.0
+    background: float = 1.0  # white, as in the release
+
+
+@dataclass(frozen=True)
+class OptimizeConfig:
+    iterations: int = 300
+    lr: float = 0.005  # paper: Adam lr 0.005
+    betas: tuple[float, float] = (0.9, 0.99)
+    eps: float = 1e-15
+
+
+@dataclass(frozen=True)
+class BakeConfig:
+    resolution: int = 1024
+    padding: int = 8  # texels of gutter dilation around every UV island
+    formats: tuple[str, ...] = ("png",)
+
+
+@dataclass(frozen=True)
+class PipelineConfig:
+    name: str
+    description: str = ""
+    render: RenderConfig = field(default_factory=RenderConfig)
+    optimize: OptimizeConfig = field(default_factory=OptimizeConfig)
+    bake: BakeConfig = field(default_factory=BakeConfig)
+    field_type: str = "uv_pyramid"
+    field_options: dict[str, Any] = field(default_factory=dict)
+    guidance: str = "embedded"
+    guidance_options: dict[str, dict[str, Any]] = field(default_factory=dict)
+    source: str = ""  # the preset file it came from
+
+    def with_overrides(
+        self,
+        *,
+        resolution: int | None = None,
+        iterations: int | None = None,
+        formats: tuple[str, ...] | None = None,
+        guidance: str | None = None,
+    ) -> "PipelineConfig":
+        cfg = self
+        if resolution is not None:
+            if resolution < 8 or resolution > 16384:
+                raise UsageError(f"--resolution {resolution} is out of range: use 8 to 16384 texels.")
+            cfg = replace(cfg, bake=replace(cfg.bake, resolution=resolution))
+        if iterations is not None:
+            if iterations < 0:
+                raise UsageError(f"--iterations {iterations} is negative: use 0 or more.")
+            cfg = replace(cfg, optimize=replace(cfg.optimize, iterations=iterations))
+        if formats is not None:
+            cfg = replace(cfg, bake=replace(cfg.bake, formats=formats))
+        if guidance is not None:
+            cfg = replace(cfg, guidance=guidance)
+        return cfg
+
+    def to_dict(self) -> dict[str, Any]:
+        return json.loads(json.dumps(asdict(self)))
+
+
+def available_presets() -> list[str]:
+    return sorted(p.stem for p in PIPELINES_DIR.glob("*.toml"))
+
+
+def load_preset(name_or_path: str) -> PipelineConfig:
+    """Load a preset by name (``pipelines/NAME.toml``) or by path to a TOML file."""
+    path = Path(name_or_path)
+    if path.suffix != ".toml":
+        path = PIPELINES_DIR / f"{name_or_path}.toml"
+    if not path.is_file():
+        raise UsageError(
+            f"--preset {name_or_path}: no such preset; choose one of {', '.join(available_presets())} "
+            f"or give the path of a .toml file."
+        )
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (OSError, tomllib.TOMLDecodeError) as exc:
+        raise InputError(f"@{path}@: cannot read preset: {exc}") from None
+    validate_with_schema(data, "preset.schema.json", what=f"preset @{path}@")
+    return _from_dict(data, source=str(path))
+
+
+def _from_dict(data: dict[str, Any], source: str) -> PipelineConfig:
+    def section(cls: type, table: dict[str, Any]) -> Any:
+        known = {f.name for f in fields(cls)}
+        values = {k: tuple(v) if isinstance(v, list) else v for k, v in table.items() if k in known}
+        return cls(**values)
+
+    field_table = dict(data.get("field", {}))
+    guidance_table = dict(data.get("guidance", {}))
+    guidance_name = guidance_table.pop("name", "embedded")
+    return PipelineConfig(
+        name=data["name"],
+        description=data.get("description", ""),
+        render=section(RenderConfig, data.get("render", {})),
+        optimize=section(OptimizeConfig, data.get("optimize", {})),
+        bake=section(BakeConfig, data.get("bake", {})),
+        field_type=field_table.pop("type", "uv_pyramid"),
+        field_options=field_table,
+        guidance=guidance_name,
+        guidance_options={k: v for k, v in guidance_table.items() if isinstance(v, dict)},
+        source=source,
+    )
+
+
+def validate_with_schema(data: Any, schema_name: str, what: str) -> None:
+    """Validate ``data`` against ``schemas/<schema_name>``; the error names the failing field."""
+    import jsonschema
+
+    schema = json.loads((SCHEMAS_DIR / schema_name).read_text(encoding="utf-8"))
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(data), key=lambda e: list(e.absolute_path))
+    if errors:
+        err = errors[0]
+        where = "/".join(str(p) for p in err.absolute_path) or "(top level)"
+        raise InputError(f"{what}: field '{where}': {err.message}")

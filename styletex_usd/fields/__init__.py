@@ -1,0 +1,1 @@
+"""Texture representations behind one interface (see ``base.TextureField``)."""

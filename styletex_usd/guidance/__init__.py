@@ -1,0 +1,1 @@
+"""Guidance modules: interchangeable peers behind ``base.Guidance``; none of them imports USD."""

@@ -1,0 +1,79 @@
+"""The guidance interface: what the optimiser asks of a guidance, and nothing more.
+
+A guidance turns rendered views of a texture field into a loss whose gradient improves the texture.
+The embedded (weights-free) guidance and the StyleTex diffusion guidance are peers behind it.
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+import numpy as np
+import torch
+
+
+@dataclass(frozen=True)
+class StyleReference:
+    """One reference style image, as loaded once per run."""
+
+    path: str
+    sha256: str  # of the file's bytes: the identity used by caches
+    image: np.ndarray  # (H, W, 3) float32 sRGB in [0, 1], row 0 = top
+    content_prompt: str  # y_ref: what the image shows ("a woman with an umbrella"); may be ""
+
+
+@dataclass(frozen=True)
+class ObjectPrompts:
+    name: str  # readable object name
+    prompt: str  # y: "a barrel, ink wash painting style"
+    content_prompt: str  # y_ref of the style this object uses (the negative prompt)
+
+
+@dataclass
+class RenderedViews:
+    """A batch of rendered views. Only ``rgb`` carries gradients (geometry is fixed)."""
+
+    rgb: torch.Tensor  # (B, 3, H, W) in [0, 1], composited over the background colour
+    mask: torch.Tensor  # (B, 1, H, W) float in {0, 1}
+    depth: torch.Tensor  # (B, 1, H, W) distance along the view axis, 0 on background
+    normal_view: torch.Tensor  # (B, 3, H, W) camera-space unit normals (OpenGL axes), 0 on background
+
+
+@dataclass
+class GuidanceStep:
+    loss: torch.Tensor  # scalar; ``loss.backward()`` puts the guidance's gradient on the field
+    stats: dict[str, float] = field(default_factory=dict)  # for logs (e.g. "t", "nonfinite")
+
+
+class Guidance(ABC):
+    #: Registry name, used by ``--guidance`` and recorded in summaries.
+    name: ClassVar[str]
+
+    #: Square render resolution this guidance wants the views in.
+    render_resolution: int = 256
+
+    @abstractmethod
+    def describe(self) -> str:
+        """One line for the CLI saying plainly what guidance runs (and on which models)."""
+
+    @abstractmethod
+    def identity(self) -> dict[str, Any]:
+        """Everything about this guidance that changes results (config, model ids): cache keys use it."""
+
+    @abstractmethod
+    def encode_style(self, style: StyleReference) -> Any:
+        """Compute the style feature of one reference image (ODCR for StyleTex). Called once per
+        distinct style per run and shared by every object that uses it."""
+
+    @abstractmethod
+    def start_object(self, prompts: ObjectPrompts, style_feature: Any, seed: int) -> None:
+        """Prepare for one object (text embeddings, schedules). Called before its first step."""
+
+    @abstractmethod
+    def step(self, views: RenderedViews, step: int, total_steps: int) -> GuidanceStep:
+        """The loss for one iteration."""
+
+    def end_object(self) -> None:
+        """Free per-object state (called after the last step)."""

@@ -1,0 +1,1 @@
+"""USD side: read a stage into MeshData, and write the output layer (materials, bindings, UVs)."""
