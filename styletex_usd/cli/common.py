@@ -1,0 +1,35 @@
+"""What every command shares: turning project errors into one line and an exit code."""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator
+
+import typer
+
+from ..console import Output
+from ..errors import EXIT_USAGE, StyletexError
+
+
+@contextlib.contextmanager
+def handle_errors(out: Output, debug: bool) -> Iterator[None]:
+    """Print a StyletexError as one line and exit with its code; anything else is a bug: one line
+    too, with the traceback only under --debug."""
+    try:
+        yield
+    except StyletexError as exc:
+        if debug:
+            out.console.print_exception()
+        out.error(str(exc))
+        raise typer.Exit(exc.exit_code) from None
+    except KeyboardInterrupt:
+        out.error("interrupted; finished objects are kept, run the same command again to resume.")
+        raise typer.Exit(130) from None
+    except typer.Exit:
+        raise
+    except Exception as exc:  # noqa: BLE001 - the last line of defence for the user
+        if debug:
+            out.console.print_exception()
+        out.error(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback "
+                  "and report it)")
+        raise typer.Exit(EXIT_USAGE) from None

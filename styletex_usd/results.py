@@ -1,0 +1,119 @@
+"""Per-object results and the run summary: the JSON contract scripts and farms rely on.
+
+Every object's outcome is written as ``objects/<slug>/result.json`` (atomically, last, after its
+textures), so a rerun can tell a finished object from one that was in flight, and ``assemble`` can
+rebuild the output layer from results alone, bit-identical to a single-machine run.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .io.atomic import write_text_atomic
+
+RESULT_FILE = "result.json"
+RESULT_SCHEMA_VERSION = 1
+
+
+@dataclass
+class ObjectResult:
+    prim: str
+    name: str
+    key: str  # content hash of everything that determines the result
+    status: str  # "ok" | "failed"
+    texture: list[str] = field(default_factory=list)  # absolute paths, one per written format
+    material: str | None = None  # the Material prim path the output layer binds
+    uv: str | None = None  # "existing:<name>" or "xatlas"
+    uv_primvar: str | None = None  # the primvar the material's reader reads
+    # Relative (to the object folder) path of the faceVarying st values to author, for xatlas UVs.
+    uv_values: str | None = None
+    bind_targets: list[str] = field(default_factory=list)  # prims that get the binding
+    subsets: list[str] = field(default_factory=list)  # materialBind subsets that get the binding too
+    prompt: str = ""
+    style: str = ""  # style image path
+    guidance: str = ""
+    seconds: float = 0.0
+    iterations: int = 0
+    nonfinite_steps: int = 0
+    error: str | None = None
+    warnings: list[str] = field(default_factory=list)
+    cached: bool = False  # reused from an earlier run (not recomputed)
+
+    def to_json(self) -> dict[str, Any]:
+        data = asdict(self)
+        data["version"] = RESULT_SCHEMA_VERSION
+        return data
+
+    @classmethod
+    def from_json(cls, data: dict[str, Any]) -> "ObjectResult":
+        known = set(cls.__dataclass_fields__)
+        return cls(**{k: v for k, v in data.items() if k in known})
+
+    def save(self, folder: Path) -> None:
+        write_text_atomic(folder / RESULT_FILE, json.dumps(self.to_json(), indent=2, sort_keys=True))
+
+    @classmethod
+    def load(cls, folder: Path) -> "ObjectResult | None":
+        path = folder / RESULT_FILE
+        try:
+            data = json.loads(path.read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            return None
+        if not isinstance(data, dict) or data.get("version") != RESULT_SCHEMA_VERSION:
+            return None
+        return cls.from_json(data)
+
+
+@dataclass
+class SkipRecord:
+    prim: str
+    reason: str
+
+
+@dataclass
+class RunSummary:
+    output_layer: str
+    guidance: str
+    guidance_description: str
+    preset: str
+    objects: list[ObjectResult]
+    skipped: list[SkipRecord]
+    seconds: float = 0.0
+    preview: list[str] = field(default_factory=list)
+
+    @property
+    def failed(self) -> list[str]:
+        return [o.prim for o in self.objects if o.status != "ok"]
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``--json`` object. Deterministic for a given set of results (sorted by prim)."""
+        objects = sorted(self.objects, key=lambda o: o.prim)
+        return {
+            "output_layer": self.output_layer,
+            "guidance": self.guidance,
+            "guidance_description": self.guidance_description,
+            "preset": self.preset,
+            "objects": [
+                {
+                    "prim": o.prim,
+                    "texture": o.texture,
+                    "material": o.material,
+                    "uv": o.uv,
+                    "seconds": round(o.seconds, 3),
+                    "status": o.status,
+                    "cached": o.cached,
+                    "prompt": o.prompt,
+                    "style": o.style,
+                    "error": o.error,
+                    "warnings": o.warnings,
+                    "nonfinite_steps": o.nonfinite_steps,
+                }
+                for o in objects
+            ],
+            "failed": sorted(self.failed),
+            "skipped": [asdict(s) for s in sorted(self.skipped, key=lambda s: s.prim)],
+            "preview": self.preview,
+        }
