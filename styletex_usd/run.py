@@ -181,6 +181,14 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
         reporter.object_finished(result)
         results.append(result)
 
+    # Meshes the scan could not read (bad topology, NaN points) fail on their own; the rest go on.
+    for prim_path, error in getattr(scan, "invalid", []):
+        if options.only_prims is None or prim_path in options.only_prims:
+            failed = ObjectResult(prim=prim_path, name=prim_path.rsplit("/", 1)[-1], key="",
+                                  status="failed", error=error, guidance=guidance.name)
+            reporter.object_finished(failed)
+            results.append(failed)
+
     # 6. The output layer over the untouched input, then previews.
     write_output_layer(stage, options.scene, layer_path, results)
     summary = RunSummary(

@@ -1,5 +1,125 @@
-"""Placeholder until the `stylize` command lands."""
+"""``styletex-usd stylize``: texture every mesh of a scene in the style of a reference image."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+FORMATS = {"png": ("png",), "exr": ("exr",), "both": ("png", "exr")}
 
 
-def register(app) -> None:  # noqa: ANN001
-    pass
+def parse_style_options(values: list[str]) -> tuple[Path | None, list[tuple[str, Path]]]:
+    """``--style IMAGE`` sets the default; ``--style PATTERN=IMAGE`` assigns an image to matching
+    prims. A value is a pattern assignment only when its left side looks like a prim path or glob,
+    so image paths holding '=' still work."""
+    from ..errors import UsageError
+
+    default: Path | None = None
+    overrides: list[tuple[str, Path]] = []
+    for value in values:
+        left, sep, right = value.partition("=")
+        if sep and right and (left.startswith("/") or any(c in left for c in "*?[")):
+            overrides.append((left, Path(right)))
+        elif default is not None:
+            raise UsageError(f"--style given twice ({default} and {value}); give one default image "
+                             "and assign others with --style '/prim/pattern*=image.png'.")
+        else:
+            default = Path(value)
+    return default, overrides
+
+
+def stylize_command(
+    scene: Path = typer.Argument(..., help="The USD scene (.usd, .usda, .usdc, .usdz). Never modified."),
+    style: list[str] = typer.Option(
+        ..., "--style", "-s",
+        help="Reference style image; repeat as PATTERN=IMAGE to give prims matching a glob their own."),
+    output: Optional[Path] = typer.Option(
+        None, "--output", "-o", help="Output folder [default: ./styletex-out/<scene name>]."),
+    preset: str = typer.Option("default", "--preset", "-p", help="A preset under pipelines/ or a .toml path."),
+    guidance: Optional[str] = typer.Option(
+        None, "--guidance", "-g", help="embedded (weights-free, default) or styletex (SD1.5 diffusion)."),
+    resolution: Optional[int] = typer.Option(None, "--resolution", "-r", help="Texture size in texels."),
+    iterations: Optional[int] = typer.Option(None, "--iterations", "-n", help="Optimisation steps per object."),
+    fmt: Optional[str] = typer.Option(None, "--format", help="png (8-bit sRGB), exr (half, linear) or both."),
+    prompt: str = typer.Option("{name}, {style}", "--prompt", help="Prompt template: {name} and {style}."),
+    style_prompt: Optional[str] = typer.Option(
+        None, "--style-prompt", help="The {style} words [default: from the image name, 'ink style']."),
+    style_content: str = typer.Option(
+        "", "--style-content", help="What the default style image shows (ODCR removes it), e.g. 'a woman with an umbrella'."),
+    prim: list[str] = typer.Option([], "--prim", help="Only prims matching this glob (repeatable)."),
+    exclude: list[str] = typer.Option([], "--exclude", help="Skip prims matching this glob (repeatable)."),
+    uv: Optional[str] = typer.Option(None, "--uv", help="UV primvar to use [default: st, then any texCoord2f]."),
+    time: Optional[float] = typer.Option(None, "--time", help="Time code for points and transforms [default: default time]."),
+    seed: int = typer.Option(0, "--seed", help="Random seed; same seed, same textures."),
+    force: bool = typer.Option(False, "--force", help="Redo finished objects and overwrite outputs."),
+    preview: bool = typer.Option(False, "--preview", help="Also write PNG contact sheets of the result."),
+    models: Optional[Path] = typer.Option(
+        None, "--models", envvar="STYLETEX_MODELS", help="Model root laid out DIR/<org>/<repo> (styletex guidance)."),
+    device: str = typer.Option("auto", "--device", help="auto, cpu or cuda."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON summary object on stdout."),
+    quiet: bool = typer.Option(False, "--quiet", "-q", help="Only warnings and errors."),
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+) -> None:
+    """Stylize every mesh of SCENE from one reference image; writes textures and a USD layer over it."""
+    from ..console import make_output
+    from ..errors import EXIT_OK, EXIT_SOME_FAILED, UsageError
+    from .common import handle_errors
+
+    out = make_output(quiet=quiet, json_mode=json_out)
+    with handle_errors(out, debug):
+        from ..run import StylizeOptions
+
+        if fmt is not None and fmt not in FORMATS:
+            raise UsageError(f"--format {fmt}: choose png, exr or both.")
+        default_style, overrides = parse_style_options(style)
+        options = StylizeOptions(
+            scene=scene,
+            output_dir=(output or Path("styletex-out") / scene.stem).absolute(),
+            style=default_style,
+            style_overrides=overrides,
+            style_content=style_content,
+            style_prompt=style_prompt,
+            prompt_template=prompt,
+            preset=preset,
+            resolution=resolution,
+            iterations=iterations,
+            formats=FORMATS[fmt] if fmt else None,
+            guidance=guidance,
+            include=prim,
+            exclude=exclude,
+            uv_name=uv,
+            time=time,
+            seed=seed,
+            force=force,
+            preview=preview,
+            models_dir=models,
+            device=device,
+        )
+        summary = run_with_progress(options, out)
+        if json_out:
+            out.print_json(json.dumps(summary.to_json(), indent=2))
+        elif not quiet:
+            from .progress import summary_table
+
+            out.console.print(summary_table(summary))
+            out.info(f"output layer: {summary.output_layer}")
+        raise typer.Exit(EXIT_SOME_FAILED if summary.failed else EXIT_OK)
+
+
+def run_with_progress(options, out):  # noqa: ANN001, ANN201 - thin glue
+    from ..run import stylize
+    from .progress import PlainReporter, QuietReporter, RichReporter
+
+    if out.quiet:
+        return stylize(options, QuietReporter(out))
+    if out.interactive:
+        with RichReporter(out) as reporter:
+            return stylize(options, reporter)
+    return stylize(options, PlainReporter(out))
+
+
+def register(app: typer.Typer) -> None:
+    app.command("stylize")(stylize_command)

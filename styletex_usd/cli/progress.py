@@ -1,0 +1,130 @@
+"""Progress reporting for long runs: Rich bars on a terminal, plain lines in logs, nothing with --quiet.
+
+Both implement ``run.Reporter``. Plain lines are meant for farm logs: one line per object start and
+end, and a few progress lines per object (every 25 %), so a log stays short but shows liveness.
+"""
+
+from __future__ import annotations
+
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from ..console import Output
+from ..results import ObjectResult, RunSummary
+
+
+class PlainReporter:
+    def __init__(self, out: Output) -> None:
+        self.out = out
+        self._next_report = 0.25
+        self._index = 0
+        self._count = 0
+
+    def info(self, message: str) -> None:
+        self.out.info(message)
+
+    def warn(self, message: str) -> None:
+        self.out.warn(message)
+
+    def object_started(self, index: int, count: int, prim: str, iterations: int) -> None:
+        self._index, self._count = index + 1, count
+        self._next_report = 0.25
+        if iterations:
+            self.out.info(f"[{index + 1}/{count}] <{prim}>: {iterations} iterations")
+
+    def object_step(self, step: int, total: int, stats: dict[str, float]) -> None:
+        done = (step + 1) / max(total, 1)
+        if done >= self._next_report and step + 1 < total:
+            loss = stats.get("loss")
+            tail = f" loss {loss:.4g}" if loss is not None else ""
+            self.out.info(f"[{self._index}/{self._count}]   step {step + 1}/{total}{tail}")
+            while self._next_report <= done:
+                self._next_report += 0.25
+
+    def object_finished(self, result: ObjectResult) -> None:
+        self.out.info(f"[{self._index}/{self._count}] <{result.prim}>: {_outcome(result)}")
+
+
+class RichReporter(PlainReporter):
+    """Two bars: objects in the scene, iterations of the current object."""
+
+    def __init__(self, out: Output) -> None:
+        super().__init__(out)
+        self.progress = Progress(
+            TextColumn("{task.description}"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TimeElapsedColumn(),
+            console=out.console,
+            transient=True,
+        )
+        self._scene_task = None
+        self._object_task = None
+
+    def __enter__(self) -> "RichReporter":
+        self.progress.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.progress.stop()
+
+    def info(self, message: str) -> None:
+        self.progress.console.print(message, highlight=False, markup=False)
+
+    def warn(self, message: str) -> None:
+        self.progress.console.print(f"warning: {message}", style="yellow", highlight=False, markup=False)
+
+    def object_started(self, index: int, count: int, prim: str, iterations: int) -> None:
+        self._index, self._count = index + 1, count
+        if self._scene_task is None:
+            self._scene_task = self.progress.add_task("scene", total=count)
+        if self._object_task is not None:
+            self.progress.remove_task(self._object_task)
+        self._object_task = self.progress.add_task(f"<{prim}>", total=max(iterations, 1))
+
+    def object_step(self, step: int, total: int, stats: dict[str, float]) -> None:
+        if self._object_task is not None:
+            self.progress.update(self._object_task, completed=step + 1, total=total)
+
+    def object_finished(self, result: ObjectResult) -> None:
+        if self._scene_task is not None:
+            self.progress.advance(self._scene_task)
+        self.progress.console.print(f"<{result.prim}>: {_outcome(result)}", highlight=False, markup=False)
+
+
+class QuietReporter(PlainReporter):
+    def info(self, message: str) -> None:
+        pass
+
+    def object_started(self, index: int, count: int, prim: str, iterations: int) -> None:
+        pass
+
+    def object_step(self, step: int, total: int, stats: dict[str, float]) -> None:
+        pass
+
+    def object_finished(self, result: ObjectResult) -> None:
+        if result.status != "ok":  # failures are shown even when quiet
+            self.out.warn(f"<{result.prim}>: {result.error}")
+
+
+def _outcome(result: ObjectResult) -> str:
+    if result.status != "ok":
+        return f"FAILED: {result.error}"
+    if result.cached:
+        return "up to date (reused the earlier result)"
+    return f"done in {result.seconds:.1f} s"
+
+
+def summary_table(summary: RunSummary) -> Table:
+    table = Table(title=f"styletex-usd: {len(summary.objects)} objects, guidance {summary.guidance}",
+                  title_justify="left")
+    table.add_column("prim")
+    table.add_column("status")
+    table.add_column("uv")
+    table.add_column("s", justify="right")
+    table.add_column("texture")
+    for obj in sorted(summary.objects, key=lambda o: o.prim):
+        status = "cached" if obj.cached else obj.status
+        table.add_row(obj.prim, status, obj.uv or "-", f"{obj.seconds:.1f}",
+                      obj.texture[0] if obj.texture else (obj.error or "-"))
+    return table
