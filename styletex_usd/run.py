@@ -23,7 +23,7 @@ from typing import Protocol
 
 from . import __version__
 from .config import PipelineConfig, load_preset
-from .errors import MeshError, StyletexError, UsageError
+from .errors import InputError, MeshError, StyletexError, UsageError
 from .naming import prim_slug
 from .results import ObjectResult, RunSummary, SkipRecord
 
@@ -117,8 +117,6 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
 
     # 2. Stage and objects. The input is opened read-only and never saved.
     stage = open_stage(options.scene)
-    layer_path = output_layer_path(options)
-    prepare_output_dir(options.output_dir, options.scene, layer_path, force=options.force)
     scan = scan_stage(stage, include=options.include, exclude=options.exclude,
                       uv_name=options.uv_name, time=options.time)
     for warning in scan.warnings:
@@ -127,6 +125,15 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
     if options.only_prims is not None:
         wanted = set(options.only_prims)
         objects = [m for m in objects if m.prim_path in wanted]
+    if not objects and not getattr(scan, "invalid", []):
+        reasons = sorted({reason.split(":")[0] for _, reason in scan.skipped})
+        raise InputError(
+            f"@{options.scene}@: no mesh to texture"
+            + (f" ({len(scan.skipped)} prims skipped: {', '.join(reasons)})" if scan.skipped else "")
+            + "; check --prim/--exclude, or run `styletex-usd inspect` on the scene.")
+    # Only now, with work to do, is the output folder created.
+    layer_path = output_layer_path(options)
+    prepare_output_dir(options.output_dir, options.scene, layer_path, force=options.force)
 
     # 3. Styles and prompts, per object. Each distinct image is loaded once.
     settings = resolve_object_settings(
