@@ -131,9 +131,6 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
             f"@{options.scene}@: no mesh to texture"
             + (f" ({len(scan.skipped)} prims skipped: {', '.join(reasons)})" if scan.skipped else "")
             + "; check --prim/--exclude, or run `styletex-usd inspect` on the scene.")
-    # Only now, with work to do, is the output folder created.
-    layer_path = output_layer_path(options)
-    prepare_output_dir(options.output_dir, options.scene, layer_path, force=options.force)
 
     # 3. Styles and prompts, per object. Each distinct image is loaded once.
     settings = resolve_object_settings(
@@ -144,13 +141,16 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
         prompt_template=options.prompt_template,
         style_prompt=options.style_prompt,
     )
-    styles = {path: load_style_image(path, content) for path, content in
-              sorted({(s.style_path, s.content_prompt) for s in settings.values()})}
+    style_keys = sorted({(s.style_path, s.content_prompt) for s in settings.values()})
+    styles = {key: load_style_image(key[0], key[1]) for key in style_keys}
 
     # 4. Guidance, and one style feature per distinct style.
     guidance = build_guidance(config, models_dir=options.models_dir, device=options.device,
                               cache_dir=options.output_dir / ".styletex" / "cache")
     reporter.info(f"guidance: {guidance.describe()}")
+    # Only now, with the inputs and models known good, is anything written.
+    layer_path = output_layer_path(options)
+    prepare_output_dir(options.output_dir, options.scene, layer_path, force=options.force)
     features = {key: guidance.encode_style(style) for key, style in styles.items()}
 
     # 5. One texture per object, resumable.
