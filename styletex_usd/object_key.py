@@ -1,0 +1,140 @@
+"""The content key of one object's result: a sha256 of everything that determines it.
+
+A rerun reuses an object's finished result only when its key matches, so the key must change
+whenever anything that changes the texture (or the result record: bindings, subsets) changes, and
+must not change otherwise: not with the process, the machine, the order of objects or the sharding.
+That rules out Python's ``hash()`` and ``pickle``; every value is written into the digest through one
+explicit, tagged, length-prefixed encoding, so two different inputs can never encode to the same
+bytes (no ambiguity between "ab"+"c" and "a"+"bc").
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import struct
+from pathlib import PurePath
+from typing import Any
+
+import numpy as np
+
+from .config import PipelineConfig
+from .guidance.base import ObjectPrompts, StyleReference
+from .scene.mesh_data import MeshData
+
+#: Bump when the encoding below changes, so old results are recomputed rather than misread.
+KEY_FORMAT = 1
+
+
+class _Digest:
+    """A sha256 fed with tagged, length-prefixed fields."""
+
+    def __init__(self) -> None:
+        self._h = hashlib.sha256()
+
+    def _field(self, tag: str, payload: bytes) -> None:
+        tag_bytes = tag.encode("utf-8")
+        self._h.update(struct.pack("<I", len(tag_bytes)) + tag_bytes)
+        self._h.update(struct.pack("<Q", len(payload)) + payload)
+
+    def text(self, tag: str, value: str | None) -> None:
+        # None and "" differ: None is encoded with its own marker byte.
+        self._field(tag, b"\x00" if value is None else b"\x01" + value.encode("utf-8"))
+
+    def integer(self, tag: str, value: int) -> None:
+        self._field(tag, str(int(value)).encode("ascii"))
+
+    def array(self, tag: str, value: np.ndarray | None) -> None:
+        if value is None:
+            self._field(tag, b"none")
+            return
+        # dtype (with byte order) and shape are part of the identity; bytes in C order.
+        arr = np.ascontiguousarray(value)
+        header = f"{arr.dtype.str}|{','.join(str(n) for n in arr.shape)}|".encode("ascii")
+        self._field(tag, header + arr.tobytes(order="C"))
+
+    def document(self, tag: str, value: Any) -> None:
+        self._field(tag, canonical_json(value).encode("utf-8"))
+
+    def hexdigest(self) -> str:
+        return self._h.hexdigest()
+
+
+def canonical_json(value: Any) -> str:
+    """One spelling per value: sorted keys, no whitespace, tuples as lists, numpy as Python.
+
+    Floats keep ``repr`` precision (json does that); NaN/Inf get explicit strings so that the
+    encoding is valid and stable.
+    """
+    return json.dumps(_plain(value), sort_keys=True, separators=(",", ":"), ensure_ascii=False,
+                      allow_nan=False)
+
+
+def _plain(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(v) for v in value]
+    if isinstance(value, np.ndarray):
+        digest = hashlib.sha256(np.ascontiguousarray(value).tobytes()).hexdigest()
+        return {"ndarray": [value.dtype.str, list(value.shape), digest]}
+    if isinstance(value, np.generic):
+        return _plain(value.item())
+    if isinstance(value, float):
+        if math.isnan(value) or math.isinf(value):
+            return {"float": repr(value)}
+        return value
+    if isinstance(value, PurePath):
+        return str(value)
+    if value is None or isinstance(value, (bool, int, str)):
+        return value
+    raise TypeError(f"object_key: cannot encode a {type(value).__name__} value canonically")
+
+
+def object_key(mesh: MeshData, style: StyleReference, prompts: ObjectPrompts, config: PipelineConfig,
+               guidance_identity: dict[str, Any], *, seed: int, version: str) -> str:
+    """The sha256 (hex) of everything that determines ``mesh``'s texture and result record."""
+    d = _Digest()
+    d.integer("key_format", KEY_FORMAT)
+    d.text("version", version)
+    d.integer("seed", seed)
+
+    # The prim path matters: the per-object seed is derived from it (run.object_seed).
+    d.text("prim_path", mesh.prim_path)
+    d.text("name", mesh.name)
+    d.array("points", mesh.points)
+    d.array("triangles", mesh.triangles)
+    d.array("corner_face_vertex", mesh.corner_face_vertex)
+    d.array("triangle_face", mesh.triangle_face)
+    d.integer("face_vertex_count", mesh.face_vertex_count)
+    if mesh.uv is None:
+        d.text("uv", None)  # xatlas will unwrap; its output is a function of the mesh above
+    else:
+        d.text("uv.name", mesh.uv.name)
+        d.text("uv.interpolation", mesh.uv.interpolation)
+        d.text("uv.source", mesh.uv.source)
+        d.array("uv.corners", mesh.uv.corners)
+    d.integer("subsets", len(mesh.subsets))
+    for subset in mesh.subsets:
+        d.text("subset.path", subset.path)
+        d.text("subset.family", subset.family)
+        d.array("subset.triangles", subset.triangles)
+    d.text("up_axis", mesh.up_axis)  # cameras orbit around the stage up axis
+    d.document("meters_per_unit", float(mesh.meters_per_unit))
+    d.document("instancing", [bool(mesh.instanced), list(mesh.instance_roots), mesh.prototype_key])
+    d.document("double_sided", bool(mesh.double_sided))
+
+    # The style is identified by its bytes, not its path: moving the file does not invalidate.
+    d.text("style.sha256", style.sha256)
+    d.text("style.content_prompt", style.content_prompt)
+
+    d.text("prompts.name", prompts.name)
+    d.text("prompts.prompt", prompts.prompt)
+    d.text("prompts.content_prompt", prompts.content_prompt)
+
+    config_dict = config.to_dict()
+    config_dict.pop("source", None)  # where the preset file lives does not change the result
+    d.document("config", config_dict)
+    d.document("guidance", guidance_identity)
+    return d.hexdigest()
