@@ -1,0 +1,2 @@
+"""Farm readiness: plan a scene into balanced tasks, run them (locally, on a farm, or on Ray), and
+assemble their results into the same output a single-machine run writes."""

@@ -1,0 +1,221 @@
+"""Run a plan's tasks: one at a time in this process (``local``) or as Ray remote functions (``ray``).
+
+Either way a task is the library call ``run_task`` (``run.stylize`` restricted to the task's objects,
+writing the task's own layer and completion record), and the driver assembles the results into the
+same output a single-machine run writes. A farm scheduler runs the same tasks through each task's
+``argv`` instead (``styletex-usd stylize ... --task MANIFEST:ID``), which ends in ``run_task`` too.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+from ..errors import StyletexError, UsageError
+from ..io.atomic import sweep_temporaries, write_text_atomic
+from ..naming import prim_slug
+from ..results import RunSummary
+from .manifest import (MACHINE_LOCAL_OPTIONS, MANIFEST_FILE, cli_options, find_task, load_manifest,
+                       manifest_digest, plan, task_layer_path, task_record_path)
+
+EXECUTORS = ("local", "ray")
+
+
+def absolute_options(options):  # noqa: ANN001, ANN201 - run.StylizeOptions
+    """Paths made absolute: a worker process does not share the driver's working directory."""
+    return replace(
+        options,
+        scene=Path(options.scene).absolute(),
+        output_dir=Path(options.output_dir).absolute(),
+        style=Path(options.style).absolute() if options.style is not None else None,
+        style_overrides=[(p, Path(i).absolute()) for p, i in options.style_overrides],
+        models_dir=Path(options.models_dir).absolute() if options.models_dir else None,
+    )
+
+
+def run_task(options, manifest_path: Path, tid: str, reporter=None) -> RunSummary:  # noqa: ANN001
+    """Run one task of a plan: ``options`` must be the plan's (the task's argv gives exactly those)."""
+    from ..run import stylize
+
+    manifest_path = Path(manifest_path).absolute()
+    manifest = load_manifest(manifest_path)
+    task = find_task(manifest, tid, manifest_path)
+    options = absolute_options(options)
+    _check_same_plan(options, manifest, manifest_path)
+    output_dir = Path(manifest["output_dir"])
+    # This task alone writes these folders, so their leftovers are its own to sweep.
+    for prim in task["objects"]:
+        folder = output_dir / "objects" / prim_slug(prim)
+        if folder.is_dir():
+            sweep_temporaries(folder)
+    summary = stylize(replace(options, output_dir=output_dir, only_prims=list(task["objects"]),
+                              layer_path=task_layer_path(output_dir, tid), preview=False), reporter)
+    done = {o.prim: o.key for o in summary.objects}
+    absent = [p for p in task["objects"] if p not in done]
+    if absent:
+        from ..errors import InputError
+
+        raise InputError(f"@{manifest['scene']}@ has changed since the plan: <{absent[0]}> is no "
+                         f"longer a mesh to texture; plan again with `styletex-usd plan`.")
+    record = {
+        "manifest": manifest_digest(manifest),
+        "task": tid,
+        "guidance": summary.guidance,
+        "guidance_description": summary.guidance_description,
+        "preset": summary.preset,
+        "objects": done,
+        "failed": summary.failed,
+    }
+    # Written last: its presence says every object of the task has its final result.json.
+    write_text_atomic(task_record_path(output_dir, tid), json.dumps(record, indent=2, sort_keys=True))
+    return summary
+
+
+def _check_same_plan(options, manifest: dict[str, Any], manifest_path: Path) -> None:  # noqa: ANN001
+    if str(options.scene) != manifest["scene"]:
+        raise UsageError(f"--task {manifest_path}: the plan is for @{manifest['scene']}@, not "
+                         f"@{options.scene}@; run the task's argv from the manifest as it is.")
+    if str(options.output_dir) != manifest["output_dir"]:
+        raise UsageError(f"--task {manifest_path}: the plan writes to -o @{manifest['output_dir']}@, "
+                         f"not @{options.output_dir}@; run the task's argv from the manifest as it is.")
+    given = cli_options(options)
+    for name, planned in manifest["options"].items():
+        if name not in MACHINE_LOCAL_OPTIONS and given.get(name) != planned:
+            flag = "--" + name.replace("_", "-")
+            raise UsageError(f"--task {manifest_path}: {flag} is {given.get(name)!r} here but "
+                             f"{planned!r} in the plan; run the task's argv from the manifest as it is.")
+
+
+@dataclass
+class LocalExecutor:
+    """Every task in turn, in this process: the reference the distributed engines must equal."""
+
+    def slots(self) -> int:
+        return 1
+
+    def run_tasks(self, options, manifest_path: Path, task_ids: list[str], reporter=None) -> None:  # noqa: ANN001
+        for tid in task_ids:
+            run_task(options, manifest_path, tid, reporter)
+            if reporter is not None:
+                reporter.info(f"task {tid} finished")
+
+    def __enter__(self) -> "LocalExecutor":
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        pass
+
+
+@dataclass
+class RayExecutor:
+    """Each task as a Ray remote function (one CPU each).
+
+    With no ``address`` a private local Ray instance is started, bound to the loopback interface
+    with no dashboard, and shut down on exit; with one, the driver joins that cluster (every node
+    must see the scene, style images and OUTDIR at the same paths, as on any farm).
+    """
+
+    address: str | None = None
+    num_cpus: int = 2
+    _started: bool = False
+
+    def __enter__(self) -> "RayExecutor":
+        try:
+            import ray
+        except ImportError:
+            raise UsageError("--executor ray needs Ray: pip install 'styletex-usd[ray]'.") from None
+        if not ray.is_initialized():
+            if self.address:
+                ray.init(address=self.address, include_dashboard=False, log_to_driver=False,
+                         configure_logging=False)
+            else:
+                # "local": a fresh private instance, never some other cluster found on the machine.
+                ray.init(address="local", num_cpus=self.num_cpus, include_dashboard=False,
+                         _node_ip_address="127.0.0.1", log_to_driver=False, configure_logging=False)
+            self._started = True
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._started:
+            import ray
+
+            ray.shutdown()
+            self._started = False
+
+    def slots(self) -> int:
+        import ray
+
+        return max(1, int(ray.cluster_resources().get("CPU", 1)))
+
+    def run_tasks(self, options, manifest_path: Path, task_ids: list[str], reporter=None) -> None:  # noqa: ANN001
+        import ray
+        import torch
+
+        remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
+        # Same intra-op thread count as the driver: CPU reductions are split by thread count, so
+        # this is what keeps a Ray run bit-identical to a single-process one.
+        threads = torch.get_num_threads()
+        pending = {remote.remote(options, str(manifest_path), tid, threads): tid for tid in task_ids}
+        errors = []
+        while pending:
+            ready, _ = ray.wait(list(pending), num_returns=1)
+            tid = pending.pop(ready[0])
+            try:
+                ray.get(ready[0])
+            except ray.exceptions.RayTaskError as exc:
+                cause = getattr(exc, "cause", None)
+                errors.append(cause if isinstance(cause, StyletexError) else exc)
+                continue
+            if reporter is not None:
+                reporter.info(f"task {tid} finished")
+        if errors:
+            first = errors[0]
+            if isinstance(first, StyletexError):
+                raise first
+            raise RuntimeError(f"a Ray task failed: {first}")
+
+
+def _ray_task(options, manifest_path: str, tid: str, threads: int) -> str:  # noqa: ANN001
+    import torch
+
+    torch.set_num_threads(threads)
+    run_task(options, Path(manifest_path), tid, None)
+    return tid
+
+
+def make_executor(name: str, *, address: str | None = None) -> LocalExecutor | RayExecutor:
+    if name == "local":
+        if address:
+            raise UsageError("--address is for --executor ray; drop it or add --executor ray.")
+        return LocalExecutor()
+    if name == "ray":
+        return RayExecutor(address=address)
+    raise UsageError(f"--executor {name}: choose one of {', '.join(EXECUTORS)}.")
+
+
+def run_planned(options, *, executor: str, address: str | None = None, tasks: int | None = None,
+                reporter=None) -> RunSummary:  # noqa: ANN001
+    """Plan ``options`` into tasks, run them on ``executor`` and assemble: the same output (layer
+    bytes, textures, summary) as ``run.stylize(options)``."""
+    from .assemble import assemble
+
+    options = absolute_options(options)
+    with make_executor(executor, address=address) as engine:
+        count = tasks if tasks is not None else engine.slots()
+        manifest = plan(options, count, reporter=reporter)
+        manifest_path = Path(manifest["output_dir"]) / MANIFEST_FILE
+        engine.run_tasks(options, manifest_path, [t["id"] for t in manifest["tasks"]], reporter)
+    summary = assemble(manifest_path)
+    if options.preview:
+        from ..preview import write_previews
+        from ..scene.extract import scan_stage
+        from ..scene.stage_io import open_stage
+
+        stage = open_stage(options.scene)
+        scan = scan_stage(stage, include=options.include, exclude=options.exclude,
+                          uv_name=options.uv_name, time=options.time)
+        summary.preview = write_previews(Path(summary.output_layer), scan.objects, summary.objects,
+                                         options.output_dir / "preview")
+    return summary

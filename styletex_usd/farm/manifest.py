@@ -1,0 +1,274 @@
+"""Plan a scene into farm tasks: ``OUTDIR/manifest.json``.
+
+A manifest lists the scene's objects in the order a single-machine run handles them, and splits them
+into tasks balanced by estimated cost (greedy longest-processing-time). Each task carries ``argv``,
+the exact command line that runs it (``styletex-usd stylize ... --task MANIFEST:ID``), so any farm
+scheduler can submit it as-is. A task writes its objects' folders, its own small layer
+``OUTDIR/tasks/<id>.usda`` and a completion record ``OUTDIR/tasks/<id>.json``; ``assemble`` reads
+those. Everything in a manifest is plain JSON validated against ``schemas/manifest.schema.json``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import heapq
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from .. import __version__
+from ..config import load_preset, validate_with_schema
+from ..errors import InputError, UsageError
+from ..io.atomic import write_text_atomic
+from ..object_key import canonical_json
+
+MANIFEST_FILE = "manifest.json"
+MANIFEST_FORMAT = 1
+TASKS_DIR = "tasks"
+#: stylize options that may differ between the plan and a task's run: they say where models are
+#: and on which device to run, or whether to redo work, not what the result is.
+MACHINE_LOCAL_OPTIONS = ("models", "device", "force")
+
+
+@dataclass(frozen=True)
+class CostModel:
+    """Estimated cost of one object, in triangle-iterations.
+
+    Per iteration an object costs its triangles (rasterising into the cached G-buffers scales with
+    them only weakly, but baking and UV work do) plus a fixed pixel cost for rendering and guiding
+    the views; per object there is a fixed cost for ray casting the G-buffers, baking and writing.
+    Only the ratios matter: tasks are balanced against each other.
+    """
+
+    per_iteration: float = 5_000.0  # triangle-equivalents of rendering + guidance per step
+    per_object: float = 250_000.0  # ray casting, bake, texture write
+
+
+def estimate_cost(triangles: int, iterations: int, model: CostModel = CostModel()) -> float:
+    return float(triangles) * iterations + model.per_iteration * iterations + model.per_object
+
+
+def balance(costs: list[tuple[str, float]], tasks: int) -> list[list[str]]:
+    """Greedy longest-processing-time: biggest object first onto the least-loaded task.
+
+    Deterministic: ties between objects break on the prim path, ties between tasks on the task
+    index. Returns ``min(tasks, len(costs))`` non-empty groups, each in the input order.
+    """
+    if tasks < 1:
+        raise UsageError(f"--tasks {tasks}: give 1 or more tasks.")
+    count = min(tasks, len(costs))
+    order = {prim: i for i, (prim, _) in enumerate(costs)}
+    heap = [(0.0, index) for index in range(count)]
+    groups: list[list[str]] = [[] for _ in range(count)]
+    for prim, cost in sorted(costs, key=lambda pc: (-pc[1], pc[0])):
+        load, index = heapq.heappop(heap)
+        groups[index].append(prim)
+        heapq.heappush(heap, (load + cost, index))
+    return [sorted(group, key=order.__getitem__) for group in groups]
+
+
+def task_id(index: int) -> str:
+    return f"task-{index:04d}"
+
+
+def task_layer_path(output_dir: Path, tid: str) -> Path:
+    return Path(output_dir) / TASKS_DIR / f"{tid}.usda"
+
+
+def task_record_path(output_dir: Path, tid: str) -> Path:
+    return Path(output_dir) / TASKS_DIR / f"{tid}.json"
+
+
+def cli_options(options) -> dict[str, Any]:  # noqa: ANN001 - run.StylizeOptions
+    """The stylize options of a run, as the command line spells them, with absolute paths (a farm
+    machine does not share the planner's working directory)."""
+    styles = [str(Path(options.style).absolute())] if options.style is not None else []
+    styles += [f"{pattern}={Path(image).absolute()}" for pattern, image in options.style_overrides]
+    formats = tuple(options.formats) if options.formats else None
+    fmt = {("png",): "png", ("exr",): "exr", ("png", "exr"): "both", ("exr", "png"): "both"}.get(formats) \
+        if formats else None
+    preset = options.preset
+    if preset.endswith(".toml"):
+        preset = str(Path(preset).absolute())
+    return {
+        "style": styles,
+        "style_content": options.style_content,
+        "style_prompt": options.style_prompt,
+        "prompt": options.prompt_template,
+        "preset": preset,
+        "resolution": options.resolution,
+        "iterations": options.iterations,
+        "format": fmt,
+        "guidance": options.guidance,
+        "prim": list(options.include),
+        "exclude": list(options.exclude),
+        "uv": options.uv_name,
+        "time": options.time,
+        "seed": options.seed,
+        "force": bool(options.force),
+        "models": str(Path(options.models_dir).absolute()) if options.models_dir else None,
+        "device": options.device,
+    }
+
+
+# Option name in the manifest -> flag of ``styletex-usd stylize``.
+_FLAGS = {
+    "style_content": "--style-content", "style_prompt": "--style-prompt", "prompt": "--prompt",
+    "preset": "--preset", "resolution": "--resolution", "iterations": "--iterations",
+    "format": "--format", "guidance": "--guidance", "uv": "--uv", "time": "--time", "seed": "--seed",
+    "models": "--models", "device": "--device",
+}
+
+
+def task_argv(scene: Path, output_dir: Path, options: dict[str, Any], manifest_path: Path,
+              tid: str) -> list[str]:
+    argv = ["styletex-usd", "stylize", str(scene)]
+    for style in options["style"]:
+        argv += ["--style", style]
+    for name, flag in _FLAGS.items():
+        value = options.get(name)
+        if value is not None and value != "":
+            argv += [flag, repr(value) if isinstance(value, float) else str(value)]
+    for pattern in options["prim"]:
+        argv += ["--prim", pattern]
+    for pattern in options["exclude"]:
+        argv += ["--exclude", pattern]
+    if options.get("force"):
+        argv.append("--force")
+    argv += ["-o", str(output_dir), "--task", f"{manifest_path}:{tid}"]
+    return argv
+
+
+def plan(options, tasks: int, *, cost_model: CostModel = CostModel(), reporter=None) -> dict[str, Any]:  # noqa: ANN001
+    """Scan the scene and write ``OUTDIR/manifest.json``; returns the manifest.
+
+    Checks what a task would fail on anyway (scene, preset, style images, the output folder) so a
+    farm submission does not start hundreds of jobs that all fail the same way.
+    """
+    from ..io.images import load_style_image
+    from ..io.outdir import prepare_output_dir
+    from ..run import output_layer_path
+    from ..scene.extract import scan_stage
+    from ..scene.prompts import resolve_object_settings
+    from ..scene.stage_io import open_stage
+
+    config = load_preset(options.preset).with_overrides(
+        resolution=options.resolution, iterations=options.iterations, formats=options.formats,
+        guidance=options.guidance)
+    if options.style is None and not options.style_overrides:
+        raise UsageError("--style is required: give the reference style image, e.g. --style ink.png.")
+    scene = Path(options.scene).absolute()
+    output_dir = Path(options.output_dir).absolute()
+    stage = open_stage(scene)
+    scan = scan_stage(stage, include=options.include, exclude=options.exclude,
+                      uv_name=options.uv_name, time=options.time)
+    if reporter is not None:
+        for warning in scan.warnings:
+            reporter.warn(warning)
+    invalid = list(getattr(scan, "invalid", []))
+    if not scan.objects and not invalid:
+        raise InputError(f"@{options.scene}@: no mesh to texture; check --prim/--exclude, or run "
+                         "`styletex-usd inspect` on the scene.")
+    settings = resolve_object_settings(
+        stage, scan.objects, default_style=options.style, style_overrides=options.style_overrides,
+        default_content=options.style_content, prompt_template=options.prompt_template,
+        style_prompt=options.style_prompt)
+    for style_path, content in sorted({(s.style_path, s.content_prompt) for s in settings.values()}):
+        load_style_image(style_path, content)  # fails now, with the image's name, if unreadable
+
+    final_layer = output_layer_path(_with(options, output_dir=output_dir, layer_path=None))
+    prepare_output_dir(output_dir, scene, final_layer, force=options.force)
+
+    iterations = config.optimize.iterations
+    costs = [(m.prim_path, estimate_cost(m.triangle_count, iterations, cost_model)) for m in scan.objects]
+    costs += [(prim, estimate_cost(0, 0, cost_model)) for prim, _ in invalid]
+    cost_of = dict(costs)
+    manifest_path = output_dir / MANIFEST_FILE
+    cli = cli_options(options)
+    task_list = []
+    for index, group in enumerate(balance(costs, tasks)):
+        tid = task_id(index)
+        task_list.append({
+            "id": tid,
+            "objects": group,
+            "argv": task_argv(scene, output_dir, cli, manifest_path, tid),
+            "cost": round(sum(cost_of[p] for p in group), 3),
+            "layer": f"{TASKS_DIR}/{tid}.usda",
+        })
+    manifest = {
+        "format": MANIFEST_FORMAT,
+        "version": __version__,
+        "scene": str(scene),
+        "output_dir": str(output_dir),
+        "output_layer": str(final_layer),
+        "options": cli,
+        "objects": [prim for prim, _ in costs],
+        "skipped": [{"prim": p, "reason": r} for p, r in scan.skipped],
+        "cost_model": {"unit": "triangle-iterations", "per_iteration": cost_model.per_iteration,
+                       "per_object": cost_model.per_object, "iterations": iterations},
+        "tasks": task_list,
+    }
+    validate_manifest(manifest, manifest_path)
+    write_text_atomic(manifest_path, json.dumps(manifest, indent=2, ensure_ascii=False) + "\n")
+    return manifest
+
+
+def _with(options, **changes):  # noqa: ANN001, ANN202
+    from dataclasses import replace
+
+    return replace(options, **changes)
+
+
+def validate_manifest(manifest: Any, path: Path) -> None:
+    """Schema first (names the failing field), then what a schema cannot say."""
+    validate_with_schema(manifest, "manifest.schema.json", what=f"manifest @{path}@")
+    ids = [t["id"] for t in manifest["tasks"]]
+    if len(set(ids)) != len(ids):
+        raise InputError(f"manifest @{path}@: field 'tasks': task ids are not unique; plan again.")
+    listed = set(manifest["objects"])
+    seen: set[str] = set()
+    for task in manifest["tasks"]:
+        for prim in task["objects"]:
+            if prim in seen or prim not in listed:
+                raise InputError(f"manifest @{path}@: field 'tasks/{task['id']}/objects': <{prim}> is "
+                                 "in two tasks or not in 'objects'; plan again.")
+            seen.add(prim)
+    if seen != listed:
+        missing = sorted(listed - seen)
+        raise InputError(f"manifest @{path}@: field 'tasks': <{missing[0]}> is in no task; plan again.")
+
+
+def load_manifest(path: Path) -> dict[str, Any]:
+    path = Path(path)
+    try:
+        manifest = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise InputError(f"manifest @{path}@ does not exist; write it with `styletex-usd plan`.") from None
+    except (OSError, ValueError) as exc:
+        raise InputError(f"manifest @{path}@ is not readable JSON ({exc}); write it again with "
+                         "`styletex-usd plan`.") from None
+    validate_manifest(manifest, path)
+    return manifest
+
+
+def manifest_digest(manifest: dict[str, Any]) -> str:
+    """Identity of a plan: task records made for another plan are not taken for this one's."""
+    return hashlib.sha256(canonical_json(manifest).encode("utf-8")).hexdigest()
+
+
+def find_task(manifest: dict[str, Any], tid: str, path: Path) -> dict[str, Any]:
+    for task in manifest["tasks"]:
+        if task["id"] == tid:
+            return task
+    ids = [t["id"] for t in manifest["tasks"]]
+    raise UsageError(f"--task {path}:{tid}: no such task in the manifest; its tasks are "
+                     f"{ids[0]} to {ids[-1]}.")
+
+
+def parse_task_ref(value: str) -> tuple[Path, str]:
+    """``MANIFEST:ID`` (the manifest path may itself hold ':')."""
+    path, sep, tid = value.rpartition(":")
+    if not sep or not path or not tid:
+        raise UsageError(f"--task {value}: give MANIFEST:ID, e.g. --task out/manifest.json:task-0000.")
+    return Path(path), tid
