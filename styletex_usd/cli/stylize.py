@@ -62,6 +62,15 @@ def stylize_command(
     json_out: bool = typer.Option(False, "--json", help="Print one JSON summary object on stdout."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Only warnings and errors."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+    # Farm options (library side in styletex_usd/farm/).
+    executor: str = typer.Option(
+        "local", "--executor", help="local (this process) or ray (tasks on a Ray cluster, then assembled)."),
+    address: Optional[str] = typer.Option(
+        None, "--address", help="Ray cluster address for --executor ray [default: a private local one on 127.0.0.1]."),
+    tasks: Optional[int] = typer.Option(
+        None, "--tasks", help="Split into N planned tasks, run on --executor and assembled [default: one run; ray: one per CPU]."),
+    task: Optional[str] = typer.Option(
+        None, "--task", help="Run one task of a plan, MANIFEST:ID (what each 'argv' of `styletex-usd plan` does)."),
 ) -> None:
     """Stylize every mesh of SCENE from one reference image; writes textures and a USD layer over it."""
     from ..console import make_output
@@ -98,7 +107,7 @@ def stylize_command(
             models_dir=models,
             device=device,
         )
-        summary = run_with_progress(options, out)
+        summary = run_with_progress(options, out, farm_runner(executor, address, tasks, task))
         if json_out:
             out.print_json(json.dumps(summary.to_json(), indent=2))
         elif not quiet:
@@ -109,8 +118,28 @@ def stylize_command(
         raise typer.Exit(EXIT_SOME_FAILED if summary.failed else EXIT_OK)
 
 
-def run_with_progress(options, out):  # noqa: ANN001, ANN201 - thin glue
-    from ..run import stylize
+def farm_runner(executor, address, tasks, task):  # noqa: ANN001, ANN201 - thin glue
+    """``run.stylize``, or one planned task (--task), or plan + Ray + assemble (--executor ray)."""
+    from ..errors import UsageError
+    from ..farm import executors
+
+    if task is not None:
+        if executor != "local":
+            raise UsageError("--task runs one task in this process; drop --executor.")
+        from ..farm.manifest import parse_task_ref
+
+        manifest_path, task_id = parse_task_ref(task)
+        return lambda options, reporter: executors.run_task(options, manifest_path, task_id, reporter)
+    if executor == "local" and address is None and tasks is None:
+        return None
+    executors.make_executor(executor, address=address)  # checks the name and --address
+    return lambda options, reporter: executors.run_planned(
+        options, executor=executor, address=address, tasks=tasks, reporter=reporter)
+
+
+def run_with_progress(options, out, runner=None):  # noqa: ANN001, ANN201 - thin glue
+    from ..run import stylize as run_stylize
+    stylize = runner or run_stylize
     from .progress import PlainReporter, QuietReporter, RichReporter
 
     if out.quiet:
