@@ -1,0 +1,360 @@
+"""Find every mesh of a stage the tool would texture, and read each into a ``MeshData``.
+
+One pass over the stage (instance proxies included), carrying visibility and purpose down the
+namespace so each prim costs one attribute read, not a walk to the root. Every ``UsdGeom.Mesh`` is
+either extracted or skipped with a reason; other gprims (Cube, Sphere...) are reported as "not a
+mesh"; meshes whose topology cannot be a mesh are listed in ``Scan.invalid`` so that the run can
+fail those objects alone.
+
+Instancing: meshes inside a prototype are read once, through the first instance (sorted by path);
+the other instance proxies are skipped as "textured through its prototype". Because prototypes
+cannot be edited, the material is bound on the instance roots, which only works for a prototype
+holding a single texturable mesh that already has UVs; other prototypes are skipped with the reason
+(see :func:`_resolve_instanced`).
+"""
+
+from __future__ import annotations
+
+import fnmatch
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import MeshError
+from .mesh_data import MeshData, Subset
+from .primvars import choose_uv, read_uv_set
+from .schema import SKIP, inherited_attribute, register_schema
+from .stage_io import add_usd_warning, captured_usd_diagnostics, stage_warnings, usd_error_summary
+from .triangulate import TopologyError, triangulate
+
+register_schema()
+
+
+@dataclass
+class Scan:
+    objects: list[MeshData] = field(default_factory=list)
+    skipped: list[tuple[str, str]] = field(default_factory=list)  # (prim path, reason)
+    warnings: list[str] = field(default_factory=list)
+    # Meshes that cannot be textured at all (bad topology): (prim path, one-line error). The run
+    # records them as failed objects; the rest of the scene goes on.
+    invalid: list[tuple[str, str]] = field(default_factory=list)
+    up_axis: str = "Y"
+    meters_per_unit: float = 0.01
+
+
+@dataclass
+class _ProxyUse:
+    """One instance proxy of a prototype mesh that passed the filters."""
+
+    instance_root: str
+    prim: object  # Usd.Prim (the proxy)
+
+
+@dataclass
+class _State:
+    invisible: bool
+    purpose: object  # UsdGeom.Imageable.PurposeInfo or None
+
+
+def scan_stage(stage, *, include: list[str] | None = None, exclude: list[str] | None = None,  # noqa: ANN001
+               uv_name: str | None = None, time: float | None = None) -> Scan:
+    """Every texturable mesh of ``stage`` at ``time`` (None = the default time code)."""
+    from pxr import Usd, UsdGeom
+
+    include = list(include or [])
+    exclude = list(exclude or [])
+    scan = Scan(up_axis=str(UsdGeom.GetStageUpAxis(stage)),
+                meters_per_unit=float(UsdGeom.GetStageMetersPerUnit(stage)))
+    scan.warnings.extend(stage_warnings(stage))
+    time_code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
+    reader = _MeshReader(time_code, UsdGeom.XformCache(time_code), uv_name, scan)
+
+    # Entries keep the traversal order: a MeshData, or the key of a prototype mesh whose
+    # instances are resolved after the traversal has seen them all.
+    entries: list[MeshData | str] = []
+    proxies: dict[str, list[_ProxyUse]] = {}
+
+    predicate = Usd.TraverseInstanceProxies(Usd.PrimIsDefined & ~Usd.PrimIsAbstract)
+    states: dict[object, _State] = {}
+    root_state = _State(False, None)
+    with captured_usd_diagnostics() as captured:
+        iterator = iter(Usd.PrimRange.Stage(stage, predicate))
+        for prim in iterator:
+            path = prim.GetPath()
+            if not prim.IsActive():
+                _report_inactive(prim, scan)
+                iterator.PruneChildren()
+                continue
+            state = _state_of(prim, states.get(path.GetParentPath(), root_state), time_code)
+            states[path] = state
+            if not prim.IsA(UsdGeom.Gprim):
+                continue
+            path_text = str(path)
+            if not prim.IsA(UsdGeom.Mesh):
+                scan.skipped.append((path_text, f"not a mesh ({prim.GetTypeName()})"))
+                continue
+            reason = _filter_reason(prim, path_text, state, include, exclude, time_code)
+            if reason is not None:
+                scan.skipped.append((path_text, reason))
+                continue
+            if prim.IsInstanceProxy():
+                key = str(prim.GetPrimInPrototype().GetPath())
+                root = _instance_root(prim)
+                if key not in proxies:
+                    proxies[key] = []
+                    entries.append(key)
+                proxies[key].append(_ProxyUse(str(root.GetPath()), prim))
+                continue
+            mesh = reader.read(prim)
+            if mesh is not None:
+                entries.append(mesh)
+
+        resolved = _resolve_instanced(stage, proxies, reader, scan)
+        for entry in entries:
+            mesh = resolved.get(entry) if isinstance(entry, str) else entry
+            if mesh is not None:
+                scan.objects.append(mesh)
+    for line in captured.lines():
+        add_usd_warning(scan.warnings, usd_error_summary(line))
+    for mesh in scan.objects:
+        scan.warnings.extend(mesh.warnings)
+    return scan
+
+
+def _state_of(prim, parent: _State, time_code) -> _State:  # noqa: ANN001
+    """Visibility and purpose of ``prim`` from its parent's: invisible is inherited, purpose is
+    USD's PurposeInfo chain (the outermost authored purpose wins)."""
+    from pxr import UsdGeom
+
+    imageable = UsdGeom.Imageable(prim)
+    if not imageable:
+        return parent
+    invisible = parent.invisible
+    if not invisible:
+        visibility = imageable.GetVisibilityAttr().Get(time_code)
+        invisible = visibility == UsdGeom.Tokens.invisible
+    purpose = (imageable.ComputePurposeInfo(parent.purpose) if parent.purpose is not None
+               else imageable.ComputePurposeInfo())
+    return _State(invisible, purpose)
+
+
+def _filter_reason(prim, path: str, state: _State, include: list[str], exclude: list[str],  # noqa: ANN001
+                   time_code) -> str | None:  # noqa: ANN001
+    purpose = str(state.purpose.purpose) if state.purpose is not None else "default"
+    if purpose in ("guide", "proxy"):
+        return f"{purpose} purpose"
+    if state.invisible:
+        return "invisible"
+    if include and not any(fnmatch.fnmatchcase(path, p) for p in include):
+        return "not matched by --prim"
+    if any(fnmatch.fnmatchcase(path, p) for p in exclude):
+        return "excluded by --exclude"
+    attr, value = inherited_attribute(prim, SKIP, time_code)
+    if attr is not None and bool(value):
+        owner = attr.GetPrim().GetPath()
+        return "styletex:skip" if owner == prim.GetPath() else f"styletex:skip on <{owner}>"
+    return None
+
+
+def _report_inactive(prim, scan: Scan) -> None:  # noqa: ANN001
+    from pxr import UsdGeom
+
+    if prim.IsA(UsdGeom.Gprim):
+        scan.skipped.append((str(prim.GetPath()), "inactive"))
+    elif prim.IsA(UsdGeom.Imageable):
+        scan.skipped.append((str(prim.GetPath()), "inactive (nothing under it is loaded)"))
+
+
+def _instance_root(prim):  # noqa: ANN001, ANN201
+    """The nearest ancestor of an instance proxy that is an instance (the instanceable prim)."""
+    current = prim.GetParent()
+    while current and not current.IsInstance():
+        current = current.GetParent()
+    return current
+
+
+def _resolve_instanced(stage, proxies: dict[str, list[_ProxyUse]], reader: "_MeshReader",  # noqa: ANN001
+                       scan: Scan) -> dict[str, MeshData | None]:
+    """One MeshData per prototype mesh, read through its first instance; skip records for the rest.
+
+    A prototype (the set of meshes sharing an instance root's prototype) can only be textured when
+    it holds one texturable mesh with authored UVs: the material is bound on the instance roots
+    (prototypes are read-only), so two meshes would get one texture, and new UVs could not be
+    authored inside the prototype. Such prototypes are skipped, every mesh with the reason.
+    Nested instancing (an instance inside a prototype) is skipped too: its instance roots are
+    themselves inside a prototype and cannot take a binding.
+    """
+    meshes: dict[str, MeshData | None] = {}
+    first_use: dict[str, _ProxyUse] = {}
+    by_prototype: dict[str, list[str]] = {}
+    for key, uses in proxies.items():
+        uses.sort(key=lambda use: use.instance_root)
+        first = uses[0]
+        first_use[key] = first
+        root_prim = stage.GetPrimAtPath(first.instance_root)
+        if root_prim.IsInstanceProxy():
+            meshes[key] = None
+            _skip_all(scan, uses, "nested instancing: the instance root is itself inside a prototype "
+                      "and cannot take a material binding")
+            continue
+        mesh = reader.read(first.prim)
+        if mesh is None:  # empty or invalid: already reported for the first instance
+            meshes[key] = None
+            for use in uses[1:]:
+                scan.skipped.append((str(use.prim.GetPath()), f"instance proxy of <{first.prim.GetPath()}>, "
+                                     "which is not textured (see its entry)"))
+            continue
+        roots = sorted({use.instance_root for use in uses})
+        mesh.instanced = True
+        mesh.instance_roots = roots
+        mesh.prototype_key = key
+        meshes[key] = mesh
+        prototype = str(root_prim.GetPrototype().GetPath())
+        by_prototype.setdefault(prototype, []).append(key)
+
+    for prototype, keys in by_prototype.items():
+        first_root = first_use[keys[0]].instance_root
+        if len(keys) > 1:
+            reason = (f"instanced: the prototype of <{first_root}> holds {len(keys)} texturable meshes, "
+                      "and one material bound on its instance roots cannot texture them separately; "
+                      f"make <{first_root}> and its peers not instanceable to texture them")
+        elif meshes[keys[0]].uv is None:
+            reason = (f"instanced without usable UVs: new UVs cannot be authored inside the prototype of "
+                      f"<{first_root}>; author UVs in the asset or make the instances not instanceable")
+        else:
+            continue
+        for key in keys:
+            meshes[key] = None
+            _skip_all(scan, proxies[key], reason)
+
+    for key, mesh in meshes.items():
+        if mesh is None:
+            continue
+        for use in proxies[key][1:]:
+            scan.skipped.append((str(use.prim.GetPath()),
+                                 f"instance proxy: textured through its prototype via <{mesh.prim_path}>"))
+    return meshes
+
+
+def _skip_all(scan: Scan, uses: list[_ProxyUse], reason: str) -> None:
+    for use in uses:
+        scan.skipped.append((str(use.prim.GetPath()), reason))
+
+
+class _MeshReader:
+    """Reads one mesh prim into MeshData at a time code, sharing one XformCache for the scan."""
+
+    def __init__(self, time_code, xform_cache, uv_name: str | None, scan: Scan) -> None:  # noqa: ANN001
+        self.time_code = time_code
+        self.xform_cache = xform_cache
+        self.uv_name = uv_name
+        self.scan = scan
+
+    def read(self, prim) -> MeshData | None:  # noqa: ANN001
+        """MeshData, or None after recording the prim as skipped (empty) or invalid."""
+        path = str(prim.GetPath())
+        try:
+            return self._read(prim, path)
+        except MeshError as exc:
+            self.scan.invalid.append((path, str(exc)))
+            return None
+
+    def _read(self, prim, path: str) -> MeshData | None:  # noqa: ANN001
+        from pxr import UsdGeom, UsdShade
+
+        mesh = UsdGeom.Mesh(prim)
+        t = self.time_code
+        points_value = mesh.GetPointsAttr().Get(t)
+        counts_value = mesh.GetFaceVertexCountsAttr().Get(t)
+        indices_value = mesh.GetFaceVertexIndicesAttr().Get(t)
+        if not points_value or not counts_value:
+            what = "no points" if not points_value else "no faces"
+            self.scan.skipped.append((path, f"empty ({what})"))
+            return None
+        points = _array(points_value, np.float64, 2, path, "points")
+        counts = _array(counts_value, np.int64, 1, path, "faceVertexCounts")
+        indices = _array(indices_value if indices_value is not None else [], np.int64, 1, path,
+                         "faceVertexIndices")
+
+        world = np.asarray(self.xform_cache.GetLocalToWorldTransform(prim), dtype=np.float64)
+        linear = world[:3, :3]
+        mirrored = np.linalg.det(linear) < 0.0
+        left_handed = mesh.GetOrientationAttr().Get(t) == UsdGeom.Tokens.leftHanded
+        try:
+            tri = triangulate(counts, indices, points, flip=bool(left_handed) != bool(mirrored))
+        except TopologyError as exc:
+            raise MeshError(f"<{path}>: bad topology: {exc}; fix the mesh in its source asset or "
+                            "exclude it with --exclude.") from None
+        used = points[np.unique(indices)]
+        if not np.all(np.isfinite(used)):
+            raise MeshError(f"<{path}>: points hold NaN or infinite values; fix the mesh in its source "
+                            "asset or exclude it with --exclude.")
+        world_points = points @ linear + world[3, :3]
+        if not np.all(np.isfinite(world_points[np.unique(indices)])):
+            raise MeshError(f"<{path}>: its world transform makes points infinite or NaN; fix the "
+                            "transform or exclude the prim with --exclude.")
+
+        warnings: list[str] = []
+        uv = None
+        candidate, uv_warnings = choose_uv(prim, self.uv_name)
+        warnings.extend(uv_warnings)
+        if candidate is not None:
+            uv, flatten_warnings = read_uv_set(
+                candidate, t, point_count=points.shape[0], face_count=counts.size,
+                face_vertex_count=indices.size, triangles=tri.triangles,
+                corner_face_vertex=tri.corner_face_vertex, triangle_face=tri.triangle_face,
+                prim_path=path)
+            warnings.extend(flatten_warnings)
+
+        subsets = self._subsets(prim, path, tri.triangle_face, counts.size, warnings)
+        material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+        return MeshData(
+            prim_path=path,
+            name=prim.GetName(),
+            points=world_points,
+            triangles=tri.triangles,
+            corner_face_vertex=tri.corner_face_vertex,
+            triangle_face=tri.triangle_face,
+            face_vertex_count=int(indices.size),
+            uv=uv,
+            subsets=subsets,
+            up_axis=self.scan.up_axis,
+            meters_per_unit=self.scan.meters_per_unit,
+            bound_material=str(material.GetPath()) if material else None,
+            double_sided=bool(mesh.GetDoubleSidedAttr().Get(t)),
+            warnings=warnings,
+        )
+
+    def _subsets(self, prim, path: str, triangle_face: np.ndarray, face_count: int,  # noqa: ANN001
+                 warnings: list[str]) -> list[Subset]:
+        from pxr import UsdGeom
+
+        subsets = []
+        for subset in UsdGeom.Subset.GetAllGeomSubsets(UsdGeom.Imageable(prim)):
+            subset_path = str(subset.GetPath())
+            if subset.GetElementTypeAttr().Get() != UsdGeom.Tokens.face:
+                continue  # point/edge subsets carry no material
+            faces = np.asarray(subset.GetIndicesAttr().Get(self.time_code) or [], dtype=np.int64)
+            if faces.size and (faces.min() < 0 or faces.max() >= face_count):
+                warnings.append(f"<{subset_path}> lists faces outside the {face_count} faces of <{path}>; "
+                                "those are ignored")
+            family = str(subset.GetFamilyNameAttr().Get() or "")
+            triangles = np.flatnonzero(np.isin(triangle_face, faces)).astype(np.int64)
+            subsets.append(Subset(path=subset_path, family=family, triangles=triangles))
+        return subsets
+
+
+def _array(value, dtype, ndim: int, path: str, name: str) -> np.ndarray:  # noqa: ANN001
+    """A topology attribute as a numpy array of the expected shape, or MeshError naming its type."""
+    try:
+        array = np.asarray(value, dtype=dtype)
+    except (TypeError, ValueError):
+        array = None
+    ok = array is not None and array.ndim == ndim and (ndim == 1 or array.shape[1] == 3)
+    if ndim == 1 and ok and dtype == np.int64:
+        ok = np.asarray(value).dtype.kind in "iu" or array.size == 0
+    if not ok:
+        need = "an array of 3-vectors" if ndim == 2 else "an int array"
+        raise MeshError(f"<{path}>: {name} holds a {type(value).__name__} value where {need} is "
+                        "needed; fix the mesh in its source asset or exclude it with --exclude.")
+    return array

@@ -1,0 +1,118 @@
+"""Texture-coordinate primvars: which one to use, and its values at every triangle corner.
+
+Choice order: the ``--uv`` name when the mesh has it; ``st``; then any texCoord2 primvar; then a
+float2 primvar named like a UV set (``st*``, ``uv*``, ``map*``). Ties go by name, so the choice
+never depends on authoring order. Flattening handles every interpolation, indexed or not, without
+``ComputeFlattened`` so that the authored element counts can be checked and reported.
+"""
+
+from __future__ import annotations
+
+import fnmatch
+from dataclasses import dataclass
+
+import numpy as np
+
+from .mesh_data import UVSet
+
+UV_LIKE_NAMES = ("st*", "uv*", "map*", "UV*", "Map*")
+
+
+@dataclass
+class UVCandidate:
+    name: str  # without "primvars:"
+    primvar: object  # UsdGeom.Primvar
+    type_name: str
+
+
+def uv_candidates(mesh_prim) -> list[UVCandidate]:  # noqa: ANN001 - Usd.Prim
+    """Every primvar of the prim that can hold texture coordinates, in choice order (minus --uv)."""
+    from pxr import Sdf, UsdGeom
+
+    texcoord_types = {Sdf.ValueTypeNames.TexCoord2fArray, Sdf.ValueTypeNames.TexCoord2dArray,
+                      Sdf.ValueTypeNames.TexCoord2hArray}
+    float2_types = {Sdf.ValueTypeNames.Float2Array, Sdf.ValueTypeNames.Double2Array,
+                    Sdf.ValueTypeNames.Half2Array}
+    st, texcoords, named = [], [], []
+    for primvar in UsdGeom.PrimvarsAPI(mesh_prim).GetPrimvarsWithValues():
+        type_name = primvar.GetTypeName()
+        if type_name not in texcoord_types and type_name not in float2_types:
+            continue
+        name = str(primvar.GetPrimvarName())
+        candidate = UVCandidate(name, primvar, str(type_name))
+        if name == "st":
+            st.append(candidate)
+        elif type_name in texcoord_types:
+            texcoords.append(candidate)
+        elif any(fnmatch.fnmatchcase(name, pattern) for pattern in UV_LIKE_NAMES):
+            named.append(candidate)
+    return st + sorted(texcoords, key=lambda c: c.name) + sorted(named, key=lambda c: c.name)
+
+
+def choose_uv(mesh_prim, uv_name: str | None) -> tuple[UVCandidate | None, list[str]]:  # noqa: ANN001
+    """The primvar to texture through, and warnings (a requested --uv name the mesh lacks)."""
+    warnings: list[str] = []
+    candidates = uv_candidates(mesh_prim)
+    if uv_name:
+        from pxr import UsdGeom
+
+        primvar = UsdGeom.PrimvarsAPI(mesh_prim).GetPrimvar(uv_name)
+        if primvar and primvar.HasValue():
+            return UVCandidate(uv_name, primvar, str(primvar.GetTypeName())), warnings
+        has = ", ".join(c.name for c in candidates) or "none"
+        fallback = candidates[0].name if candidates else "xatlas"
+        warnings.append(f"<{mesh_prim.GetPath()}> has no primvar '{uv_name}' (--uv); its UV primvars: "
+                        f"{has}; using {fallback} instead")
+    return (candidates[0] if candidates else None), warnings
+
+
+def read_uv_set(candidate: UVCandidate, time, *, point_count: int, face_count: int,  # noqa: ANN001
+                face_vertex_count: int, triangles: np.ndarray, corner_face_vertex: np.ndarray,
+                triangle_face: np.ndarray, prim_path: str) -> tuple[UVSet | None, list[str]]:
+    """Flatten the primvar through the triangulation into (F, 3, 2) corners.
+
+    Returns (None, [warning]) when the values cannot be used (wrong element count, bad indices,
+    NaN/inf, all identical such as all-zero): the mesh then gets automatic UVs.
+    """
+    primvar = candidate.primvar
+    interpolation = str(primvar.GetInterpolation())
+    raw = primvar.Get(time)
+    label = f"<{prim_path}> UV primvar '{candidate.name}' ({interpolation})"
+    if raw is None:
+        return None, [f"{label} has no value at this time; using automatic UVs"]
+    values = np.asarray(raw, dtype=np.float64).reshape(-1, 2)
+    indices = primvar.GetIndices(time) if primvar.IsIndexed() else None
+    if indices is not None:
+        indices = np.asarray(indices, dtype=np.int64).reshape(-1)
+        if indices.size and (indices.min() < 0 or indices.max() >= values.shape[0]):
+            return None, [f"{label} has indices outside its {values.shape[0]} values; using automatic UVs"]
+        element_values = values[indices]
+    else:
+        element_values = values
+
+    expected = {"faceVarying": face_vertex_count, "vertex": point_count, "varying": point_count,
+                "uniform": face_count, "constant": 1}.get(interpolation)
+    if expected is None:
+        return None, [f"{label}: unknown interpolation; using automatic UVs"]
+    count = element_values.shape[0]
+    if count < expected or (interpolation != "constant" and count != expected):
+        return None, [f"{label} has {count} elements where {interpolation} needs {expected}; "
+                      "using automatic UVs"]
+
+    if interpolation == "faceVarying":
+        corners = element_values[corner_face_vertex]
+    elif interpolation in ("vertex", "varying"):
+        corners = element_values[triangles]
+    elif interpolation == "uniform":
+        corners = np.repeat(element_values[triangle_face][:, None, :], 3, axis=1)
+    else:  # constant
+        corners = np.broadcast_to(element_values[0], (triangles.shape[0], 3, 2)).copy()
+
+    if corners.size and not np.all(np.isfinite(corners)):
+        return None, [f"{label} holds NaN or infinite values; using automatic UVs"]
+    if corners.size and np.ptp(corners.reshape(-1, 2), axis=0).max() == 0.0:
+        what = "all zero" if not np.any(corners) else "all the same value"
+        return None, [f"{label} is {what}; using automatic UVs"]
+    uv = UVSet(name=candidate.name, interpolation=interpolation,
+               corners=corners.astype(np.float32), source=f"existing:{candidate.name}")
+    return uv, []
