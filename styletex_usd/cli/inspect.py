@@ -1,5 +1,163 @@
-"""Placeholder until the `inspect` command lands."""
+"""``styletex-usd inspect``: what the tool would texture in a scene, and what it would skip and why.
+
+Reads the scene exactly as ``stylize`` does (same scan, same prompt resolution), writes nothing.
+The table goes to stderr; ``--json`` prints one object on stdout instead.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Optional
+
+import typer
 
 
-def register(app) -> None:  # noqa: ANN001
-    pass
+def inspect_command(
+    scene: Path = typer.Argument(..., help="The USD scene (.usd, .usda, .usdc, .usdz). Read only."),
+    prim: list[str] = typer.Option([], "--prim", help="Only prims matching this glob (repeatable)."),
+    exclude: list[str] = typer.Option([], "--exclude", help="Skip prims matching this glob (repeatable)."),
+    uv: Optional[str] = typer.Option(None, "--uv", help="UV primvar to use [default: st, then any texCoord2f]."),
+    time: Optional[float] = typer.Option(None, "--time", help="Time code for points and transforms [default: default time]."),
+    style: list[str] = typer.Option(
+        [], "--style", "-s", help="Default style image; repeat as PATTERN=IMAGE for per-prim images."),
+    prompt: str = typer.Option("{name}, {style}", "--prompt", help="Prompt template: {name} and {style}."),
+    style_prompt: Optional[str] = typer.Option(None, "--style-prompt", help="The {style} words of the prompt."),
+    style_content: str = typer.Option("", "--style-content", help="What the default style image shows."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+) -> None:
+    """List every mesh of SCENE the tool would texture (triangles, UVs, instancing, subsets, material,
+    prompt) and every prim it would skip, with the reason."""
+    from ..console import make_output
+    from .common import handle_errors
+
+    out = make_output(json_mode=json_out)
+    with handle_errors(out, debug):
+        from ..scene.extract import scan_stage
+        from ..scene.prompts import check_template
+        from ..scene.stage_io import open_stage
+        from .stylize import parse_style_options
+
+        check_template(prompt)
+        default_style, overrides = parse_style_options(style)
+        stage = open_stage(scene)
+        scan = scan_stage(stage, include=prim, exclude=exclude, uv_name=uv, time=time)
+        settings = object_settings(stage, scan.objects, default_style=default_style,
+                                   overrides=overrides, default_content=style_content,
+                                   prompt_template=prompt, style_prompt=style_prompt)
+        report = scan_report(scan, settings)
+        if json_out:
+            out.print_json(json.dumps(report, indent=2))
+        else:
+            print_report(out, report)
+
+
+def object_settings(stage, objects, *, default_style, overrides, default_content,  # noqa: ANN001
+                    prompt_template, style_prompt) -> dict[str, dict[str, Any]]:
+    """Style, content prompt and prompt per object, as stylize would resolve them.
+
+    Without any style image the scan is still worth showing: the prompt is then filled with the
+    --style-prompt words, or a "<style>" placeholder, and the missing style is said per object.
+    """
+    from ..errors import StyletexError
+    from ..scene.prompts import readable_name, resolve_object_settings
+
+    rows: dict[str, dict[str, Any]] = {}
+    for mesh in objects:
+        try:
+            setting = resolve_object_settings(
+                stage, [mesh], default_style=default_style, style_overrides=overrides,
+                default_content=default_content, prompt_template=prompt_template,
+                style_prompt=style_prompt)[mesh.prim_path]
+            rows[mesh.prim_path] = {"style": str(setting.style_path), "style_source": setting.style_source,
+                                    "content_prompt": setting.content_prompt,
+                                    "prompt": setting.prompts.prompt, "style_error": None}
+        except StyletexError as exc:
+            words = style_prompt or "<style>"
+            rows[mesh.prim_path] = {"style": None, "style_source": None, "content_prompt": "",
+                                    "prompt": prompt_template.format(name=readable_name(mesh.name), style=words),
+                                    "style_error": str(exc)}
+    return rows
+
+
+def uv_label(mesh) -> str:  # noqa: ANN001
+    return f"{mesh.uv.name} ({mesh.uv.interpolation})" if mesh.uv is not None else "none: xatlas"
+
+
+def scan_report(scan, settings: dict[str, dict[str, Any]]) -> dict[str, Any]:  # noqa: ANN001
+    """The --json object: objects, skipped, invalid, warnings, up_axis, meters_per_unit."""
+    objects = []
+    for mesh in scan.objects:
+        objects.append({
+            "prim": mesh.prim_path,
+            "name": mesh.name,
+            "triangles": mesh.triangle_count,
+            "uv": None if mesh.uv is None else {"name": mesh.uv.name, "interpolation": mesh.uv.interpolation,
+                                                "source": mesh.uv.source},
+            "uv_label": uv_label(mesh),
+            "instanced": mesh.instanced,
+            "instance_roots": list(mesh.instance_roots),
+            "prototype": mesh.prototype_key,
+            "subsets": [{"path": s.path, "family": s.family, "triangles": int(s.triangles.size)}
+                        for s in mesh.subsets],
+            "bound_material": mesh.bound_material,
+            "double_sided": mesh.double_sided,
+            **settings.get(mesh.prim_path, {}),
+            "warnings": list(mesh.warnings),
+        })
+    return {
+        "objects": objects,
+        "skipped": [{"prim": p, "reason": r} for p, r in scan.skipped],
+        "invalid": [{"prim": p, "error": e} for p, e in scan.invalid],
+        "warnings": list(scan.warnings),
+        "up_axis": scan.up_axis,
+        "meters_per_unit": scan.meters_per_unit,
+    }
+
+
+def print_report(out, report: dict[str, Any]) -> None:  # noqa: ANN001
+    from rich.table import Table
+    from rich.text import Text
+
+    objects = report["objects"]
+    table = Table(title=f"{len(objects)} mesh(es) to texture (upAxis {report['up_axis']}, "
+                        f"metersPerUnit {report['meters_per_unit']:g})", title_justify="left")
+    for column in ("prim", "tris", "UV", "instancing", "bind subsets", "bound material", "prompt"):
+        table.add_column(column, overflow="fold")
+    for row in objects:
+        if row["instanced"]:
+            roots = row["instance_roots"]
+            instancing = f"prototype {row['prototype']}, {len(roots)} instance(s)"
+        else:
+            instancing = "-"
+        binds = [s for s in row["subsets"] if s["family"] == "materialBind"]
+        subsets = "\n".join(s["path"].rsplit("/", 1)[-1] for s in binds) or "-"
+        prompt = row["prompt"] if row.get("style_error") is None else f"{row['prompt']} (no style image)"
+        table.add_row(Text(row["prim"]), str(row["triangles"]), Text(row["uv_label"]), Text(instancing),
+                      Text(subsets), Text(row["bound_material"] or "-"), Text(prompt))
+    out.console.print(table)
+
+    if report["skipped"]:
+        skipped = Table(title=f"{len(report['skipped'])} skipped", title_justify="left")
+        skipped.add_column("prim", overflow="fold")
+        skipped.add_column("reason", overflow="fold")
+        for row in report["skipped"]:
+            skipped.add_row(Text(row["prim"]), Text(row["reason"]))
+        out.console.print(skipped)
+    if report["invalid"]:
+        invalid = Table(title=f"{len(report['invalid'])} invalid (would fail)", title_justify="left")
+        invalid.add_column("prim", overflow="fold")
+        invalid.add_column("error", overflow="fold")
+        for row in report["invalid"]:
+            invalid.add_row(Text(row["prim"]), Text(row["error"]))
+        out.console.print(invalid)
+    errors = sorted({row["style_error"] for row in objects if row.get("style_error")})
+    for message in errors[:1]:
+        out.warn(message)
+    for warning in report["warnings"]:
+        out.warn(warning)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("inspect")(inspect_command)
