@@ -1,0 +1,32 @@
+"""Shared pytest fixtures.
+
+``tiny_models_root``: tiny random StyleTex components (SD1.5 block structure, seeded) saved once per
+session in the hub repos' layouts, ``ROOT/<org>/<repo>/...`` -- what ``--models ROOT`` expects.
+``tiny_components``: those components loaded back through the real loader, on the CPU.
+Tests must not modify either (a test that changes the style layer scales restores them); a test that needs a variant copies the root under its own tmp_path.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+
+@pytest.fixture(scope="session")
+def tiny_models_root(tmp_path_factory) -> Path:
+    pytest.importorskip("diffusers")
+    from styletex_usd.guidance.styletex.random_init import save_random_components
+    from styletex_usd.guidance.styletex.spec import ModelSpec
+
+    root = tmp_path_factory.mktemp("tiny_models")
+    save_random_components(root, "tiny", ModelSpec(), seed=0)
+    return root
+
+
+@pytest.fixture(scope="session")
+def tiny_components(tiny_models_root):
+    from styletex_usd.guidance.styletex.models import load_components
+    from styletex_usd.guidance.styletex.spec import ModelSpec
+
+    return load_components(ModelSpec(), models_dir=tiny_models_root, device="cpu", dtype="auto")
