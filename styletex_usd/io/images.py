@@ -1,0 +1,209 @@
+"""Style images in, textures out, through OpenImageIO.
+
+Inside the pipeline colours are sRGB-encoded floats in [0, 1] with row 0 at the top. Reading turns
+anything OIIO can open (8/16-bit, float, grey, alpha, linear EXR/HDR) into that; writing makes an
+8-bit sRGB PNG (rounded) or a half-float *linear* EXR (exact piecewise sRGB EOTF), atomically.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError, OutputError
+from ..guidance.base import StyleReference
+from .atomic import atomic_path
+
+log = logging.getLogger(__name__)
+
+MAX_STYLE_SIDE = 1024  # the guidances work at <= 512 px; more only costs memory
+MIN_STYLE_SIDE = 8  # smaller images are enlarged (nearest) so every consumer can resize them
+
+SRGB_COLORSPACE = "srgb_rec709_scene"
+LINEAR_COLORSPACE = "lin_rec709_scene"
+_LINEAR_FORMATS = {"openexr", "hdr", "rgbe"}
+
+
+def srgb_to_linear(c: np.ndarray) -> np.ndarray:
+    """The exact piecewise sRGB EOTF (IEC 61966-2-1)."""
+    c = np.asarray(c, dtype=np.float64)
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+
+
+def linear_to_srgb(c: np.ndarray) -> np.ndarray:
+    """Inverse of ``srgb_to_linear`` (negative inputs clamp to 0)."""
+    c = np.maximum(np.asarray(c, dtype=np.float64), 0.0)
+    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
+
+
+# ---------------------------------------------------------------------------------------------------
+# Reading
+
+
+def load_style_image(path: Path, content_prompt: str, *, max_side: int = MAX_STYLE_SIDE) -> StyleReference:
+    """Load a reference style image as (H, W, 3) sRGB float32 in [0, 1], row 0 = top.
+
+    Grey becomes RGB; alpha is composited over white; 16-bit and float inputs are scaled to [0, 1];
+    linear inputs (EXR/HDR, or any file tagged linear) are encoded to sRGB; an image whose longest side
+    exceeds ``max_side`` is shrunk with an area (box) filter keeping its aspect; one smaller than
+    8 px on a side is enlarged (nearest: a 1x1 image is a flat colour). InputError names the file.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise InputError(f"@{path}@: style image not found; check the path given to --style.")
+    if not path.is_file():
+        raise InputError(f"@{path}@: is a folder, not an image; give an image file to --style.")
+    try:
+        data = path.read_bytes()
+    except OSError as exc:
+        raise InputError(f"@{path}@: cannot read style image ({exc.strerror}); check its permissions.") from None
+    pixels = read_image_rgb(path)
+    h, w = pixels.shape[:2]
+    if max(h, w) > max_side:
+        pixels = _resize_area(pixels, max_side)
+    if min(pixels.shape[:2]) < MIN_STYLE_SIDE:
+        factor = int(np.ceil(MIN_STYLE_SIDE / min(pixels.shape[:2])))
+        log.warning("@%s@: style image is only %dx%d px; enlarged %dx (nearest).", path, w, h, factor)
+        pixels = np.repeat(np.repeat(pixels, factor, axis=0), factor, axis=1)
+    return StyleReference(
+        path=str(path),
+        sha256=hashlib.sha256(data).hexdigest(),
+        image=np.ascontiguousarray(pixels, dtype=np.float32),
+        content_prompt=content_prompt,
+    )
+
+
+def read_image_rgb(path: Path) -> np.ndarray:
+    """Any OIIO-readable image -> (H, W, 3) float32 sRGB in [0, 1], alpha over white."""
+    import OpenImageIO as oiio
+
+    fix = "re-export it as PNG or JPEG"
+    # Ask for unassociated alpha: OIIO would otherwise premultiply 8-bit PNGs in a gamma space,
+    # which makes "over white" inexact. Formats that store associated alpha (EXR) ignore the hint.
+    hints = oiio.ImageSpec()
+    hints.attribute("oiio:UnassociatedAlpha", 1)
+    inp = oiio.ImageInput.open(str(path), hints)
+    if inp is None:
+        raise InputError(f"@{path}@: not a readable image ({_oiio_error(oiio)}); {fix}.")
+    try:
+        spec = inp.spec()
+        fmt = inp.format_name()
+        pixels = inp.read_image(0, 0, 0, spec.nchannels, oiio.FLOAT)
+        err = inp.geterror() if inp.has_error else ""
+    finally:
+        inp.close()
+    if pixels is None or err:
+        raise InputError(f"@{path}@: image data is truncated or corrupt ({err or 'no pixels'}); {fix}.")
+    pixels = np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels)
+    if spec.width < 1 or spec.height < 1:
+        raise InputError(f"@{path}@: image has no pixels; {fix}.")
+
+    rgb, alpha = _split_channels(pixels, spec)
+    colorspace = str(spec.getattribute("oiio:ColorSpace") or "")
+    linear = _is_linear(colorspace, fmt)
+    rgb = np.nan_to_num(rgb, nan=0.0, posinf=1.0, neginf=0.0)
+    if alpha is not None:
+        a = np.clip(alpha, 0.0, 1.0)[..., None]
+        if spec.get_int_attribute("oiio:UnassociatedAlpha", 0):
+            rgb = rgb * a + (1.0 - a)  # straight alpha: C a + white (1 - a)
+        else:
+            rgb = rgb + (1.0 - a)  # premultiplied: C' + white (1 - a)
+    if linear:
+        rgb = linear_to_srgb(rgb)
+    return np.clip(rgb, 0.0, 1.0).astype(np.float32)
+
+
+def _split_channels(pixels: np.ndarray, spec) -> tuple[np.ndarray, np.ndarray | None]:
+    n = pixels.shape[2]
+    alpha_index = spec.alpha_channel
+    if alpha_index < 0 and n in (2, 4):
+        alpha_index = n - 1
+    alpha = pixels[..., alpha_index] if 0 <= alpha_index < n else None
+    colour = [i for i in range(n) if i != alpha_index]
+    if len(colour) >= 3:
+        rgb = pixels[..., colour[:3]]
+    else:  # grey (possibly with alpha)
+        rgb = np.repeat(pixels[..., colour[:1]], 3, axis=2)
+    return rgb, alpha
+
+
+def _is_linear(colorspace: str, fmt: str) -> bool:
+    """Tagged linear, or untagged in a format that is linear by convention (EXR, HDR)."""
+    name = colorspace.lower()
+    if name:
+        return name.startswith("lin") or name in {"raw", "acescg", "aces2065-1", "scene_linear"}
+    return fmt.lower() in _LINEAR_FORMATS
+
+
+def _resize_area(pixels: np.ndarray, max_side: int) -> np.ndarray:
+    """Shrink so the longest side is ``max_side``, box-filtered (each output pixel averages the input
+    pixels it covers), aspect kept."""
+    import OpenImageIO as oiio
+
+    h, w = pixels.shape[:2]
+    scale = max_side / max(h, w)
+    new_w, new_h = max(1, round(w * scale)), max(1, round(h * scale))
+    src = oiio.ImageBuf(oiio.ImageSpec(w, h, 3, oiio.FLOAT))
+    src.set_pixels(oiio.ROI(), np.ascontiguousarray(pixels))
+    dst = oiio.ImageBufAlgo.resize(src, filtername="box", roi=oiio.ROI(0, new_w, 0, new_h, 0, 1, 0, 3))
+    if dst.has_error:
+        raise InputError(f"cannot resize style image: {dst.geterror()}")
+    return np.clip(dst.get_pixels(oiio.FLOAT).reshape(new_h, new_w, 3), 0.0, 1.0)
+
+
+def _oiio_error(oiio) -> str:
+    message = oiio.geterror().strip().splitlines()
+    return message[0] if message else "unknown format"
+
+
+# ---------------------------------------------------------------------------------------------------
+# Writing
+
+
+def write_texture(path: Path, rgb: np.ndarray, fmt: str) -> None:
+    """Write (H, W, 3) sRGB floats (row 0 = top): ``"png"`` 8-bit sRGB, ``"exr"`` half linear.
+
+    Atomic: a reader sees no file or the whole file. OutputError names the file on any failure."""
+    path = Path(path)
+    rgb = np.asarray(rgb, dtype=np.float32)
+    if rgb.ndim != 3 or rgb.shape[2] != 3:
+        raise ValueError(f"write_texture wants (H, W, 3) colours, got {rgb.shape}")
+    if fmt == "png":
+        pixels = np.round(np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)
+        pixel_type, colorspace, extra = "uint8", SRGB_COLORSPACE, {}
+    elif fmt == "exr":
+        pixels = srgb_to_linear(np.clip(rgb, 0.0, 1.0)).astype(np.float16)
+        pixel_type, colorspace, extra = "half", LINEAR_COLORSPACE, {"compression": "zip"}
+    else:
+        raise ValueError(f"unknown texture format {fmt!r}; use 'png' or 'exr'")
+    try:
+        with atomic_path(path) as tmp:
+            _write_oiio(tmp, pixels, pixel_type, colorspace, extra)
+    except OSError as exc:
+        raise OutputError(f"@{path}@: cannot write texture ({exc.strerror or exc}); "
+                          "free disk space or choose a writable -o folder.") from None
+
+
+def _write_oiio(tmp: Path, pixels: np.ndarray, pixel_type: str, colorspace: str, extra: dict) -> None:
+    """Write with OpenImageIO; any failure is raised as OSError (atomic_path then removes ``tmp``)."""
+    import OpenImageIO as oiio
+
+    h, w, c = pixels.shape
+    spec = oiio.ImageSpec(w, h, c, pixel_type)
+    spec.attribute("oiio:ColorSpace", colorspace)
+    for key, value in extra.items():
+        spec.attribute(key, value)
+    out = oiio.ImageOutput.create(str(tmp))
+    if out is None:
+        raise OSError(f"no writer for {tmp.suffix}: {_oiio_error(oiio)}")
+    try:
+        if not out.open(str(tmp), spec):
+            raise OSError(out.geterror() or "cannot open for writing")
+        if not out.write_image(np.ascontiguousarray(pixels)):
+            raise OSError(out.geterror() or "write failed")
+    finally:
+        if not out.close():
+            raise OSError(out.geterror() or "close failed")

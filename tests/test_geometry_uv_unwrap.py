@@ -1,0 +1,71 @@
+"""xatlas UVs: every triangle gets UVs in [0, 1], deterministically; faceVarying values round-trip."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from _meshes import mesh_from, unit_quad, uv_sphere
+from styletex_usd.geometry.uv_unwrap import (
+    ensure_uvs, facevarying_st, facevarying_st_with_conflicts, uv_overlap_fraction,
+)
+from styletex_usd.uv_raster import to_texel_space
+
+
+def test_existing_uvs_are_kept():
+    mesh = unit_quad()
+    assert ensure_uvs(mesh) is mesh
+
+
+def test_xatlas_uvs_cover_every_triangle_in_unit_square():
+    mesh = uv_sphere(10, 20)
+    out = ensure_uvs(mesh)
+    assert mesh.uv is None  # input untouched
+    uv = out.uv
+    assert uv.name == "st" and uv.interpolation == "faceVarying" and uv.source == "xatlas"
+    assert uv.corners.shape == (mesh.triangle_count, 3, 2) and uv.corners.dtype == np.float32
+    assert uv.corners.min() >= 0.0 and uv.corners.max() <= 1.0
+    # Every triangle has a non-degenerate UV triangle, with the same orientation class per chart
+    # (xatlas does not collapse triangles).
+    px = to_texel_space(uv.corners, 1024)
+    area = np.abs(np.cross(px[:, 1] - px[:, 0], px[:, 2] - px[:, 0])) / 2
+    assert (area > 1e-3).all()
+    # Charts do not overlap.
+    assert uv_overlap_fraction(out, 256) < 0.01
+
+
+def test_xatlas_is_deterministic():
+    a = ensure_uvs(uv_sphere(10, 20)).uv.corners
+    b = ensure_uvs(uv_sphere(10, 20)).uv.corners
+    assert np.array_equal(a, b)
+
+
+def test_facevarying_st_round_trips_through_corner_face_vertex():
+    out = ensure_uvs(uv_sphere(8, 12))
+    values, conflicts = facevarying_st_with_conflicts(out)
+    assert values.shape == (out.face_vertex_count, 2) and values.dtype == np.float32
+    assert conflicts == 0  # one polygon per triangle: nothing to disagree on
+    np.testing.assert_array_equal(values[out.corner_face_vertex], out.uv.corners)
+
+
+def test_facevarying_st_first_triangle_wins_and_counts_conflicts():
+    # One authored quad (face-vertices 0..3) split into two triangles that disagree on the
+    # shared face-vertices 0 and 2 (a seam through the diagonal); face-vertex 4 is unreferenced.
+    pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=np.float64)
+    tris = np.array([[0, 1, 2], [0, 2, 3]])
+    corners = np.array([[[0.1, 0.1], [0.2, 0.1], [0.2, 0.2]],
+                        [[0.6, 0.6], [0.7, 0.7], [0.6, 0.7]]], dtype=np.float32)
+    mesh = mesh_from(pts, tris, uv_corners=corners, corner_face_vertex=tris.copy(),
+                     triangle_face=np.array([0, 0]), face_vertex_count=5)
+    values, conflicts = facevarying_st_with_conflicts(mesh)
+    assert conflicts == 2
+    np.testing.assert_allclose(values, [[0.1, 0.1], [0.2, 0.1], [0.2, 0.2], [0.6, 0.7], [0.0, 0.0]])
+    np.testing.assert_array_equal(facevarying_st(mesh), values)
+
+
+def test_overlap_fraction_detects_stacked_islands():
+    quad = unit_quad()
+    stacked = mesh_from(np.concatenate([quad.points, quad.points + [0, 0, 1]]),
+                        np.concatenate([quad.triangles, quad.triangles + 4]),
+                        uv_corners=np.concatenate([quad.uv.corners, quad.uv.corners]))
+    assert uv_overlap_fraction(stacked, 64) > 0.95
+    assert uv_overlap_fraction(quad, 64) < 0.05  # only the shared diagonal's texels
