@@ -1,0 +1,334 @@
+"""The output: one new USD root layer over the untouched input, holding every edit the tool makes.
+
+The layer sublayers the input scene by a relative path and adds, per successfully textured object:
+
+- a Material ``StyleTex_<slug>`` (UsdPreviewSurface <- UsdUVTexture <- UsdPrimvarReader_float2) in
+  the default prim's ``Looks`` scope;
+- a direct binding of that Material on every bind target (the mesh, or the instance roots of an
+  instanced prototype) and on every ``materialBind`` GeomSubset of the mesh;
+- for xatlas UVs, a new faceVarying ``primvars:st`` on the mesh.
+
+Why these choices:
+
+- **Looks scope.** With a default prim, materials go to ``/<defaultPrim>/Looks`` so that the result
+  stays one self-contained asset (referencing the output by its default prim brings the materials
+  along). Without one, or when the default prim cannot hold child materials (it is a gprim or an
+  instance), a root ``/StyleTexLooks`` scope is used: a root ``/Looks`` may already exist in the
+  input as something that is not a Scope (an Xform, a Material), and a name that is clearly ours
+  never merges into the user's own hierarchy.
+- **PNG over EXR.** When both were written, the UsdUVTexture reads the 8-bit sRGB PNG
+  (``sourceColorSpace = "sRGB"``), which every Hydra delegate and DCC loads; the EXR (linear half,
+  ``"raw"``) is recorded on the Material as the asset-valued attribute ``styletex:basecolorExr``:
+  asset-typed, so packaging tools (usdzip, ``UsdUtils.ComputeAllDependencies``) carry it, and not a
+  dangling unconnected shader a renderer would have to ignore. When only EXR exists, it is read.
+- **Wrap "repeat".** The baker pads every island's gutter, so at island borders both modes sample
+  written texels; authored UVs that tile outside [0, 1] (a common pipeline habit) then wrap the way
+  the texture was sampled rather than smearing its border, as "clamp" would.
+- **Unlit albedo.** The texture is the stylised base colour, so roughness is 1 and metallic 0; the
+  texture's fallback (and the surface's own diffuseColor) is mid grey, shown if the file is missing.
+- **Instances.** Prototypes are read-only, so an instanced mesh is bound through its instance roots
+  with ``bindingStrength = strongerThanDescendants``: that wins over the bindings inside the
+  prototype, including those on its ``materialBind`` subsets (``ComputeBoundMaterial`` on a subset
+  proxy walks up to the instance root and takes the stronger binding; a test pins this). Subsets
+  inside prototypes are therefore not edited (opinions there would be ignored anyway).
+- **Purposes.** The binding is authored for all purposes; where the input itself binds a target for
+  the "preview" or "full" purpose, ours is authored for that purpose too, or a renderer asking for
+  that purpose would still pick the old material.
+- **Determinism.** Results are processed sorted by prim path, everything else in sorted order, and
+  nothing time-dependent is written: the same results give a byte-identical layer (``assemble``
+  relies on this to match a single-machine run).
+
+Known limits: a binding authored on an *ancestor* of a mesh with ``strongerThanDescendants`` in the
+input, or a collection-based binding there, still wins over ours; neither occurs in the scenes we
+test, and both would need the input's own bindings edited.
+
+The layer is built at a temporary name beside its target (so relative paths resolve exactly as
+after the rename) and renamed into place, through ``io.atomic``. The input stage is only read.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .. import __version__
+from ..errors import OutputError
+from ..io.atomic import atomic_path
+from ..naming import prim_slug
+from ..results import ObjectResult
+
+MATERIAL_PREFIX = "StyleTex_"
+LOOKS_SCOPE = "Looks"
+FALLBACK_LOOKS_ROOT = "/StyleTexLooks"
+EXR_ATTRIBUTE = "styletex:basecolorExr"
+FALLBACK_GREY = (0.5, 0.5, 0.5)
+WRAP = "repeat"
+# Root-layer-only metadata: a new root layer must carry these, or the composed stage changes
+# (up axis, scale, default prim) or animation is retimed (USD rescales sublayers whose
+# timeCodesPerSecond differs from the root's).
+_ROOT_ONLY_TIME_METADATA = ("timeCodesPerSecond", "framesPerSecond", "startTimeCode", "endTimeCode")
+_PURPOSES = ("preview", "full")
+
+
+@dataclass(frozen=True)
+class LayerInfo:
+    """What ``customLayerData["styletex"]`` records about the run that wrote the layer."""
+
+    version: str = __version__
+    guidance: str = ""
+    preset: str = ""
+
+
+def looks_scope_path(stage) -> str:  # noqa: ANN001 - a Usd.Stage (pxr is imported lazily)
+    """The scope the tool's materials go in (see the module docstring for the rule)."""
+    from pxr import UsdGeom
+
+    default = stage.GetDefaultPrim()
+    if default and default.IsValid() and not default.IsInstance() and not default.IsInstanceProxy() \
+            and not default.IsA(UsdGeom.Gprim):
+        return str(default.GetPath().AppendChild(LOOKS_SCOPE))
+    return FALLBACK_LOOKS_ROOT
+
+
+def material_name(prim_path: str) -> str:
+    """A valid USD prim name, unique and stable per prim: prim names cannot hold '-' nor start
+    with a digit, so the slug's '-' becomes '_' and the name starts with ``StyleTex_``. Uniqueness
+    comes from the slug's hash of the full path, which the substitution does not touch."""
+    return MATERIAL_PREFIX + re.sub(r"[^A-Za-z0-9_]", "_", prim_slug(prim_path))
+
+
+def material_path_for(stage, prim_path: str) -> str:  # noqa: ANN001
+    return f"{looks_scope_path(stage)}/{material_name(prim_path)}"
+
+
+def relative_asset_path(target: str | os.PathLike[str], anchor_dir: Path) -> str:
+    """``target`` relative to ``anchor_dir``, with forward slashes, anchored (``./`` or ``../``)
+    so USD's resolver treats it as relative to the layer and never as a search path."""
+    try:
+        rel = os.path.relpath(Path(target).resolve(), anchor_dir.resolve())
+    except ValueError:  # another drive on Windows: no relative path exists
+        return Path(target).resolve().as_posix()
+    rel = rel.replace(os.sep, "/")
+    return rel if rel.startswith("../") else f"./{rel}"
+
+
+def write_output_layer(stage, scene_path, layer_path, results: list[ObjectResult], *,  # noqa: ANN001
+                       info: LayerInfo | None = None) -> None:
+    """Write the output layer at ``layer_path`` (atomically); see the module docstring.
+
+    ``info`` overrides what is recorded in customLayerData; by default the version is this
+    package's, the guidance is taken from the results, and the preset is left empty.
+    """
+    from pxr import Sdf, Usd
+
+    layer_path = Path(layer_path)
+    scene_path = Path(scene_path)
+    anchor = layer_path.parent
+    ok = sorted((r for r in results if r.status == "ok"), key=lambda r: r.prim)
+    info = info or LayerInfo(guidance=",".join(sorted({r.guidance for r in results if r.guidance})))
+    looks = looks_scope_path(stage)
+
+    with atomic_path(layer_path) as tmp:
+        tmp.unlink()  # Sdf creates the file itself, in the format its suffix names
+        layer = Sdf.Layer.CreateNew(str(tmp))
+        if layer is None:
+            raise OutputError(f"cannot create the output layer @{layer_path}@: check the folder is writable.")
+        _copy_root_metadata(stage, layer, info)
+        # Authored without the input composed underneath (fast, and nothing of the input can be
+        # touched); the sublayer is added last.
+        out = Usd.Stage.Open(layer, Usd.Stage.LoadNone)
+        if ok:
+            _define_looks_scope(stage, out, looks)
+        for result in ok:
+            material_path = result.material or material_path_for(stage, result.prim)
+            _check_material_path(material_path, looks, result.prim)
+            material = _author_material(out, material_path, result, anchor)
+            _bind(stage, out, result, material)
+            if result.uv == "xatlas":
+                _author_xatlas_st(stage, out, result)
+        _restore_overs(stage, layer, looks)
+        layer.subLayerPaths.append(relative_asset_path(scene_path, anchor))
+        if not layer.Save():
+            raise OutputError(f"cannot write the output layer @{layer_path}@: check free space and permissions.")
+        del out, layer
+
+
+def _copy_root_metadata(stage, layer, info: LayerInfo) -> None:  # noqa: ANN001
+    from pxr import UsdGeom
+
+    root = stage.GetRootLayer()
+    layer.pseudoRoot.SetInfo("upAxis", UsdGeom.GetStageUpAxis(stage))
+    layer.pseudoRoot.SetInfo("metersPerUnit", float(UsdGeom.GetStageMetersPerUnit(stage)))
+    if root.HasDefaultPrim():
+        layer.defaultPrim = root.defaultPrim
+    for key in _ROOT_ONLY_TIME_METADATA:
+        if root.pseudoRoot.HasInfo(key):
+            layer.pseudoRoot.SetInfo(key, root.pseudoRoot.GetInfo(key))
+    layer.documentation = "Written by styletex-usd over the untouched input; rerun the tool rather than edit."
+    layer.customLayerData = {"styletex": {"version": info.version, "guidance": info.guidance,
+                                          "preset": info.preset}}
+
+
+def _define_looks_scope(stage, out, looks: str) -> None:  # noqa: ANN001
+    """Over every ancestor (their types come from the input), a Scope only where none exists."""
+    from pxr import Sdf, UsdGeom
+
+    path = Sdf.Path(looks)
+    for ancestor in reversed(path.GetParentPath().GetPrefixes()):
+        out.OverridePrim(ancestor)
+    if stage.GetPrimAtPath(path):
+        out.OverridePrim(path)  # the input's own Looks keeps its type
+    else:
+        UsdGeom.Scope.Define(out, path)
+
+
+def _restore_overs(stage, layer, looks: str) -> None:  # noqa: ANN001
+    """Defining a Material makes USD author its ancestors as ``def``; where the input already
+    defines them, turn them back to ``over`` so the layer only overrides what it adds to."""
+    from pxr import Sdf
+
+    for path in Sdf.Path(looks).GetPrefixes():
+        spec = layer.GetPrimAtPath(path)
+        source = stage.GetPrimAtPath(path)
+        if spec is not None and source and source.IsDefined():
+            spec.specifier = Sdf.SpecifierOver
+            if not spec.typeName or spec.typeName == source.GetTypeName():
+                spec.typeName = ""
+
+
+def _check_material_path(material_path: str, looks: str, prim: str) -> None:
+    from pxr import Sdf
+
+    if not Sdf.Path.IsValidPathString(material_path) or not material_path.startswith(looks + "/"):
+        raise OutputError(f"<{prim}>: its result names the material <{material_path}>, not under <{looks}>; "
+                          "rerun with --force to recompute it for this scene.")
+
+
+def _texture_choice(result: ObjectResult) -> tuple[str, str, str | None]:
+    """(texture the shader reads, its sourceColorSpace, the EXR to record or None)."""
+    by_ext = {Path(t).suffix.lower(): t for t in result.texture}
+    if ".png" in by_ext:
+        return by_ext[".png"], "sRGB", by_ext.get(".exr")
+    if ".exr" in by_ext:
+        return by_ext[".exr"], "raw", None
+    raise OutputError(f"<{result.prim}>: its result lists no PNG or EXR texture ({result.texture}); "
+                      "rerun with --force to recompute it.")
+
+
+def _author_material(out, material_path: str, result: ObjectResult, anchor: Path):  # noqa: ANN001
+    from pxr import Gf, Sdf, UsdShade
+
+    texture, colour_space, exr = _texture_choice(result)
+    if not result.uv_primvar:
+        raise OutputError(f"<{result.prim}>: its result names no UV primvar; rerun with --force to recompute it.")
+    material = UsdShade.Material.Define(out, material_path)
+    material.GetPrim().SetCustomDataByKey("styletex:sourcePrim", result.prim)
+    material.GetPrim().SetCustomDataByKey("styletex:key", result.key)
+    if exr is not None:
+        attr = material.GetPrim().CreateAttribute(EXR_ATTRIBUTE, Sdf.ValueTypeNames.Asset, custom=True)
+        attr.Set(Sdf.AssetPath(relative_asset_path(exr, anchor)))
+
+    reader = UsdShade.Shader.Define(out, f"{material_path}/TexCoordReader")
+    reader.CreateIdAttr("UsdPrimvarReader_float2")
+    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set(result.uv_primvar)
+    reader_out = reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
+
+    tex = UsdShade.Shader.Define(out, f"{material_path}/BaseColorTexture")
+    tex.CreateIdAttr("UsdUVTexture")
+    tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(relative_asset_path(texture, anchor)))
+    tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(colour_space)
+    tex.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set(WRAP)
+    tex.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set(WRAP)
+    tex.CreateInput("fallback", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(*FALLBACK_GREY, 1.0))
+    tex.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader_out)
+    tex_rgb = tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+
+    surface = UsdShade.Shader.Define(out, f"{material_path}/PreviewSurface")
+    surface.CreateIdAttr("UsdPreviewSurface")
+    diffuse = surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f)
+    diffuse.Set(Gf.Vec3f(*FALLBACK_GREY))
+    diffuse.ConnectToSource(tex_rgb)
+    surface.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(1.0)
+    surface.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
+    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
+    return material
+
+
+def _bind(stage, out, result: ObjectResult, material) -> None:  # noqa: ANN001
+    from pxr import UsdShade
+
+    strength = UsdShade.Tokens.strongerThanDescendants if len(result.bind_targets) and \
+        _is_instance_root(stage, result.bind_targets[0]) else UsdShade.Tokens.weakerThanDescendants
+    for target in sorted(set(result.bind_targets)):
+        _bind_one(stage, out, target, material, strength, result.prim)
+    for subset in sorted(set(result.subsets)):
+        source = stage.GetPrimAtPath(subset)
+        if source and source.IsInstanceProxy():
+            continue  # inside a prototype: the instance roots' stronger binding covers it
+        _bind_one(stage, out, subset, material, UsdShade.Tokens.weakerThanDescendants, result.prim)
+
+
+def _is_instance_root(stage, path: str) -> bool:  # noqa: ANN001
+    prim = stage.GetPrimAtPath(path)
+    return bool(prim) and prim.IsInstance()
+
+
+def _bind_one(stage, out, path: str, material, strength, owner: str) -> None:  # noqa: ANN001
+    from pxr import UsdShade
+
+    source = stage.GetPrimAtPath(path)
+    if not source:
+        raise OutputError(f"<{owner}>: its bind target <{path}> is not in the scene; "
+                          "rerun with --force if the scene changed since it was textured.")
+    if source.IsInstanceProxy():
+        raise OutputError(f"<{owner}>: its bind target <{path}> is inside an instance and cannot be edited; "
+                          "rerun with --force to recompute its bind targets.")
+    prim = out.OverridePrim(path)
+    api = UsdShade.MaterialBindingAPI.Apply(prim)
+    purposes = [UsdShade.Tokens.allPurpose]
+    existing = UsdShade.MaterialBindingAPI(source)
+    for purpose in _PURPOSES:
+        rel = existing.GetDirectBindingRel(purpose)
+        if rel and rel.GetTargets():
+            purposes.append(purpose)
+    for purpose in purposes:
+        if strength == UsdShade.Tokens.weakerThanDescendants:  # the fallback: no metadata needed
+            api.Bind(material, materialPurpose=purpose)
+        else:
+            api.Bind(material, bindingStrength=strength, materialPurpose=purpose)
+
+
+def _author_xatlas_st(stage, out, result: ObjectResult) -> None:  # noqa: ANN001
+    from pxr import Sdf, UsdGeom, Vt
+
+    if not result.texture or not result.uv_values:
+        raise OutputError(f"<{result.prim}>: xatlas UVs but no UV values recorded; rerun with --force.")
+    values_path = Path(result.texture[0]).parent / result.uv_values
+    try:
+        values = np.load(values_path, allow_pickle=False)
+    except (OSError, ValueError) as exc:
+        raise OutputError(f"cannot read the UVs of <{result.prim}> from @{values_path}@ ({exc}); "
+                          "rerun with --force to recompute them.") from None
+    source = stage.GetPrimAtPath(result.prim)
+    if not source or source.IsInstanceProxy():
+        raise OutputError(f"<{result.prim}>: new UVs cannot be authored on an instanced or missing mesh; "
+                          "make its instances not instanceable, or author UVs in the asset.")
+    indices = UsdGeom.Mesh(source).GetFaceVertexIndicesAttr().Get()
+    count = len(indices) if indices is not None else 0
+    if values.ndim != 2 or values.shape != (count, 2) or not np.all(np.isfinite(values)):
+        raise OutputError(f"@{values_path}@ holds {values.shape} UVs, <{result.prim}> has {count} face "
+                          "corners: rerun with --force to recompute them.")
+    name = result.uv_primvar or "st"
+    prim = out.OverridePrim(result.prim)
+    primvar = UsdGeom.PrimvarsAPI(prim).CreatePrimvar(name, Sdf.ValueTypeNames.TexCoord2fArray,
+                                                      UsdGeom.Tokens.faceVarying)
+    primvar.Set(Vt.Vec2fArray.FromNumpy(np.ascontiguousarray(values, dtype=np.float32)))
+    # An st the input authored (and the extractor rejected) may be indexed: block its indices,
+    # or they would be applied to our flat values.
+    existing = UsdGeom.PrimvarsAPI(source)
+    if existing.HasPrimvar(name) and existing.GetPrimvar(name).IsIndexed():
+        primvar.BlockIndices()
