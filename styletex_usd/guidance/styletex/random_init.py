@@ -259,7 +259,7 @@ def _unzero(net: torch.nn.Module, std: float = 0.02) -> None:
     components would then have no control effect at all, so give those weights small random values."""
     with torch.no_grad():
         for name, p in net.named_parameters():
-            if name.endswith("weight") and p.ndim > 1 and not torch.any(p):
+            if name.endswith("weight") and p.ndim > 1 and not p.is_meta and not torch.any(p):
                 p.normal_(0.0, std)
 
 
