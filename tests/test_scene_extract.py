@@ -233,8 +233,9 @@ def test_instanced_prototype_mesh_is_textured_once_through_the_first_instance() 
     mesh = scan.objects[0]
     assert mesh.instanced and mesh.prim_path == "/World/I_a/Body"
     assert mesh.instance_roots == ["/World/I_a", "/World/I_b", "/World/I_c"]
-    prototype = stage.GetPrimAtPath("/World/I_a").GetPrototype().GetPath()
-    assert mesh.prototype_key == str(prototype.AppendChild("Body"))
+    # A key that names the prototype by its first instance, not by USD's /__Prototype_N numbering
+    # (which changes from one opening of the stage to the next).
+    assert mesh.prototype_key == "/World/I_a:Body"
     # World transform of the first (sorted) instance: I_a is the second one defined, at x + 20.
     assert np.allclose(mesh.points, np.asarray(CUBE_POINTS) + [20, 0, 0])
     assert dict(scan.skipped) == {

@@ -128,7 +128,8 @@ def print_report(out, report: dict[str, Any]) -> None:  # noqa: ANN001
     for row in objects:
         if row["instanced"]:
             roots = row["instance_roots"]
-            instancing = f"prototype {row['prototype']}, {len(roots)} instance(s)"
+            instancing = f"prototype mesh, {len(roots)} instance(s):\n" + "\n".join(roots[:3]) + \
+                ("\n..." if len(roots) > 3 else "")
         else:
             instancing = "-"
         binds = [s for s in row["subsets"] if s["family"] == "materialBind"]

@@ -207,7 +207,10 @@ def _resolve_instanced(stage, proxies: dict[str, list[_ProxyUse]], reader: "_Mes
         roots = sorted({use.instance_root for use in uses})
         mesh.instanced = True
         mesh.instance_roots = roots
-        mesh.prototype_key = key
+        # USD numbers prototypes (/__Prototype_N) differently from one opening to the next, so the
+        # key names the prototype by its first instance root and the mesh's path inside it.
+        relative = str(first.prim.GetPath().MakeRelativePath(root_prim.GetPath()))
+        mesh.prototype_key = f"{first.instance_root}:{relative}"
         meshes[key] = mesh
         prototype = str(root_prim.GetPrototype().GetPath())
         by_prototype.setdefault(prototype, []).append(key)
