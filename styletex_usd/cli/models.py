@@ -1,5 +1,118 @@
-"""Placeholder until the `models` command lands."""
+"""``styletex-usd models check|fetch``: are the StyleTex model components here, and get them.
+
+``check`` looks (loads nothing) exactly where ``stylize --guidance styletex`` will look, and prints each
+component as found / missing with the path it looked at; exit 0 when all are found, 2 otherwise.
+``fetch`` downloads only the files the loader reads (configs, tokenizers, safetensors weights) with
+``huggingface_hub.snapshot_download``: into ``--models DIR/<org>/<repo>`` when given, else the Hugging
+Face cache.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Optional
+
+import typer
+
+models_app = typer.Typer(
+    name="models",
+    help="Check or fetch the StyleTex model components (SD1.5, ControlNets, IP-Adapter, CLIP ViT-H/14).",
+    no_args_is_help=True,
+)
+
+MODELS_HELP = "Models root laid out DIR/<org>/<repo>/... [default: $STYLETEX_MODELS, else the Hugging Face cache]."
+
+
+def _spec_from_preset(preset: str):
+    from ..config import load_preset
+    from ..guidance.styletex.spec import ModelSpec
+
+    config = load_preset(preset)
+    return ModelSpec.from_dict(config.guidance_options.get("styletex", {}).get("models", {}))
+
+
+def _where(models_dir: Optional[Path]) -> str:
+    from ..guidance.styletex.models import hf_cache_dir, models_root
+
+    root = models_root(models_dir)
+    return f"models root {root}" if root is not None else f"Hugging Face cache {hf_cache_dir()}"
+
+
+@models_app.command("check")
+def check_command(
+    models: Optional[Path] = typer.Option(None, "--models", help=MODELS_HELP),
+    preset: str = typer.Option("styletex-sd15", "--preset", help="Preset whose [guidance.styletex.models] to check."),
+    json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+) -> None:
+    """List every component as found / missing with the path looked at (loads nothing)."""
+    from ..console import make_output
+    from ..errors import EXIT_OK, EXIT_USAGE
+    from .common import handle_errors
+
+    out = make_output(json_mode=json_out)
+    with handle_errors(out, debug):
+        from ..guidance.styletex.models import check_components
+
+        spec = _spec_from_preset(preset)
+        checks = check_components(spec, models_dir=models)
+        ok = all(c.found for c in checks)
+        if json_out:
+            out.print_json(json.dumps({"ok": ok, "where": _where(models), "preset": preset,
+                                       "components": [c.to_dict() for c in checks]}, indent=2))
+        else:
+            _print_table(out, checks, _where(models))
+            if not ok:
+                missing = sum(not c.found for c in checks)
+                out.error(f"{missing} of {len(checks)} components missing or unusable; "
+                          "get them with `styletex-usd models fetch` or --models DIR.")
+    raise typer.Exit(EXIT_OK if ok else EXIT_USAGE)
+
+
+def _print_table(out, checks, where: str) -> None:  # noqa: ANN001
+    if out.interactive:
+        from rich.table import Table
+
+        table = Table(title=f"StyleTex components ({where})", title_justify="left")
+        for column in ("component", "repo", "status", "path"):
+            table.add_column(column, overflow="fold")
+        for c in checks:
+            status = f"[green]found[/] ({c.detail})" if c.found else f"[red]missing[/] ({c.detail})"
+            table.add_row(c.name, c.repo, status, str(c.path))
+        out.console.print(table)
+        return
+    out.info(f"StyleTex components ({where}):")
+    for c in checks:
+        out.info(f"{'found  ' if c.found else 'MISSING'} {c.name:<18} {c.repo}  {c.path}  ({c.detail})")
+
+
+@models_app.command("fetch")
+def fetch_command(
+    models: Optional[Path] = typer.Option(None, "--models", help=MODELS_HELP),
+    preset: str = typer.Option("styletex-sd15", "--preset", help="Preset whose [guidance.styletex.models] to fetch."),
+    fp16: bool = typer.Option(False, "--fp16", help="Fetch the half-size *.fp16.safetensors weights."),
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+) -> None:
+    """Download the components (needs a network; safetensors, configs and tokenizers only)."""
+    from ..console import make_output
+    from .common import handle_errors
+
+    out = make_output()
+    with handle_errors(out, debug):
+        from ..guidance.styletex.models import check_components, fetch_components
+
+        spec = _spec_from_preset(preset)
+        out.info(f"fetching into the {_where(models)}")
+        fetch_components(spec, models_dir=models, variant="fp16" if fp16 else None,
+                         on_repo=lambda repo: out.info(f"  {repo}"))
+        missing = [c for c in check_components(spec, models_dir=models) if not c.found]
+        if missing:
+            from ..errors import ModelError
+
+            raise ModelError(f"models fetch finished but {missing[0].error}")
+        out.info("all components present.")
 
 
 def register(app) -> None:  # noqa: ANN001
-    pass
+    app.add_typer(models_app, name="models")

@@ -385,3 +385,81 @@ def _guarded(name: str, path: Path, load):
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise ModelError(f"cannot load {name} from @{path}@: {first[:300]}; re-fetch it with "
                          "`styletex-usd models fetch`.") from exc
+
+
+# -- fetch ------------------------------------------------------------------------------------------
+TOKENIZER_FILES = ("vocab.json", "merges.txt", "tokenizer.json", "tokenizer_config.json",
+                   "special_tokens_map.json")
+
+
+def fetch_patterns(spec: ModelSpec, *, variant: str | None = None,
+                   only: set[str] | None = None) -> dict[str, list[str]]:
+    """Per hub repo, the ``allow_patterns`` that fetch exactly the files the loader reads (configs,
+    tokenizers, safetensors weights; never pickles). ``variant="fp16"`` asks for the half-size
+    ``*.fp16.safetensors`` weights. ``only``: these component names. Local-folder values are skipped."""
+    patterns: dict[str, list[str]] = {}
+    for comp in component_specs(spec):
+        if is_local_folder(comp.repo) or (only is not None and comp.name not in only):
+            continue
+        repo_files = patterns.setdefault(comp.repo, [])
+        if comp.repo == spec.sd15 and "model_index.json" not in repo_files:
+            repo_files.append("model_index.json")
+        repo_files.extend(f for f in _component_patterns(comp, variant) if f not in repo_files)
+    return patterns
+
+
+def _component_patterns(comp: ComponentSpec, variant: str | None) -> list[str]:
+    prefix = f"{comp.inner}/" if comp.inner and comp.kind != "file" else ""
+    if comp.kind == "file":
+        return [comp.inner]
+    if comp.kind == "tokenizer":
+        return [prefix + name for name in TOKENIZER_FILES]
+    if comp.kind == "scheduler":
+        return [prefix + "scheduler_config.json"]
+    stem = comp.weights if variant is None else f"{comp.weights}.{variant}"
+    return [prefix + "config.json", prefix + f"{stem}.safetensors", prefix + _index_name(comp.weights, variant)]
+
+
+def _index_name(stem: str, variant: str | None) -> str:
+    return f"{stem}.safetensors.index.json" if variant is None else f"{stem}.safetensors.index.{variant}.json"
+
+
+def fetch_components(spec: ModelSpec, *, models_dir: Path | str | None = None, variant: str | None = None,
+                     on_repo=None) -> list[Path]:
+    """Download every repo's needed files with ``huggingface_hub.snapshot_download``: into
+    ``models_dir/<org>/<repo>`` when given, else the Hugging Face cache. One ModelError line on failure."""
+    offline = os.environ.get("HF_HUB_OFFLINE", "").strip().lower() in {"1", "true", "yes", "on"}
+    if offline:
+        raise ModelError("models fetch: HF_HUB_OFFLINE is set, so nothing may be downloaded; unset it on a "
+                         "machine with network access, or copy the repos into --models DIR/<org>/<repo>/.")
+    root = models_root(models_dir)
+    done = _download(fetch_patterns(spec, variant=variant), root, on_repo)
+    if variant is not None:
+        # Not every repo publishes the variant (the CLIP towers do not): take the plain files there.
+        lacking = {c.name for c in check_components(spec, models_dir=root) if not c.found}
+        if lacking:
+            done += _download(fetch_patterns(spec, only=lacking), root, on_repo)
+    return done
+
+
+def _download(patterns: dict[str, list[str]], root: Path | None, on_repo) -> list[Path]:
+    from huggingface_hub import snapshot_download
+
+    done = []
+    for repo, allow in patterns.items():
+        if on_repo is not None:
+            on_repo(repo)
+        kwargs: dict[str, Any] = {"allow_patterns": allow}
+        if root is not None:
+            kwargs["local_dir"] = str(root / repo)
+        else:
+            kwargs["cache_dir"] = str(hf_cache_dir())
+        try:
+            done.append(Path(snapshot_download(repo, **kwargs)))
+        except Exception as exc:  # noqa: BLE001 - network / auth / disk errors become one line
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            where = f"@{root / repo}@" if root is not None else f"the Hugging Face cache @{hf_cache_dir()}@"
+            raise ModelError(f"models fetch: cannot download {repo} into {where}: {first[:240]}; check the "
+                             "network (and `huggingface-cli login` for gated repos) or lay out --models DIR "
+                             "by hand.") from None
+    return done

@@ -52,6 +52,7 @@ class ModelSpec:
                     f"preset field 'guidance.styletex.models.{key}' must be a non-empty string "
                     "(a hub repo id 'org/repo' or a local folder)."
                 )
+        validate_tables({"models": d})
         return cls(**{k: v.strip() for k, v in d.items()})
 
     def to_dict(self) -> dict[str, str]:
@@ -65,3 +66,23 @@ class ModelSpec:
             if value not in seen:
                 seen.append(value)
         return seen
+
+
+def validate_tables(tables: dict[str, Any]) -> None:
+    """Check ``models`` and ``style_layers`` of ``[guidance.styletex]`` against
+    ``schemas/models.schema.json``; UsageError naming the first failing preset field."""
+    import json
+
+    import jsonschema
+
+    from ...paths import SCHEMAS_DIR
+
+    schema = json.loads((SCHEMAS_DIR / "models.schema.json").read_text(encoding="utf-8"))
+    wanted = {k: tables[k] for k in ("models", "style_layers") if k in tables}
+    errors = sorted(jsonschema.Draft202012Validator(schema).iter_errors(wanted),
+                    key=lambda e: list(e.absolute_path))
+    if errors:
+        err = errors[0]
+        where = ".".join(str(p) for p in err.absolute_path)
+        raise UsageError(f"preset field 'guidance.styletex.{where}': {err.message}; see "
+                         "schemas/models.schema.json.")
