@@ -39,8 +39,13 @@ CONTENT = {
 
 def smooth_noise(rng: np.random.Generator, size: int, sigma: float, channels: int = 1) -> np.ndarray:
     """Gaussian-filtered white noise rescaled to [-1, 1]: blotches about ``sigma`` pixels wide."""
-    noise = rng.standard_normal((size, size, channels))
-    noise = ndimage.gaussian_filter(noise, sigma=(sigma, sigma, 0), mode="wrap")
+    # Wide blotches are filtered on a coarse grid and upsampled: the same look, a fraction of the cost.
+    factor = max(1, int(sigma // 4))
+    coarse = -(-size // factor)
+    noise = rng.standard_normal((coarse, coarse, channels))
+    noise = ndimage.gaussian_filter(noise, sigma=(sigma / factor, sigma / factor, 0), mode="wrap")
+    if factor > 1:
+        noise = ndimage.zoom(noise, (factor, factor, 1), order=3, mode="grid-wrap")[:size, :size]
     noise /= np.abs(noise).max() + 1e-12
     return noise if channels > 1 else noise[..., 0]
 
@@ -190,44 +195,46 @@ def hsv_to_rgb(h, s, v):
 
 
 def make_impasto(seed: int = 37, size: int = SIZE, dabs: int = 4200) -> np.ndarray:
+    import colorsys
+
     rng = np.random.default_rng(seed)
+    half = 22  # a dab's window; the canvas is padded by it so dabs can overhang the picture's edge
+    full = size + 2 * half
     # A loose colour field (cool water/sky zones, warm light zones) and a flow field to follow.
-    hue_field = 0.56 + 0.14 * smooth_noise(rng, size, 55.0)
-    warm = smooth_noise(rng, size, 40.0) > 0.25
-    hue_field = np.where(warm, 0.12 + 0.06 * smooth_noise(rng, size, 30.0), hue_field)
-    flow = np.pi * smooth_noise(rng, size, 70.0)
+    hue_field = 0.56 + 0.14 * smooth_noise(rng, full, 55.0)
+    warm = smooth_noise(rng, full, 40.0) > 0.25
+    hue_field = np.where(warm, 0.12 + 0.06 * smooth_noise(rng, full, 30.0), hue_field)
+    flow = np.pi * smooth_noise(rng, full, 70.0)
     img = hsv_to_rgb(hue_field, np.full_like(hue_field, 0.5), np.full_like(hue_field, 0.62))
-    height = np.zeros((size, size))
-    half = 22
-    yy, xx = np.mgrid[-half:half + 1, -half:half + 1].astype(np.float64)
+    height = np.zeros((full, full))
+    grids = {r: np.mgrid[-r:r + 1, -r:r + 1].astype(np.float64) for r in range(8, half + 1)}
     for _ in range(dabs):
-        cx, cy = rng.uniform(0, size, 2)
-        ix, iy = int(cx) % size, int(cy) % size
+        iy, ix = (int(v) for v in rng.uniform(half, size + half, 2))
         angle = flow[iy, ix] + rng.normal(0, 0.3)
         length, width = rng.uniform(9.0, 20.0), rng.uniform(3.5, 7.0)
-        u = (xx * np.cos(angle) + yy * np.sin(angle)) / length
-        v = (-xx * np.sin(angle) + yy * np.cos(angle)) / width
+        reach = min(half, int(np.ceil(length * 1.1)) + 1)  # the dab, wobble included, fits in here
+        yy, xx = grids[reach]
+        cos, sin = np.cos(angle), np.sin(angle)
+        u = (xx * cos + yy * sin) / length
+        v = (yy * cos - xx * sin) / width
         wobble = 1.0 + 0.15 * np.sin(u * 5.0 + rng.uniform(0, 6.3))
-        r = u * u + (v * wobble) ** 2
-        mask = smoothstep(1.0, 0.8, r)
+        mask = smoothstep(1.0, 0.8, u * u + (v * wobble) ** 2)
         hue = hue_field[iy, ix] + rng.normal(0, 0.035)
         if rng.uniform() < 0.12:  # complementary accents: impressionists break colour
             hue += 0.5
-        rgb = hsv_to_rgb(np.array(hue), np.array(rng.uniform(0.55, 0.88)), np.array(rng.uniform(0.68, 0.98)))
+        rgb = np.array(colorsys.hsv_to_rgb(hue % 1.0, rng.uniform(0.55, 0.88), rng.uniform(0.68, 0.98)))
         # Bristle streaks along the dab carry a little lighter and darker paint.
         streak = 1.0 + 0.12 * np.sin(v * 9.0 + rng.uniform(0, 6.3))
-        rows = (np.arange(iy - half, iy + half + 1)) % size
-        cols = (np.arange(ix - half, ix + half + 1)) % size
-        block = np.ix_(rows, cols)
-        region = img[block]
-        img[block] = region * (1.0 - mask[..., None]) + (rgb * streak[..., None]) * mask[..., None]
+        window = (slice(iy - reach, iy + reach + 1), slice(ix - reach, ix + reach + 1))
+        m3 = mask[..., None]
+        img[window] = img[window] * (1.0 - m3) + (rgb * streak[..., None]) * m3
         # Paint piles up in ridges along the dab and thickest where the brush lifted off.
         ridge = mask * (0.7 + 0.3 * np.cos(v * 9.0)) * (0.6 + 0.4 * np.clip(u + 0.5, 0, 1))
-        height[block] = height[block] * (1.0 - mask) + 3.0 * ridge
-    gy, gx = np.gradient(ndimage.gaussian_filter(height, 0.7, mode="wrap"))
+        height[window] = height[window] * (1.0 - mask) + 3.0 * ridge
+    gy, gx = np.gradient(ndimage.gaussian_filter(height, 0.7))
     light = gy * 0.7 - gx * 0.7  # relief lit from the top-left
     img = img * np.clip(1.0 + 0.55 * light, 0.55, 1.6)[..., None] + 0.12 * np.clip(light, 0, None)[..., None]
-    return np.clip(img, 0.0, 1.0)
+    return np.clip(img[half:half + size, half:half + size], 0.0, 1.0)
 
 
 # -------------------------------------------------------------------------------------- output
