@@ -39,6 +39,7 @@ def saturation(rgb: np.ndarray) -> np.ndarray:
     return np.where(hi > 0, (hi - lo) / np.maximum(hi, 1e-6), 0.0)
 
 
+@pytest.mark.slow  # painting the three images takes ~5-15 s on 2 busy cores
 def test_regenerated_images_match_the_committed_ones(fresh):
     for name in NAMES:
         # Pixels, not bytes: PNG compression may differ between zlib builds.
@@ -66,15 +67,17 @@ def test_ink_is_dark_elongated_strokes_on_warm_paper():
     assert saturation(rgb[dark]).mean() < 0.2  # ink is neutral, not coloured
     labels, count = ndimage.label(dark)
     assert count >= 5
-    elongations = []
-    for region in ndimage.find_objects(labels):
-        ys, xs = np.nonzero(labels[region] > 0)
-        if len(ys) < 150:
+    # Strokes, not blobs: each dark shape is long compared with its thickness (twice the largest
+    # distance from its inside to its edge), even where strokes cross and merge.
+    thickness = ndimage.distance_transform_edt(dark)
+    ratios = []
+    for index, region in enumerate(ndimage.find_objects(labels), start=1):
+        inside = labels[region] == index
+        if inside.sum() < 150:
             continue
-        cov = np.cov(np.stack([xs, ys]))
-        small, large = np.linalg.eigvalsh(cov)
-        elongations.append(np.sqrt(large / max(small, 1e-6)))
-    assert np.median(elongations) > 2.5  # strokes, not blobs
+        extent = np.hypot(*inside.shape)
+        ratios.append(extent / (2.0 * thickness[region][inside].max()))
+    assert np.median(ratios) > 4.0
 
 
 def test_mosaic_is_many_colourful_tiles_with_light_grout():
