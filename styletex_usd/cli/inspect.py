@@ -61,22 +61,22 @@ def object_settings(stage, objects, *, default_style, overrides, default_content
     --style-prompt words, or a "<style>" placeholder, and the missing style is said per object.
     """
     from ..errors import StyletexError
-    from ..scene.prompts import readable_name, resolve_object_settings
+    from ..scene.prompts import fill_template, object_name, resolve_object_texts
 
     rows: dict[str, dict[str, Any]] = {}
     for mesh in objects:
         try:
-            setting = resolve_object_settings(
+            text = resolve_object_texts(
                 stage, [mesh], default_style=default_style, style_overrides=overrides,
                 default_content=default_content, prompt_template=prompt_template,
                 style_prompt=style_prompt)[mesh.prim_path]
-            rows[mesh.prim_path] = {"style": str(setting.style_path), "style_source": setting.style_source,
-                                    "content_prompt": setting.content_prompt,
-                                    "prompt": setting.prompts.prompt, "style_error": None}
+            rows[mesh.prim_path] = {"style": str(text.style_path), "style_source": text.style_source,
+                                    "content_prompt": text.content_prompt, "prompt": text.prompt,
+                                    "style_error": None}
         except StyletexError as exc:
-            words = style_prompt or "<style>"
             rows[mesh.prim_path] = {"style": None, "style_source": None, "content_prompt": "",
-                                    "prompt": prompt_template.format(name=readable_name(mesh.name), style=words),
+                                    "prompt": fill_template(prompt_template, object_name(mesh.prim_path),
+                                                            style_prompt or "<style>"),
                                     "style_error": str(exc)}
     return rows
 

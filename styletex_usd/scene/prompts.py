@@ -9,7 +9,7 @@ nearest wins):
 - content prompt y_ref: ``styletex:styleContent`` > ``--style-content`` when the object uses the
   default style image > "";
 - prompt y: ``styletex:prompt`` > ``--prompt`` template with ``{name}`` (the prim name made
-  readable) and ``{style}`` (``--style-prompt``, or the style image's stem made readable + " style").
+  readable; a generic name such as "submesh" or "geo/shape" gives way to the nearest ancestor's) and ``{style}`` (``--style-prompt``, or the style image's stem made readable + " style").
 """
 
 from __future__ import annotations
@@ -19,11 +19,14 @@ import re
 import string
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from ..errors import InputError, UsageError
-from ..guidance.base import ObjectPrompts
 from ..scene.mesh_data import MeshData
 from .schema import PROMPT, STYLE, STYLE_CONTENT, inherited_attribute, register_schema
+
+if TYPE_CHECKING:  # guidance.base imports torch: seconds that `inspect` should not pay
+    from ..guidance.base import ObjectPrompts
 
 register_schema()
 
@@ -34,7 +37,7 @@ TEMPLATE_FIELDS = ("name", "style")
 class ObjectSettings:
     style_path: Path
     content_prompt: str
-    prompts: ObjectPrompts
+    prompts: "ObjectPrompts"
     style_source: str = "default"  # "schema:<prim>", "override:<pattern>" or "default" (informative)
 
 
@@ -70,15 +73,43 @@ def check_template(prompt_template: str) -> None:
                              "{style} (write literal braces as {{ and }}).")
 
 
+@dataclass(frozen=True)
+class ObjectText:
+    """What resolve_object_texts finds for one object, free of torch-importing types."""
+
+    name: str
+    prompt: str
+    content_prompt: str
+    style_path: Path
+    style_source: str
+
+
 def resolve_object_settings(stage, objects: list[MeshData], *, default_style: Path | None,  # noqa: ANN001
                             style_overrides: list[tuple[str, Path]] | None = None,
                             default_content: str = "", prompt_template: str = "{name}, {style}",
                             style_prompt: str | None = None) -> dict[str, ObjectSettings]:
     """The style image, content prompt and prompts of every object, keyed by prim path."""
+    from ..guidance.base import ObjectPrompts
+
+    texts = resolve_object_texts(stage, objects, default_style=default_style,
+                                 style_overrides=style_overrides, default_content=default_content,
+                                 prompt_template=prompt_template, style_prompt=style_prompt)
+    return {path: ObjectSettings(style_path=t.style_path, content_prompt=t.content_prompt,
+                                 prompts=ObjectPrompts(name=t.name, prompt=t.prompt,
+                                                       content_prompt=t.content_prompt),
+                                 style_source=t.style_source)
+            for path, t in texts.items()}
+
+
+def resolve_object_texts(stage, objects: list[MeshData], *, default_style: Path | None,  # noqa: ANN001
+                         style_overrides: list[tuple[str, Path]] | None = None,
+                         default_content: str = "", prompt_template: str = "{name}, {style}",
+                         style_prompt: str | None = None) -> dict[str, ObjectText]:
+    """resolve_object_settings without building ObjectPrompts (``inspect`` uses it: no torch)."""
     check_template(prompt_template)
     overrides = list(style_overrides or [])
     default_resolved = _absolute(default_style) if default_style is not None else None
-    settings: dict[str, ObjectSettings] = {}
+    texts: dict[str, ObjectText] = {}
     for mesh in objects:
         prim = stage.GetPrimAtPath(mesh.prim_path)
         if not prim:
@@ -93,22 +124,41 @@ def resolve_object_settings(stage, objects: list[MeshData], *, default_style: Pa
         else:
             content_prompt = ""
 
-        name = readable_name(mesh.name)
+        name = object_name(mesh.prim_path)
         attr, authored_prompt = inherited_attribute(prim, PROMPT)
         if attr is not None and authored_prompt:
             prompt = str(authored_prompt)
         else:
-            words = style_prompt if style_prompt else style_words(style_path)
-            try:
-                prompt = prompt_template.format(name=name, style=words)
-            except (KeyError, IndexError, AttributeError, ValueError) as exc:
-                raise UsageError(f"--prompt {prompt_template!r} cannot be filled ({type(exc).__name__}: "
-                                 f"{exc}); use the fields {{name}} and {{style}}.") from None
-        settings[mesh.prim_path] = ObjectSettings(
-            style_path=style_path, content_prompt=content_prompt,
-            prompts=ObjectPrompts(name=name, prompt=prompt, content_prompt=content_prompt),
-            style_source=source)
-    return settings
+            prompt = fill_template(prompt_template, name,
+                                   style_prompt if style_prompt else style_words(style_path))
+        texts[mesh.prim_path] = ObjectText(name=name, prompt=prompt, content_prompt=content_prompt,
+                                           style_path=style_path, style_source=source)
+    return texts
+
+
+def fill_template(prompt_template: str, name: str, style: str) -> str:
+    try:
+        return prompt_template.format(name=name, style=style)
+    except (KeyError, IndexError, AttributeError, ValueError) as exc:
+        raise UsageError(f"--prompt {prompt_template!r} cannot be filled ({type(exc).__name__}: "
+                         f"{exc}); use the fields {{name}} and {{style}}.") from None
+
+
+# Prim names that say nothing about the object ("submesh", "geo/shape", "Mesh_0"): the prompt
+# takes the nearest ancestor's name instead.
+GENERIC_NAMES = {"mesh", "submesh", "geo", "geom", "geometry", "shape", "model", "object", "obj",
+                 "poly", "polysurface", "default", "node", "render", "proxy", "lod"}
+
+
+def object_name(prim_path: str) -> str:
+    """The readable name used for {name}: the prim's name, or when that is generic the nearest
+    ancestor's that is not ("/Props/WoodenBarrel_01/geo/mesh" -> "wooden barrel 01")."""
+    parts = [p for p in prim_path.split("/") if p]
+    for part in reversed(parts):
+        words = readable_name(part)
+        if re.sub(r"[\s\d]+$", "", words) not in GENERIC_NAMES:
+            return words
+    return readable_name(parts[-1]) if parts else ""
 
 
 def _style_for(prim, prim_path: str, default_style: Path | None,  # noqa: ANN001
