@@ -1,0 +1,102 @@
+"""A multi-resolution UV-space texture: the CPU-fast field.
+
+The image is ``sigmoid(sum of bilinearly upsampled levels)`` with levels of 8^2, 16^2, ... up to
+``max_resolution``. Coarse levels move large areas at once, so a few dozen Adam steps already set
+the palette's layout, while the fine levels carry strokes; a plain pixel grid optimised by the same
+loss came out noisy and blocky (docs in ``/work/shared/docs/embedded-guidance-notes.md``).
+
+Sampling follows USD st: st (0, 0) is the bottom-left of the image, and arrays keep row 0 at the top,
+so a ``grid_sample`` grid is x = 2s - 1, y = 1 - 2t (align_corners=False, border clamping; st outside
+[0, 1] is wrapped first, like the baked texture's "repeat" wrap mode).
+Sampling every level at a point equals sampling the upsampled sum there (bilinear upsampling with
+align_corners=False samples exactly the same source coordinates), so ``texture(R)`` and ``forward``
+agree at texel centres; a test pins that.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from .base import TextureField
+
+
+@dataclass(frozen=True)
+class UVPyramidConfig:
+    base_resolution: int = 8
+    max_resolution: int = 512
+    # Std of the seeded initial noise per level (logit units). A little noise breaks the symmetry a
+    # distribution loss cannot break on a perfectly flat image (all patches would move alike).
+    init_noise: float = 0.05
+    init_color: tuple[float, float, float] = (0.5, 0.5, 0.5)  # colour of the field at init
+    # "bilinear" is fast; "bicubic" hides the faint level grid a bilinear pyramid can show.
+    interpolation: str = "bilinear"
+
+    def __post_init__(self) -> None:
+        if self.base_resolution < 1 or self.max_resolution < self.base_resolution:
+            raise ValueError("need 1 <= base_resolution <= max_resolution")
+        if self.interpolation not in ("bilinear", "bicubic"):
+            raise ValueError(f"interpolation '{self.interpolation}' must be 'bilinear' or 'bicubic'")
+        if len(self.init_color) != 3 or not all(0.0 < c < 1.0 for c in self.init_color):
+            raise ValueError("init_color must be three values strictly between 0 and 1")
+
+    def level_resolutions(self) -> list[int]:
+        sizes, r = [], self.base_resolution
+        while r < self.max_resolution:
+            sizes.append(r)
+            r *= 2
+        sizes.append(self.max_resolution)
+        return sizes
+
+
+class UVPyramidField(TextureField):
+    needs_uv = True
+
+    def __init__(self, config: UVPyramidConfig | None = None, *, seed: int = 0):
+        super().__init__()
+        self.config = config or UVPyramidConfig()
+        gen = torch.Generator().manual_seed(int(seed))
+        sizes = self.config.level_resolutions()
+        colour = torch.tensor(self.config.init_color, dtype=torch.float32)
+        bias = torch.log(colour / (1.0 - colour)).view(1, 3, 1, 1)
+        levels = []
+        for i, r in enumerate(sizes):
+            level = torch.randn((1, 3, r, r), generator=gen) * self.config.init_noise
+            if i == 0:
+                level = level + bias  # the init colour lives in the coarsest level
+            levels.append(nn.Parameter(level))
+        self.levels = nn.ParameterList(levels)
+
+    @staticmethod
+    def st_to_grid(uv: torch.Tensor) -> torch.Tensor:
+        return torch.stack([uv[..., 0] * 2.0 - 1.0, 1.0 - uv[..., 1] * 2.0], dim=-1)
+
+    def logits_at(self, uv: torch.Tensor) -> torch.Tensor:
+        """(N, 2) st -> (N, 3) pre-sigmoid sums of every level."""
+        uv = uv.to(self.levels[0].dtype)
+        # The output layer authors wrap "repeat": st outside [0, 1] reads the tiled image, as here.
+        uv = torch.where((uv < 0) | (uv > 1), uv - torch.floor(uv), uv)
+        grid = self.st_to_grid(uv).view(1, 1, -1, 2)
+        total = None
+        for level in self.levels:
+            sample = F.grid_sample(level, grid, mode=self.config.interpolation,
+                                   padding_mode="border", align_corners=False)
+            total = sample if total is None else total + sample
+        return total.view(3, -1).t()
+
+    def forward(self, positions: torch.Tensor, uv: torch.Tensor | None) -> torch.Tensor:
+        if uv is None:
+            raise ValueError("UVPyramidField needs uv (USD st) for every sample")
+        return torch.sigmoid(self.logits_at(uv))
+
+    def texture(self, resolution: int) -> torch.Tensor:
+        """(R, R, 3) image, row 0 = top (t = 1): the field sampled at the R x R texel centres."""
+        centres = (torch.arange(resolution, dtype=torch.float32) + 0.5) / resolution
+        t, s = torch.meshgrid(1.0 - centres, centres, indexing="ij")  # row 0 -> t near 1
+        uv = torch.stack([s, t], dim=-1).reshape(-1, 2).to(self.levels[0].device)
+        with torch.no_grad():
+            rgb = self.forward(None, uv)  # type: ignore[arg-type]
+        return rgb.reshape(resolution, resolution, 3)

@@ -1,0 +1,137 @@
+"""Multi-scale patch statistics and the sliced Wasserstein distance between patch sets.
+
+The building blocks of the embedded guidance, free of any model weights:
+- a blurred image pyramid (5-tap binomial blur, then 2x average pooling), and the matching mask
+  pyramid, eroded so that a pixel counts only when everything it was blurred from is foreground;
+- patches gathered at sampled centres (k x k, optionally dilated so a few taps see long strokes);
+- the sliced Wasserstein distance: project both sets on random unit directions, sort, compare
+  quantiles. It matches whole distributions (palette proportions included) and never pairs a
+  rendered patch with a particular style patch, so the style image cannot be pasted.
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+_BINOMIAL = torch.tensor([1.0, 4.0, 6.0, 4.0, 1.0]) / 16.0
+
+
+def blur(images: torch.Tensor) -> torch.Tensor:
+    """Separable 5-tap binomial blur of (B, C, H, W), replicate padding."""
+    c = images.shape[1]
+    k = _BINOMIAL.to(images)
+    x = F.pad(images, (2, 2, 0, 0), mode="replicate")
+    x = F.conv2d(x, k.view(1, 1, 1, 5).expand(c, 1, 1, 5), groups=c)
+    x = F.pad(x, (0, 0, 2, 2), mode="replicate")
+    return F.conv2d(x, k.view(1, 1, 5, 1).expand(c, 1, 5, 1), groups=c)
+
+
+def erode(mask: torch.Tensor, size: int, dilation: int = 1) -> torch.Tensor:
+    """1 where the whole (dilated) size x size footprint centred there is foreground (and inside)."""
+    reach = (size // 2) * dilation
+    if reach == 0:
+        return mask
+    outside = F.pad(1.0 - mask, (reach,) * 4, value=1.0)
+    return 1.0 - F.max_pool2d(outside, size, stride=1, dilation=dilation)
+
+
+def pyramid(images: torch.Tensor, levels: int, mask: torch.Tensor | None = None
+            ) -> tuple[list[torch.Tensor], list[torch.Tensor] | None]:
+    """Level 0 is the image; level k+1 = avgpool2(blur(level k)). Masks follow, eroded by the blur."""
+    imgs, masks = [images], None if mask is None else [mask]
+    for _ in range(levels - 1):
+        prev = imgs[-1]
+        if min(prev.shape[-2:]) < 2:
+            break
+        imgs.append(F.avg_pool2d(blur(prev), 2))
+        if masks is not None:
+            # A pooled pixel is foreground only when its 2x2 parents are, after the blur's 5x5 reach.
+            masks.append(-F.max_pool2d(-erode(masks[-1], 5), 2))
+    return imgs, masks
+
+
+def patch_offsets(width: int, size: int, dilation: int, device: torch.device) -> torch.Tensor:
+    """Flat offsets (size*size,) of a dilated square patch around its centre in a row-major image."""
+    r = torch.arange(size, device=device) - size // 2
+    dy, dx = torch.meshgrid(r * dilation, r * dilation, indexing="ij")
+    return (dy * width + dx).reshape(-1)
+
+
+def gather_patches(image: torch.Tensor, centres: torch.Tensor, offsets: torch.Tensor) -> torch.Tensor:
+    """image (C, H, W); centres (M,) flat indices -> (M, C * K) patch vectors."""
+    c = image.shape[0]
+    flat = image.reshape(c, -1)
+    idx = centres[:, None] + offsets[None, :]  # (M, K)
+    return flat[:, idx].permute(1, 0, 2).reshape(idx.shape[0], -1)
+
+
+def valid_centres(mask: torch.Tensor, size: int, dilation: int) -> torch.Tensor:
+    """mask (H, W) -> flat indices of the centres whose whole patch is foreground."""
+    ok = erode(mask[None, None], size, dilation)[0, 0]
+    return torch.nonzero(ok.reshape(-1) > 0.5, as_tuple=False).reshape(-1)
+
+
+def sample_patches(images: torch.Tensor, masks: torch.Tensor | None, size: int, dilation: int,
+                   count: int, gen: torch.Generator) -> torch.Tensor:
+    """Up to ``count`` random patches from a batch (B, C, H, W) whose footprint is all foreground."""
+    b, _, h, w = images.shape
+    offsets = patch_offsets(w, size, dilation, images.device)
+    full = torch.ones((h, w), device=images.device)
+    per_view = []
+    for i in range(b):
+        centres = valid_centres(full if masks is None else masks[i, 0], size, dilation)
+        per_view.append((i, centres))
+    total = sum(c.numel() for _, c in per_view)
+    if total == 0:
+        return images.new_zeros((0, images.shape[1] * size * size))
+    chunks = []
+    for i, centres in per_view:
+        if centres.numel() == 0:
+            continue
+        want = max(1, round(count * centres.numel() / total))
+        if centres.numel() > want:
+            pick = torch.randperm(centres.numel(), generator=gen)[:want].to(centres.device)
+            centres = centres[pick]
+        chunks.append(gather_patches(images[i], centres, offsets))
+    return torch.cat(chunks)
+
+
+def random_directions(dim: int, count: int, gen: torch.Generator, device: torch.device) -> torch.Tensor:
+    d = torch.randn((dim, count), generator=gen).to(device)
+    return d / d.norm(dim=0, keepdim=True).clamp_min(1e-12)
+
+
+def sorted_projections(samples: torch.Tensor, directions: torch.Tensor) -> torch.Tensor:
+    """(S, D) samples on (D, K) directions -> (K, S) projections, each row sorted (a contiguous
+    last-dimension sort is several times faster than sorting down the columns)."""
+    return torch.sort(directions.t() @ samples.t(), dim=-1).values
+
+
+def quantiles(sorted_values: torch.Tensor, count: int) -> torch.Tensor:
+    """Resample sorted (K, S) rows at ``count`` evenly spaced quantiles (linear interpolation)."""
+    s = sorted_values.shape[1]
+    if s == count:
+        return sorted_values
+    pos = (torch.arange(count, device=sorted_values.device, dtype=sorted_values.dtype) + 0.5) / count * s - 0.5
+    pos = pos.clamp(0, s - 1)
+    lo = pos.floor().long()
+    hi = (lo + 1).clamp(max=s - 1)
+    frac = pos - lo.to(pos.dtype)
+    return sorted_values[:, lo] * (1 - frac) + sorted_values[:, hi] * frac
+
+
+def sliced_wasserstein(samples: torch.Tensor, reference: torch.Tensor, directions: torch.Tensor,
+                       gen: torch.Generator | None = None) -> torch.Tensor:
+    """Mean squared quantile difference of the two sets' projections on ``directions`` (D, K).
+
+    With ``gen``, a reference larger than ``samples`` is subsampled to the same size each call (a
+    fresh random subset every step): sorting dominates the cost and the estimate stays unbiased
+    across steps."""
+    ours = sorted_projections(samples, directions)
+    with torch.no_grad():
+        if gen is not None and reference.shape[0] > samples.shape[0]:
+            pick = torch.randperm(reference.shape[0], generator=gen)[:samples.shape[0]]
+            reference = reference[pick.to(reference.device)]
+        theirs = quantiles(sorted_projections(reference, directions), ours.shape[1])
+    return ((ours - theirs) ** 2).mean()

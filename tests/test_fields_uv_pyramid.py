@@ -1,0 +1,69 @@
+"""UV pyramid: texture() agrees with forward, st orientation, and the field registry's errors."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from styletex_usd.errors import UsageError
+from styletex_usd.fields.registry import build_field
+from styletex_usd.fields.uv_pyramid import UVPyramidConfig, UVPyramidField
+
+
+def texel_centres(r: int) -> torch.Tensor:
+    c = (torch.arange(r, dtype=torch.float32) + 0.5) / r
+    t, s = torch.meshgrid(1 - c, c, indexing="ij")
+    return torch.stack([s, t], -1).reshape(-1, 2)
+
+
+def test_texture_equals_forward_at_texel_centres():
+    field = UVPyramidField(UVPyramidConfig(base_resolution=4, max_resolution=32, init_noise=0.5), seed=2)
+    for r in (32, 20):
+        tex = field.texture(r)
+        fwd = field(None, texel_centres(r)).reshape(r, r, 3)
+        torch.testing.assert_close(tex, fwd.detach())
+
+
+def test_texture_equals_upsampled_sum_of_levels():
+    # Independent reference: F.interpolate of each level to the top resolution, summed, sigmoid.
+    cfg = UVPyramidConfig(base_resolution=4, max_resolution=32, init_noise=0.5)
+    field = UVPyramidField(cfg, seed=4)
+    ref = sum(torch.nn.functional.interpolate(l.detach(), size=(32, 32), mode="bilinear",
+                                              align_corners=False) for l in field.levels)
+    ref = torch.sigmoid(ref)[0].permute(1, 2, 0)
+    torch.testing.assert_close(field.texture(32), ref, atol=1e-5, rtol=1e-5)
+
+
+def test_st_origin_is_the_bottom_left_texel():
+    field = UVPyramidField(UVPyramidConfig(base_resolution=8, max_resolution=8, init_noise=0.0), seed=0)
+    with torch.no_grad():
+        field.levels[0].fill_(-6.0)
+        field.levels[0][0, 0, 7, 0] = 6.0  # red channel, last row (bottom), first column (left)
+    tex = field.texture(8)
+    assert tex[7, 0, 0] > 0.99 and tex[0, 0, 0] < 0.01
+    at_origin = field(None, torch.tensor([[0.5 / 8, 0.5 / 8]]))[0]
+    assert at_origin[0] > 0.99 and at_origin[1] < 0.01
+
+
+def test_levels_and_init_colour():
+    cfg = UVPyramidConfig(base_resolution=8, max_resolution=100, init_noise=0.0, init_color=(0.2, 0.5, 0.7))
+    assert cfg.level_resolutions() == [8, 16, 32, 64, 100]
+    tex = UVPyramidField(cfg, seed=0).texture(16)
+    torch.testing.assert_close(tex[3, 5], torch.tensor([0.2, 0.5, 0.7]))
+
+
+def test_st_outside_the_unit_square_wraps_like_a_repeat_texture():
+    field = UVPyramidField(UVPyramidConfig(base_resolution=4, max_resolution=16, init_noise=0.5), seed=1)
+    uv = torch.tensor([[0.3, 0.8], [0.1, 0.45]])
+    torch.testing.assert_close(field(None, uv + torch.tensor([1.0, -2.0])), field(None, uv))
+
+
+def test_build_field_types_and_errors():
+    assert isinstance(build_field("uv_pyramid", {"max_resolution": 64}, seed=0), UVPyramidField)
+    assert build_field("hash_grid", {"levels": 2, "log2_table_size": 8}, seed=0).config.levels == 2
+    with pytest.raises(UsageError, match=r"\[field\].*unknown option 'max_res'"):
+        build_field("uv_pyramid", {"max_res": 64}, seed=0)
+    with pytest.raises(UsageError, match=r"\[field\] type \"voxels\".*uv_pyramid, hash_grid"):
+        build_field("voxels", {}, seed=0)
+    with pytest.raises(UsageError, match=r"\[field\]"):
+        build_field("uv_pyramid", {"interpolation": "nearest"}, seed=0)
