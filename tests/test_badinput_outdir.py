@@ -178,3 +178,14 @@ def test_a_farm_task_sweeps_only_its_own_layer_temporaries(scene, tmp_path):
         path.write_bytes(b"in flight")
     prepare_output_dir(out, scene, out / "tasks" / "task-0001.usda", force=False)
     assert not mine.exists() and all(p.exists() for p in theirs)
+
+
+def test_written_files_are_readable_by_other_users_as_the_umask_allows(tmp_path):
+    """Farm nodes and review tools often run as other users: no 0600 files from mkstemp."""
+    from styletex_usd.io.atomic import write_text_atomic
+
+    mask = os.umask(0o022)
+    os.umask(mask)
+    target = tmp_path / "result.json"
+    write_text_atomic(target, "{}")
+    assert target.stat().st_mode & 0o777 == 0o666 & ~mask

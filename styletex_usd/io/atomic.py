@@ -16,6 +16,17 @@ from pathlib import Path
 TMP_PREFIX = ".tmp-"
 
 
+def _file_mode() -> int:
+    # mkstemp creates 0600 files; outputs must get the usual 0666 & ~umask so that other users
+    # (render nodes, a review tool) can read them. Read once: os.umask is process-wide.
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+_FILE_MODE = _file_mode()
+
+
 @contextlib.contextmanager
 def atomic_path(target: str | os.PathLike[str], suffix: str | None = None) -> Iterator[Path]:
     """Yield a temporary path beside ``target``; on success it is renamed onto ``target``.
@@ -32,6 +43,7 @@ def atomic_path(target: str | os.PathLike[str], suffix: str | None = None) -> It
     )
     os.close(fd)
     tmp = Path(tmp_name)
+    os.chmod(tmp, _FILE_MODE)
     try:
         yield tmp
         _fsync_file(tmp)
