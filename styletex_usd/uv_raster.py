@@ -60,24 +60,21 @@ def to_texel_space(corners: np.ndarray, resolution: int) -> np.ndarray:
 def rasterize_uv(corners: np.ndarray, resolution: int) -> UVRaster:
     """Conservative rasterisation of (F, 3, 2) st corners at ``resolution`` x ``resolution``."""
     r = int(resolution)
-    best_dist = np.full(r * r, np.inf)
+    # One int64 key per candidate orders by (distance, triangle): a non-negative float32's bit
+    # pattern sorts like the float, and the triangle index breaks ties towards the lowest.
+    best_key = np.full(r * r, np.iinfo(np.int64).max, dtype=np.int64)
     best_tri = np.full(r * r, -1, dtype=np.int64)
+    best_dist = np.zeros(r * r, dtype=np.float64)
     best_bary = np.zeros((r * r, 2), dtype=np.float64)
     for cand in _candidates(corners, r):
-        # Best per texel within the chunk: sort by (texel, distance, triangle), keep the first.
-        order = np.lexsort((cand.triangle, cand.distance, cand.texel))
-        texel = cand.texel[order]
-        first = np.ones(len(texel), dtype=bool)
-        first[1:] = texel[1:] != texel[:-1]
-        pick = order[first]
-        tex = cand.texel[pick]
-        # Chunks go in increasing triangle order, so a strict "<" keeps the lower index on ties.
-        better = cand.distance[pick] < best_dist[tex]
-        tex = tex[better]
-        pick = pick[better]
-        best_dist[tex] = cand.distance[pick]
-        best_tri[tex] = cand.triangle[pick]
-        best_bary[tex] = cand.barycentric[pick]
+        dist32 = cand.distance.astype(np.float32)
+        key = (dist32.view(np.int32).astype(np.int64) << 32) | cand.triangle
+        np.minimum.at(best_key, cand.texel, key)
+        win = key == best_key[cand.texel]
+        tex = cand.texel[win]
+        best_tri[tex] = cand.triangle[win]
+        best_dist[tex] = cand.distance[win]
+        best_bary[tex] = cand.barycentric[win]
     best_dist[best_tri < 0] = 0.0
     return UVRaster(
         resolution=r,
@@ -98,8 +95,13 @@ def coverage_counts(corners: np.ndarray, resolution: int) -> np.ndarray:
 
 
 def _candidates(corners: np.ndarray, r: int) -> Iterator[_Candidates]:
-    """Every (texel, triangle) pair passing the conservative overlap test, in chunks, in increasing
-    triangle order."""
+    """Every (texel, triangle) pair whose 2x2 box overlaps the triangle, in chunks, in increasing
+    triangle order.
+
+    Scanline form of the overlap test: for texel row i the boxes span the band Y in [i - 1, i + 1];
+    the triangle's part inside that band is convex, so the boxes of that row overlapping it are
+    exactly the columns within one texel of its x-extent. No candidate is generated in vain.
+    """
     pts = to_texel_space(corners, r)  # (F, 3, 2)
     if pts.shape[0] == 0:
         return
@@ -107,46 +109,72 @@ def _candidates(corners: np.ndarray, r: int) -> Iterator[_Candidates]:
     # texel indices afterwards handles triangles that straddle a tile edge.
     shift = np.floor((pts.min(axis=1) + 0.5) / r) * r  # (F, 2)
     pts = pts - shift[:, None, :]
-    lo = np.ceil(pts.min(axis=1) - 1.0).astype(np.int64)
-    hi = np.floor(pts.max(axis=1) + 1.0).astype(np.int64)
-    hi = np.minimum(hi, lo + r + 2)  # a triangle wider than the texture covers it all anyway
-    nx = hi[:, 0] - lo[:, 0] + 1
-    ny = hi[:, 1] - lo[:, 1] + 1
+    row_lo = np.ceil(pts[:, :, 1].min(axis=1) - 1.0 - _EPS).astype(np.int64)
+    row_hi = np.floor(pts[:, :, 1].max(axis=1) + 1.0 + _EPS).astype(np.int64)
+    row_hi = np.minimum(row_hi, row_lo + r + 2)  # taller than the texture: it covers every row
+    ny = row_hi - row_lo + 1
 
-    # (triangle, row) pairs, each with nx columns; chunk them by the number of texels.
+    # (triangle, row) pairs in triangle order, processed a bounded number at a time.
     pair_tri = np.repeat(np.arange(len(pts)), ny)
-    pair_row = lo[pair_tri, 1] + (np.arange(len(pair_tri)) - np.repeat(np.cumsum(ny) - ny, ny))
-    pair_len = nx[pair_tri]
-    bounds = np.cumsum(pair_len)
-    start = 0
-    while start < len(pair_tri):
-        limit = (bounds[start - 1] if start else 0) + CHUNK_PAIRS
-        stop = max(start + 1, int(np.searchsorted(bounds, limit, side="right")))
-        yield _chunk(pts, lo, pair_tri[start:stop], pair_row[start:stop], pair_len[start:stop], r)
-        start = stop
+    pair_row = row_lo[pair_tri] + (np.arange(len(pair_tri)) - np.repeat(np.cumsum(ny) - ny, ny))
+    pairs_per_chunk = max(1, CHUNK_PAIRS // 8)
+    for start in range(0, len(pair_tri), pairs_per_chunk):
+        tri = pair_tri[start:start + pairs_per_chunk]
+        row = pair_row[start:start + pairs_per_chunk]
+        col_lo, col_hi = _row_spans(pts[tri], row)
+        col_hi = np.minimum(col_hi, col_lo + r + 2)
+        count = np.maximum(col_hi - col_lo + 1, 0)
+        # Split further so that one chunk holds at most ~CHUNK_PAIRS texels.
+        bounds = np.cumsum(count)
+        sub = 0
+        while sub < len(tri):
+            limit = (bounds[sub - 1] if sub else 0) + CHUNK_PAIRS
+            stop = max(sub + 1, int(np.searchsorted(bounds, limit, side="right")))
+            yield _chunk(pts, tri[sub:stop], row[sub:stop], col_lo[sub:stop], count[sub:stop], r)
+            sub = stop
 
 
-def _chunk(pts, lo, pair_tri, pair_row, pair_len, r) -> _Candidates:
-    tri = np.repeat(pair_tri, pair_len)
-    row = np.repeat(pair_row, pair_len)
-    offsets = np.arange(len(tri)) - np.repeat(np.cumsum(pair_len) - pair_len, pair_len)
-    col = lo[tri, 0] + offsets
-    p = np.stack([col, row], axis=-1).astype(np.float64)  # texel centres (N, 2)
-    a, b, c = pts[tri, 0], pts[tri, 1], pts[tri, 2]
+def _row_spans(tri_pts: np.ndarray, row: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each (triangle, row): the first and last column whose box overlaps the triangle
+    (last < first when none)."""
+    band_lo = row - 1.0 - _EPS
+    band_hi = row + 1.0 + _EPS
+    x_min = np.full(len(row), np.inf)
+    x_max = np.full(len(row), -np.inf)
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        p, q = tri_pts[:, i], tri_pts[:, j]
+        dy = q[:, 1] - p[:, 1]
+        flat = np.abs(dy) < 1e-12
+        safe = np.where(flat, 1.0, dy)
+        ta = (band_lo - p[:, 1]) / safe
+        tb = (band_hi - p[:, 1]) / safe
+        t0 = np.clip(np.minimum(ta, tb), 0.0, 1.0)
+        t1 = np.clip(np.maximum(ta, tb), 0.0, 1.0)
+        # A horizontal edge is wholly inside the band or wholly outside it.
+        flat_in = flat & (p[:, 1] >= band_lo) & (p[:, 1] <= band_hi)
+        t0 = np.where(flat, 0.0, t0)
+        t1 = np.where(flat, 1.0, t1)
+        valid = np.where(flat, flat_in, t0 <= t1)
+        # Does the clipped segment really lie in the band (not just clamped onto an end)?
+        y0 = p[:, 1] + t0 * dy
+        y1 = p[:, 1] + t1 * dy
+        valid &= (np.maximum(y0, y1) >= band_lo) & (np.minimum(y0, y1) <= band_hi)
+        dx = q[:, 0] - p[:, 0]
+        xa, xb = p[:, 0] + t0 * dx, p[:, 0] + t1 * dx
+        x_min = np.where(valid, np.minimum(x_min, np.minimum(xa, xb)), x_min)
+        x_max = np.where(valid, np.maximum(x_max, np.maximum(xa, xb)), x_max)
+    empty = ~np.isfinite(x_min)
+    col_lo = np.ceil(np.where(empty, 0.0, x_min) - 1.0 - _EPS).astype(np.int64)
+    col_hi = np.floor(np.where(empty, -10.0, x_max) + 1.0 + _EPS).astype(np.int64)
+    return col_lo, col_hi
 
-    # Separating axes beyond the bounding box: the three edge normals.
-    overlap = np.ones(len(tri), dtype=bool)
-    for e0, e1 in ((a, b), (b, c), (c, a)):
-        n = np.stack([e0[:, 1] - e1[:, 1], e1[:, 0] - e0[:, 0]], axis=-1)
-        proj = np.stack([np.einsum("ij,ij->i", n, q) for q in (a, b, c)], axis=-1)
-        centre = np.einsum("ij,ij->i", n, p)
-        half = np.abs(n).sum(axis=1)
-        slack = _EPS * (1.0 + half)
-        overlap &= ~((centre - half > proj.max(axis=1) + slack) | (centre + half < proj.min(axis=1) - slack))
-    tri, p, a, b, c = tri[overlap], p[overlap], a[overlap], b[overlap], c[overlap]
-    col, row = col[overlap], row[overlap]
 
-    bary, dist = _closest_point_barycentric(p, a, b, c)
+def _chunk(pts, tri, row, col_lo, count, r) -> _Candidates:
+    tri = np.repeat(tri, count)
+    row = np.repeat(row, count)
+    col = np.repeat(col_lo, count) + (np.arange(len(tri)) - np.repeat(np.cumsum(count) - count, count))
+    p = np.stack([col, row], axis=-1).astype(np.float64)
+    bary, dist = _closest_point_barycentric(p, pts[tri, 0], pts[tri, 1], pts[tri, 2])
     texel = np.mod(row, r) * r + np.mod(col, r)
     return _Candidates(texel=texel, triangle=tri, barycentric=bary, distance=dist)
 

@@ -24,10 +24,10 @@ def test_xatlas_uvs_cover_every_triangle_in_unit_square():
     assert uv.name == "st" and uv.interpolation == "faceVarying" and uv.source == "xatlas"
     assert uv.corners.shape == (mesh.triangle_count, 3, 2) and uv.corners.dtype == np.float32
     assert uv.corners.min() >= 0.0 and uv.corners.max() <= 1.0
-    # Every triangle has a non-degenerate UV triangle, with the same orientation class per chart
-    # (xatlas does not collapse triangles).
+    # Every triangle has a non-degenerate UV triangle (xatlas collapses none of them).
     px = to_texel_space(uv.corners, 1024)
-    area = np.abs(np.cross(px[:, 1] - px[:, 0], px[:, 2] - px[:, 0])) / 2
+    e1, e2 = px[:, 1] - px[:, 0], px[:, 2] - px[:, 0]
+    area = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) / 2
     assert (area > 1e-3).all()
     # Charts do not overlap.
     assert uv_overlap_fraction(out, 256) < 0.01
