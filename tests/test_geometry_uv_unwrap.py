@@ -69,3 +69,27 @@ def test_overlap_fraction_detects_stacked_islands():
                         uv_corners=np.concatenate([quad.uv.corners, quad.uv.corners]))
     assert uv_overlap_fraction(stacked, 64) > 0.95
     assert uv_overlap_fraction(quad, 64) < 0.05  # only the shared diagonal's texels
+
+
+def test_large_meshes_are_unwrapped_in_pieces_into_one_atlas():
+    from styletex_usd.geometry.uv_unwrap import UnwrapConfig, split_spatially
+
+    mesh = uv_sphere(10, 20)
+    config = UnwrapConfig(max_piece_triangles=100)  # force the piecewise path on a small mesh
+    out = ensure_uvs(mesh, config)
+    corners = out.uv.corners
+    assert corners.shape == (mesh.triangle_count, 3, 2)
+    assert corners.min() >= 0.0 and corners.max() <= 1.0
+    assert uv_overlap_fraction(out, 256) == 0.0  # pieces do not land on each other
+    e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    assert (np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) > 0).all()
+    # Texel density is common to all pieces: UV area / 3-D area varies little across triangles.
+    p = mesh.points[mesh.triangles]
+    area3 = 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    area2 = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    ratio = area2 / area3
+    assert np.percentile(ratio, 90) / np.percentile(ratio, 10) < 3.0
+    np.testing.assert_array_equal(ensure_uvs(mesh, config).uv.corners, corners)  # deterministic
+    pieces = split_spatially(np.random.default_rng(0).random((1000, 3)), 130)
+    assert all(len(q) <= 130 for q in pieces)
+    assert np.array_equal(np.sort(np.concatenate(pieces)), np.arange(1000))

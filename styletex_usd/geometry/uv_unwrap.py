@@ -30,6 +30,10 @@ class UnwrapConfig:
     padding: int = 4
     rotate_charts: bool = True
     max_iterations: int = 1  # chart growing iterations; xatlas' default, deterministic
+    # Larger meshes are unwrapped piece by piece (spatially coherent pieces), then the pieces'
+    # atlases are packed side by side at one common texel density. xatlas' time grows faster than
+    # linearly and it has crashed (segfault) on single meshes of ~250k triangles.
+    max_piece_triangles: int = 50_000
 
 
 def ensure_uvs(mesh: MeshData, config: UnwrapConfig | None = None) -> MeshData:
@@ -51,41 +55,116 @@ def ensure_uvs(mesh: MeshData, config: UnwrapConfig | None = None) -> MeshData:
 
 
 def xatlas_corners(points: np.ndarray, triangles: np.ndarray, config: UnwrapConfig) -> np.ndarray:
-    """(F, 3, 2) float32 UVs in [0, 1] for every triangle, packed into one atlas."""
-    import xatlas
-
+    """(F, 3, 2) float32 UVs in [0, 1] for every triangle, in one atlas."""
     tris = np.asarray(triangles, dtype=np.int64)
     used = np.unique(tris)
     # float32 relative to the centre: world coordinates far from the origin keep their precision.
     centre = (points[used].min(axis=0) + points[used].max(axis=0)) / 2.0
-    positions = np.ascontiguousarray(points - centre, dtype=np.float32)
-    indices = np.ascontiguousarray(tris, dtype=np.uint32)
+    positions = np.asarray(points, dtype=np.float64) - centre
+    if len(tris) <= config.max_piece_triangles:
+        return _xatlas_single(positions, tris, config)
+    return _xatlas_pieces(positions, tris, config)
+
+
+def _xatlas_options(config: UnwrapConfig, *, resolution: int, texels_per_unit: float):
+    import xatlas
 
     chart_options = xatlas.ChartOptions()
     chart_options.max_iterations = config.max_iterations
     pack_options = xatlas.PackOptions()
-    pack_options.resolution = config.resolution
+    pack_options.resolution = resolution
     pack_options.padding = config.padding
     pack_options.rotate_charts = config.rotate_charts
     pack_options.bilinear = True  # leave room for bilinear filtering between charts
+    pack_options.texels_per_unit = texels_per_unit
+    return chart_options, pack_options
 
-    texels_per_unit = 0.0  # 0: xatlas estimates it to fill `resolution`
-    for _ in range(8):
-        pack_options.texels_per_unit = texels_per_unit
-        atlas = xatlas.Atlas()
-        atlas.add_mesh(positions, indices)
-        atlas.generate(chart_options, pack_options)
-        if atlas.atlas_count <= 1:
-            break
-        # The charts did not fit one atlas: shrink them until they do.
-        texels_per_unit = float(atlas.texels_per_unit) * 0.8
-    else:
-        raise RuntimeError("xatlas could not pack the charts into one atlas")
+
+def _run_xatlas(positions: np.ndarray, tris: np.ndarray, chart_options, pack_options):
+    import xatlas
+
+    atlas = xatlas.Atlas()
+    atlas.add_mesh(np.ascontiguousarray(positions, dtype=np.float32), np.ascontiguousarray(tris, dtype=np.uint32))
+    atlas.generate(chart_options, pack_options)
     _, new_indices, uvs = atlas[0]
     if new_indices.shape != tris.shape:
         raise RuntimeError(f"xatlas returned {new_indices.shape[0]} triangles for {tris.shape[0]}")
-    corners = uvs[new_indices.astype(np.int64)]
-    return np.clip(corners, 0.0, 1.0).astype(np.float32)
+    return atlas, uvs[new_indices.astype(np.int64)].astype(np.float64)
+
+
+def _xatlas_single(positions: np.ndarray, tris: np.ndarray, config: UnwrapConfig) -> np.ndarray:
+    texels_per_unit = 0.0  # 0: xatlas estimates it to fill `resolution`
+    for _ in range(8):
+        options = _xatlas_options(config, resolution=config.resolution, texels_per_unit=texels_per_unit)
+        atlas, corners = _run_xatlas(positions, tris, *options)
+        if atlas.atlas_count <= 1:
+            return np.clip(corners, 0.0, 1.0).astype(np.float32)
+        # The charts did not fit one atlas: shrink them until they do.
+        texels_per_unit = float(atlas.texels_per_unit) * 0.8
+    raise RuntimeError("xatlas could not pack the charts into one atlas")
+
+
+def _xatlas_pieces(positions: np.ndarray, tris: np.ndarray, config: UnwrapConfig) -> np.ndarray:
+    """Unwrap spatial pieces separately at a common texel density, then shelf-pack their atlases."""
+    a, b, c = (positions[tris[:, k]] for k in range(3))
+    total_area = float(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
+    # Aim at ~50% of the final square being charts (xatlas packs ~70%, shelves lose some more).
+    texels_per_unit = float(np.sqrt(0.5 * config.resolution ** 2 / max(total_area, 1e-30)))
+    pieces = split_spatially((a + b + c) / 3.0, config.max_piece_triangles)
+    corners = np.zeros((len(tris), 3, 2), dtype=np.float64)
+    sizes = []
+    for piece in pieces:
+        verts, local = np.unique(tris[piece], return_inverse=True)
+        options = _xatlas_options(config, resolution=0, texels_per_unit=texels_per_unit)
+        atlas, uv = _run_xatlas(positions[verts], local.reshape(-1, 3), *options)
+        if atlas.atlas_count != 1:
+            raise RuntimeError(f"xatlas made {atlas.atlas_count} atlases for one piece")
+        size = np.array([atlas.width, atlas.height], dtype=np.float64)
+        corners[piece] = uv * size  # texels of this piece's atlas
+        sizes.append(size)
+    offsets, side = shelf_pack(np.array(sizes), gap=float(config.padding))
+    for piece, offset in zip(pieces, offsets):
+        corners[piece] += offset
+    return np.clip(corners / side, 0.0, 1.0).astype(np.float32)
+
+
+def split_spatially(centroids: np.ndarray, max_size: int) -> list[np.ndarray]:
+    """Split triangle indices into pieces of at most ``max_size`` by recursive median cuts along the
+    longest axis of their centroids (deterministic, spatially coherent)."""
+    pending = [np.arange(len(centroids))]
+    pieces = []
+    while pending:
+        idx = pending.pop()
+        if len(idx) <= max_size:
+            pieces.append(idx)
+            continue
+        pts = centroids[idx]
+        axis = int(np.argmax(pts.max(axis=0) - pts.min(axis=0)))
+        order = idx[np.argsort(pts[:, axis], kind="stable")]
+        half = len(order) // 2
+        pending.extend([order[half:], order[:half]])
+    return [np.sort(p) for p in pieces]
+
+
+def shelf_pack(sizes: np.ndarray, gap: float) -> tuple[np.ndarray, float]:
+    """Place rectangles (N, 2) (width, height) on shelves in a square; return their lower-left
+    offsets and the square's side. Tallest first; the shelf width is that of a square of the total
+    area, widened to the widest rectangle."""
+    padded = sizes + gap
+    width = max(float(np.sqrt((padded[:, 0] * padded[:, 1]).sum()) * 1.1), float(padded[:, 0].max()))
+    order = np.argsort(-padded[:, 1], kind="stable")
+    offsets = np.zeros_like(sizes)
+    x = y = shelf_height = 0.0
+    for i in order:
+        w, h = padded[i]
+        if x + w > width and x > 0:
+            x, y = 0.0, y + shelf_height
+            shelf_height = 0.0
+        offsets[i] = (x + gap / 2, y + gap / 2)
+        x += w
+        shelf_height = max(shelf_height, h)
+    side = max(width, y + shelf_height)
+    return offsets, side
 
 
 def facevarying_st(mesh: MeshData) -> np.ndarray:
