@@ -22,14 +22,10 @@ PROMPTS = ObjectPrompts(name="ball", prompt="a ball, ink wash painting", content
 
 
 @pytest.fixture(scope="module")
-def components(tmp_path_factory):
-    """Tiny random components saved in the hub layouts and loaded back through the real loader."""
-    from styletex_usd.guidance.styletex.models import load_components
-    from styletex_usd.guidance.styletex.random_init import save_random_components
-
-    root = tmp_path_factory.mktemp("tiny_models")
-    save_random_components(root, "tiny", ModelSpec(), seed=0)
-    return load_components(ModelSpec(), models_dir=root, device="cpu", dtype="auto")
+def components(tiny_components):
+    """Tiny random components saved in the hub layouts and loaded back through the real loader
+    (conftest)."""
+    return tiny_components
 
 
 @pytest.fixture(scope="module")

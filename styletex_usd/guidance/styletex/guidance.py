@@ -153,6 +153,8 @@ class StyletexGuidance(Guidance):
         return {
             "guidance": self.name,
             "models": self.spec.to_dict(),
+            # the loader's identity of the weights actually loaded (ids or random size + seed, dtype)
+            "weights": dict(getattr(self.components, "identity", {}) or {}),
             "options": self.config.to_dict(),
             "style_layers": self.components.style.layer_scales() if hasattr(self.components.style, "layer_scales")
             else self.style_layers,
@@ -161,12 +163,9 @@ class StyletexGuidance(Guidance):
     def encode_style(self, style: StyleReference) -> torch.Tensor:
         """The ODCR style feature f_s (1, D), computed once per (image, content prompt) and cached on
         disk by content hash by the models helper's ``odcr.style_feature_cached``."""
-        from . import odcr
+        from .odcr import style_feature_cached
 
-        cached = getattr(odcr, "style_feature_cached", None)
-        if cached is not None:
-            return cached(self.components, style, cache_dir=self.cache_dir)
-        return odcr.style_feature(self.components, style.image, style.content_prompt)
+        return style_feature_cached(self.components, style, cache_dir=self.cache_dir)
 
     def start_object(self, prompts: ObjectPrompts, style_feature: Any, seed: int) -> None:
         embeddings = {
