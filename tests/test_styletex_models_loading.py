@@ -103,7 +103,7 @@ def test_pickle_ip_adapter_without_safetensors_twin_is_refused(tiny_models_root,
         load_components(SPEC, models_dir=root, device="cpu")
 
 
-def test_fp16_variant_files_are_accepted(tiny_models_root, tmp_path):
+def test_fp16_variant_files_are_accepted(tiny_models_root, tiny_components, tmp_path):
     root = copy_root(tiny_models_root, tmp_path / "models")
     unet_dir = root / SPEC.sd15 / "unet"
     (unet_dir / "diffusion_pytorch_model.safetensors").rename(unet_dir / "diffusion_pytorch_model.fp16.safetensors")
@@ -112,8 +112,7 @@ def test_fp16_variant_files_are_accepted(tiny_models_root, tmp_path):
     checks = {c.name: c for c in check_components(SPEC, models_dir=root)}
     assert checks["sd15/unet"].variant == "fp16" and checks["image_encoder"].variant == "fp16"
     comps = load_components(SPEC, models_dir=root, device="cpu")
-    reference = load_components(SPEC, models_dir=tiny_models_root, device="cpu")
-    for a, b in zip(comps.unet.parameters(), reference.unet.parameters()):
+    for a, b in zip(comps.unet.parameters(), tiny_components.unet.parameters()):
         assert torch.equal(a, b)
 
 
@@ -227,3 +226,58 @@ def test_full_size_architectures_match_the_published_models():
     assert mods.image_encoder.config.projection_dim == mods.odcr_text_encoder.config.projection_dim == 1024
     assert mods.ip_weights["image_proj.proj.weight"].shape == (4 * 768, 1024)
     assert len([k for k in mods.ip_weights if k.startswith("ip_adapter.")]) == 2 * 16
+
+
+def test_build_random_components_in_memory_work_end_to_end():
+    from styletex_usd.guidance.styletex import odcr
+    from styletex_usd.guidance.styletex.random_init import build_random_components
+
+    comps = build_random_components("tiny", device="cpu", dtype="auto", seed=5)
+    assert comps.dtype == torch.float32 and len(comps.style.styled_layers()) == 13
+    image = torch.rand(20, 30, 3, generator=torch.Generator().manual_seed(0)).numpy()
+    f_s = odcr.style_feature(comps, image, "a cat")
+    tokens = comps.style.tokens(f_s)
+    assert tokens.shape == (1, 4, comps.unet.config.cross_attention_dim)
+    ids = comps.tokenizer("a barrel", padding="max_length", max_length=77, return_tensors="pt").input_ids
+    with torch.no_grad():
+        text = comps.text_encoder(ids)[0]
+        out = comps.unet(torch.zeros(1, 4, 8, 8), 10, encoder_hidden_states=text,
+                         cross_attention_kwargs={"style_tokens": tokens, "style_mask": torch.ones(1)}).sample
+    assert out.shape == (1, 4, 8, 8) and torch.isfinite(out).all()
+
+
+def test_ip_adapter_weights_that_do_not_fit_the_unet_are_refused(tiny_models_root, tmp_path):
+    from safetensors.torch import load_file, save_file
+
+    root = copy_root(tiny_models_root, tmp_path / "models")
+    path = root / SPEC.ip_adapter / SPEC.ip_adapter_weight
+    weights = load_file(str(path))
+    weights["ip_adapter.5.to_k_ip.weight"] = torch.zeros(7, 7)
+    save_file(weights, str(path))
+    with pytest.raises(ModelError, match=r"ip-adapter_sd15\.safetensors@.*to_k_ip\.weight has shape \(7, 7\)"):
+        load_components(SPEC, models_dir=root, device="cpu")
+    del weights["ip_adapter.5.to_k_ip.weight"]
+    save_file(weights, str(path))
+    with pytest.raises(ModelError, match=r"no tensor 'ip_adapter\.5\.to_k_ip\.weight'"):
+        load_components(SPEC, models_dir=root, device="cpu")
+
+
+def test_odcr_cache_identity_follows_the_weight_files(tiny_models_root, tiny_components, tmp_path):
+    import os
+
+    root = copy_root(tiny_models_root, tmp_path / "models")
+
+    def fingerprints():
+        return {c.name: models_mod._fingerprint(c) for c in check_components(SPEC, models_dir=root)
+                if c.name in ("image_encoder", "odcr_text")}
+
+    before = fingerprints()
+    enc = root / SPEC.ip_adapter / SPEC.image_encoder_subfolder / "model.safetensors"
+    enc.write_bytes(enc.read_bytes())  # the same id, a rewritten file
+    os.utime(enc, ns=(enc.stat().st_atime_ns, enc.stat().st_mtime_ns + 10**9))
+    after = fingerprints()
+    assert before["image_encoder"] != after["image_encoder"]
+    assert before["odcr_text"] == after["odcr_text"]
+    # Loaded components carry these fingerprints in the identity the ODCR cache keys on.
+    assert {"files:image_encoder", "files:odcr_text", "files:ip_adapter", "sd15", "dtype"} <= set(
+        tiny_components.identity)

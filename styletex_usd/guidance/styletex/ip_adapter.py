@@ -11,7 +11,7 @@ diffusers ``set_ip_adapter_scale`` dict form, read from the preset's ``[guidance
 
 One UNet call batches samples that want the style and samples that must not see it (ISM's uncond / y /
 y_ref / y+style), so the caller passes ``style_mask`` (B,): a sample with mask 0 gets no IP-Adapter term
-at all (its rows are never touched), bit-identical to a UNet without the adapter.
+at all, bit-identical to a UNet without the adapter; a mask value in between scales the term.
 
 The processor is our own; it follows the computation of diffusers' ``AttnProcessor2_0`` for the text
 path so that outputs match the stock UNet exactly. Weight file keys follow the released
@@ -120,24 +120,21 @@ class StyleAttnProcessor(nn.Module):
             tokens = tokens.expand(batch, -1, -1)
         if tokens.shape[0] != batch:
             raise ValueError(f"style_tokens batch {tokens.shape[0]} does not match the UNet batch {batch}")
+        # The style term is computed for the whole batch (4 tokens: cheap next to the 77-token text
+        # attention) and selected per row with torch.where, so a row with mask 0 is bit-identical to the
+        # text-only output, and no device->host sync (nonzero) stalls a GPU inside the UNet.
         if mask is None:
-            rows = torch.arange(batch, device=out.device)
-            weights = torch.full((batch,), self.scale, dtype=out.dtype, device=out.device)
-        else:
-            mask = mask.to(device=out.device).reshape(-1)
-            if mask.shape[0] != batch:
-                raise ValueError(f"style_mask has {mask.shape[0]} entries for a UNet batch of {batch}")
-            rows = torch.nonzero(mask != 0).flatten()
-            if rows.numel() == 0:
-                return out
-            weights = (mask[rows] * self.scale).to(out.dtype)
-        # Only the styled rows are computed and touched: the others stay bit-identical.
-        tok = tokens[rows].to(query.dtype)
-        k_ip = self.to_k_ip(tok).view(rows.numel(), -1, heads, head_dim).transpose(1, 2)
-        v_ip = self.to_v_ip(tok).view(rows.numel(), -1, heads, head_dim).transpose(1, 2)
-        ip = F.scaled_dot_product_attention(query[rows], k_ip, v_ip, dropout_p=0.0, is_causal=False)
-        ip = ip.transpose(1, 2).reshape(rows.numel(), -1, heads * head_dim).to(out.dtype)
-        return out.index_add(0, rows, ip * weights.view(-1, 1, 1))
+            mask = torch.ones(batch, device=out.device)
+        mask = mask.to(device=out.device).reshape(-1)
+        if mask.shape[0] != batch:
+            raise ValueError(f"style_mask has {mask.shape[0]} entries for a UNet batch of {batch}")
+        tok = tokens.to(query.dtype)
+        k_ip = self.to_k_ip(tok).view(batch, -1, heads, head_dim).transpose(1, 2)
+        v_ip = self.to_v_ip(tok).view(batch, -1, heads, head_dim).transpose(1, 2)
+        ip = F.scaled_dot_product_attention(query, k_ip, v_ip, dropout_p=0.0, is_causal=False)
+        ip = ip.transpose(1, 2).reshape(batch, -1, heads * head_dim).to(out.dtype)
+        weights = (mask * self.scale).to(out.dtype).view(-1, 1, 1)
+        return torch.where(weights != 0, out + weights * ip, out)
 
 
 def cross_attention_layers(unet) -> list[tuple[str, int, int]]:

@@ -365,7 +365,8 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
             f"@{ip_path}@ expects {style.image_embed_dim}-d image features, the image encoder gives "
             f"{image_encoder.config.projection_dim}-d and the ODCR text tower {odcr_text.config.projection_dim}-d; "
             "use the IP-Adapter, image encoder and text tower of one CLIP (ViT-H/14 for SD1.5).")
-    identity = {**spec.to_dict(), "dtype": str(dt).replace("torch.", "")}
+    identity = {**spec.to_dict(), "dtype": str(dt).replace("torch.", ""),
+                **{f"files:{name}": _fingerprint(checks[name]) for name in ("image_encoder", "odcr_text", "ip_adapter")}}
     comps = StyletexComponents(
         unet=unet, vae=vae, text_encoder=text_encoder, tokenizer=tokenizer, scheduler=scheduler,
         controlnets=controlnets, image_encoder=image_encoder, image_processor=image_processor,
@@ -373,6 +374,17 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
         identity=identity,
     )
     return comps.eval_()
+
+
+def _fingerprint(check: ComponentCheck) -> str:
+    """Which weight files these are, for the ODCR cache: the hub revision when loaded from the cache
+    (snapshots/<commit>), plus each safetensors file's size and modification time, so weights replaced
+    in place under the same repo id never reuse a stale cached feature."""
+    path = check.path
+    files = [path] if path.is_file() else sorted(path.glob("*.safetensors"))
+    parts = [p.name + ":" + f"{p.stat().st_size}:{p.stat().st_mtime_ns}" for p in files]
+    revision = next((q.name for q in [path, *path.parents] if q.parent.name == "snapshots"), "")
+    return ";".join(([f"rev:{revision}"] if revision else []) + parts)
 
 
 def _guarded(name: str, path: Path, load):

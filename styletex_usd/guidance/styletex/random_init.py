@@ -142,7 +142,7 @@ def build_tokenizer():
     from transformers import CLIPTokenizer
 
     vocab, merges = tokenizer_vocab()
-    return CLIPTokenizer(vocab=vocab, merges=merges, model_max_length=77)
+    return CLIPTokenizer(vocab=vocab, merges=[tuple(m.split(" ")) for m in merges], model_max_length=77)
 
 
 class RandomModules:
@@ -231,15 +231,19 @@ def build_random_components(size: Size = "full", device: str = "auto", dtype: st
     dev = resolve_device(device)
     dt = resolve_dtype(dtype, dev)
     mods = RandomModules(size, seed=seed, device=dev)
-    unet = mods.unet.to(dtype=dt)
+
+    def cast(module):
+        return module if dt == torch.float32 else module.to(dtype=dt)
+
+    unet = cast(mods.unet)
     style = StyleInjector.attach(unet, mods.ip_weights, source=f"random {size} IP-Adapter")
     tokenizer = build_tokenizer()
     comps = StyletexComponents(
-        unet=unet, vae=mods.vae.to(dtype=dt), text_encoder=mods.text_encoder.to(dtype=dt),
+        unet=unet, vae=cast(mods.vae), text_encoder=cast(mods.text_encoder),
         tokenizer=tokenizer, scheduler=mods.scheduler,
-        controlnets=[net.to(dtype=dt) for net in mods.controlnets],
-        image_encoder=mods.image_encoder.to(dtype=dt), image_processor=default_image_processor(mods.image_size),
-        odcr_text_encoder=mods.odcr_text_encoder.to(dtype=dt), odcr_tokenizer=tokenizer,
+        controlnets=[cast(net) for net in mods.controlnets],
+        image_encoder=cast(mods.image_encoder), image_processor=default_image_processor(mods.image_size),
+        odcr_text_encoder=cast(mods.odcr_text_encoder), odcr_tokenizer=tokenizer,
         style=style, device=dev, dtype=dt,
         identity={"models": f"random-{size}", "seed": str(seed)},
     )
