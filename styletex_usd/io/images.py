@@ -176,7 +176,9 @@ def write_texture(path: Path, rgb: np.ndarray, fmt: str) -> None:
         pixel_type, colorspace, extra = "uint8", SRGB_COLORSPACE, {}
     elif fmt == "exr":
         pixels = srgb_to_linear(np.clip(rgb, 0.0, 1.0)).astype(np.float16)
-        pixel_type, colorspace, extra = "half", LINEAR_COLORSPACE, {"compression": "zip"}
+        # An empty DateTime keeps OpenEXR's writer from stamping the clock into the header, so the
+        # same texture is the same bytes (determinism, resume and farm checks compare bytes).
+        pixel_type, colorspace, extra = "half", LINEAR_COLORSPACE, {"compression": "zip", "DateTime": ""}
     else:
         raise ValueError(f"unknown texture format {fmt!r}; use 'png' or 'exr'")
     try:
