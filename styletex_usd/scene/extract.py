@@ -19,11 +19,12 @@ import fnmatch
 from dataclasses import dataclass, field
 
 import numpy as np
+from pxr import Usd, UsdGeom, UsdShade  # this module is only imported by commands that read USD
 
 from ..errors import MeshError
 from .mesh_data import MeshData, Subset
 from .primvars import choose_uv, read_uv_set
-from .schema import SKIP, inherited_attribute, register_schema
+from .schema import SKIP, InheritedLookup, register_schema
 from .stage_io import add_usd_warning, captured_usd_diagnostics, stage_warnings, usd_error_summary
 from .triangulate import TopologyError, triangulate
 
@@ -59,8 +60,6 @@ class _State:
 def scan_stage(stage, *, include: list[str] | None = None, exclude: list[str] | None = None,  # noqa: ANN001
                uv_name: str | None = None, time: float | None = None) -> Scan:
     """Every texturable mesh of ``stage`` at ``time`` (None = the default time code)."""
-    from pxr import Usd, UsdGeom
-
     include = list(include or [])
     exclude = list(exclude or [])
     scan = Scan(up_axis=str(UsdGeom.GetStageUpAxis(stage)),
@@ -75,6 +74,7 @@ def scan_stage(stage, *, include: list[str] | None = None, exclude: list[str] | 
     proxies: dict[str, list[_ProxyUse]] = {}
 
     predicate = Usd.TraverseInstanceProxies(Usd.PrimIsDefined & ~Usd.PrimIsAbstract)
+    lookup = InheritedLookup(time_code)
     states: dict[object, _State] = {}
     root_state = _State(False, None)
     with captured_usd_diagnostics() as captured:
@@ -93,7 +93,7 @@ def scan_stage(stage, *, include: list[str] | None = None, exclude: list[str] | 
             if not prim.IsA(UsdGeom.Mesh):
                 scan.skipped.append((path_text, f"not a mesh ({prim.GetTypeName()})"))
                 continue
-            reason = _filter_reason(prim, path_text, state, include, exclude, time_code)
+            reason = _filter_reason(prim, path_text, state, include, exclude, lookup)
             if reason is not None:
                 scan.skipped.append((path_text, reason))
                 continue
@@ -124,8 +124,6 @@ def scan_stage(stage, *, include: list[str] | None = None, exclude: list[str] | 
 def _state_of(prim, parent: _State, time_code) -> _State:  # noqa: ANN001
     """Visibility and purpose of ``prim`` from its parent's: invisible is inherited, purpose is
     USD's PurposeInfo chain (the outermost authored purpose wins)."""
-    from pxr import UsdGeom
-
     imageable = UsdGeom.Imageable(prim)
     if not imageable:
         return parent
@@ -139,7 +137,7 @@ def _state_of(prim, parent: _State, time_code) -> _State:  # noqa: ANN001
 
 
 def _filter_reason(prim, path: str, state: _State, include: list[str], exclude: list[str],  # noqa: ANN001
-                   time_code) -> str | None:  # noqa: ANN001
+                   lookup: InheritedLookup) -> str | None:
     purpose = str(state.purpose.purpose) if state.purpose is not None else "default"
     if purpose in ("guide", "proxy"):
         return f"{purpose} purpose"
@@ -149,7 +147,7 @@ def _filter_reason(prim, path: str, state: _State, include: list[str], exclude: 
         return "not matched by --prim"
     if any(fnmatch.fnmatchcase(path, p) for p in exclude):
         return "excluded by --exclude"
-    attr, value = inherited_attribute(prim, SKIP, time_code)
+    attr, value = lookup.get(prim, SKIP)
     if attr is not None and bool(value):
         owner = attr.GetPrim().GetPath()
         return "styletex:skip" if owner == prim.GetPath() else f"styletex:skip on <{owner}>"
@@ -157,8 +155,6 @@ def _filter_reason(prim, path: str, state: _State, include: list[str], exclude: 
 
 
 def _report_inactive(prim, scan: Scan) -> None:  # noqa: ANN001
-    from pxr import UsdGeom
-
     if prim.IsA(UsdGeom.Gprim):
         scan.skipped.append((str(prim.GetPath()), "inactive"))
     elif prim.IsA(UsdGeom.Imageable):
@@ -263,8 +259,6 @@ class _MeshReader:
             return None
 
     def _read(self, prim, path: str) -> MeshData | None:  # noqa: ANN001
-        from pxr import UsdGeom, UsdShade
-
         mesh = UsdGeom.Mesh(prim)
         t = self.time_code
         points_value = mesh.GetPointsAttr().Get(t)
@@ -279,21 +273,22 @@ class _MeshReader:
         indices = _array(indices_value if indices_value is not None else [], np.int64, 1, path,
                          "faceVertexIndices")
 
-        world = np.asarray(self.xform_cache.GetLocalToWorldTransform(prim), dtype=np.float64)
+        matrix = self.xform_cache.GetLocalToWorldTransform(prim)
+        world = np.asarray(matrix, dtype=np.float64)
         linear = world[:3, :3]
-        mirrored = np.linalg.det(linear) < 0.0
+        mirrored = matrix.GetDeterminant3() < 0.0  # a mirroring transform flips the winding
         left_handed = mesh.GetOrientationAttr().Get(t) == UsdGeom.Tokens.leftHanded
         try:
             tri = triangulate(counts, indices, points, flip=bool(left_handed) != bool(mirrored))
         except TopologyError as exc:
             raise MeshError(f"<{path}>: bad topology: {exc}; fix the mesh in its source asset or "
                             "exclude it with --exclude.") from None
-        used = points[np.unique(indices)]
-        if not np.all(np.isfinite(used)):
+        # Only points the faces use matter; the common all-finite case costs one pass.
+        if not np.isfinite(points).all() and not np.isfinite(points[np.unique(indices)]).all():
             raise MeshError(f"<{path}>: points hold NaN or infinite values; fix the mesh in its source "
                             "asset or exclude it with --exclude.")
         world_points = points @ linear + world[3, :3]
-        if not np.all(np.isfinite(world_points[np.unique(indices)])):
+        if not np.isfinite(world_points).all() and not np.isfinite(world_points[np.unique(indices)]).all():
             raise MeshError(f"<{path}>: its world transform makes points infinite or NaN; fix the "
                             "transform or exclude the prim with --exclude.")
 
@@ -330,8 +325,6 @@ class _MeshReader:
 
     def _subsets(self, prim, path: str, triangle_face: np.ndarray, face_count: int,  # noqa: ANN001
                  warnings: list[str]) -> list[Subset]:
-        from pxr import UsdGeom
-
         subsets = []
         for subset in UsdGeom.Subset.GetAllGeomSubsets(UsdGeom.Imageable(prim)):
             subset_path = str(subset.GetPath())

@@ -12,6 +12,7 @@ import fnmatch
 from dataclasses import dataclass
 
 import numpy as np
+from pxr import Sdf, UsdGeom
 
 from .mesh_data import UVSet
 
@@ -25,14 +26,16 @@ class UVCandidate:
     type_name: str
 
 
+TEXCOORD_TYPES = frozenset({Sdf.ValueTypeNames.TexCoord2fArray, Sdf.ValueTypeNames.TexCoord2dArray,
+                            Sdf.ValueTypeNames.TexCoord2hArray})
+FLOAT2_TYPES = frozenset({Sdf.ValueTypeNames.Float2Array, Sdf.ValueTypeNames.Double2Array,
+                          Sdf.ValueTypeNames.Half2Array})
+UV_TYPES = TEXCOORD_TYPES | FLOAT2_TYPES
+
+
 def uv_candidates(mesh_prim) -> list[UVCandidate]:  # noqa: ANN001 - Usd.Prim
     """Every primvar of the prim that can hold texture coordinates, in choice order (minus --uv)."""
-    from pxr import Sdf, UsdGeom
-
-    texcoord_types = {Sdf.ValueTypeNames.TexCoord2fArray, Sdf.ValueTypeNames.TexCoord2dArray,
-                      Sdf.ValueTypeNames.TexCoord2hArray}
-    float2_types = {Sdf.ValueTypeNames.Float2Array, Sdf.ValueTypeNames.Double2Array,
-                    Sdf.ValueTypeNames.Half2Array}
+    texcoord_types, float2_types = TEXCOORD_TYPES, FLOAT2_TYPES
     st, texcoords, named = [], [], []
     for primvar in UsdGeom.PrimvarsAPI(mesh_prim).GetPrimvarsWithValues():
         type_name = primvar.GetTypeName()
@@ -52,10 +55,13 @@ def uv_candidates(mesh_prim) -> list[UVCandidate]:  # noqa: ANN001 - Usd.Prim
 def choose_uv(mesh_prim, uv_name: str | None) -> tuple[UVCandidate | None, list[str]]:  # noqa: ANN001
     """The primvar to texture through, and warnings (a requested --uv name the mesh lacks)."""
     warnings: list[str] = []
+    if not uv_name:
+        # Fast path for the usual case: "st" is there and holds texture coordinates.
+        st = UsdGeom.PrimvarsAPI(mesh_prim).GetPrimvar("st")
+        if st and st.HasValue() and st.GetTypeName() in UV_TYPES:
+            return UVCandidate("st", st, str(st.GetTypeName())), warnings
     candidates = uv_candidates(mesh_prim)
     if uv_name:
-        from pxr import UsdGeom
-
         primvar = UsdGeom.PrimvarsAPI(mesh_prim).GetPrimvar(uv_name)
         if primvar and primvar.HasValue():
             return UVCandidate(uv_name, primvar, str(primvar.GetTypeName())), warnings
@@ -110,7 +116,8 @@ def read_uv_set(candidate: UVCandidate, time, *, point_count: int, face_count: i
 
     if corners.size and not np.all(np.isfinite(corners)):
         return None, [f"{label} holds NaN or infinite values; using automatic UVs"]
-    if corners.size and np.ptp(corners.reshape(-1, 2), axis=0).max() == 0.0:
+    flat = corners.reshape(-1, 2)
+    if corners.size and (flat == flat[0]).all():
         what = "all zero" if not np.any(corners) else "all the same value"
         return None, [f"{label} is {what}; using automatic UVs"]
     uv = UVSet(name=candidate.name, interpolation=interpolation,

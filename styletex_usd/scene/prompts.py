@@ -23,7 +23,7 @@ from typing import TYPE_CHECKING
 
 from ..errors import InputError, UsageError
 from ..scene.mesh_data import MeshData
-from .schema import PROMPT, STYLE, STYLE_CONTENT, inherited_attribute, register_schema
+from .schema import PROMPT, STYLE, STYLE_CONTENT, InheritedLookup, register_schema
 
 if TYPE_CHECKING:  # guidance.base imports torch: seconds that `inspect` should not pay
     from ..guidance.base import ObjectPrompts
@@ -110,13 +110,14 @@ def resolve_object_texts(stage, objects: list[MeshData], *, default_style: Path 
     overrides = list(style_overrides or [])
     default_resolved = _absolute(default_style) if default_style is not None else None
     texts: dict[str, ObjectText] = {}
+    lookup = InheritedLookup()
     for mesh in objects:
         prim = stage.GetPrimAtPath(mesh.prim_path)
         if not prim:
             raise UsageError(f"<{mesh.prim_path}> is not on the stage; scan this stage again.")
-        style_path, source = _style_for(prim, mesh.prim_path, default_style, overrides)
+        style_path, source = _style_for(prim, mesh.prim_path, default_style, overrides, lookup)
 
-        attr, content = inherited_attribute(prim, STYLE_CONTENT)
+        attr, content = lookup.get(prim, STYLE_CONTENT)
         if attr is not None and content is not None:
             content_prompt = str(content)
         elif default_resolved is not None and _absolute(style_path) == default_resolved:
@@ -125,7 +126,7 @@ def resolve_object_texts(stage, objects: list[MeshData], *, default_style: Path 
             content_prompt = ""
 
         name = object_name(mesh.prim_path)
-        attr, authored_prompt = inherited_attribute(prim, PROMPT)
+        attr, authored_prompt = lookup.get(prim, PROMPT)
         if attr is not None and authored_prompt:
             prompt = str(authored_prompt)
         else:
@@ -162,8 +163,8 @@ def object_name(prim_path: str) -> str:
 
 
 def _style_for(prim, prim_path: str, default_style: Path | None,  # noqa: ANN001
-               overrides: list[tuple[str, Path]]) -> tuple[Path, str]:
-    attr, value = inherited_attribute(prim, STYLE)
+               overrides: list[tuple[str, Path]], lookup: InheritedLookup) -> tuple[Path, str]:
+    attr, value = lookup.get(prim, STYLE)
     if attr is not None and value is not None and getattr(value, "path", ""):
         owner = str(attr.GetPrim().GetPath())
         resolved = getattr(value, "resolvedPath", "") or ""

@@ -54,3 +54,37 @@ def inherited_attribute(prim, name: str, time=None):  # noqa: ANN001, ANN201 - U
             return attr, attr.Get(time)
         current = current.GetParent()
     return None, None
+
+
+class InheritedLookup:
+    """:func:`inherited_attribute` for many prims of one stage, remembering every ancestor's answer.
+
+    Meshes of a scene share most of their ancestors, so each prim's own attribute is read once per
+    name instead of once per mesh below it.
+    """
+
+    def __init__(self, time=None) -> None:  # noqa: ANN001
+        from pxr import Usd
+
+        self.time = Usd.TimeCode.Default() if time is None else time
+        self._cache: dict[tuple[object, str], tuple[object, object]] = {}
+
+    def get(self, prim, name: str):  # noqa: ANN001, ANN201
+        chain = []
+        current = prim
+        found: tuple[object, object] = (None, None)
+        while current and not current.IsPseudoRoot():
+            key = (current.GetPath(), name)
+            cached = self._cache.get(key)
+            if cached is not None:
+                found = cached
+                break
+            chain.append(key)
+            attr = current.GetAttribute(name)
+            if attr and attr.HasAuthoredValue():
+                found = (attr, attr.Get(self.time))
+                break
+            current = current.GetParent()
+        for key in chain:
+            self._cache[key] = found
+        return found

@@ -23,7 +23,7 @@ class Triangulation:
     triangles: np.ndarray  # (F, 3) int64 point indices
     corner_face_vertex: np.ndarray  # (F, 3) int64 indices into faceVertexIndices
     triangle_face: np.ndarray  # (F,) int64 authored face index
-    concave_faces: int  # how many faces needed ear clipping (informative)
+    concave_faces: int  # how many faces needed ear clipping: concave ones a fan cannot tile
 
 
 def check_topology(counts: np.ndarray, indices: np.ndarray, point_count: int) -> None:
@@ -55,18 +55,27 @@ def triangulate(counts: np.ndarray, indices: np.ndarray, points: np.ndarray, *, 
         empty = np.zeros((0, 3), dtype=np.int64)
         return Triangulation(empty, empty.copy(), np.zeros(0, dtype=np.int64), 0)
 
-    offsets = np.zeros(face_count, dtype=np.int64)
-    np.cumsum(counts[:-1], out=offsets[1:])
-    concave = _concave_faces(counts, indices, points, offsets)
-
-    # Fan every face from its first corner: triangle k of face f is (o, o+k+1, o+k+2).
-    tri_per_face = counts - 2
-    tri_face = np.repeat(np.arange(face_count, dtype=np.int64), tri_per_face)
-    tri_start = np.zeros(face_count, dtype=np.int64)
-    np.cumsum(tri_per_face[:-1], out=tri_start[1:])
-    k = np.arange(tri_face.size, dtype=np.int64) - tri_start[tri_face]
-    base = offsets[tri_face]
-    cfv = np.stack([base, base + k + 1, base + k + 2], axis=1)
+    first = int(counts[0])
+    uniform = first if (counts == first).all() else 0
+    if uniform:
+        # Every face has the same size (all triangles, all quads): the fan is one broadcast.
+        faces = np.arange(face_count, dtype=np.int64)
+        offsets = faces * first
+        tri_start = faces * (first - 2)
+        tri_face = np.repeat(faces, first - 2)
+        cfv = (offsets[:, None, None] + _fan_template(first)).reshape(-1, 3)
+    else:
+        offsets = np.zeros(face_count, dtype=np.int64)
+        np.cumsum(counts[:-1], out=offsets[1:])
+        # Fan every face from its first corner: triangle k of face f is (o, o+k+1, o+k+2).
+        tri_per_face = counts - 2
+        tri_face = np.repeat(np.arange(face_count, dtype=np.int64), tri_per_face)
+        tri_start = np.zeros(face_count, dtype=np.int64)
+        np.cumsum(tri_per_face[:-1], out=tri_start[1:])
+        k = np.arange(tri_face.size, dtype=np.int64) - tri_start[tri_face]
+        base = offsets[tri_face]
+        cfv = np.stack([base, base + k + 1, base + k + 2], axis=1)
+    concave = _fan_invalid(counts, indices, points, offsets, uniform=uniform)
 
     # Concave faces: replace their fan triangles (same count, same slots) by ear-clipped ones.
     for face in np.flatnonzero(concave):
@@ -81,41 +90,93 @@ def triangulate(counts: np.ndarray, indices: np.ndarray, points: np.ndarray, *, 
                          concave_faces=int(concave.sum()))
 
 
+_FANS: dict[int, np.ndarray] = {}
+
+
+def _fan_template(n: int) -> np.ndarray:
+    fan = _FANS.get(n)
+    if fan is None:
+        fan = _FANS[n] = _fan(n)
+    return fan
+
+
+def _fan_invalid(counts: np.ndarray, indices: np.ndarray, points: np.ndarray, offsets: np.ndarray,
+                 *, uniform: int) -> np.ndarray:
+    """Boolean per face: True where the fan from the first corner would not tile the face, so it
+    must be ear-clipped. Triangles never; quads by their diagonal; larger faces by their corners."""
+    if uniform == 3:
+        return np.zeros(counts.size, dtype=bool)
+    if uniform == 4:
+        return _quad_fan_invalid(points[indices].reshape(-1, 4, 3))
+    invalid = np.zeros(counts.size, dtype=bool)
+    quads = np.flatnonzero(counts == 4)
+    if quads.size:
+        corners = points[indices[offsets[quads][:, None] + np.arange(4)]]
+        invalid[quads] = _quad_fan_invalid(corners)
+    if int(counts.max()) > 4:
+        invalid |= _concave_faces(counts, indices, points, offsets, minimum=5)
+    return invalid
+
+
+def _quad_fan_invalid(corners: np.ndarray) -> np.ndarray:
+    """(F, 4, 3) quads -> True where the diagonal 0-2 lies outside the quad.
+
+    The fan (0 1 2), (0 2 3) is valid exactly when its two triangles face the same way:
+    n1 . n2 >= 0 with n1 = x * u, n2 = u * y (x = p1 - p0, u = p2 - p0, y = p3 - p0). By the
+    Binet-Cauchy identity that is (x.u)(u.y) - (x.y)(u.u): four dot products, no cross products.
+    """
+    edges = corners[:, 1:] - corners[:, :1]  # x, u, y as rows
+    gram = edges @ edges.transpose(0, 2, 1)  # all their dot products in one batched product
+    xx, xu, xy = gram[:, 0, 0], gram[:, 0, 1], gram[:, 0, 2]
+    uu, uy, yy = gram[:, 1, 1], gram[:, 1, 2], gram[:, 2, 2]
+    dot = xu * uy - xy * uu
+    # Tolerance relative to the quad's size, so that flat (collinear) corners are not "invalid".
+    return dot < -1e-12 * uu * (xx + yy)
+
+
 def _concave_faces(counts: np.ndarray, indices: np.ndarray, points: np.ndarray,
-                   offsets: np.ndarray) -> np.ndarray:
+                   offsets: np.ndarray, minimum: int = 4) -> np.ndarray:
     """Boolean per face: True when some corner turns against the face's Newell normal.
 
     Triangles are never concave. A corner whose turn is zero (collinear) is not concave: a fan over
-    it stays inside the polygon.
+    it stays inside the polygon. Written with plain slicing rather than np.cross/np.linalg.norm:
+    for the many small meshes of a set-dressing scene the per-call overhead is what costs.
     """
     concave = np.zeros(counts.size, dtype=bool)
-    big = np.flatnonzero(counts > 3)
+    big = np.flatnonzero(counts >= minimum)
     if big.size == 0:
         return concave
     # Work only on the corners of faces with more than three vertices.
     big_counts = counts[big]
-    big_offsets = offsets[big]
     corner_face = np.repeat(np.arange(big.size), big_counts)
     corner_start = np.zeros(big.size, dtype=np.int64)
     np.cumsum(big_counts[:-1], out=corner_start[1:])
     local = np.arange(corner_face.size) - corner_start[corner_face]
     n = big_counts[corner_face]
-    fv = big_offsets[corner_face] + local
-    fv_next = big_offsets[corner_face] + (local + 1) % n
-    fv_prev = big_offsets[corner_face] + (local - 1) % n
-    p = points[indices[fv]]
-    p_next = points[indices[fv_next]]
-    p_prev = points[indices[fv_prev]]
+    base = offsets[big][corner_face]
+    p = points[indices[base + local]]
+    p_next = points[indices[base + (local + 1) % n]]
+    p_prev = points[indices[base + (local - 1) % n]]
     # Newell normal per face: sum of cross(p_i, p_{i+1}), robust for non-planar polygons.
-    normal = np.add.reduceat(np.cross(p, p_next), corner_start, axis=0)
-    turn = np.cross(p - p_prev, p_next - p)
-    dot = np.einsum("ij,ij->i", turn, normal[corner_face])
+    normal = np.add.reduceat(_cross(p, p_next), corner_start, axis=0)[corner_face]
+    e_in = p - p_prev
+    e_out = p_next - p
+    dot = (_cross(e_in, e_out) * normal).sum(axis=1)
     # Scale-aware tolerance so that float noise on collinear corners does not count as concave.
-    scale = (np.linalg.norm(p - p_prev, axis=1) * np.linalg.norm(p_next - p, axis=1)
-             * np.linalg.norm(normal[corner_face], axis=1))
-    bad_corner = dot < -1e-9 * scale
-    concave[big] = np.bincount(corner_face, weights=bad_corner, minlength=big.size) > 0
+    scale2 = (e_in * e_in).sum(1) * (e_out * e_out).sum(1) * (normal * normal).sum(1)
+    bad_corner = (dot < 0.0) & (dot * dot > 1e-18 * scale2)
+    if not bad_corner.any():
+        return concave
+    concave[big[np.unique(corner_face[bad_corner])]] = True
     return concave
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    out = np.empty_like(a)
+    out[..., 0] = a[..., 1] * b[..., 2] - a[..., 2] * b[..., 1]
+    out[..., 1] = a[..., 2] * b[..., 0] - a[..., 0] * b[..., 2]
+    out[..., 2] = a[..., 0] * b[..., 1] - a[..., 1] * b[..., 0]
+    return out
 
 
 def ear_clip(polygon: np.ndarray) -> np.ndarray:
