@@ -167,3 +167,21 @@ def test_whole_unet_masked_samples_match_a_call_without_tokens(tiny_components):
         plain = c.unet(x, 500, encoder_hidden_states=text).sample
     assert torch.equal(mixed[:3], plain[:3])
     assert not torch.allclose(mixed[3], plain[3])
+
+
+def test_paper_preset_layer_table_is_valid_data_for_the_13_layers(style):
+    import tomllib
+
+    from styletex_usd.guidance.styletex.spec import ModelSpec, validate_tables
+    from styletex_usd.paths import PIPELINES_DIR
+
+    preset = PIPELINES_DIR / "styletex-sd15.toml"
+    if not preset.is_file():
+        pytest.skip("pipelines/styletex-sd15.toml not present")
+    table = tomllib.loads(preset.read_text(encoding="utf-8"))["guidance"]["styletex"]
+    validate_tables(table)  # schemas/models.schema.json
+    assert ModelSpec.from_dict(table["models"]) == ModelSpec()
+    style.set_layer_scales(table["style_layers"])
+    assert sorted(style.styled_layers()) == PAPER_13
+    with pytest.raises(UsageError, match=r"guidance\.styletex\.style_layers"):
+        validate_tables({"style_layers": {"down": {"blk": 1}}})

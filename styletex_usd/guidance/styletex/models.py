@@ -160,13 +160,12 @@ def locate_repo(repo: str, root: Path | None) -> tuple[Path | None, Path]:
 
 def _cached_snapshot(repo: str, cache: Path) -> Path | None:
     from huggingface_hub import snapshot_download
-    from huggingface_hub.errors import LocalEntryNotFoundError
 
     if not (cache / f"models--{repo.replace('/', '--')}").is_dir():
         return None
     try:
         return Path(snapshot_download(repo, cache_dir=str(cache), local_files_only=True))
-    except (LocalEntryNotFoundError, OSError, ValueError):
+    except (OSError, ValueError):  # LocalEntryNotFoundError is both; a broken cache entry too
         return None
 
 
@@ -322,6 +321,8 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
 
     from .ip_adapter import StyleInjector
 
+    dtype_kw = _transformers_dtype_keyword()
+
     def diffusers_model(cls, name):
         c = checks[name]
         return _guarded(name, c.path, lambda: cls.from_pretrained(
@@ -331,7 +332,7 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
     def transformers_model(cls, name):
         c = checks[name]
         return _guarded(name, c.path, lambda: cls.from_pretrained(
-            str(c.path), use_safetensors=True, local_files_only=True, variant=c.variant, dtype=dt))
+            str(c.path), use_safetensors=True, local_files_only=True, variant=c.variant, **{dtype_kw: dt}))
 
     verbosity = hf_logging.get_verbosity()
     hf_logging.set_verbosity_error()  # the ViT-H repo is a whole CLIPModel: its unused tower is expected
@@ -374,6 +375,14 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
         identity=identity,
     )
     return comps.eval_()
+
+
+def _transformers_dtype_keyword() -> str:
+    """transformers 5 (and 4.56+) spells it ``dtype``; older releases only know ``torch_dtype``."""
+    import transformers
+
+    major, minor = (int(x) for x in transformers.__version__.split(".")[:2])
+    return "dtype" if (major, minor) >= (4, 56) else "torch_dtype"
 
 
 def _fingerprint(check: ComponentCheck) -> str:

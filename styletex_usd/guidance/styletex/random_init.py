@@ -139,10 +139,15 @@ def write_tokenizer(folder: Path) -> None:
 
 
 def build_tokenizer():
+    """The same tokenizer, in memory: written to a scratch folder and read back the way real ones are
+    (CLIPTokenizer's in-memory constructor differs between transformers 4 and 5)."""
+    import tempfile
+
     from transformers import CLIPTokenizer
 
-    vocab, merges = tokenizer_vocab()
-    return CLIPTokenizer(vocab=vocab, merges=[tuple(m.split(" ")) for m in merges], model_max_length=77)
+    with tempfile.TemporaryDirectory(prefix="styletex-tokenizer-") as folder:
+        write_tokenizer(Path(folder))
+        return CLIPTokenizer.from_pretrained(folder, local_files_only=True)
 
 
 class RandomModules:
