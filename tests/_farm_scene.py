@@ -1,0 +1,171 @@
+"""Tiny hand-made USD scenes and CLI helpers for the farm, resume and bad-input tests.
+
+Runs use ``FAST``: a trivial preset (``TINY_PRESET`` below: 2 iterations, 32^2 textures, 4 views of
+32^2 and a small patch budget for the embedded guidance), written once per test session to a
+temporary folder, so each object takes about a second of CPU; every stage of the pipeline still runs.
+``PREVIEW`` is the shipped ``preview`` preset cut to ``--iterations 2 --resolution 32``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+REPO_ROOT = Path(__file__).resolve().parents[1]
+STYLE_IMAGE = REPO_ROOT / "examples" / "styles" / "ink.png"
+PREVIEW = ["--preset", "preview", "--iterations", "2", "--resolution", "32"]
+
+
+def _box(size: float, offset: tuple[float, float, float]) -> tuple[np.ndarray, list[int], list[int]]:
+    s = size / 2.0
+    corners = np.array([[x, y, z] for x in (-s, s) for y in (-s, s) for z in (-s, s)]) + np.asarray(offset)
+    # Outward-facing quads (right-handed, counter-clockwise seen from outside).
+    quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]]
+    return corners, [4] * 6, [i for q in quads for i in q]
+
+
+def add_box(stage, path: str, *, size: float = 1.0, offset=(0.0, 0.0, 0.0), uvs: bool = True):  # noqa: ANN001, ANN201
+    from pxr import Gf, Sdf, UsdGeom, Vt
+
+    points, counts, indices = _box(size, offset)
+    mesh = UsdGeom.Mesh.Define(stage, path)
+    mesh.CreatePointsAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, p)) for p in points]))
+    mesh.CreateFaceVertexCountsAttr(Vt.IntArray(counts))
+    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(indices))
+    mesh.CreateExtentAttr([Gf.Vec3f(*map(float, points.min(0))), Gf.Vec3f(*map(float, points.max(0)))])
+    if uvs:
+        st = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
+                                                     UsdGeom.Tokens.faceVarying)
+        # Each face gets its own cell of a 3x2 atlas.
+        values = []
+        for face in range(6):
+            u0, v0 = (face % 3) / 3.0, (face // 3) / 2.0
+            cell = [(0, 0), (1, 0), (1, 1), (0, 1)]
+            values += [Gf.Vec2f(u0 + (a * 0.9 + 0.05) / 3.0, v0 + (b * 0.9 + 0.05) / 2.0) for a, b in cell]
+        st.Set(Vt.Vec2fArray(values))
+    return mesh
+
+
+def write_scene(path: Path, names: list[str] | None = None, *, uvs_every: int = 2) -> Path:
+    """A Y-up scene with one box per name under /World (every ``uvs_every``-th box has no UVs)."""
+    from pxr import Usd, UsdGeom
+
+    names = names or ["Crate", "Barrel", "Lamp"]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    stage = Usd.Stage.CreateNew(str(path))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    UsdGeom.SetStageMetersPerUnit(stage, 0.01)
+    world = UsdGeom.Xform.Define(stage, "/World")
+    stage.SetDefaultPrim(world.GetPrim())
+    for index, name in enumerate(names):
+        add_box(stage, f"/World/{name}", size=1.0 + 0.25 * index, offset=(2.0 * index, 0.0, 0.0),
+                uvs=(index % uvs_every) != 1)
+    stage.GetRootLayer().Save()
+    return path
+
+
+def styletex_exe() -> list[str]:
+    exe = Path(sys.executable).with_name("styletex-usd")
+    return [str(exe)] if exe.exists() else [sys.executable, "-m", "styletex_usd.cli.main"]
+
+
+def run_cli(args: list[str], *, cwd: Path | None = None, timeout: float = 120) -> subprocess.CompletedProcess:
+    """``styletex-usd ARGS`` in a subprocess (a real process: exit codes and streams as a farm sees them)."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.run([*styletex_exe(), *map(str, args)], cwd=cwd, env=env, capture_output=True,
+                          text=True, timeout=timeout)
+
+
+def invoke(args: list[str]):  # noqa: ANN201
+    """``styletex-usd ARGS`` in this process (faster), through typer's test runner."""
+    from typer.testing import CliRunner
+
+    from styletex_usd.cli.main import app
+
+    return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def tree_digest(folder: Path, *, skip: tuple[str, ...] = ()) -> dict[str, str]:
+    """sha256 of every file under ``folder`` by relative path."""
+    out = {}
+    for path in sorted(Path(folder).rglob("*")):
+        rel = path.relative_to(folder).as_posix()
+        if path.is_file() and not any(rel.startswith(s) for s in skip):
+            out[rel] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return out
+
+
+def textures(folder: Path) -> dict[str, str]:
+    return {k: v for k, v in tree_digest(folder).items() if k.startswith("objects/") and "basecolor" in k}
+
+
+def summary_without_timing(text: str) -> dict:
+    data = json.loads(text)
+    for obj in data["objects"]:
+        obj.pop("seconds", None)
+        obj.pop("cached", None)
+    return data
+
+
+TINY_PRESET = """\
+# The trivial preset of the farm tests and the scale benchmark: every stage runs, in a fraction of a
+# second per object (the numbers only make the embedded guidance's work small).
+name = "farm-tiny"
+description = "Farm tests: 4 small views, a small patch budget."
+
+[render]
+views = 4
+batch = 1
+
+[optimize]
+iterations = 2
+lr = 0.05
+
+[bake]
+resolution = 32
+padding = 2
+formats = ["png"]
+
+[field]
+type = "uv_pyramid"
+base_resolution = 4
+max_resolution = 32
+
+[guidance]
+name = "embedded"
+
+[guidance.embedded]
+render_resolution = 32
+supersample = 1
+levels = 2
+patches = 128
+style_patches = 512
+directions = 8
+color_samples = 512
+"""
+
+
+def tiny_preset(folder: Path) -> Path:
+    path = Path(folder) / "farm-tiny.toml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(TINY_PRESET)
+    return path
+
+
+def _session_preset() -> Path:
+    import atexit
+    import shutil
+    import tempfile
+
+    folder = Path(tempfile.mkdtemp(prefix="styletex-farm-tests-"))
+    atexit.register(shutil.rmtree, folder, True)
+    return tiny_preset(folder)
+
+
+FAST = ["--preset", str(_session_preset())]

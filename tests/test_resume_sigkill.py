@@ -1,0 +1,83 @@
+"""A real ``styletex-usd stylize`` killed with SIGKILL while an object is in flight, then run again:
+no half-written file anywhere, the objects finished before the kill are reused (``cached``), only the
+in-flight and later ones are recomputed, and the textures equal an uninterrupted run's bytes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import pytest
+
+from _farm_scene import FAST, STYLE_IMAGE, run_cli, styletex_exe, textures, write_scene
+
+pytestmark = pytest.mark.slow
+
+NAMES = ["Crate", "Barrel", "Lamp", "Stool"]
+# A few more iterations than the other tests, so that an object takes a moment and the kill lands
+# inside one; both formats, so a kill can also fall between an object's two texture writes.
+ARGS = [*FAST, "--iterations", "8", "--format", "both", "--seed", "5"]
+
+
+def assert_every_final_file_is_whole(out: Path) -> None:
+    import OpenImageIO as oiio
+
+    for path in out.rglob("*"):
+        if not path.is_file() or path.name.startswith(".tmp-"):
+            continue  # temporaries are never taken for final files (and are swept on the next run)
+        if path.name.startswith("basecolor."):
+            image = oiio.ImageInput.open(str(path))
+            assert image is not None, f"{path} is not a readable image"
+            pixels = image.read_image()
+            image.close()
+            assert pixels is not None and pixels.shape[:2] == (32, 32), path
+        elif path.suffix == ".json":
+            json.loads(path.read_text())
+        elif path.suffix == ".usda":
+            from pxr import Sdf
+
+            assert Sdf.Layer.FindOrOpen(str(path)) is not None, path
+
+
+def test_sigkill_mid_object_then_rerun_recomputes_only_the_unfinished(tmp_path):
+    scene = write_scene(tmp_path / "scene" / "shot.usda", NAMES)
+    out = tmp_path / "killed"
+    command = [*styletex_exe(), "stylize", str(scene), "--style", str(STYLE_IMAGE), *ARGS, "-o", str(out)]
+    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                               env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob("objects/*/result.json")):
+            assert process.poll() is None, "the run ended before any object finished"
+            assert time.monotonic() < deadline, "no object finished within 120 s"
+            time.sleep(0.02)
+        os.kill(process.pid, signal.SIGKILL)
+    finally:
+        process.wait(timeout=30)
+    assert process.returncode == -signal.SIGKILL
+
+    finished = {json.loads(p.read_text())["prim"] for p in out.glob("objects/*/result.json")}
+    assert 1 <= len(finished) < len(NAMES), "the kill must land with work left to do"
+    assert not (out / "shot.styletex.usda").exists()  # the layer is written last
+    assert_every_final_file_is_whole(out)
+
+    rerun = run_cli(["stylize", scene, "--style", STYLE_IMAGE, *ARGS, "-o", out, "--json"])
+    assert rerun.returncode == 0, rerun.stderr
+    summary = json.loads(rerun.stdout)
+    cached = {o["prim"] for o in summary["objects"] if o["cached"]}
+    assert cached == finished
+    assert {o["prim"] for o in summary["objects"]} == {f"/World/{n}" for n in NAMES}
+    assert all(o["status"] == "ok" for o in summary["objects"])
+    assert not list(out.rglob(".tmp-*"))  # leftovers of the killed run were swept
+    assert_every_final_file_is_whole(out)
+
+    reference = tmp_path / "uninterrupted"
+    whole = run_cli(["stylize", scene, "--style", STYLE_IMAGE, *ARGS, "-o", reference])
+    assert whole.returncode == 0, whole.stderr
+    assert textures(out) == textures(reference)
+    assert len(textures(out)) == 2 * len(NAMES)  # png and exr for every object
+    assert (out / "shot.styletex.usda").read_bytes() == (reference / "shot.styletex.usda").read_bytes()
