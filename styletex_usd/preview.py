@@ -2,8 +2,9 @@
 
 One PNG per textured object and one for the whole scene, each a 2x2 sheet of views from fixed,
 evenly spaced, slightly raised directions (not the seeded random training views: sheets from two
-runs should be comparable side by side). Shading is deliberately simple: albedo x (ambient +
-Lambert from a head light), on a light background, with 2x2 supersampling.
+runs should be comparable side by side), each framed tightly on what it shows. Shading is
+deliberately simple: albedo x (ambient + Lambert from a head light, flat per triangle), on a light
+background; ``PreviewConfig.supersample = 2`` smooths edges at four times the cost.
 
 What is drawn is what the output layer says, not what the run meant to write: each object's
 texture file and UV primvar are looked up through the material USD binds to it in the composed
@@ -19,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .errors import StyletexError
 from .geometry.cameras import orbit_direction, up_vector
 from .geometry.gbuffer import Camera
 from .io.images import read_image_rgb, srgb_to_linear, linear_to_srgb, write_texture
@@ -203,7 +205,7 @@ def _drawable(stage, mesh: MeshData, textured: bool) -> _Shaded:  # noqa: ANN001
             if uv is not None:
                 try:
                     texture = read_image_rgb(Path(file_path))
-                except Exception:  # noqa: BLE001 - an unreadable texture previews as grey
+                except (StyletexError, OSError):  # unreadable: previewed grey, as a renderer would
                     texture = None
     extra = []
     if mesh.instanced and prim:

@@ -372,3 +372,27 @@ def test_mini_car_kit_asset_bindings_and_validation(tmp_path):
         for subset in result.subsets:
             assert bound(out.GetPrimAtPath(subset)) == result.material
     assert new_errors(stage, out) == []
+
+
+def test_a_failing_write_leaves_no_layer_and_no_temporary(tmp_path):
+    scene_dir = tmp_path / "scene"
+    shutil.copytree(MARKET, scene_dir)
+    scene = scene_dir / "market.usda"
+    stage = Usd.Stage.Open(str(scene))
+    outdir = tmp_path / "out"
+    good = fake_result(stage, outdir, "/Market/Barrel/Barrel", uv="existing:st")
+    broken = fake_result(stage, outdir, "/Market/Vase/Vase", uv="xatlas")
+    (Path(broken.texture[0]).parent / "st.npy").write_bytes(b"not numpy")
+    layer = outdir / "market.styletex.usda"
+    from styletex_usd.errors import OutputError
+
+    with pytest.raises(OutputError, match=r"<\/Market\/Vase\/Vase>.*st\.npy"):
+        write_output_layer(stage, scene, layer, [good, broken])
+    assert not layer.exists()
+    assert not list(outdir.glob(".tmp-*"))
+    # A previous layer stays whole when the new one fails.
+    write_output_layer(stage, scene, layer, [good])
+    previous = layer.read_bytes()
+    with pytest.raises(OutputError):
+        write_output_layer(stage, scene, layer, [good, broken])
+    assert layer.read_bytes() == previous
