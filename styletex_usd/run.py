@@ -100,7 +100,7 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
     from .scene.extract import scan_stage
     from .scene.prompts import resolve_object_settings
     from .scene.stage_io import open_stage
-    from .scene.write_layer import material_path_for, write_output_layer
+    from .scene.write_layer import LayerInfo, material_path_for, write_output_layer
 
     reporter = reporter or SilentReporter()
     started = time.perf_counter()
@@ -197,7 +197,8 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
             results.append(failed)
 
     # 6. The output layer over the untouched input, then previews.
-    write_output_layer(stage, options.scene, layer_path, results)
+    write_output_layer(stage, options.scene, layer_path, results,
+                       info=LayerInfo(guidance=guidance.name, preset=config.name))
     summary = RunSummary(
         output_layer=str(layer_path.resolve()),
         guidance=guidance.name,

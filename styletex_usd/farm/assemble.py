@@ -96,7 +96,7 @@ def assemble(manifest_path: Path) -> RunSummary:
     """Write the final layer of a finished plan over the untouched input; return the run summary."""
     from ..io.outdir import prepare_output_dir
     from ..scene.stage_io import open_stage
-    from ..scene.write_layer import write_output_layer
+    from ..scene.write_layer import LayerInfo, write_output_layer
 
     started = time.perf_counter()
     manifest_path = Path(manifest_path)
@@ -111,7 +111,8 @@ def assemble(manifest_path: Path) -> RunSummary:
     stage = open_stage(scene)
     # Every task is finished, so nothing else writes in OUTDIR now: sweep all temporaries.
     prepare_output_dir(output_dir, scene, layer_path, force=False)
-    write_output_layer(stage, scene, layer_path, results)
+    write_output_layer(stage, scene, layer_path, results,
+                       info=LayerInfo(guidance=facts.get("guidance", ""), preset=facts.get("preset", "")))
     summary = RunSummary(
         output_layer=str(layer_path.resolve()),
         guidance=facts.get("guidance", ""),
