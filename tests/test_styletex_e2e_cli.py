@@ -20,6 +20,18 @@ STYLE = REPO / "examples" / "styles" / "ink.png"
 PRIMS = ["/Market/Barrel/Barrel"]
 
 
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    """One intra-op thread while this module runs: on the shared 2-core machine, 2-thread OpenMP
+    under oversubscription made the tiny UNet ~30x slower (4.6 s vs 0.14 s per call, measured)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
 @pytest.fixture
 def offline(monkeypatch):
     """HF_HUB_OFFLINE and no sockets: any attempt to reach a network fails the run loudly."""

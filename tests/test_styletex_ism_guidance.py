@@ -21,6 +21,18 @@ from _analytic_views import sphere_views  # noqa: E402
 PROMPTS = ObjectPrompts(name="ball", prompt="a ball, ink wash painting", content_prompt="a woman")
 
 
+
+@pytest.fixture(autouse=True)
+def one_torch_thread():
+    """One intra-op thread while this module runs: on the shared 2-core machine, 2-thread OpenMP
+    under oversubscription made the tiny UNet ~30x slower (4.6 s vs 0.14 s per call, measured)."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)
+
 @pytest.fixture(scope="module")
 def components(tiny_components):
     """Tiny random components saved in the hub layouts and loaded back through the real loader
