@@ -39,7 +39,9 @@ class StyletexConfig:
     """``[guidance.styletex]`` of the preset (all numbers are data; defaults = the paper / release)."""
 
     render_resolution: int = 512  # SD1.5's native size -> 64x64x4 latents (release: 512x512)
-    dtype: str = "auto"  # fp32 on CPU; fp16 on CUDA (release: half_precision_weights); or "bf16"
+    # "auto": fp32 on CPU; on CUDA bf16 where supported, else fp16 (models.resolve_dtype; the release
+    # used fp16 weights and hid the resulting NaNs with nan_to_num); or "fp32" / "fp16" / "bf16".
+    dtype: str = "auto"
     # ControlNet conditioning scales [normal, depth]: 0.6 each, then 0.2 each once the step is past
     # control_switch_step (release: condition_scales, condition_scales_anneal, control_anneal_start_step
     # 700, applied when global_step > 700).
