@@ -133,3 +133,13 @@ def test_fp16_fetch_patterns_fall_back_where_no_variant_exists():
     assert "unet/diffusion_pytorch_model.safetensors" not in fp16[SPEC.sd15]
     plain = models_mod.fetch_patterns(SPEC, only={"odcr_text"})
     assert plain == {SPEC.odcr_text: ["config.json", "model.safetensors", "model.safetensors.index.json"]}
+
+
+def test_random_writes_a_root_that_check_accepts_and_never_overwrites(tmp_path):
+    root = tmp_path / "random"
+    result = run("random", "--models", str(root), "--size", "tiny", "--seed", "1")
+    assert result.exit_code == 0, result.output
+    assert "RANDOM" in result.output
+    assert all(c.found for c in models_mod.check_components(SPEC, models_dir=root))
+    again = run("random", "--models", str(root))
+    assert again.exit_code == 2 and "already exists" in again.output

@@ -114,5 +114,40 @@ def fetch_command(
         out.info("all components present.")
 
 
+@models_app.command("random")
+def random_command(
+    models: Path = typer.Option(..., "--models", help="New models root to write DIR/<org>/<repo>/... into."),
+    size: str = typer.Option("tiny", "--size", help="tiny (toy widths, SD1.5 block structure) or full "
+                             "(the published architectures: several GB)."),
+    seed: int = typer.Option(0, "--seed", help="Seed of the random weights."),
+    preset: str = typer.Option("styletex-sd15", "--preset", help="Preset whose repo ids name the folders."),
+    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+) -> None:
+    """Write RANDOM-weight components in the hub layouts, for smoke runs and tests without downloads.
+    Textures made with them are noise, not styles. Refuses to write over any existing repo folder."""
+    from ..console import make_output
+    from ..errors import OutputError, UsageError
+    from .common import handle_errors
+
+    out = make_output()
+    with handle_errors(out, debug):
+        from ..guidance.styletex.models import is_local_folder
+        from ..guidance.styletex.random_init import save_random_components
+
+        if size not in ("tiny", "full"):
+            raise UsageError(f"--size {size}: use tiny or full.")
+        spec = _spec_from_preset(preset)
+        for repo in spec.repo_ids():
+            if is_local_folder(repo):
+                raise UsageError(f"--preset {preset}: {repo} is a local folder; random components are only "
+                                 "written for hub repo ids.")
+            if (models / repo).exists():
+                raise OutputError(f"@{models / repo}@ already exists; random weights are never written over "
+                                  "a component: choose an empty --models DIR.")
+        save_random_components(models, size, spec, seed=seed)
+        out.warn(f"wrote {size} RANDOM-weight components under {models}: for smoke tests only, their "
+                 "textures are noise.")
+
+
 def register(app) -> None:  # noqa: ANN001
     app.add_typer(models_app, name="models")
