@@ -93,3 +93,14 @@ def test_large_meshes_are_unwrapped_in_pieces_into_one_atlas():
     pieces = split_spatially(np.random.default_rng(0).random((1000, 3)), 130)
     assert all(len(q) <= 130 for q in pieces)
     assert np.array_equal(np.sort(np.concatenate(pieces)), np.arange(1000))
+
+
+def test_tiny_and_huge_objects_unwrap_like_unit_ones():
+    # xatlas' epsilons are absolute: a prop 1e-4 units across used to come back NaN.
+    for scale in (1e-4, 1e4):
+        mesh = uv_sphere(6, 12)
+        mesh.points = mesh.points * scale + 5e3
+        corners = ensure_uvs(mesh).uv.corners
+        assert np.isfinite(corners).all() and corners.min() >= 0 and corners.max() <= 1
+        e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+        assert (np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) > 0).all()

@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..errors import MeshError
 from ..scene.mesh_data import MeshData, UVSet
 
 log = logging.getLogger(__name__)
@@ -42,7 +43,11 @@ def ensure_uvs(mesh: MeshData, config: UnwrapConfig | None = None) -> MeshData:
     if mesh.uv is not None:
         return mesh
     config = config or UnwrapConfig()
-    corners = xatlas_corners(mesh.points, mesh.triangles, config)
+    try:
+        corners = xatlas_corners(mesh.points, mesh.triangles, config)
+    except RuntimeError as exc:
+        raise MeshError(f"<{mesh.prim_path}>: xatlas could not unwrap the mesh ({exc}); author UVs "
+                        "(primvars:st) on it or exclude it with --exclude.") from None
     uv = UVSet(name="st", interpolation="faceVarying", corners=corners, source="xatlas")
     unwrapped = dataclasses.replace(mesh, uv=uv, warnings=list(mesh.warnings))
     _, conflicts = facevarying_st_with_conflicts(unwrapped)
@@ -58,9 +63,12 @@ def xatlas_corners(points: np.ndarray, triangles: np.ndarray, config: UnwrapConf
     """(F, 3, 2) float32 UVs in [0, 1] for every triangle, in one atlas."""
     tris = np.asarray(triangles, dtype=np.int64)
     used = np.unique(tris)
-    # float32 relative to the centre: world coordinates far from the origin keep their precision.
+    # Normalised to the unit bounding sphere: xatlas works in float32 with absolute epsilons, so
+    # far-from-origin coordinates lose precision and small objects (a prop 1e-4 units across)
+    # come out as NaN/degenerate. UVs do not depend on the scale.
     centre = (points[used].min(axis=0) + points[used].max(axis=0)) / 2.0
-    positions = np.asarray(points, dtype=np.float64) - centre
+    radius = float(np.linalg.norm(points[used] - centre, axis=1).max()) or 1.0
+    positions = (np.asarray(points, dtype=np.float64) - centre) / radius
     if len(tris) <= config.max_piece_triangles:
         return _xatlas_single(positions, tris, config)
     return _xatlas_pieces(positions, tris, config)
@@ -86,10 +94,14 @@ def _run_xatlas(positions: np.ndarray, tris: np.ndarray, chart_options, pack_opt
     atlas = xatlas.Atlas()
     atlas.add_mesh(np.ascontiguousarray(positions, dtype=np.float32), np.ascontiguousarray(tris, dtype=np.uint32))
     atlas.generate(chart_options, pack_options)
+    if atlas.atlas_count < 1:
+        raise RuntimeError("xatlas produced no atlas (every triangle degenerate?)")
     _, new_indices, uvs = atlas[0]
     if new_indices.shape != tris.shape:
         raise RuntimeError(f"xatlas returned {new_indices.shape[0]} triangles for {tris.shape[0]}")
-    return atlas, uvs[new_indices.astype(np.int64)].astype(np.float64)
+    # Triangles xatlas deems degenerate may come back NaN: collapse them onto (0, 0) (too small to
+    # matter, and never left undefined).
+    return atlas, np.nan_to_num(uvs[new_indices.astype(np.int64)].astype(np.float64), nan=0.0)
 
 
 def _xatlas_single(positions: np.ndarray, tris: np.ndarray, config: UnwrapConfig) -> np.ndarray:
