@@ -104,3 +104,24 @@ def test_tiny_and_huge_objects_unwrap_like_unit_ones():
         assert np.isfinite(corners).all() and corners.min() >= 0 and corners.max() <= 1
         e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
         assert (np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]) > 0).all()
+
+
+def test_pieces_never_split_an_authored_polygon():
+    from styletex_usd.geometry.uv_unwrap import UnwrapConfig
+
+    # A bumpy grid of quads, two triangles per authored polygon, unwrapped in many pieces. (With
+    # 13 x 13 quads, triangle-level median cuts would cut 72 face-vertices' polygons in two.)
+    n = 13
+    ys, xs = np.mgrid[0:n + 1, 0:n + 1]
+    pts = np.stack([xs.ravel(), ys.ravel(), 0.3 * np.sin(xs.ravel()) * np.cos(ys.ravel())], axis=1)
+    idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
+    quads = np.stack([idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()], 1)
+    fv = np.arange(quads.size).reshape(-1, 4)
+    tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
+    cfv = np.concatenate([fv[:, [0, 1, 2]], fv[:, [0, 2, 3]]])
+    faces = np.concatenate([np.arange(len(quads))] * 2)
+    mesh = mesh_from(pts, tris, corner_face_vertex=cfv, triangle_face=faces, face_vertex_count=quads.size)
+    out = ensure_uvs(mesh, UnwrapConfig(max_piece_triangles=50))
+    _, conflicts = facevarying_st_with_conflicts(out)
+    assert conflicts == 0 and not out.warnings
+    assert uv_overlap_fraction(out, 256) == 0.0

@@ -44,7 +44,7 @@ def ensure_uvs(mesh: MeshData, config: UnwrapConfig | None = None) -> MeshData:
         return mesh
     config = config or UnwrapConfig()
     try:
-        corners = xatlas_corners(mesh.points, mesh.triangles, config)
+        corners = xatlas_corners(mesh.points, mesh.triangles, config, faces=mesh.triangle_face)
     except RuntimeError as exc:
         raise MeshError(f"<{mesh.prim_path}>: xatlas could not unwrap the mesh ({exc}); author UVs "
                         "(primvars:st) on it or exclude it with --exclude.") from None
@@ -59,8 +59,10 @@ def ensure_uvs(mesh: MeshData, config: UnwrapConfig | None = None) -> MeshData:
     return unwrapped
 
 
-def xatlas_corners(points: np.ndarray, triangles: np.ndarray, config: UnwrapConfig) -> np.ndarray:
-    """(F, 3, 2) float32 UVs in [0, 1] for every triangle, in one atlas."""
+def xatlas_corners(points: np.ndarray, triangles: np.ndarray, config: UnwrapConfig,
+                   faces: np.ndarray | None = None) -> np.ndarray:
+    """(F, 3, 2) float32 UVs in [0, 1] for every triangle, in one atlas. ``faces`` (the authored
+    polygon of each triangle) keeps a polygon's triangles in one piece when the mesh is split."""
     tris = np.asarray(triangles, dtype=np.int64)
     used = np.unique(tris)
     # Normalised to the unit bounding sphere: xatlas works in float32 with absolute epsilons, so
@@ -71,7 +73,7 @@ def xatlas_corners(points: np.ndarray, triangles: np.ndarray, config: UnwrapConf
     positions = (np.asarray(points, dtype=np.float64) - centre) / radius
     if len(tris) <= config.max_piece_triangles:
         return _xatlas_single(positions, tris, config)
-    return _xatlas_pieces(positions, tris, config)
+    return _xatlas_pieces(positions, tris, config, faces)
 
 
 def _xatlas_options(config: UnwrapConfig, *, resolution: int, texels_per_unit: float):
@@ -116,13 +118,14 @@ def _xatlas_single(positions: np.ndarray, tris: np.ndarray, config: UnwrapConfig
     raise RuntimeError("xatlas could not pack the charts into one atlas")
 
 
-def _xatlas_pieces(positions: np.ndarray, tris: np.ndarray, config: UnwrapConfig) -> np.ndarray:
+def _xatlas_pieces(positions: np.ndarray, tris: np.ndarray, config: UnwrapConfig,
+                   faces: np.ndarray | None = None) -> np.ndarray:
     """Unwrap spatial pieces separately at a common texel density, then shelf-pack their atlases."""
     a, b, c = (positions[tris[:, k]] for k in range(3))
     total_area = float(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
     # Aim at ~50% of the final square being charts (xatlas packs ~70%, shelves lose some more).
     texels_per_unit = float(np.sqrt(0.5 * config.resolution ** 2 / max(total_area, 1e-30)))
-    pieces = split_spatially((a + b + c) / 3.0, config.max_piece_triangles)
+    pieces = _split_by_polygon((a + b + c) / 3.0, faces, config.max_piece_triangles)
     corners = np.zeros((len(tris), 3, 2), dtype=np.float64)
     sizes = []
     for piece in pieces:
@@ -138,6 +141,24 @@ def _xatlas_pieces(positions: np.ndarray, tris: np.ndarray, config: UnwrapConfig
     for piece, offset in zip(pieces, offsets):
         corners[piece] += offset
     return np.clip(corners / side, 0.0, 1.0).astype(np.float32)
+
+
+def _split_by_polygon(centroids: np.ndarray, faces: np.ndarray | None, max_size: int) -> list[np.ndarray]:
+    """``split_spatially`` on polygons rather than triangles, so that no piece boundary (a seam)
+    runs through an authored polygon, which faceVarying st could not represent."""
+    if faces is None:
+        return split_spatially(centroids, max_size)
+    _, inverse, counts = np.unique(np.asarray(faces), return_inverse=True, return_counts=True)
+    face_centroids = np.stack([np.bincount(inverse, weights=centroids[:, k]) for k in range(3)], axis=-1)
+    face_centroids /= counts[:, None]
+    per_face = max(1, int(max_size * len(counts) / len(centroids)))
+    label = np.empty(len(counts), dtype=np.int64)
+    for k, piece in enumerate(split_spatially(face_centroids, per_face)):
+        label[piece] = k
+    tri_label = label[inverse]
+    order = np.argsort(tri_label, kind="stable")
+    bounds = np.searchsorted(tri_label[order], np.arange(label.max() + 2))
+    return [order[bounds[k]:bounds[k + 1]] for k in range(label.max() + 1)]
 
 
 def split_spatially(centroids: np.ndarray, max_size: int) -> list[np.ndarray]:
