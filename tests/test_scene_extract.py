@@ -270,3 +270,33 @@ def test_only_instance_proxies_and_no_meshes() -> None:
     assert scan_stage(Usd.Stage.CreateInMemory()).objects == []
     scan = scan_stage(instanced_stage(instances=("Only",)))
     assert [m.prim_path for m in scan.objects] == ["/World/Only/Body"] and scan.skipped == []
+
+
+def test_purpose_and_visibility_agree_with_usd_on_nested_opinions() -> None:
+    # Every combination of purpose/visibility on three nesting levels, checked against USD's own
+    # ComputePurpose/ComputeVisibility (the scan computes them incrementally).
+    stage = Usd.Stage.CreateInMemory()
+    choices = [None, "default", "render", "proxy", "guide"]
+    rng = np.random.default_rng(7)
+    for k in range(60):
+        a, b, c = rng.choice(len(choices), size=3)
+        hide = rng.random(3) < 0.15
+        root = UsdGeom.Xform.Define(stage, f"/S{k}")
+        mid = UsdGeom.Xform.Define(stage, f"/S{k}/Mid")
+        mesh = cube(stage, f"/S{k}/Mid/Mesh")
+        for prim, choice, hidden in ((root, a, hide[0]), (mid, b, hide[1]), (mesh, c, hide[2])):
+            if choices[choice] is not None:
+                prim.CreatePurposeAttr(choices[choice])
+            if hidden:
+                prim.CreateVisibilityAttr(UsdGeom.Tokens.invisible)
+    objects, skipped = by_path(scan_stage(stage))
+    for k in range(60):
+        path = f"/S{k}/Mid/Mesh"
+        imageable = UsdGeom.Imageable(stage.GetPrimAtPath(path))
+        purpose = imageable.ComputePurpose()
+        if purpose in ("guide", "proxy"):
+            assert skipped[path] == f"{purpose} purpose"
+        elif imageable.ComputeVisibility() == UsdGeom.Tokens.invisible:
+            assert skipped[path] == "invisible"
+        else:
+            assert path in objects

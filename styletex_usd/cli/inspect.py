@@ -42,7 +42,8 @@ def inspect_command(
         check_template(prompt)
         default_style, overrides = parse_style_options(style)
         stage = open_stage(scene)
-        scan = scan_stage(stage, include=prim, exclude=exclude, uv_name=uv, time=time)
+        # Inspect shows no geometry, so it skips triangulating and transforming (same verdicts).
+        scan = scan_stage(stage, include=prim, exclude=exclude, uv_name=uv, time=time, geometry=False)
         settings = object_settings(stage, scan.objects, default_style=default_style,
                                    overrides=overrides, default_content=style_content,
                                    prompt_template=prompt, style_prompt=style_prompt)
@@ -85,6 +86,11 @@ def uv_label(mesh) -> str:  # noqa: ANN001
     return f"{mesh.uv.name} ({mesh.uv.interpolation})" if mesh.uv is not None else "none: xatlas"
 
 
+def subset_triangles(subset) -> int:  # noqa: ANN001 - Subset or SubsetSummary
+    count = getattr(subset, "triangle_count", None)
+    return int(count) if count is not None else int(subset.triangles.size)
+
+
 def scan_report(scan, settings: dict[str, dict[str, Any]]) -> dict[str, Any]:  # noqa: ANN001
     """The --json object: objects, skipped, invalid, warnings, up_axis, meters_per_unit."""
     objects = []
@@ -99,7 +105,7 @@ def scan_report(scan, settings: dict[str, dict[str, Any]]) -> dict[str, Any]:  #
             "instanced": mesh.instanced,
             "instance_roots": list(mesh.instance_roots),
             "prototype": mesh.prototype_key,
-            "subsets": [{"path": s.path, "family": s.family, "triangles": int(s.triangles.size)}
+            "subsets": [{"path": s.path, "family": s.family, "triangles": subset_triangles(s)}
                         for s in mesh.subsets],
             "bound_material": mesh.bound_material,
             "double_sided": mesh.double_sided,

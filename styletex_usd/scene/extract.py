@@ -1,7 +1,7 @@
 """Find every mesh of a stage the tool would texture, and read each into a ``MeshData``.
 
 One pass over the stage (instance proxies included), carrying visibility and purpose down the
-namespace so each prim costs one attribute read, not a walk to the root. Every ``UsdGeom.Mesh`` is
+namespace so each prim costs two attribute reads, not a walk to the root. Every ``UsdGeom.Mesh`` is
 either extracted or skipped with a reason; other gprims (Cube, Sphere...) are reported as "not a
 mesh"; meshes whose topology cannot be a mesh are listed in ``Scan.invalid`` so that the run can
 fail those objects alone.
@@ -23,10 +23,10 @@ from pxr import Usd, UsdGeom, UsdShade  # this module is only imported by comman
 
 from ..errors import MeshError
 from .mesh_data import MeshData, Subset
-from .primvars import choose_uv, read_uv_set
+from .primvars import UVSummary, choose_uv, read_uv_set
 from .schema import SKIP, InheritedLookup, register_schema
 from .stage_io import add_usd_warning, captured_usd_diagnostics, stage_warnings, usd_error_summary
-from .triangulate import TopologyError, triangulate
+from .triangulate import TopologyError, check_topology, triangulate
 
 register_schema()
 
@@ -44,6 +44,35 @@ class Scan:
 
 
 @dataclass
+class SubsetSummary:
+    path: str
+    family: str
+    triangle_count: int
+
+
+@dataclass
+class MeshSummary:
+    """What ``inspect`` shows of a mesh, read by ``scan_stage(geometry=False)``: the same verdicts
+    (skips, invalid topology, usable UVs, subsets, instancing) without triangulating, transforming
+    points or flattening UVs. ``triangle_count`` is what the triangulation would produce."""
+
+    prim_path: str
+    name: str
+    triangle_count: int
+    face_vertex_count: int
+    uv: UVSummary | None
+    subsets: list[SubsetSummary]
+    up_axis: str
+    meters_per_unit: float
+    instanced: bool = False
+    instance_roots: list[str] = field(default_factory=list)
+    prototype_key: str | None = None
+    bound_material: str | None = None
+    double_sided: bool = False
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass
 class _ProxyUse:
     """One instance proxy of a prototype mesh that passed the filters."""
 
@@ -54,19 +83,24 @@ class _ProxyUse:
 @dataclass
 class _State:
     invisible: bool
-    purpose: object  # UsdGeom.Imageable.PurposeInfo or None
+    purpose: str  # computed purpose: default, render, proxy, guide
+    inheritable: bool  # an authored purpose here or above decides it for prims below that author none
 
 
 def scan_stage(stage, *, include: list[str] | None = None, exclude: list[str] | None = None,  # noqa: ANN001
-               uv_name: str | None = None, time: float | None = None) -> Scan:
-    """Every texturable mesh of ``stage`` at ``time`` (None = the default time code)."""
+               uv_name: str | None = None, time: float | None = None, geometry: bool = True) -> Scan:
+    """Every texturable mesh of ``stage`` at ``time`` (None = the default time code).
+
+    ``geometry=False`` (for ``inspect``) gives ``MeshSummary`` objects instead of ``MeshData``:
+    the same objects, skips and invalid meshes, at a fraction of the cost on big scenes.
+    """
     include = list(include or [])
     exclude = list(exclude or [])
     scan = Scan(up_axis=str(UsdGeom.GetStageUpAxis(stage)),
                 meters_per_unit=float(UsdGeom.GetStageMetersPerUnit(stage)))
     scan.warnings.extend(stage_warnings(stage))
     time_code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
-    reader = _MeshReader(time_code, UsdGeom.XformCache(time_code), uv_name, scan)
+    reader = _MeshReader(time_code, UsdGeom.XformCache(time_code), uv_name, scan, geometry=geometry)
 
     # Entries keep the traversal order: a MeshData, or the key of a prototype mesh whose
     # instances are resolved after the traversal has seen them all.
@@ -76,7 +110,7 @@ def scan_stage(stage, *, include: list[str] | None = None, exclude: list[str] | 
     predicate = Usd.TraverseInstanceProxies(Usd.PrimIsDefined & ~Usd.PrimIsAbstract)
     lookup = InheritedLookup(time_code)
     states: dict[object, _State] = {}
-    root_state = _State(False, None)
+    root_state = _State(False, "default", False)
     with captured_usd_diagnostics() as captured:
         iterator = iter(Usd.PrimRange.Stage(stage, predicate))
         for prim in iterator:
@@ -122,25 +156,24 @@ def scan_stage(stage, *, include: list[str] | None = None, exclude: list[str] | 
 
 
 def _state_of(prim, parent: _State, time_code) -> _State:  # noqa: ANN001
-    """Visibility and purpose of ``prim`` from its parent's: invisible is inherited, purpose is
-    USD's PurposeInfo chain (the outermost authored purpose wins)."""
-    imageable = UsdGeom.Imageable(prim)
-    if not imageable:
+    """Visibility and purpose of ``prim`` from its parent's, as UsdGeom computes them but
+    incrementally: invisible is inherited; purpose follows ``Imageable.ComputePurposeInfo`` (the
+    nearest authored purpose, the prim's own included, decides; none authored is "default")."""
+    if not prim.IsA(UsdGeom.Imageable):
         return parent
-    invisible = parent.invisible
-    if not invisible:
-        visibility = imageable.GetVisibilityAttr().Get(time_code)
-        invisible = visibility == UsdGeom.Tokens.invisible
-    purpose = (imageable.ComputePurposeInfo(parent.purpose) if parent.purpose is not None
-               else imageable.ComputePurposeInfo())
-    return _State(invisible, purpose)
+    invisible = parent.invisible or prim.GetAttribute("visibility").Get(time_code) == UsdGeom.Tokens.invisible
+    attr = prim.GetAttribute("purpose")
+    if attr.HasAuthoredValue():
+        return _State(invisible, str(attr.Get()), True)
+    if parent.inheritable:
+        return parent if invisible == parent.invisible else _State(invisible, parent.purpose, True)
+    return parent if invisible == parent.invisible else _State(invisible, "default", False)
 
 
 def _filter_reason(prim, path: str, state: _State, include: list[str], exclude: list[str],  # noqa: ANN001
                    lookup: InheritedLookup) -> str | None:
-    purpose = str(state.purpose.purpose) if state.purpose is not None else "default"
-    if purpose in ("guide", "proxy"):
-        return f"{purpose} purpose"
+    if state.purpose in ("guide", "proxy"):
+        return f"{state.purpose} purpose"
     if state.invisible:
         return "invisible"
     if include and not any(fnmatch.fnmatchcase(path, p) for p in include):
@@ -243,14 +276,17 @@ def _skip_all(scan: Scan, uses: list[_ProxyUse], reason: str) -> None:
 class _MeshReader:
     """Reads one mesh prim into MeshData at a time code, sharing one XformCache for the scan."""
 
-    def __init__(self, time_code, xform_cache, uv_name: str | None, scan: Scan) -> None:  # noqa: ANN001
+    def __init__(self, time_code, xform_cache, uv_name: str | None, scan: Scan, *,  # noqa: ANN001
+                 geometry: bool = True) -> None:
         self.time_code = time_code
         self.xform_cache = xform_cache
         self.uv_name = uv_name
         self.scan = scan
+        self.geometry = geometry
 
-    def read(self, prim) -> MeshData | None:  # noqa: ANN001
-        """MeshData, or None after recording the prim as skipped (empty) or invalid."""
+    def read(self, prim) -> MeshData | MeshSummary | None:  # noqa: ANN001
+        """MeshData (MeshSummary without geometry), or None after recording the prim as skipped
+        (empty) or invalid."""
         path = str(prim.GetPath())
         try:
             return self._read(prim, path)
@@ -273,6 +309,8 @@ class _MeshReader:
         indices = _array(indices_value if indices_value is not None else [], np.int64, 1, path,
                          "faceVertexIndices")
 
+        if not self.geometry:
+            return self._summary(prim, mesh, path, points, counts, indices)
         matrix = self.xform_cache.GetLocalToWorldTransform(prim)
         world = np.asarray(matrix, dtype=np.float64)
         linear = world[:3, :3]
@@ -323,9 +361,47 @@ class _MeshReader:
             warnings=warnings,
         )
 
-    def _subsets(self, prim, path: str, triangle_face: np.ndarray, face_count: int,  # noqa: ANN001
-                 warnings: list[str]) -> list[Subset]:
+    def _summary(self, prim, mesh, path: str, points: np.ndarray, counts: np.ndarray,  # noqa: ANN001
+                 indices: np.ndarray) -> MeshSummary:
+        """The geometry-free twin of _read: every check that can fail runs on the same values."""
+        t = self.time_code
+        try:
+            check_topology(counts, indices, points.shape[0])
+        except TopologyError as exc:
+            raise MeshError(f"<{path}>: bad topology: {exc}; fix the mesh in its source asset or "
+                            "exclude it with --exclude.") from None
+        if not np.isfinite(points).all() and not np.isfinite(points[np.unique(indices)]).all():
+            raise MeshError(f"<{path}>: points hold NaN or infinite values; fix the mesh in its source "
+                            "asset or exclude it with --exclude.")
+        world = np.asarray(self.xform_cache.GetLocalToWorldTransform(prim), dtype=np.float64)
+        if not np.isfinite(world[:, :3]).all():  # the columns points go through
+            raise MeshError(f"<{path}>: its world transform makes points infinite or NaN; fix the "
+                            "transform or exclude the prim with --exclude.")
+        warnings: list[str] = []
+        uv = None
+        candidate, uv_warnings = choose_uv(prim, self.uv_name)
+        warnings.extend(uv_warnings)
+        if candidate is not None:
+            uv, problems = read_uv_set(candidate, t, point_count=points.shape[0], face_count=counts.size,
+                                       face_vertex_count=indices.size, triangles=None,
+                                       corner_face_vertex=None, triangle_face=None, prim_path=path,
+                                       face_vertex_indices=indices)
+            warnings.extend(problems)
+        triangles_per_face = counts - 2
         subsets = []
+        for subset_path, family, faces in self._face_subsets(prim, path, counts.size, warnings):
+            valid = np.unique(faces[(faces >= 0) & (faces < counts.size)])
+            subsets.append(SubsetSummary(subset_path, family, int(triangles_per_face[valid].sum())))
+        material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+        return MeshSummary(
+            prim_path=path, name=prim.GetName(), triangle_count=int(triangles_per_face.sum()),
+            face_vertex_count=int(indices.size), uv=uv, subsets=subsets, up_axis=self.scan.up_axis,
+            meters_per_unit=self.scan.meters_per_unit,
+            bound_material=str(material.GetPath()) if material else None,
+            double_sided=bool(mesh.GetDoubleSidedAttr().Get(t)), warnings=warnings)
+
+    def _face_subsets(self, prim, path: str, face_count: int, warnings: list[str]):  # noqa: ANN001, ANN202
+        """(path, family, face indices) of every face GeomSubset; warns about out-of-range faces."""
         for subset in UsdGeom.Subset.GetAllGeomSubsets(UsdGeom.Imageable(prim)):
             subset_path = str(subset.GetPath())
             if subset.GetElementTypeAttr().Get() != UsdGeom.Tokens.face:
@@ -334,7 +410,12 @@ class _MeshReader:
             if faces.size and (faces.min() < 0 or faces.max() >= face_count):
                 warnings.append(f"<{subset_path}> lists faces outside the {face_count} faces of <{path}>; "
                                 "those are ignored")
-            family = str(subset.GetFamilyNameAttr().Get() or "")
+            yield subset_path, str(subset.GetFamilyNameAttr().Get() or ""), faces
+
+    def _subsets(self, prim, path: str, triangle_face: np.ndarray, face_count: int,  # noqa: ANN001
+                 warnings: list[str]) -> list[Subset]:
+        subsets = []
+        for subset_path, family, faces in self._face_subsets(prim, path, face_count, warnings):
             triangles = np.flatnonzero(np.isin(triangle_face, faces)).astype(np.int64)
             subsets.append(Subset(path=subset_path, family=family, triangles=triangles))
         return subsets
@@ -343,14 +424,13 @@ class _MeshReader:
 def _array(value, dtype, ndim: int, path: str, name: str) -> np.ndarray:  # noqa: ANN001
     """A topology attribute as a numpy array of the expected shape, or MeshError naming its type."""
     try:
-        array = np.asarray(value, dtype=dtype)
+        raw = np.asarray(value)
     except (TypeError, ValueError):
-        array = None
-    ok = array is not None and array.ndim == ndim and (ndim == 1 or array.shape[1] == 3)
-    if ndim == 1 and ok and dtype == np.int64:
-        ok = np.asarray(value).dtype.kind in "iu" or array.size == 0
+        raw = None
+    ok = raw is not None and raw.ndim == ndim and (ndim == 1 or raw.shape[1] == 3) and (
+        raw.dtype.kind in ("iu" if dtype == np.int64 else "fiu") or raw.size == 0)
     if not ok:
         need = "an array of 3-vectors" if ndim == 2 else "an int array"
         raise MeshError(f"<{path}>: {name} holds a {type(value).__name__} value where {need} is "
                         "needed; fix the mesh in its source asset or exclude it with --exclude.")
-    return array
+    return raw.astype(dtype, copy=False)

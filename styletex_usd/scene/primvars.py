@@ -57,9 +57,9 @@ def choose_uv(mesh_prim, uv_name: str | None) -> tuple[UVCandidate | None, list[
     warnings: list[str] = []
     if not uv_name:
         # Fast path for the usual case: "st" is there and holds texture coordinates.
-        st = UsdGeom.PrimvarsAPI(mesh_prim).GetPrimvar("st")
-        if st and st.HasValue() and st.GetTypeName() in UV_TYPES:
-            return UVCandidate("st", st, str(st.GetTypeName())), warnings
+        attr = mesh_prim.GetAttribute("primvars:st")
+        if attr and attr.HasValue() and attr.GetTypeName() in UV_TYPES:
+            return UVCandidate("st", UsdGeom.Primvar(attr), str(attr.GetTypeName())), warnings
     candidates = uv_candidates(mesh_prim)
     if uv_name:
         primvar = UsdGeom.PrimvarsAPI(mesh_prim).GetPrimvar(uv_name)
@@ -72,13 +72,28 @@ def choose_uv(mesh_prim, uv_name: str | None) -> tuple[UVCandidate | None, list[
     return (candidates[0] if candidates else None), warnings
 
 
+@dataclass
+class UVSummary:
+    """What ``scan_stage(geometry=False)`` knows of a usable UV set: no corners computed."""
+
+    name: str
+    interpolation: str
+    source: str
+
+
 def read_uv_set(candidate: UVCandidate, time, *, point_count: int, face_count: int,  # noqa: ANN001
-                face_vertex_count: int, triangles: np.ndarray, corner_face_vertex: np.ndarray,
-                triangle_face: np.ndarray, prim_path: str) -> tuple[UVSet | None, list[str]]:
+                face_vertex_count: int, triangles: np.ndarray | None,
+                corner_face_vertex: np.ndarray | None, triangle_face: np.ndarray | None,
+                prim_path: str, face_vertex_indices: np.ndarray | None = None,
+                ) -> tuple[UVSet | UVSummary | None, list[str]]:
     """Flatten the primvar through the triangulation into (F, 3, 2) corners.
 
     Returns (None, [warning]) when the values cannot be used (wrong element count, bad indices,
     NaN/inf, all identical such as all-zero): the mesh then gets automatic UVs.
+
+    Without a triangulation (``triangles is None``; ``face_vertex_indices`` given instead) the same
+    checks run on the values the corners would take (every face-vertex, face or referenced point
+    appears in some triangle corner), and a UVSummary is returned: same verdict, no corners.
     """
     primvar = candidate.primvar
     interpolation = str(primvar.GetInterpolation())
@@ -105,6 +120,16 @@ def read_uv_set(candidate: UVCandidate, time, *, point_count: int, face_count: i
         return None, [f"{label} has {count} elements where {interpolation} needs {expected}; "
                       "using automatic UVs"]
 
+    if triangles is None:
+        if interpolation in ("vertex", "varying"):
+            used = element_values[face_vertex_indices]
+        else:
+            used = element_values[:1] if interpolation == "constant" else element_values
+        problem = _unusable(used, label)
+        if problem:
+            return None, [problem]
+        return UVSummary(candidate.name, interpolation, f"existing:{candidate.name}"), []
+
     if interpolation == "faceVarying":
         corners = element_values[corner_face_vertex]
     elif interpolation in ("vertex", "varying"):
@@ -114,12 +139,21 @@ def read_uv_set(candidate: UVCandidate, time, *, point_count: int, face_count: i
     else:  # constant
         corners = np.broadcast_to(element_values[0], (triangles.shape[0], 3, 2)).copy()
 
-    if corners.size and not np.all(np.isfinite(corners)):
-        return None, [f"{label} holds NaN or infinite values; using automatic UVs"]
-    flat = corners.reshape(-1, 2)
-    if corners.size and (flat == flat[0]).all():
-        what = "all zero" if not np.any(corners) else "all the same value"
-        return None, [f"{label} is {what}; using automatic UVs"]
+    problem = _unusable(corners.reshape(-1, 2), label)
+    if problem:
+        return None, [problem]
     uv = UVSet(name=candidate.name, interpolation=interpolation,
                corners=corners.astype(np.float32), source=f"existing:{candidate.name}")
     return uv, []
+
+
+def _unusable(values: np.ndarray, label: str) -> str | None:
+    """Why (N, 2) UV values cannot texture anything (NaN/inf, all one value such as all zero)."""
+    if not values.size:
+        return None
+    if not np.isfinite(values).all():
+        return f"{label} holds NaN or infinite values; using automatic UVs"
+    if (values == values[0]).all():
+        what = "all zero" if not values.any() else "all the same value"
+        return f"{label} is {what}; using automatic UVs"
+    return None

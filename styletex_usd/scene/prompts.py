@@ -15,6 +15,7 @@ nearest wins):
 from __future__ import annotations
 
 import fnmatch
+import functools
 import re
 import string
 from dataclasses import dataclass
@@ -41,16 +42,22 @@ class ObjectSettings:
     style_source: str = "default"  # "schema:<prim>", "override:<pattern>" or "default" (informative)
 
 
+@functools.lru_cache(maxsize=4096)
 def readable_name(name: str) -> str:
     """A prim or file name as words: "WoodenBarrel_01" -> "wooden barrel 01", "ink_wash" -> "ink wash".
 
     Splits at ``_``, ``-``, ``.``, spaces and camelCase boundaries (an acronym stays whole:
     "HTTPServer" -> "http server"); letters and digits next to each other stay together ("4wd").
     """
-    spaced = re.sub(r"[_\-.\s]+", " ", name)
-    spaced = re.sub(r"(?<=[a-z0-9])(?=[A-Z])", " ", spaced)
-    spaced = re.sub(r"(?<=[A-Z])(?=[A-Z][a-z])", " ", spaced)
+    spaced = _SEPARATORS.sub(" ", name)
+    spaced = _CAMEL.sub(" ", spaced)
+    spaced = _ACRONYM.sub(" ", spaced)
     return " ".join(spaced.lower().split())
+
+
+_SEPARATORS = re.compile(r"[_\-.\s]+")
+_CAMEL = re.compile(r"(?<=[a-z0-9])(?=[A-Z])")
+_ACRONYM = re.compile(r"(?<=[A-Z])(?=[A-Z][a-z])")
 
 
 def style_words(style_path: Path) -> str:
@@ -107,7 +114,8 @@ def resolve_object_texts(stage, objects: list[MeshData], *, default_style: Path 
                          style_prompt: str | None = None) -> dict[str, ObjectText]:
     """resolve_object_settings without building ObjectPrompts (``inspect`` uses it: no torch)."""
     check_template(prompt_template)
-    overrides = list(style_overrides or [])
+    overrides = [(pattern, Path(image)) for pattern, image in style_overrides or []]
+    default_style = Path(default_style) if default_style is not None else None
     default_resolved = _absolute(default_style) if default_style is not None else None
     texts: dict[str, ObjectText] = {}
     lookup = InheritedLookup()
@@ -120,7 +128,8 @@ def resolve_object_texts(stage, objects: list[MeshData], *, default_style: Path 
         attr, content = lookup.get(prim, STYLE_CONTENT)
         if attr is not None and content is not None:
             content_prompt = str(content)
-        elif default_resolved is not None and _absolute(style_path) == default_resolved:
+        elif default_resolved is not None and (style_path is default_style
+                                               or _absolute(style_path) == default_resolved):
             content_prompt = default_content or ""
         else:
             content_prompt = ""
@@ -151,13 +160,16 @@ GENERIC_NAMES = {"mesh", "submesh", "geo", "geom", "geometry", "shape", "model",
                  "poly", "polysurface", "default", "node", "render", "proxy", "lod"}
 
 
+_TRAILING_NUMBER = re.compile(r"[\s\d]+$")
+
+
 def object_name(prim_path: str) -> str:
     """The readable name used for {name}: the prim's name, or when that is generic the nearest
     ancestor's that is not ("/Props/WoodenBarrel_01/geo/mesh" -> "wooden barrel 01")."""
     parts = [p for p in prim_path.split("/") if p]
     for part in reversed(parts):
         words = readable_name(part)
-        if re.sub(r"[\s\d]+$", "", words) not in GENERIC_NAMES:
+        if _TRAILING_NUMBER.sub("", words) not in GENERIC_NAMES:
             return words
     return readable_name(parts[-1]) if parts else ""
 
@@ -176,9 +188,9 @@ def _style_for(prim, prim_path: str, default_style: Path | None,  # noqa: ANN001
         return Path(resolved), f"schema:{owner}"
     for pattern, image in overrides:
         if fnmatch.fnmatchcase(prim_path, pattern):
-            return Path(image), f"override:{pattern}"
+            return image, f"override:{pattern}"
     if default_style is not None:
-        return Path(default_style), "default"
+        return default_style, "default"
     raise UsageError(f"<{prim_path}> has no style image: give --style IMAGE, --style 'PATTERN=IMAGE' "
                      "matching it, or author styletex:style on it or an ancestor.")
 
@@ -190,6 +202,7 @@ def _authoring_layer(attr) -> str:  # noqa: ANN001
     return ""
 
 
+@functools.lru_cache(maxsize=256)
 def _absolute(path: Path | None) -> Path | None:
     if path is None:
         return None

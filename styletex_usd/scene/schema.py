@@ -59,29 +59,38 @@ def inherited_attribute(prim, name: str, time=None):  # noqa: ANN001, ANN201 - U
 class InheritedLookup:
     """:func:`inherited_attribute` for many prims of one stage, remembering every ancestor's answer.
 
-    Meshes of a scene share most of their ancestors, so each prim's own attribute is read once per
-    name instead of once per mesh below it.
+    Meshes of a scene share most of their ancestors, so each prim is asked once (one call for all
+    its authored ``styletex:`` properties) instead of once per name per mesh below it.
     """
 
     def __init__(self, time=None) -> None:  # noqa: ANN001
         from pxr import Usd
 
         self.time = Usd.TimeCode.Default() if time is None else time
+        self._authored: dict[object, dict[str, object]] = {}
         self._cache: dict[tuple[object, str], tuple[object, object]] = {}
+
+    def _own(self, prim, path) -> dict[str, object]:  # noqa: ANN001
+        own = self._authored.get(path)
+        if own is None:
+            own = {prop.GetName(): prop for prop in prim.GetAuthoredPropertiesInNamespace("styletex")}
+            self._authored[path] = own
+        return own
 
     def get(self, prim, name: str):  # noqa: ANN001, ANN201
         chain = []
         current = prim
         found: tuple[object, object] = (None, None)
         while current and not current.IsPseudoRoot():
-            key = (current.GetPath(), name)
+            path = current.GetPath()
+            key = (path, name)
             cached = self._cache.get(key)
             if cached is not None:
                 found = cached
                 break
             chain.append(key)
-            attr = current.GetAttribute(name)
-            if attr and attr.HasAuthoredValue():
+            attr = self._own(current, path).get(name)
+            if attr is not None and getattr(attr, "HasAuthoredValue", None) and attr.HasAuthoredValue():
                 found = (attr, attr.Get(self.time))
                 break
             current = current.GetParent()
