@@ -15,6 +15,7 @@ never unpickled: unpickling runs arbitrary code, so a folder holding only those 
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
 from dataclasses import dataclass, field
@@ -317,8 +318,6 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
     from safetensors.torch import load_file
     from transformers import (CLIPTextModel, CLIPTextModelWithProjection, CLIPTokenizer,
                               CLIPVisionModelWithProjection)
-    from transformers.utils import logging as hf_logging
-
     from .ip_adapter import StyleInjector
 
     dtype_kw = _transformers_dtype_keyword()
@@ -334,9 +333,7 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
         return _guarded(name, c.path, lambda: cls.from_pretrained(
             str(c.path), use_safetensors=True, local_files_only=True, variant=c.variant, **{dtype_kw: dt}))
 
-    verbosity = hf_logging.get_verbosity()
-    hf_logging.set_verbosity_error()  # the ViT-H repo is a whole CLIPModel: its unused tower is expected
-    try:
+    with quiet_hf_libraries():  # the ViT-H repo is a whole CLIPModel: its unused tower's warning is expected
         unet = diffusers_model(UNet2DConditionModel, "sd15/unet").to(dev)
         vae = diffusers_model(AutoencoderKL, "sd15/vae").to(dev)
         controlnets = [diffusers_model(ControlNetModel, n).to(dev) for n in ("controlnet_normal", "controlnet_depth")]
@@ -348,8 +345,6 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
         odcr_tokenizer = _guarded("odcr_tokenizer", checks["odcr_tokenizer"].path,
                                   lambda: CLIPTokenizer.from_pretrained(str(checks["odcr_tokenizer"].path),
                                                                         local_files_only=True))
-    finally:
-        hf_logging.set_verbosity(verbosity)
     sched_path = checks["sd15/scheduler"].path
     scheduler = _guarded("sd15/scheduler", sched_path, lambda: DDIMScheduler.from_pretrained(str(sched_path)))
     enc_path = checks["image_encoder"].path
@@ -375,6 +370,28 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
         identity=identity,
     )
     return comps.eval_()
+
+
+@contextlib.contextmanager
+def quiet_hf_libraries():
+    """No per-file progress bars or info warnings from transformers/diffusers while we load or save:
+    the CLI reports progress itself, and farm logs stay greppable. Restores their settings after."""
+    from diffusers.utils import logging as dlog
+    from transformers.utils import logging as tlog
+
+    saved = (tlog.get_verbosity(), tlog.is_progress_bar_enabled(), dlog.get_verbosity(),
+             dlog.is_progress_bar_enabled())
+    tlog.set_verbosity_error()
+    tlog.disable_progress_bar()
+    dlog.set_verbosity_error()
+    dlog.disable_progress_bar()
+    try:
+        yield
+    finally:
+        tlog.set_verbosity(saved[0])
+        (tlog.enable_progress_bar if saved[1] else tlog.disable_progress_bar)()
+        dlog.set_verbosity(saved[2])
+        (dlog.enable_progress_bar if saved[3] else dlog.disable_progress_bar)()
 
 
 def _transformers_dtype_keyword() -> str:

@@ -199,9 +199,15 @@ class RandomModules:
 def save_random_components(root: Path, size: Size = "tiny", spec: ModelSpec = ModelSpec(), seed: int = 0
                            ) -> None:
     """Write every component under ``root/<org>/<repo>/...`` in the hub repos' own layouts."""
+    from .models import quiet_hf_libraries
+
+    with quiet_hf_libraries():
+        _save(Path(root), size, spec, seed)
+
+
+def _save(root: Path, size: Size, spec: ModelSpec, seed: int) -> None:
     from safetensors.torch import save_file
 
-    root = Path(root)
     mods = RandomModules(size, seed=seed)
     sd = root / spec.sd15
     mods.unet.save_pretrained(sd / "unet", safe_serialization=True)
