@@ -225,3 +225,29 @@ def _can_write(folder):
         return False
     (folder / ".probe").unlink()
     return True
+
+
+def test_area_weights_are_an_exact_box_filter():
+    w = images.area_weights(10, 4)  # each output pixel covers 2.5 input pixels
+    np.testing.assert_allclose(w.sum(axis=1), 1.0)
+    np.testing.assert_allclose(w[0], [0.4, 0.4, 0.2, 0, 0, 0, 0, 0, 0, 0])
+    np.testing.assert_allclose(w[1], [0, 0, 0.2, 0.4, 0.4, 0, 0, 0, 0, 0])
+    for size, new in [(8192, 1024), (4000, 1024), (1023, 1000), (7, 1), (3001, 17)]:
+        m = images.area_weights(size, new)
+        np.testing.assert_allclose(m.sum(axis=1), 1.0, atol=1e-6)  # averages
+        np.testing.assert_allclose(m.sum(axis=0), new / size, atol=1e-5)  # every input counts equally
+
+
+def test_downsampling_reads_in_strips_and_matches_a_whole_image_reference(tmp_path, monkeypatch):
+    monkeypatch.setattr(images, "STRIP_ROWS", 7)  # many strips, uneven last one
+    px = np.random.default_rng(5).integers(0, 256, size=(45, 30, 4), dtype=np.uint8)
+    path = write_fixture(tmp_path / "s.png", px, "uint8", **{"oiio:UnassociatedAlpha": 1})
+    ref = load_style_image(path, "", max_side=20)
+    assert ref.image.shape == (20, 13, 3)
+    a = px[..., 3:4] / 255.0
+    over_white = px[..., :3] / 255.0 * a + (1 - a)
+    expected = np.einsum("hwc,nw->hnc", np.tensordot(images.area_weights(45, 20), over_white, axes=(1, 0)),
+                         images.area_weights(30, 13))
+    np.testing.assert_allclose(ref.image, expected, atol=1e-5)
+    full = load_style_image(path, "", max_side=1000)  # no shrinking: strips concatenated exactly
+    np.testing.assert_allclose(full.image, over_white, atol=1e-6)

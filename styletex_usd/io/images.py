@@ -60,12 +60,10 @@ def load_style_image(path: Path, content_prompt: str, *, max_side: int = MAX_STY
         data = path.read_bytes()
     except OSError as exc:
         raise InputError(f"@{path}@: cannot read style image ({exc.strerror}); check its permissions.") from None
-    pixels = read_image_rgb(path)
+    pixels = read_image_rgb(path, max_side=max_side)
     h, w = pixels.shape[:2]
-    if max(h, w) > max_side:
-        pixels = _resize_area(pixels, max_side)
-    if min(pixels.shape[:2]) < MIN_STYLE_SIDE:
-        factor = int(np.ceil(MIN_STYLE_SIDE / min(pixels.shape[:2])))
+    if min(h, w) < MIN_STYLE_SIDE:
+        factor = int(np.ceil(MIN_STYLE_SIDE / min(h, w)))
         log.warning("@%s@: style image is only %dx%d px; enlarged %dx (nearest).", path, w, h, factor)
         pixels = np.repeat(np.repeat(pixels, factor, axis=0), factor, axis=1)
     return StyleReference(
@@ -76,8 +74,13 @@ def load_style_image(path: Path, content_prompt: str, *, max_side: int = MAX_STY
     )
 
 
-def read_image_rgb(path: Path) -> np.ndarray:
-    """Any OIIO-readable image -> (H, W, 3) float32 sRGB in [0, 1], alpha over white."""
+# Rows read at once: bounds memory for 8k x 8k inputs (a full float copy would be ~1 GB).
+STRIP_ROWS = 512
+
+
+def read_image_rgb(path: Path, *, max_side: int | None = None) -> np.ndarray:
+    """Any OIIO-readable image -> (H, W, 3) float32 sRGB in [0, 1], alpha over white; shrunk with an
+    exact area filter (aspect kept) when its longest side exceeds ``max_side``. Read in strips."""
     import OpenImageIO as oiio
 
     fix = "re-export it as PNG or JPEG"
@@ -90,30 +93,80 @@ def read_image_rgb(path: Path) -> np.ndarray:
         raise InputError(f"@{path}@: not a readable image ({_oiio_error(oiio)}); {fix}.")
     try:
         spec = inp.spec()
-        fmt = inp.format_name()
-        pixels = inp.read_image(0, 0, 0, spec.nchannels, oiio.FLOAT)
-        err = inp.geterror() if inp.has_error else ""
+        h, w = spec.height, spec.width
+        if w < 1 or h < 1:
+            raise InputError(f"@{path}@: image has no pixels; {fix}.")
+        linear = _is_linear(str(spec.getattribute("oiio:ColorSpace") or ""), inp.format_name())
+        unassociated = bool(spec.get_int_attribute("oiio:UnassociatedAlpha", 0))
+        shrink = max_side is not None and max(h, w) > max_side
+        if shrink:
+            scale = max_side / max(h, w)
+            new_h, new_w = max(1, round(h * scale)), max(1, round(w * scale))
+            # Banded: each output pixel reads ~size/new_size inputs, so sparse products are cheap.
+            rows_w = area_weights(h, new_h, sparse=True)  # (new_h, h)
+            cols_w = area_weights(w, new_w, sparse=True)  # (new_w, w)
+            acc = np.zeros((new_h, w * 3), dtype=np.float32)
+        strips = []
+        tiled = spec.tile_width > 0
+        step = h if tiled else STRIP_ROWS  # tiled files are read whole
+        for y0 in range(0, h, step):
+            y1 = min(h, y0 + step)
+            if tiled:
+                raw = inp.read_image(0, 0, 0, spec.nchannels, oiio.FLOAT)
+            else:
+                raw = inp.read_scanlines(0, 0, spec.y + y0, spec.y + y1, 0, 0, spec.nchannels, oiio.FLOAT)
+            if raw is None or inp.has_error:
+                err = inp.geterror() if inp.has_error else "no pixels"
+                raise InputError(f"@{path}@: image data is truncated or corrupt ({err}); {fix}.")
+            rgb = _over_white_srgb(np.asarray(raw, dtype=np.float32).reshape(y1 - y0, w, spec.nchannels),
+                                   spec, linear=linear, unassociated=unassociated)
+            if shrink:
+                acc += rows_w[:, y0:y1] @ rgb.astype(np.float32).reshape(y1 - y0, w * 3)
+            else:
+                strips.append(rgb)
     finally:
         inp.close()
-    if pixels is None or err:
-        raise InputError(f"@{path}@: image data is truncated or corrupt ({err or 'no pixels'}); {fix}.")
-    pixels = np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels)
-    if spec.width < 1 or spec.height < 1:
-        raise InputError(f"@{path}@: image has no pixels; {fix}.")
+    if shrink:
+        by_column = acc.reshape(new_h, w, 3).transpose(1, 0, 2).reshape(w, new_h * 3)
+        out = (cols_w @ by_column).reshape(new_w, new_h, 3).transpose(1, 0, 2)
+    else:
+        out = np.concatenate(strips, axis=0)
+    return np.clip(out, 0.0, 1.0).astype(np.float32)
 
+
+def _over_white_srgb(pixels: np.ndarray, spec, *, linear: bool, unassociated: bool) -> np.ndarray:
     rgb, alpha = _split_channels(pixels, spec)
-    colorspace = str(spec.getattribute("oiio:ColorSpace") or "")
-    linear = _is_linear(colorspace, fmt)
     rgb = np.nan_to_num(rgb, nan=0.0, posinf=1.0, neginf=0.0)
     if alpha is not None:
-        a = np.clip(alpha, 0.0, 1.0)[..., None]
-        if spec.get_int_attribute("oiio:UnassociatedAlpha", 0):
+        a = np.clip(np.nan_to_num(alpha, nan=1.0), 0.0, 1.0)[..., None]
+        if unassociated:
             rgb = rgb * a + (1.0 - a)  # straight alpha: C a + white (1 - a)
         else:
             rgb = rgb + (1.0 - a)  # premultiplied: C' + white (1 - a)
     if linear:
         rgb = linear_to_srgb(rgb)
-    return np.clip(rgb, 0.0, 1.0).astype(np.float32)
+    return np.clip(rgb, 0.0, 1.0)
+
+
+def area_weights(size: int, new_size: int, *, sparse: bool = False):
+    """(new_size, size) matrix: output pixel o averages the input pixels under
+    [o, o + 1) * size / new_size, each weighted by its overlap (an exact box/area filter).
+    ``sparse=True`` gives a float32 scipy CSR matrix (it is banded)."""
+    from scipy.sparse import csr_matrix
+
+    ratio = size / new_size
+    span = int(np.ceil(ratio)) + 1  # input pixels one output pixel can touch
+    out_idx = np.repeat(np.arange(new_size), span)
+    first = np.floor(np.arange(new_size) * ratio).astype(np.int64)
+    in_idx = (first[:, None] + np.arange(span)[None, :]).reshape(-1)
+    valid = in_idx < size
+    out_idx, in_idx = out_idx[valid], in_idx[valid]
+    lo, hi = out_idx * ratio, (out_idx + 1) * ratio
+    overlap = np.clip(np.minimum(hi, in_idx + 1) - np.maximum(lo, in_idx), 0.0, None) / ratio
+    keep = overlap > 0
+    matrix = csr_matrix((overlap[keep].astype(np.float32), (out_idx[keep], in_idx[keep])),
+                        shape=(new_size, size))
+    return matrix if sparse else matrix.toarray().astype(np.float64)
 
 
 def _split_channels(pixels: np.ndarray, spec) -> tuple[np.ndarray, np.ndarray | None]:
@@ -136,22 +189,6 @@ def _is_linear(colorspace: str, fmt: str) -> bool:
     if name:
         return name.startswith("lin") or name in {"raw", "acescg", "aces2065-1", "scene_linear"}
     return fmt.lower() in _LINEAR_FORMATS
-
-
-def _resize_area(pixels: np.ndarray, max_side: int) -> np.ndarray:
-    """Shrink so the longest side is ``max_side``, box-filtered (each output pixel averages the input
-    pixels it covers), aspect kept."""
-    import OpenImageIO as oiio
-
-    h, w = pixels.shape[:2]
-    scale = max_side / max(h, w)
-    new_w, new_h = max(1, round(w * scale)), max(1, round(h * scale))
-    src = oiio.ImageBuf(oiio.ImageSpec(w, h, 3, oiio.FLOAT))
-    src.set_pixels(oiio.ROI(), np.ascontiguousarray(pixels))
-    dst = oiio.ImageBufAlgo.resize(src, filtername="box", roi=oiio.ROI(0, new_w, 0, new_h, 0, 1, 0, 3))
-    if dst.has_error:
-        raise InputError(f"cannot resize style image: {dst.geterror()}")
-    return np.clip(dst.get_pixels(oiio.FLOAT).reshape(new_h, new_w, 3), 0.0, 1.0)
 
 
 def _oiio_error(oiio) -> str:
