@@ -60,7 +60,9 @@ def optimize(field: TextureField, guidance: Guidance, gbuffers: Sequence[GBuffer
     bank = ViewBank.from_gbuffers(gbuffers, mesh).to(device)
     total = int(config.optimize.iterations)
     params = [p for p in field.parameters() if p.requires_grad]
-    opt = torch.optim.Adam(params, lr=config.optimize.lr, betas=tuple(config.optimize.betas),
+    # A field may ask for per-parameter learning rates (the UV pyramid damps its fine levels).
+    groups = field.param_groups(config.optimize.lr) if hasattr(field, "param_groups") else params
+    opt = torch.optim.Adam(groups, lr=config.optimize.lr, betas=tuple(config.optimize.betas),
                            eps=config.optimize.eps)
     schedule = ViewSchedule(bank.count, config.render.batch, torch.Generator().manual_seed(int(seed)))
     nonfinite, final_loss = 0, math.nan

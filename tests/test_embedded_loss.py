@@ -140,7 +140,7 @@ def test_encode_style_is_deterministic_per_image():
 def test_registry_builds_embedded_and_rejects_unknowns():
     cfg = PipelineConfig(name="t", guidance="embedded", guidance_options={"embedded": {"render_resolution": 96}})
     g = build_guidance(cfg, models_dir=None, device="cpu", cache_dir=None)
-    assert isinstance(g, EmbeddedGuidance) and g.render_resolution == 96 and g.name == "embedded"
+    assert isinstance(g, EmbeddedGuidance) and g.render_resolution == 96 * g.config.supersample and g.name == "embedded"
     assert "no diffusion model" in g.describe() and "weights-free" in g.describe()
     assert g.identity()["config"]["render_resolution"] == 96
     with pytest.raises(UsageError, match=r"--guidance magic.*embedded, styletex"):

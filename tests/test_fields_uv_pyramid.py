@@ -67,3 +67,24 @@ def test_build_field_types_and_errors():
         build_field("voxels", {}, seed=0)
     with pytest.raises(UsageError, match=r"\[field\]"):
         build_field("uv_pyramid", {"interpolation": "nearest"}, seed=0)
+
+
+def test_volume_levels_make_colour_depend_on_position_and_defer_to_the_baker():
+    cfg = UVPyramidConfig(base_resolution=4, max_resolution=8, init_noise=0.5, volume_max_resolution=8)
+    field = UVPyramidField(cfg, seed=0)
+    assert [v.shape[-1] for v in field.volumes] == [4, 8] and field.texture(8) is None
+    uv = torch.tensor([[0.3, 0.3], [0.3, 0.3]])
+    pos = torch.tensor([[-0.5, 0.2, 0.1], [0.6, -0.4, 0.3]])
+    rgb = field(pos, uv)
+    assert not torch.allclose(rgb[0], rgb[1])
+    # Independent reference: trilinear interpolation by hand at a voxel-centre-aligned point.
+    with torch.no_grad():
+        for level in field.levels:
+            level.zero_()
+        field.volumes[1].zero_()
+        field.volumes[0].zero_()
+        field.volumes[0][0, :, 1, 2, 3] = torch.tensor([1.0, 2.0, 3.0])  # z=1, y=2, x=3 voxel
+    centre = torch.tensor([[(3 + 0.5) / 4 * 2 - 1, (2 + 0.5) / 4 * 2 - 1, (1 + 0.5) / 4 * 2 - 1]])
+    torch.testing.assert_close(field(centre, uv[:1]), torch.sigmoid(torch.tensor([[1.0, 2.0, 3.0]])))
+    field(pos, uv).sum().backward()
+    assert field.volumes[0].grad is not None

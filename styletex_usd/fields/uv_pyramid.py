@@ -34,14 +34,35 @@ class UVPyramidConfig:
     init_color: tuple[float, float, float] = (0.5, 0.5, 0.5)  # colour of the field at init
     # "bilinear" is fast; "bicubic" hides the faint level grid a bilinear pyramid can show.
     interpolation: str = "bilinear"
+    # Learning-rate factor per level, finer levels by this much less than the next coarser one.
+    # Adam moves every parameter by about lr whatever its gradient's size, so without it the many
+    # fine texels (each seen by few pixels, with noisy gradients) turn into speckle.
+    fine_lr_decay: float = 1.0
+    # Optional coarse 3-D levels (a dense multi-resolution voxel pyramid over the bounding sphere,
+    # 4^3 ... volume_max_resolution^3, queried by position) added to the UV levels' logits. UV
+    # charts are cut apart by seams; large colour masses laid out in 3-D continue across them, and
+    # only the fine UV detail can still break at a seam. 0 = off (a pure UV field). With it on,
+    # texture() returns None and the baker samples the field at surface points instead.
+    volume_max_resolution: int = 0
 
     def __post_init__(self) -> None:
         if self.base_resolution < 1 or self.max_resolution < self.base_resolution:
             raise ValueError("need 1 <= base_resolution <= max_resolution")
         if self.interpolation not in ("bilinear", "bicubic"):
             raise ValueError(f"interpolation '{self.interpolation}' must be 'bilinear' or 'bicubic'")
+        if self.volume_max_resolution < 0:
+            raise ValueError("volume_max_resolution must be >= 0 (0 = off)")
+        if not 0.0 < self.fine_lr_decay <= 1.0:
+            raise ValueError("fine_lr_decay must be in (0, 1]")
         if len(self.init_color) != 3 or not all(0.0 < c < 1.0 for c in self.init_color):
             raise ValueError("init_color must be three values strictly between 0 and 1")
+
+    def volume_resolutions(self) -> list[int]:
+        sizes, r = [], 4
+        while r <= self.volume_max_resolution:
+            sizes.append(r)
+            r *= 2
+        return sizes
 
     def level_resolutions(self) -> list[int]:
         sizes, r = [], self.base_resolution
@@ -64,11 +85,22 @@ class UVPyramidField(TextureField):
         bias = torch.log(colour / (1.0 - colour)).view(1, 3, 1, 1)
         levels = []
         for i, r in enumerate(sizes):
-            level = torch.randn((1, 3, r, r), generator=gen) * self.config.init_noise
+            # Grey (channel-shared) noise: it breaks symmetry without seeding off-palette colours.
+            level = torch.randn((1, 1, r, r), generator=gen).repeat(1, 3, 1, 1) * self.config.init_noise
             if i == 0:
                 level = level + bias  # the init colour lives in the coarsest level
             levels.append(nn.Parameter(level))
         self.levels = nn.ParameterList(levels)
+        self.volumes = nn.ParameterList([
+            nn.Parameter(torch.randn((1, 1, r, r, r), generator=gen).repeat(1, 3, 1, 1, 1) * self.config.init_noise)
+            for r in self.config.volume_resolutions()])
+        self.needs_positions = len(self.volumes) > 0
+
+    def param_groups(self, lr: float) -> list[dict]:
+        """Adam parameter groups: level i (coarsest first) gets lr * decay^i."""
+        groups = [{"params": [level], "lr": lr * self.config.fine_lr_decay ** i}
+                  for i, level in enumerate(self.levels)]
+        return groups + [{"params": [v], "lr": lr} for v in self.volumes]
 
     @staticmethod
     def st_to_grid(uv: torch.Tensor) -> torch.Tensor:
@@ -87,13 +119,30 @@ class UVPyramidField(TextureField):
             total = sample if total is None else total + sample
         return total.view(3, -1).t()
 
-    def forward(self, positions: torch.Tensor, uv: torch.Tensor | None) -> torch.Tensor:
+    def volume_logits_at(self, positions: torch.Tensor) -> torch.Tensor:
+        """(N, 3) positions in [-1, 1] -> (N, 3) summed logits of the 3-D levels."""
+        grid = positions.to(self.levels[0].dtype).view(1, 1, 1, -1, 3)  # x -> W, y -> H, z -> D
+        total = None
+        for volume in self.volumes:
+            sample = F.grid_sample(volume, grid, mode="bilinear", padding_mode="border", align_corners=False)
+            total = sample if total is None else total + sample
+        return total.view(3, -1).t()
+
+    def forward(self, positions: torch.Tensor | None, uv: torch.Tensor | None) -> torch.Tensor:
         if uv is None:
             raise ValueError("UVPyramidField needs uv (USD st) for every sample")
-        return torch.sigmoid(self.logits_at(uv))
+        logits = self.logits_at(uv)
+        if self.needs_positions:
+            if positions is None:
+                raise ValueError("UVPyramidField with volume levels needs positions for every sample")
+            logits = logits + self.volume_logits_at(positions)
+        return torch.sigmoid(logits)
 
-    def texture(self, resolution: int) -> torch.Tensor:
-        """(R, R, 3) image, row 0 = top (t = 1): the field sampled at the R x R texel centres."""
+    def texture(self, resolution: int) -> torch.Tensor | None:
+        """(R, R, 3) image, row 0 = top (t = 1): the field sampled at the R x R texel centres.
+        None with volume levels (the colour then depends on the surface point, not only on st)."""
+        if self.needs_positions:
+            return None
         centres = (torch.arange(resolution, dtype=torch.float32) + 0.5) / resolution
         t, s = torch.meshgrid(1.0 - centres, centres, indexing="ij")  # row 0 -> t near 1
         uv = torch.stack([s, t], dim=-1).reshape(-1, 2).to(self.levels[0].device)

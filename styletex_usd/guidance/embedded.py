@@ -27,7 +27,10 @@ VERSION = 1  # bump when the loss changes in a way that changes results (cache k
 
 @dataclass(frozen=True)
 class EmbeddedConfig:
-    render_resolution: int = 256
+    render_resolution: int = 256  # the resolution the loss sees
+    # Views are rendered this many times larger and box-filtered down before the loss: every texel
+    # under a pixel then gets a gradient (no aliasing, far less speckle on fine texture levels).
+    supersample: int = 2
     levels: int = 4  # pyramid levels: full, 1/2, 1/4, 1/8 resolution
     patch_size: int = 5
     # Dilation of the patch per level (finest first); the last value repeats for further levels.
@@ -36,8 +39,8 @@ class EmbeddedConfig:
     patches: int = 4096  # foreground patches drawn from the views per level and step
     style_patches: int = 16384  # style patches kept per level (drawn once per style)
     directions: int = 64  # random projection directions per level, redrawn every step
-    color_weight: float = 1.0  # the 1x1 (palette) sliced Wasserstein term
-    color_samples: int = 8192
+    color_weight: float = 4.0  # the 1x1 (palette) sliced Wasserstein term
+    color_samples: int = 16384  # foreground pixels it sees per step (all of them when fewer)
     tv_weight: float = 0.0  # optional smoothness prior over foreground pixels
     # The style image's shorter side is resized to style_scale * render_resolution before its
     # patches are taken: it sets how large the style's strokes appear in the views.
@@ -47,6 +50,8 @@ class EmbeddedConfig:
     def __post_init__(self) -> None:
         if self.levels < 1 or self.patch_size < 1 or self.patch_size % 2 == 0:
             raise ValueError("need levels >= 1 and an odd patch_size >= 1")
+        if self.supersample < 1:
+            raise ValueError("supersample must be >= 1")
         if self.render_resolution < 16 or self.style_scale <= 0:
             raise ValueError("need render_resolution >= 16 and style_scale > 0")
         if not self.dilations or min(self.dilations) < 1 or not self.level_weights:
@@ -88,7 +93,8 @@ class EmbeddedGuidance(Guidance):
 
     def __init__(self, config: EmbeddedConfig | None = None, *, device: str | torch.device | None = "cpu"):
         self.config = config or EmbeddedConfig()
-        self.render_resolution = self.config.render_resolution
+        # What the optimiser renders; the loss box-filters it back to config.render_resolution.
+        self.render_resolution = self.config.render_resolution * self.config.supersample
         self.device = resolve_device(device)
         self._object: _ObjectState | None = None
 
@@ -136,6 +142,7 @@ class EmbeddedGuidance(Guidance):
         """Style loss of images (B, 3, H, W) against ``style``; only foreground patches count."""
         cfg = self.config
         total = rgb.sum() * 0.0  # keeps the graph when no patch is usable
+        rgb, mask = downsample(rgb, mask, rgb.shape[-1] // cfg.render_resolution)
         stats: dict[str, float] = {}
         imgs, masks = pyramid(rgb, cfg.levels, mask)
         for level, img in enumerate(imgs):
@@ -165,6 +172,17 @@ class EmbeddedGuidance(Guidance):
             stats["tv"] = float(tv.detach())
             total = total + cfg.tv_weight * tv
         return total, stats
+
+
+def downsample(rgb: torch.Tensor, mask: torch.Tensor | None, factor: int
+               ) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """Box-filter supersampled views; a pixel stays foreground only if all its sub-pixels are."""
+    if factor <= 1:
+        return rgb, mask
+    rgb = F.avg_pool2d(rgb, factor)
+    if mask is not None:
+        mask = -F.max_pool2d(-mask, factor)
+    return rgb, mask
 
 
 def _seed_from(sha256: str, seed: int) -> int:

@@ -1,8 +1,8 @@
 """Multi-scale patch statistics and the sliced Wasserstein distance between patch sets.
 
 The building blocks of the embedded guidance, free of any model weights:
-- a blurred image pyramid (5-tap binomial blur, then 2x average pooling), and the matching mask
-  pyramid, eroded so that a pixel counts only when everything it was blurred from is foreground;
+- a blurred image pyramid (5-tap binomial blur, then 2x average pooling) and its mask pyramid; with
+  a mask the blur only averages foreground pixels, so the background never leaks in;
 - patches gathered at sampled centres (k x k, optionally dilated so a few taps see long strokes);
 - the sliced Wasserstein distance: project both sets on random unit directions, sort, compare
   quantiles. It matches whole distributions (palette proportions included) and never pairs a
@@ -14,17 +14,24 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-_BINOMIAL = torch.tensor([1.0, 4.0, 6.0, 4.0, 1.0]) / 16.0
+_BINOMIAL = (1.0 / 16, 4.0 / 16, 6.0 / 16, 4.0 / 16, 1.0 / 16)
+
+
+def _blur_axis(x: torch.Tensor, dim: int) -> torch.Tensor:
+    """5-tap binomial along ``dim`` with replicate edges, as five shifted slices (on a CPU this is
+    several times faster than a grouped 5x5 convolution of a small image)."""
+    n = x.shape[dim]
+    first, last = x.narrow(dim, 0, 1), x.narrow(dim, n - 1, 1)
+    padded = torch.cat([first, first, x, last, last], dim=dim)
+    out = padded.narrow(dim, 0, n) * _BINOMIAL[0]
+    for k in range(1, 5):
+        out = out + padded.narrow(dim, k, n) * _BINOMIAL[k]
+    return out
 
 
 def blur(images: torch.Tensor) -> torch.Tensor:
     """Separable 5-tap binomial blur of (B, C, H, W), replicate padding."""
-    c = images.shape[1]
-    k = _BINOMIAL.to(images)
-    x = F.pad(images, (2, 2, 0, 0), mode="replicate")
-    x = F.conv2d(x, k.view(1, 1, 1, 5).expand(c, 1, 1, 5), groups=c)
-    x = F.pad(x, (0, 0, 2, 2), mode="replicate")
-    return F.conv2d(x, k.view(1, 1, 5, 1).expand(c, 1, 5, 1), groups=c)
+    return _blur_axis(_blur_axis(images, 3), 2)
 
 
 def erode(mask: torch.Tensor, size: int, dilation: int = 1) -> torch.Tensor:
@@ -38,16 +45,24 @@ def erode(mask: torch.Tensor, size: int, dilation: int = 1) -> torch.Tensor:
 
 def pyramid(images: torch.Tensor, levels: int, mask: torch.Tensor | None = None
             ) -> tuple[list[torch.Tensor], list[torch.Tensor] | None]:
-    """Level 0 is the image; level k+1 = avgpool2(blur(level k)). Masks follow, eroded by the blur."""
+    """Level 0 is the image; level k+1 = avgpool2(blur(level k)).
+
+    With a mask the blur is a normalised convolution, blur(img * m) / blur(m): background colour
+    never leaks into the foreground, so edge pixels stay usable and coarse levels keep their
+    patches on small or thin objects. A pooled pixel is foreground when most of it was."""
     imgs, masks = [images], None if mask is None else [mask]
     for _ in range(levels - 1):
         prev = imgs[-1]
-        if min(prev.shape[-2:]) < 2:
+        if min(prev.shape[-2:]) < 8:
             break
-        imgs.append(F.avg_pool2d(blur(prev), 2))
-        if masks is not None:
-            # A pooled pixel is foreground only when its 2x2 parents are, after the blur's 5x5 reach.
-            masks.append(-F.max_pool2d(-erode(masks[-1], 5), 2))
+        if masks is None:
+            imgs.append(F.avg_pool2d(blur(prev), 2))
+            continue
+        m = masks[-1]
+        weight = blur(m)
+        smooth = blur(prev * m) / weight.clamp_min(1e-6)
+        imgs.append(F.avg_pool2d(smooth * m, 2) / F.avg_pool2d(m, 2).clamp_min(1e-6))
+        masks.append((F.avg_pool2d(m, 2) > 0.5).to(m.dtype))
     return imgs, masks
 
 
