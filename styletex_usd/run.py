@@ -92,7 +92,7 @@ def output_layer_path(options: StylizeOptions) -> Path:
 
 
 def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSummary:
-    from .geometry.clean import validate_mesh
+    from .geometry.clean import clean_mesh, validate_mesh
     from .guidance.registry import build_guidance
     from .io.images import load_style_image
     from .io.outdir import prepare_output_dir
@@ -173,6 +173,7 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
         t0 = time.perf_counter()
         try:
             validate_mesh(mesh)
+            mesh = clean_mesh(mesh)  # drops zero-area / duplicate triangles, warns about non-manifold edges
             result = texture_object(mesh, features[style_key], setting.prompts, config, guidance,
                                     folder=folder, key=key, seed=object_seed(options.seed, mesh.prim_path),
                                     reporter=reporter)
