@@ -113,3 +113,18 @@ def test_cache_rejects_a_damaged_file(tiny_components, tmp_path, damage):
     assert torch.equal(got, fresh)
     # The bad entry was replaced by a valid one.
     assert torch.equal(odcr_mod.read_cached_feature(path, key, fresh.shape[1]), fresh)
+
+
+def test_image_encoder_input_is_clip_normalised_rgb_chw(tiny_components):
+    """At the encoder's own size no resampling happens, so the pixels must be exactly
+    (u8 / 255 - CLIP mean) / CLIP std, channels first, row 0 = the image's top."""
+    c = tiny_components
+    size = c.image_encoder.config.image_size
+    u8 = np.random.default_rng(4).integers(0, 256, size=(size, size, 3), dtype=np.uint8)
+    image = u8.astype(np.float32) / 255.0
+    mean = np.array([0.48145466, 0.4578275, 0.40821073], dtype=np.float32)  # OpenAI CLIP's
+    std = np.array([0.26862954, 0.26130258, 0.27577711], dtype=np.float32)
+    expected = torch.from_numpy(((image - mean) / std).transpose(2, 0, 1)[None].copy())
+    with torch.no_grad():
+        reference = c.image_encoder(pixel_values=expected).image_embeds
+    torch.testing.assert_close(odcr_mod.image_embedding(c, image), reference, rtol=1e-4, atol=1e-5)

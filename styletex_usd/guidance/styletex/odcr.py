@@ -42,11 +42,13 @@ def odcr(f_g: torch.Tensor, f_c: torch.Tensor) -> torch.Tensor:
 @torch.no_grad()
 def image_embedding(components, image: np.ndarray) -> torch.Tensor:
     """(1, D) float32 ``image_embeds`` of an (H, W, 3) sRGB float image in [0, 1] (row 0 = top)."""
-    array = np.clip(np.asarray(image, dtype=np.float32), 0.0, 1.0)
+    array = np.asarray(image, dtype=np.float32)
     if array.ndim != 3 or array.shape[2] != 3:
         raise ValueError(f"style image must be (H, W, 3), got {array.shape}")
-    pixels = components.image_processor(images=array, return_tensors="pt", do_rescale=False,
-                                        input_data_format="channels_last").pixel_values
+    # 8-bit, the input every CLIPImageProcessor backend (PIL or torchvision) takes the same way; the
+    # style images are 8-bit files, so this round trip is exact for them.
+    pixels_u8 = np.round(np.clip(array, 0.0, 1.0) * 255.0).astype(np.uint8)
+    pixels = components.image_processor(images=pixels_u8, return_tensors="pt").pixel_values
     encoder = components.image_encoder
     out = encoder(pixel_values=pixels.to(device=components.device, dtype=components.dtype))
     return out.image_embeds.float().cpu()
