@@ -1,7 +1,9 @@
 """Scene reading speed: ``inspect`` (open + scan + prompts) against a bare ``Usd.Stage.Open`` plus
 traversal of the same file, on generated scenes of N small meshes (the farm issue asks for at most
 3x on 1,000 meshes). Prints a table; each timing is the best of a few repeats, each in a fresh
-subprocess so USD's layer registry holds nothing from the previous one.
+subprocess so USD's layer registry holds nothing from the previous one. "inspect" is the library
+path (open_stage + scan_stage(geometry=False) + prompts, imports included); "CLI" is the real
+command, which also pays typer's start-up.
 
     python benchmarks/bench_scan.py                # 100, 1000 and 3000 meshes
     python benchmarks/bench_scan.py --meshes 1000 --repeats 5
@@ -14,6 +16,7 @@ import json
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 BARE = """
@@ -77,6 +80,24 @@ def make_scene(path: Path, meshes: int) -> None:
     stage.GetRootLayer().Save()
 
 
+def cli_best_of(scene: Path, repeats: int) -> tuple[float, float]:
+    """`styletex-usd inspect SCENE --json` as a user runs it: (wall, CPU of the child), best of N."""
+    import resource
+
+    best = None
+    for _ in range(repeats):
+        before = resource.getrusage(resource.RUSAGE_CHILDREN)
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "styletex_usd.cli.main", "inspect", str(scene), "--style",
+                        "ink.png", "--json"], capture_output=True, check=True)
+        wall = time.perf_counter() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+        if best is None or cpu < best[1]:
+            best = (wall, cpu)
+    return best
+
+
 def best_of(code: str, scene: Path, repeats: int) -> list[float]:
     runs = []
     for _ in range(repeats):
@@ -99,17 +120,21 @@ def main() -> None:
             make_scene(scene, count)
             bare, bare_cpu = best_of(BARE, scene, args.repeats)
             total, t_open, t_scan, t_prompts, found, cpu = best_of(INSPECT, scene, args.repeats)
+            cli_wall, cli_cpu = cli_best_of(scene, args.repeats)
             rows.append({"meshes": count, "found": int(found), "bare_open_traverse_s": bare,
                          "inspect_s": total, "open_s": t_open, "scan_s": t_scan, "prompts_s": t_prompts,
                          "ratio": total / bare, "bare_cpu_s": bare_cpu, "inspect_cpu_s": cpu,
-                         "cpu_ratio": cpu / bare_cpu})
+                         "cpu_ratio": cpu / bare_cpu, "cli_wall_s": cli_wall, "cli_cpu_s": cli_cpu,
+                         "cli_cpu_ratio": cli_cpu / bare_cpu})
     # Wall time is what the issue asks about; on a shared machine CPU time is the steadier of the two.
     print(f"{'meshes':>7} {'bare open+traverse':>19} {'inspect':>9} {'(open':>7} {'scan':>7} "
-          f"{'prompts)':>9} {'ratio':>6} {'bare cpu':>9} {'inspect cpu':>12} {'cpu ratio':>10}")
+          f"{'prompts)':>9} {'ratio':>6} {'bare cpu':>9} {'inspect cpu':>12} {'cpu ratio':>10} "
+          f"{'CLI wall':>9} {'CLI cpu':>8} {'CLI cpu ratio':>14}")
     for r in rows:
         print(f"{r['meshes']:>7} {r['bare_open_traverse_s']:>18.3f}s {r['inspect_s']:>8.3f}s "
               f"{r['open_s']:>6.3f}s {r['scan_s']:>6.3f}s {r['prompts_s']:>8.3f}s {r['ratio']:>6.2f} "
-              f"{r['bare_cpu_s']:>8.3f}s {r['inspect_cpu_s']:>11.3f}s {r['cpu_ratio']:>10.2f}")
+              f"{r['bare_cpu_s']:>8.3f}s {r['inspect_cpu_s']:>11.3f}s {r['cpu_ratio']:>10.2f} "
+              f"{r['cli_wall_s']:>8.3f}s {r['cli_cpu_s']:>7.3f}s {r['cli_cpu_ratio']:>14.2f}")
     print(json.dumps(rows))
 
 

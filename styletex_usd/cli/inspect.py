@@ -64,16 +64,21 @@ def object_settings(stage, objects, *, default_style, overrides, default_content
     from ..errors import StyletexError
     from ..scene.prompts import fill_template, object_name, resolve_object_texts
 
+    def row(text) -> dict[str, Any]:  # noqa: ANN001
+        return {"style": str(text.style_path), "style_source": text.style_source,
+                "content_prompt": text.content_prompt, "prompt": text.prompt, "style_error": None}
+
+    options = {"default_style": default_style, "style_overrides": overrides,
+               "default_content": default_content, "prompt_template": prompt_template,
+               "style_prompt": style_prompt}
+    try:  # the usual case, in one pass (ancestor lookups are shared)
+        return {path: row(text) for path, text in resolve_object_texts(stage, objects, **options).items()}
+    except StyletexError:
+        pass
     rows: dict[str, dict[str, Any]] = {}
-    for mesh in objects:
+    for mesh in objects:  # some object has no style (or a bad one): say so per object
         try:
-            text = resolve_object_texts(
-                stage, [mesh], default_style=default_style, style_overrides=overrides,
-                default_content=default_content, prompt_template=prompt_template,
-                style_prompt=style_prompt)[mesh.prim_path]
-            rows[mesh.prim_path] = {"style": str(text.style_path), "style_source": text.style_source,
-                                    "content_prompt": text.content_prompt, "prompt": text.prompt,
-                                    "style_error": None}
+            rows[mesh.prim_path] = row(resolve_object_texts(stage, [mesh], **options)[mesh.prim_path])
         except StyletexError as exc:
             rows[mesh.prim_path] = {"style": None, "style_source": None, "content_prompt": "",
                                     "prompt": fill_template(prompt_template, object_name(mesh.prim_path),

@@ -95,14 +95,17 @@ def read_uv_set(candidate: UVCandidate, time, *, point_count: int, face_count: i
     checks run on the values the corners would take (every face-vertex, face or referenced point
     appears in some triangle corner), and a UVSummary is returned: same verdict, no corners.
     """
-    primvar = candidate.primvar
-    interpolation = str(primvar.GetInterpolation())
-    raw = primvar.Get(time)
+    # Read through the attributes rather than the Primvar wrapper: half the calls, and a scene of
+    # many small meshes spends its time in exactly these calls.
+    attr = candidate.primvar.GetAttr()
+    interpolation = str(attr.GetMetadata("interpolation") or UsdGeom.Tokens.constant)
+    raw = attr.Get(time)
     label = f"<{prim_path}> UV primvar '{candidate.name}' ({interpolation})"
     if raw is None:
         return None, [f"{label} has no value at this time; using automatic UVs"]
     values = np.asarray(raw, dtype=np.float64).reshape(-1, 2)
-    indices = primvar.GetIndices(time) if primvar.IsIndexed() else None
+    indices_attr = attr.GetPrim().GetAttribute(attr.GetName() + ":indices")
+    indices = indices_attr.Get(time) if indices_attr and indices_attr.HasValue() else None
     if indices is not None:
         indices = np.asarray(indices, dtype=np.int64).reshape(-1)
         if indices.size and (indices.min() < 0 or indices.max() >= values.shape[0]):
