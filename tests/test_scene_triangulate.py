@@ -178,3 +178,27 @@ def test_random_polygon_soups(polygons, seed, flip) -> None:
         if flip:
             local = local[:, [0, 2, 1]]
         check_polygon_triangulation(poly, local)
+
+
+@settings(max_examples=80, deadline=None)
+@given(counts=st.lists(st.integers(0, 7), min_size=1, max_size=8), n_points=st.integers(1, 12),
+       data=st.data())
+def test_random_topology_is_triangulated_or_refused_clearly(counts, n_points, data) -> None:
+    # Arbitrary (often broken) topology: either a consistent triangulation, or TopologyError,
+    # and exactly when the topology is broken (independent check below).
+    total = sum(counts)
+    extra = data.draw(st.integers(-2, 2))
+    indices = data.draw(st.lists(st.integers(-1, n_points), min_size=max(total + extra, 0),
+                                 max_size=max(total + extra, 0)))
+    broken = (min(counts) < 3 or len(indices) != total
+              or any(i < 0 or i >= n_points for i in indices))
+    points = np.random.default_rng(0).normal(size=(n_points, 3))
+    if broken:
+        with pytest.raises(TopologyError):
+            triangulate(counts, indices, points)
+        return
+    result = triangulate(counts, indices, points)
+    assert result.triangles.shape == (sum(c - 2 for c in counts), 3)
+    assert np.array_equal(result.triangles, np.asarray(indices)[result.corner_face_vertex])
+    assert np.array_equal(np.bincount(result.triangle_face, minlength=len(counts)),
+                          np.asarray(counts) - 2)
