@@ -185,3 +185,12 @@ def test_paper_preset_layer_table_is_valid_data_for_the_13_layers(style):
     assert sorted(style.styled_layers()) == PAPER_13
     with pytest.raises(UsageError, match=r"guidance\.styletex\.style_layers"):
         validate_tables({"style_layers": {"down": {"blk": 1}}})
+
+
+def test_expansion_covers_every_transformer_block_of_an_attention():
+    """UNets with several transformer blocks per attention (transformer_layers_per_block > 1) get the
+    attention's scale on each of them."""
+    names = [f"down_blocks.1.attentions.{a}.transformer_blocks.{t}.attn2.processor" for a in (0, 1) for t in (0, 1)]
+    names += ["mid_block.attentions.0.transformer_blocks.0.attn2.processor"]
+    scales = expand_layer_scales(names, {"down": {"block_1": [1, 0]}, "mid": 0.5})
+    assert [scales[n] for n in names] == [1.0, 1.0, 0.0, 0.0, 0.5]

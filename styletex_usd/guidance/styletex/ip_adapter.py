@@ -162,7 +162,12 @@ class StyleInjector:
         self.image_proj = image_proj
         self.processors = processors
         self.layer_names: list[str] = list(processors)
-        self.set_layer_scales(STYLETEX_LAYER_SCALES)
+        try:
+            self.set_layer_scales(STYLETEX_LAYER_SCALES)
+        except UsageError:
+            # Not SD1.5's block structure: plain IP-Adapter behaviour until the preset's table is set
+            # (which then names any mismatch).
+            self.set_layer_scales(1.0)
 
     # -- building -------------------------------------------------------------------------------
     @classmethod
