@@ -121,11 +121,12 @@ def test_textured_quad_sheet_shows_each_quadrant_where_expected(tmp_path):
 def test_failed_or_unresolvable_textures_preview_grey(tmp_path):
     layer, mesh, result, outdir, texture = textured_quad(tmp_path)
     failed = ObjectResult(prim=mesh.prim_path, name="Quad", key="k", status="failed", error="x")
-    paths = write_previews(layer, [mesh], [failed], outdir / "failed", CONFIG)
+    small = PreviewConfig(view_size=64, scene_view_size=64)
+    paths = write_previews(layer, [mesh], [failed], outdir / "failed", small)
     assert [Path(p).name for p in paths] == ["scene.png"]  # no sheet of its own
 
     texture.unlink()  # the layer now points at a missing file: what a renderer shows is grey
-    paths = write_previews(layer, [mesh], [result], outdir / "missing", CONFIG)
+    paths = write_previews(layer, [mesh], [result], outdir / "missing", small)
     for path in paths:
         sheet = read_image_rgb(Path(path))
         surface = np.abs(sheet - CONFIG.background).max(axis=-1) > 0.02
