@@ -318,6 +318,7 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
     from safetensors.torch import load_file
     from transformers import (CLIPTextModel, CLIPTextModelWithProjection, CLIPTokenizer,
                               CLIPVisionModelWithProjection)
+
     from .ip_adapter import StyleInjector
 
     dtype_kw = _transformers_dtype_keyword()

@@ -256,7 +256,7 @@ def build_random_components(size: Size = "full", device: str = "auto", dtype: st
         image_encoder=cast(mods.image_encoder), image_processor=default_image_processor(mods.image_size),
         odcr_text_encoder=cast(mods.odcr_text_encoder), odcr_tokenizer=tokenizer,
         style=style, device=dev, dtype=dt,
-        identity={"models": f"random-{size}", "seed": str(seed)},
+        identity={"models": f"random-{size}", "seed": str(seed), "dtype": str(dt).replace("torch.", "")},
     )
     comps.eval_()
     return comps
