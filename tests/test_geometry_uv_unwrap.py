@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from _meshes import mesh_from, unit_quad, uv_sphere
 from styletex_usd.geometry.uv_unwrap import (
-    ensure_uvs, facevarying_st, facevarying_st_with_conflicts, uv_overlap_fraction,
+    ensure_uvs, facevarying_st, facevarying_st_with_conflicts, uv_overlap_fraction, uv_problem,
 )
 from styletex_usd.uv_raster import to_texel_space
 
@@ -125,3 +126,35 @@ def test_pieces_never_split_an_authored_polygon():
     _, conflicts = facevarying_st_with_conflicts(out)
     assert conflicts == 0 and not out.warnings
     assert uv_overlap_fraction(out, 256) == 0.0
+
+
+@pytest.mark.parametrize("case, reason", [
+    ("nan", "NaN/Inf"),
+    ("zero", "zero UV area"),
+    ("stacked", "overlapping islands"),
+    ("tiled", "overlapping islands"),  # world-scale UVs (-38..38) repeat the texture many times
+])
+def test_unusable_existing_uvs_fall_back_to_xatlas_with_a_warning(case, reason):
+    mesh = uv_sphere(6, 12)
+    corners = ensure_uvs(mesh).uv.corners.copy()
+    if case == "nan":
+        corners[3, 1, 0] = np.nan
+    elif case == "zero":
+        corners[:] = 0.0
+    elif case == "stacked":
+        corners = np.tile(corners[:1], (len(corners), 1, 1))  # every triangle on the same spot
+    elif case == "tiled":
+        corners = corners * 77.0 - 38.0
+    existing = mesh_from(mesh.points, mesh.triangles, uv_corners=corners, prim_path="/World/Car")
+    existing.uv.name = "map1"
+    assert uv_problem(existing) is not None and reason in uv_problem(existing)
+    out = ensure_uvs(existing)
+    assert out.uv.source == "xatlas" and out.uv.name == "st"
+    assert np.isfinite(out.uv.corners).all() and uv_overlap_fraction(out) < 0.01
+    assert len(out.warnings) == 1 and "</World/Car>" in out.warnings[0] and "'map1'" in out.warnings[0]
+    assert reason in out.warnings[0]
+
+
+def test_clean_existing_uvs_have_no_problem():
+    assert uv_problem(unit_quad()) is None
+    assert uv_problem(ensure_uvs(uv_sphere(6, 12))) is None

@@ -35,21 +35,33 @@ class UnwrapConfig:
     # atlases are packed side by side at one common texel density. xatlas' time grows faster than
     # linearly and it has crashed (segfault) on single meshes of ~250k triangles.
     max_piece_triangles: int = 50_000
+    # Existing UVs are replaced by xatlas ones (with a warning) when more than this fraction of
+    # their covered area is covered twice: overlapping islands would make two parts of the surface
+    # fight over the same texels. Mirrored halves give ~1.0; clean layouts ~0.
+    max_uv_overlap: float = 0.25
+    overlap_check_resolution: int = 256
 
 
 def ensure_uvs(mesh: MeshData, config: UnwrapConfig | None = None) -> MeshData:
-    """``mesh`` if it has UVs; otherwise a copy with xatlas UVs (``name="st"``, faceVarying,
-    ``source="xatlas"``). xatlas is deterministic for the same input and options."""
-    if mesh.uv is not None:
-        return mesh
+    """``mesh`` if it has usable UVs; otherwise a copy with xatlas UVs (``name="st"``, faceVarying,
+    ``source="xatlas"``). Existing UVs are unusable when ``uv_problem`` says so (NaN/Inf, all
+    degenerate, overlapping islands): they are then replaced, with a warning in ``mesh.warnings``.
+    xatlas is deterministic for the same input and options."""
     config = config or UnwrapConfig()
+    warnings = list(mesh.warnings)
+    if mesh.uv is not None:
+        problem = uv_problem(mesh, config)
+        if problem is None:
+            return mesh
+        warnings.append(f"<{mesh.prim_path}>: UV set '{mesh.uv.name}' is unusable ({problem}); "
+                        "using new xatlas UVs (authored as faceVarying primvars:st).")
     try:
         corners = xatlas_corners(mesh.points, mesh.triangles, config, faces=mesh.triangle_face)
     except RuntimeError as exc:
         raise MeshError(f"<{mesh.prim_path}>: xatlas could not unwrap the mesh ({exc}); author UVs "
                         "(primvars:st) on it or exclude it with --exclude.") from None
     uv = UVSet(name="st", interpolation="faceVarying", corners=corners, source="xatlas")
-    unwrapped = dataclasses.replace(mesh, uv=uv, warnings=list(mesh.warnings))
+    unwrapped = dataclasses.replace(mesh, uv=uv, warnings=warnings)
     _, conflicts = facevarying_st_with_conflicts(unwrapped)
     if conflicts:
         unwrapped.warnings.append(
@@ -198,6 +210,25 @@ def shelf_pack(sizes: np.ndarray, gap: float) -> tuple[np.ndarray, float]:
         shelf_height = max(shelf_height, h)
     side = max(width, y + shelf_height)
     return offsets, side
+
+
+def uv_problem(mesh: MeshData, config: UnwrapConfig | None = None) -> str | None:
+    """Why ``mesh.uv`` cannot be textured through, or None when it can."""
+    config = config or UnwrapConfig()
+    if mesh.uv is None:
+        return "no UVs"
+    corners = np.asarray(mesh.uv.corners, dtype=np.float64)
+    if not np.isfinite(corners).all():
+        bad = int((~np.isfinite(corners)).any(axis=(1, 2)).sum())
+        return f"NaN/Inf in {bad} triangle(s)"
+    e1, e2 = corners[:, 1] - corners[:, 0], corners[:, 2] - corners[:, 0]
+    area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    if float(area.sum()) < 1e-10:
+        return "every triangle has zero UV area"
+    overlap = uv_overlap_fraction(mesh, config.overlap_check_resolution)
+    if overlap > config.max_uv_overlap:
+        return f"{overlap:.0%} of the UV area is covered by overlapping islands"
+    return None
 
 
 def facevarying_st(mesh: MeshData) -> np.ndarray:
