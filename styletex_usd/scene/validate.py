@@ -37,8 +37,7 @@ def validation_problems(stage, *, errors_only: bool = True) -> list[Problem]:  #
     context = UsdValidation.ValidationContext(registry.GetOrLoadAllValidators())
     problems = []
     for error in context.Validate(stage):
-        severity = error.GetType().displayName if hasattr(error.GetType(), "displayName") else str(error.GetType())
-        severity = str(severity).rsplit(".", 1)[-1]
+        severity = str(error.GetType()).rsplit(".", 1)[-1]  # "...ValidationErrorType.Error" -> "Error"
         if errors_only and error.GetType() != UsdValidation.ValidationErrorType.Error:
             continue
         problems.append(Problem(error.GetIdentifier(), tuple(sorted(_site(s) for s in error.GetSites())),
