@@ -190,3 +190,37 @@ def test_config_reads_the_preset_table():
 
     with pytest.raises(UsageError, match="guidance.styletex.lamda"):
         StyletexConfig.from_options({"lamda": 1})
+
+
+def test_from_config_reads_the_tiny_preset_and_models_root(tiny_models_root, tmp_path, monkeypatch):
+    from styletex_usd.config import load_preset
+
+    monkeypatch.setenv("STYLETEX_MODELS", str(tiny_models_root))  # the fallback when --models is absent
+    guidance = StyletexGuidance.from_config(load_preset("styletex-tiny"), models_dir=None, device="cpu",
+                                            cache_dir=tmp_path)
+    assert guidance.name == "styletex"
+    assert guidance.render_resolution == 64
+    text = guidance.describe()
+    assert "cpu" in text and ModelSpec().sd15 in text and ModelSpec().controlnet_depth in text
+    ident = guidance.identity()
+    assert ident["models"] == ModelSpec().to_dict()
+    assert ident["options"]["ism"]["lambda_cfg"] == 7.5
+    assert ident["options"]["control_scales"] == (0.6, 0.6)
+    # 13 styled layers by default (the paper's set)
+    assert sum(1 for v in ident["style_layers"].values() if v) == 13
+
+
+def test_paper_preset_numbers():
+    from styletex_usd.config import load_preset
+
+    config = load_preset("styletex-sd15")
+    options = config.guidance_options["styletex"]
+    cfg = StyletexConfig.from_options(options)
+    assert config.guidance == "styletex" and cfg.render_resolution == 512
+    assert (config.optimize.iterations, config.optimize.lr, config.optimize.betas, config.optimize.eps) == \
+        (2500, 0.005, (0.9, 0.99), 1e-15)
+    assert config.field_type == "hash_grid" and config.field_options["levels"] == 16
+    assert config.field_options["log2_table_size"] == 19
+    assert cfg.ism == IsmConfig()  # the preset spells out the method.md defaults
+    assert (cfg.control_scales, cfg.control_scales_late, cfg.control_switch_step) == ((0.6, 0.6), (0.2, 0.2), 700)
+    assert ModelSpec.from_dict(options["models"]) == ModelSpec()
