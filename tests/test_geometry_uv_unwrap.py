@@ -132,7 +132,7 @@ def test_pieces_never_split_an_authored_polygon():
     ("nan", "NaN/Inf"),
     ("zero", "zero UV area"),
     ("stacked", "overlapping islands"),
-    ("tiled", "overlapping islands"),  # world-scale UVs (-38..38) repeat the texture many times
+    ("tiled", "repeating"),  # world-scale UVs (-38..38) repeat the texture many times
 ])
 def test_unusable_existing_uvs_fall_back_to_xatlas_with_a_warning(case, reason):
     mesh = uv_sphere(6, 12)

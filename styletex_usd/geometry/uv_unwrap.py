@@ -225,6 +225,9 @@ def uv_problem(mesh: MeshData, config: UnwrapConfig | None = None) -> str | None
     area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
     if float(area.sum()) < 1e-10:
         return "every triangle has zero UV area"
+    span = corners.reshape(-1, 2).max(axis=0) - corners.reshape(-1, 2).min(axis=0)
+    if (span > 1.5).any():  # repeating (tiling / world-scale) UVs: texels are shared by design
+        return f"UVs span {span[0]:.1f} x {span[1]:.1f} texture tiles (repeating), so islands overlap"
     overlap = uv_overlap_fraction(mesh, config.overlap_check_resolution)
     if overlap > config.max_uv_overlap:
         return f"{overlap:.0%} of the UV area is covered by overlapping islands"
