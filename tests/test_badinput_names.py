@@ -1,0 +1,104 @@
+"""Prim names that make poor file names (very long, unicode, NFC/NFD twins, Windows device names,
+case-only twins) map to safe, unique, stable file names inside OUTDIR; nothing is written elsewhere."""
+
+from __future__ import annotations
+
+import json
+import re
+import subprocess
+import sys
+import unicodedata
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from _farm_scene import FAST, STYLE_IMAGE, invoke, tree_digest, write_scene
+from styletex_usd.naming import prim_slug
+
+WINDOWS_DEVICES = {"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(1, 10)), *(f"LPT{i}" for i in range(1, 10))}
+SAFE = re.compile(r"^[A-Za-z0-9_-]{1,64}$")
+
+NAMES = [
+    "L" + "ong" * 90,  # 271 characters
+    "Café_日本語",
+    unicodedata.normalize("NFC", "Crème"),
+    unicodedata.normalize("NFD", "Crème"),  # the same word, other bytes: another prim in USD
+    "CON",
+    "nul",
+    "Crate",
+    "crate",  # a case-only twin: one folder on case-insensitive file systems unless names differ
+    "日本語",  # nothing readable in ASCII
+    "_",
+]
+
+
+def assert_safe_file_name(slug: str) -> None:
+    assert SAFE.match(slug), slug
+    assert slug.split(".")[0].upper() not in WINDOWS_DEVICES
+    assert not slug.endswith((".", " "))
+
+
+@pytest.mark.slow
+def test_unusual_prim_names_get_safe_unique_folders_and_nothing_leaves_outdir(tmp_path):
+    scene = write_scene(tmp_path / "scene" / "shot.usda", NAMES, uvs_every=100)
+    out = tmp_path / "out"
+    around = tree_digest(tmp_path)
+    parent_listing = sorted(p.name for p in tmp_path.parent.iterdir())
+    result = invoke(["stylize", scene, "--style", STYLE_IMAGE, *FAST, "-o", out, "--json"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert len(summary["objects"]) == len(NAMES) and not summary["failed"]
+
+    folders = sorted(p.name for p in (out / "objects").iterdir())
+    assert len(folders) == len(NAMES)
+    assert len({f.casefold() for f in folders}) == len(NAMES)  # unique even where case does not count
+    for name in folders:
+        assert_safe_file_name(name)
+    for record in summary["objects"]:
+        for texture in record["texture"]:
+            path = Path(texture)
+            assert path.resolve().is_relative_to(out.resolve())
+            assert path.parent.name == prim_slug(record["prim"])
+
+    # Nothing was written or changed outside OUTDIR (the scene's folder included).
+    assert {k: v for k, v in tree_digest(tmp_path).items() if not k.startswith("out/")} == around
+    assert sorted(p.name for p in tmp_path.parent.iterdir()) == parent_listing
+
+    # The layer binds every object to its own material (material names are valid, unique identifiers).
+    from pxr import Usd, UsdShade
+
+    stage = Usd.Stage.Open(summary["output_layer"])
+    materials = set()
+    for record in summary["objects"]:
+        bound, _ = UsdShade.MaterialBindingAPI(stage.GetPrimAtPath(record["prim"])).ComputeBoundMaterial()
+        assert bound and str(bound.GetPath()) == record["material"]
+        materials.add(record["material"])
+    assert len(materials) == len(NAMES)
+
+
+def test_slugs_are_stable_across_processes():
+    paths = [f"/World/{n}" for n in NAMES]
+    code = "import json, sys; from styletex_usd.naming import prim_slug; " \
+           "print(json.dumps([prim_slug(p) for p in json.loads(sys.argv[1])]))"
+    other = subprocess.run([sys.executable, "-c", code, json.dumps(paths)], capture_output=True, text=True,
+                           check=True, env={"PYTHONHASHSEED": "7", "PATH": ""})
+    assert json.loads(other.stdout) == [prim_slug(p) for p in paths]
+
+
+prim_names = st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)), min_size=1, max_size=80)
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.lists(prim_names, min_size=1, max_size=4), min_size=2, max_size=6, unique_by=tuple))
+def test_any_prim_paths_give_safe_distinct_slugs(paths):
+    """Whatever the characters (slashes, dots, NUL, emoji, shell and Windows specials), slugs are safe
+    file names, and distinct paths never share one, even case-folded."""
+    full = ["/" + "/".join(parts) for parts in paths]
+    if len(set(full)) < len(full):
+        return
+    slugs = [prim_slug(p) for p in full]
+    for slug in slugs:
+        assert_safe_file_name(slug)
+    assert len({s.casefold() for s in slugs}) == len(full)
