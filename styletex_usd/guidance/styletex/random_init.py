@@ -186,10 +186,15 @@ class RandomModules:
                          **token_ids}
             self.clip = CLIPModel(CLIPConfig(text_config=clip_text, vision_config=dims.clip_vision,
                                              projection_dim=dims.projection_dim))
-            self.odcr_text_encoder = CLIPTextModelWithProjection(self.clip.config.text_config)
-            self.odcr_text_encoder.load_state_dict(_tower(self.clip, "text"), strict=False)
-            self.image_encoder = CLIPVisionModelWithProjection(self.clip.config.vision_config)
-            self.image_encoder.load_state_dict(_tower(self.clip, "vision"), strict=False)
+            # The towers SHARE the CLIP model's modules (built empty on "meta", then given them): no
+            # second copy of ~1B parameters at full size.
+            with torch.device("meta"):
+                self.odcr_text_encoder = CLIPTextModelWithProjection(self.clip.config.text_config)
+                self.image_encoder = CLIPVisionModelWithProjection(self.clip.config.vision_config)
+            self.odcr_text_encoder.text_model = self.clip.text_model
+            self.odcr_text_encoder.text_projection = self.clip.text_projection
+            self.image_encoder.vision_model = self.clip.vision_model
+            self.image_encoder.visual_projection = self.clip.visual_projection
         self.scheduler = DDIMScheduler(**{k: v for k, v in SD15_SCHEDULER.items() if k != "skip_prk_steps"})
         self.ip_weights = StyleInjector.random_weights(self.unet, dims.projection_dim, n_tokens=N_TOKENS,
                                                        seed=seed + 1)
@@ -260,13 +265,6 @@ def build_random_components(size: Size = "full", device: str = "auto", dtype: st
     )
     comps.eval_()
     return comps
-
-
-def _tower(clip, which: str) -> dict[str, torch.Tensor]:
-    state = clip.state_dict()
-    if which == "text":
-        return {k: v for k, v in state.items() if k.startswith(("text_model.", "text_projection."))}
-    return {k: v for k, v in state.items() if k.startswith(("vision_model.", "visual_projection."))}
 
 
 def _unzero(net: torch.nn.Module, std: float = 0.02) -> None:
