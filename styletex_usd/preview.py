@@ -69,6 +69,8 @@ def write_previews(layer_path, objects: list[MeshData], results: list[ObjectResu
     by_prim = {r.prim: r for r in results}
     drawables = {}
     for mesh in sorted(objects, key=lambda m: m.prim_path):
+        if mesh.triangle_count == 0:
+            continue  # nothing to draw (such meshes fail before texturing anyway)
         result = by_prim.get(mesh.prim_path)
         ok = result is not None and result.status == "ok"
         drawables[mesh.prim_path] = (mesh, _drawable(stage, mesh, ok))
