@@ -23,6 +23,8 @@ import numpy as np
 # Candidate (texel, triangle) pairs processed at once: bounds memory at ~100 MB whatever the mesh.
 CHUNK_PAIRS = 1 << 21
 _EPS = 1e-9
+# Triangles are rasterised over at most this many texture tiles in each direction.
+MAX_TILES = 4
 
 
 @dataclass
@@ -111,7 +113,10 @@ def _candidates(corners: np.ndarray, r: int) -> Iterator[_Candidates]:
     pts = pts - shift[:, None, :]
     row_lo = np.ceil(pts[:, :, 1].min(axis=1) - 1.0 - _EPS).astype(np.int64)
     row_hi = np.floor(pts[:, :, 1].max(axis=1) + 1.0 + _EPS).astype(np.int64)
-    row_hi = np.minimum(row_hi, row_lo + r + 2)  # taller than the texture: it covers every row
+    # Wrapped rows get their own column spans, so a triangle taller than the texture must be walked
+    # over its whole height; only absurd ones (repeating UVs over more than MAX_TILES tiles, which
+    # ensure_uvs replaces anyway) are cut short to bound the work.
+    row_hi = np.minimum(row_hi, row_lo + MAX_TILES * r)
     ny = row_hi - row_lo + 1
 
     # (triangle, row) pairs in triangle order, processed a bounded number at a time.
@@ -122,7 +127,7 @@ def _candidates(corners: np.ndarray, r: int) -> Iterator[_Candidates]:
         tri = pair_tri[start:start + pairs_per_chunk]
         row = pair_row[start:start + pairs_per_chunk]
         col_lo, col_hi = _row_spans(pts[tri], row)
-        col_hi = np.minimum(col_hi, col_lo + r + 2)
+        col_hi = np.minimum(col_hi, col_lo + MAX_TILES * r)
         count = np.maximum(col_hi - col_lo + 1, 0)
         # Split further so that one chunk holds at most ~CHUNK_PAIRS texels.
         bounds = np.cumsum(count)

@@ -1,0 +1,40 @@
+"""Property test of the conservative UV rasteriser on arbitrary triangles (slivers, degenerate,
+axis-aligned, straddling the texture edge): every bilinear tap of every point is covered."""
+
+from __future__ import annotations
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from styletex_usd.uv_raster import coverage_counts, rasterize_uv
+
+coord = st.floats(min_value=-0.25, max_value=1.25, allow_nan=False)
+# Snap some coordinates to texel centres/edges, where off-by-one errors live.
+snapped = st.integers(min_value=-2, max_value=34).map(lambda k: k / 32.0)
+point = st.tuples(st.one_of(coord, snapped), st.one_of(coord, snapped))
+triangle = st.tuples(point, point, point)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.lists(triangle, min_size=1, max_size=4), st.integers(min_value=0, max_value=2**31 - 1))
+def test_every_bilinear_tap_of_every_surface_point_is_covered(tris, seed):
+    res = 16
+    corners = np.array(tris, dtype=np.float64)
+    raster = rasterize_uv(corners, res)
+    rng = np.random.default_rng(seed)
+    w = rng.dirichlet([0.3, 0.3, 0.3], size=(len(corners), 40))  # near edges and corners too
+    pts = np.einsum("fkc,fcd->fkd", w, corners).reshape(-1, 2)
+    pts = np.concatenate([pts, corners.reshape(-1, 2)])
+    x = pts[:, 0] * res - 0.5
+    y = (1.0 - pts[:, 1]) * res - 0.5
+    x0, y0 = np.floor(x).astype(int), np.floor(y).astype(int)
+    fx, fy = x - x0, y - y0
+    for dy in (0, 1):
+        for dx in (0, 1):
+            weight = (fx if dx else 1 - fx) * (fy if dy else 1 - fy)
+            taps = weight > 1e-9
+            assert raster.covered[(y0 + dy)[taps] % res, (x0 + dx)[taps] % res].all()
+    # A texel whose centre lies strictly inside some triangle is counted by coverage_counts.
+    counts = coverage_counts(corners, res)
+    assert (counts[raster.inside] >= 1).all() or not raster.inside.any()
