@@ -93,3 +93,25 @@ def test_nonmanifold_edges_reported_and_agree_with_pymeshlab():
     ms.apply_filter("compute_selection_by_non_manifold_edges_per_face")
     assert ms.current_mesh().selected_face_number() == 3  # every face touches the bad edge
     assert count_nonmanifold_edges(uv_sphere(6, 8).triangles) == 0
+
+
+def test_removed_triangle_count_agrees_with_pymeshlab_cleaning():
+    pymeshlab = pytest.importorskip("pymeshlab")
+    rng = np.random.default_rng(5)
+    base = uv_sphere(6, 10)
+    tris = base.triangles
+    # Add duplicates (some re-wound), repeated-index and collinear triangles at random places.
+    extra = [tris[rng.integers(len(tris))][[2, 1, 0]] for _ in range(5)] + [tris[3].copy()]
+    extra += [np.array([k, k, k + 1]) for k in range(4)]
+    pts = np.concatenate([base.points, [[0.0, 0.0, 0.0], [0.5, 0.5, 0.5], [1.0, 1.0, 1.0]]])
+    n = len(base.points)
+    extra += [np.array([n, n + 1, n + 2])]  # collinear
+    all_tris = np.concatenate([tris, np.array(extra)])
+    order = rng.permutation(len(all_tris))
+    all_tris = all_tris[order]
+    cleaned = clean_mesh(mesh_from(pts, all_tris))
+    ms = pymeshlab.MeshSet()
+    ms.add_mesh(pymeshlab.Mesh(vertex_matrix=pts, face_matrix=all_tris.astype(np.int32)))
+    ms.apply_filter("meshing_remove_duplicate_faces")
+    ms.apply_filter("meshing_remove_null_faces")
+    assert len(cleaned.triangles) == ms.current_mesh().face_number() == len(tris)
