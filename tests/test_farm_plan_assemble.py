@@ -132,3 +132,21 @@ def test_a_tampered_manifest_is_rejected_naming_the_field(planned, tmp_path):
     done = invoke(["assemble", path])
     assert done.exit_code == 2
     assert "field 'tasks/0/id'" in done.stderr and "Traceback" not in done.output
+
+
+def test_failed_and_unreadable_meshes_assemble_like_a_single_run(tmp_path):
+    """A scene with bad meshes (failed in the pipeline, or refused by the scan, with no object
+    folder), sharded over 3 tasks by the local executor: same layer bytes, same summary, exit 1."""
+    from _bad_meshes import write_bad_mesh_scene
+
+    scene = write_bad_mesh_scene(tmp_path / "scene" / "bad.usda")
+    args = ["stylize", scene, "--style", STYLE_IMAGE, *FAST, "--json"]
+    single = invoke([*args, "-o", tmp_path / "single"])
+    sharded = invoke([*args, "-o", tmp_path / "sharded", "--tasks", "3"])
+    assert single.exit_code == sharded.exit_code == 1, sharded.output
+    assert json.loads(sharded.stdout)["failed"] == json.loads(single.stdout)["failed"] != []
+    layer = "bad.styletex.usda"
+    assert (tmp_path / "sharded" / layer).read_bytes() == (tmp_path / "single" / layer).read_bytes()
+    assert normalise(json.loads(sharded.stdout), tmp_path / "sharded") == \
+        normalise(json.loads(single.stdout), tmp_path / "single")
+    assert textures(tmp_path / "sharded") == textures(tmp_path / "single")

@@ -56,8 +56,12 @@ def collect_results(manifest: dict[str, Any]) -> tuple[list[ObjectResult], dict[
             missing_objects += task["objects"]
             continue
         task_missing = []
+        unreadable = record.get("unreadable") if isinstance(record.get("unreadable"), dict) else {}
         for prim in task["objects"]:
-            result = _load_result(output_dir, prim, record["objects"].get(prim))
+            if prim in unreadable and record["objects"].get(prim) == "":
+                result = ObjectResult.from_json(unreadable[prim])
+            else:
+                result = _load_result(output_dir, prim, record["objects"].get(prim))
             if result is None:
                 task_missing.append(prim)
             else:

@@ -67,6 +67,9 @@ def run_task(options, manifest_path: Path, tid: str, reporter=None) -> RunSummar
         "preset": summary.preset,
         "objects": done,
         "failed": summary.failed,
+        # Meshes the scan refused have no object folder (nothing was computed): their failed
+        # result lives here, so assemble reports them as a single run does.
+        "unreadable": {o.prim: o.to_json() for o in summary.objects if not o.key},
     }
     # Written last: its presence says every object of the task has its final result.json.
     write_text_atomic(task_record_path(output_dir, tid), json.dumps(record, indent=2, sort_keys=True))
