@@ -160,3 +160,15 @@ def test_presets_load_and_build():
         build_field(cfg.field_type, cfg.field_options, seed=0)
         build_guidance(cfg, models_dir=None, device="cpu", cache_dir=None)
     assert load_preset("preview").bake.resolution <= 512
+
+
+def test_supersampled_views_are_box_filtered_back_to_the_loss_resolution():
+    style, view = ink_strokes(64, seed=1), mosaic(64, tile=8)
+    plain = EmbeddedGuidance(EmbeddedConfig(**{**SMALL.__dict__, "supersample": 1}))
+    double = EmbeddedGuidance(EmbeddedConfig(**{**SMALL.__dict__, "supersample": 2}))
+    assert double.render_resolution == 128 and plain.render_resolution == 64
+    feature = plain.encode_style(as_reference(style))
+    big = np.repeat(np.repeat(view, 2, 0), 2, 1)
+    a = plain.loss(to_views(view).rgb, to_views(view).mask, feature, torch.Generator().manual_seed(5))[0]
+    b = double.loss(to_views(big).rgb, to_views(big).mask, feature, torch.Generator().manual_seed(5))[0]
+    assert float(a) == pytest.approx(float(b), rel=1e-5)

@@ -30,15 +30,16 @@ def test_texture_equals_upsampled_sum_of_levels():
     field = UVPyramidField(cfg, seed=4)
     ref = sum(torch.nn.functional.interpolate(l.detach(), size=(32, 32), mode="bilinear",
                                               align_corners=False) for l in field.levels)
-    ref = torch.sigmoid(ref)[0].permute(1, 2, 0)
+    ref = torch.sigmoid(ref[0].permute(1, 2, 0) @ field.to_rgb.t())  # parameter colour basis -> RGB
     torch.testing.assert_close(field.texture(32), ref, atol=1e-5, rtol=1e-5)
 
 
 def test_st_origin_is_the_bottom_left_texel():
     field = UVPyramidField(UVPyramidConfig(base_resolution=8, max_resolution=8, init_noise=0.0), seed=0)
+    logits = torch.full((8, 8, 3), -6.0)
+    logits[7, 0, 0] = 6.0  # red channel, last row (bottom), first column (left)
     with torch.no_grad():
-        field.levels[0].fill_(-6.0)
-        field.levels[0][0, 0, 7, 0] = 6.0  # red channel, last row (bottom), first column (left)
+        field.levels[0].copy_(torch.linalg.solve(field.to_rgb, logits.reshape(-1, 3).t()).reshape(1, 3, 8, 8))
     tex = field.texture(8)
     assert tex[7, 0, 0] > 0.99 and tex[0, 0, 0] < 0.01
     at_origin = field(None, torch.tensor([[0.5 / 8, 0.5 / 8]]))[0]
@@ -83,8 +84,19 @@ def test_volume_levels_make_colour_depend_on_position_and_defer_to_the_baker():
             level.zero_()
         field.volumes[1].zero_()
         field.volumes[0].zero_()
-        field.volumes[0][0, :, 1, 2, 3] = torch.tensor([1.0, 2.0, 3.0])  # z=1, y=2, x=3 voxel
+        field.volumes[0][0, :, 1, 2, 3] = torch.linalg.solve(field.to_rgb, torch.tensor([1.0, 2.0, 3.0]))
     centre = torch.tensor([[(3 + 0.5) / 4 * 2 - 1, (2 + 0.5) / 4 * 2 - 1, (1 + 0.5) / 4 * 2 - 1]])
     torch.testing.assert_close(field(centre, uv[:1]), torch.sigmoid(torch.tensor([[1.0, 2.0, 3.0]])))
     field(pos, uv).sum().backward()
     assert field.volumes[0].grad is not None
+
+
+def test_chroma_scale_keeps_the_init_colour_and_damps_hue_steps():
+    cfg = UVPyramidConfig(base_resolution=4, max_resolution=4, init_noise=0.0, init_color=(0.3, 0.6, 0.2),
+                          chroma_scale=0.25)
+    field = UVPyramidField(cfg, seed=0)
+    torch.testing.assert_close(field.texture(4)[1, 2], torch.tensor([0.3, 0.6, 0.2]))
+    # A unit step on each parameter axis: the grey axis moves all channels alike, chroma axes 4x less.
+    grey, chroma = field.to_rgb[:, 0], field.to_rgb[:, 1]
+    torch.testing.assert_close(grey, torch.full((3,), 3 ** -0.5))
+    assert float(chroma.norm()) == pytest.approx(0.25)

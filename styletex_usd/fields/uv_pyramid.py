@@ -44,12 +44,24 @@ class UVPyramidConfig:
     # only the fine UV detail can still break at a seam. 0 = off (a pure UV field). With it on,
     # texture() returns None and the baker samples the field at surface points instead.
     volume_max_resolution: int = 0
+    # Parameters are stored in an opponent colour basis (grey axis + two chroma axes) and the chroma
+    # axes are scaled by this factor. Adam moves every coordinate by about lr whatever its gradient,
+    # which in RGB turns small, noisy per-channel gradients into hue speckle; here a step moves
+    # luminance freely and hue only by chroma_scale of it. 1.0 = a plain rotation of RGB.
+    chroma_scale: float = 1.0
+    # Levels finer than this carry luminance only (one channel, on the grey axis), like a JPEG's
+    # chroma subsampling: hue is laid out at up to this resolution, brush grain is tonal. Fine
+    # levels are where noisy gradients live, and there they can then no longer invent hues.
+    # 0 = every level carries full colour.
+    chroma_max_resolution: int = 0
 
     def __post_init__(self) -> None:
         if self.base_resolution < 1 or self.max_resolution < self.base_resolution:
             raise ValueError("need 1 <= base_resolution <= max_resolution")
         if self.interpolation not in ("bilinear", "bicubic"):
             raise ValueError(f"interpolation '{self.interpolation}' must be 'bilinear' or 'bicubic'")
+        if not 0.0 < self.chroma_scale <= 1.0:
+            raise ValueError("chroma_scale must be in (0, 1]")
         if self.volume_max_resolution < 0:
             raise ValueError("volume_max_resolution must be >= 0 (0 = off)")
         if not 0.0 < self.fine_lr_decay <= 1.0:
@@ -73,6 +85,14 @@ class UVPyramidConfig:
         return sizes
 
 
+# Orthonormal opponent colour basis, columns: grey (luminance), red-green, yellow-blue.
+OPPONENT = torch.tensor([
+    [1 / 3 ** 0.5, 1 / 2 ** 0.5, 1 / 6 ** 0.5],
+    [1 / 3 ** 0.5, -1 / 2 ** 0.5, 1 / 6 ** 0.5],
+    [1 / 3 ** 0.5, 0.0, -2 / 6 ** 0.5],
+])
+
+
 class UVPyramidField(TextureField):
     needs_uv = True
 
@@ -81,20 +101,31 @@ class UVPyramidField(TextureField):
         self.config = config or UVPyramidConfig()
         gen = torch.Generator().manual_seed(int(seed))
         sizes = self.config.level_resolutions()
+        scale = torch.tensor([1.0, self.config.chroma_scale, self.config.chroma_scale])
+        # Plain RGB parameters unless hue is to be damped or subsampled (see chroma_scale).
+        plain = self.config.chroma_scale == 1.0 and self.config.chroma_max_resolution == 0
+        self.register_buffer("to_rgb", torch.eye(3) if plain else OPPONENT @ torch.diag(scale),
+                             persistent=False)
         colour = torch.tensor(self.config.init_color, dtype=torch.float32)
-        bias = torch.log(colour / (1.0 - colour)).view(1, 3, 1, 1)
+        bias = torch.linalg.solve(self.to_rgb, torch.log(colour / (1.0 - colour))).view(1, 3, 1, 1)
+        grey = (torch.ones(3) if plain else torch.tensor([1.0, 0.0, 0.0])).view(1, 3, 1, 1)
         levels = []
         for i, r in enumerate(sizes):
-            # Grey (channel-shared) noise: it breaks symmetry without seeding off-palette colours.
-            level = torch.randn((1, 1, r, r), generator=gen).repeat(1, 3, 1, 1) * self.config.init_noise
+            # Grey noise (luminance only): it breaks symmetry without seeding off-palette hues.
+            level = torch.randn((1, 1, r, r), generator=gen) * self.config.init_noise
+            if not self.luminance_only(r):
+                level = level * grey
             if i == 0:
                 level = level + bias  # the init colour lives in the coarsest level
             levels.append(nn.Parameter(level))
         self.levels = nn.ParameterList(levels)
         self.volumes = nn.ParameterList([
-            nn.Parameter(torch.randn((1, 1, r, r, r), generator=gen).repeat(1, 3, 1, 1, 1) * self.config.init_noise)
+            nn.Parameter(torch.randn((1, 1, r, r, r), generator=gen) * grey[..., None] * self.config.init_noise)
             for r in self.config.volume_resolutions()])
         self.needs_positions = len(self.volumes) > 0
+
+    def luminance_only(self, resolution: int) -> bool:
+        return 0 < self.config.chroma_max_resolution < resolution
 
     def param_groups(self, lr: float) -> list[dict]:
         """Adam parameter groups: level i (coarsest first) gets lr * decay^i."""
@@ -116,8 +147,10 @@ class UVPyramidField(TextureField):
         for level in self.levels:
             sample = F.grid_sample(level, grid, mode=self.config.interpolation,
                                    padding_mode="border", align_corners=False)
+            if sample.shape[1] == 1:  # a luminance-only level: its value is on the grey axis
+                sample = F.pad(sample, (0, 0, 0, 0, 0, 2))
             total = sample if total is None else total + sample
-        return total.view(3, -1).t()
+        return total.view(3, -1).t() @ self.to_rgb.t()
 
     def volume_logits_at(self, positions: torch.Tensor) -> torch.Tensor:
         """(N, 3) positions in [-1, 1] -> (N, 3) summed logits of the 3-D levels."""
@@ -126,7 +159,7 @@ class UVPyramidField(TextureField):
         for volume in self.volumes:
             sample = F.grid_sample(volume, grid, mode="bilinear", padding_mode="border", align_corners=False)
             total = sample if total is None else total + sample
-        return total.view(3, -1).t()
+        return total.view(3, -1).t() @ self.to_rgb.t()
 
     def forward(self, positions: torch.Tensor | None, uv: torch.Tensor | None) -> torch.Tensor:
         if uv is None:

@@ -20,7 +20,8 @@ import torch
 import torch.nn.functional as F
 
 from .base import Guidance, GuidanceStep, ObjectPrompts, RenderedViews, StyleReference
-from .patch_stats import pyramid, random_directions, sample_patches, sliced_wasserstein
+from .patch_stats import (colour_basis, pyramid, random_directions, sample_patches, separable_directions,
+                          sliced_wasserstein)
 
 VERSION = 1  # bump when the loss changes in a way that changes results (cache keys use it)
 
@@ -42,6 +43,9 @@ class EmbeddedConfig:
     color_weight: float = 4.0  # the 1x1 (palette) sliced Wasserstein term
     color_samples: int = 16384  # foreground pixels it sees per step (all of them when fewer)
     tv_weight: float = 0.0  # optional smoothness prior over foreground pixels
+    # Patch directions take their colour part along the style's principal colour axes; this share
+    # of the largest axis is added to every axis so off-palette hues are still pushed back.
+    colour_floor: float = 0.1
     # The style image's shorter side is resized to style_scale * render_resolution before its
     # patches are taken: it sets how large the style's strokes appear in the views.
     style_scale: float = 1.0
@@ -71,6 +75,7 @@ class StylePatchSets:
     sha256: str
     levels: list[torch.Tensor]  # (S_l, 3 * k * k) per level
     colours: torch.Tensor  # (S, 3)
+    basis: torch.Tensor  # (3, 3) colour directions shaped like the style's colour spread
     size: tuple[int, int] = (0, 0)  # (H, W) the style was resized to
 
 
@@ -122,7 +127,8 @@ class EmbeddedGuidance(Guidance):
         levels = [sample_patches(img, None, cfg.patch_size, cfg.dilation(i), cfg.style_patches, gen)
                   for i, img in enumerate(imgs)]
         colours = sample_patches(image, None, 1, 1, cfg.color_samples * 2, gen)
-        return StylePatchSets(sha256=style.sha256, levels=levels, colours=colours, size=size)
+        basis = colour_basis(colours, cfg.colour_floor)
+        return StylePatchSets(sha256=style.sha256, levels=levels, colours=colours, basis=basis, size=size)
 
     def start_object(self, prompts: ObjectPrompts, style_feature: StylePatchSets, seed: int) -> None:
         self._object = _ObjectState(style=style_feature, gen=torch.Generator().manual_seed(int(seed)),
@@ -152,7 +158,7 @@ class EmbeddedGuidance(Guidance):
                                   cfg.dilation(level), cfg.patches, gen)
             if ours.shape[0] < 16:  # too little foreground at this scale to say anything
                 continue
-            dirs = random_directions(ours.shape[1], cfg.directions, gen, rgb.device)
+            dirs = separable_directions(cfg.patch_size, style.basis, cfg.directions, gen, rgb.device)
             sw = sliced_wasserstein(ours, style.levels[level], dirs, gen)
             stats[f"sw{level}"] = float(sw.detach())
             total = total + cfg.level_weight(level) * sw

@@ -117,6 +117,31 @@ def random_directions(dim: int, count: int, gen: torch.Generator, device: torch.
     return d / d.norm(dim=0, keepdim=True).clamp_min(1e-12)
 
 
+def colour_basis(pixels: torch.Tensor, floor: float = 0.1) -> torch.Tensor:
+    """(S, 3) style pixels -> (3, 3) matrix mapping white noise to colour directions shaped like the
+    style's colour spread (principal axes scaled by their std, plus ``floor`` of the largest std so
+    no axis is ignored entirely). Largest column norm is 1."""
+    centred = pixels - pixels.mean(0, keepdim=True)
+    cov = centred.t() @ centred / max(1, pixels.shape[0] - 1)
+    evals, evecs = torch.linalg.eigh(cov.double())
+    std = evals.clamp_min(0).sqrt()
+    std = std + floor * std.max().clamp_min(1e-6)
+    basis = evecs * (std / std.max())[None, :]
+    return basis.to(pixels.dtype)
+
+
+def separable_directions(size: int, basis: torch.Tensor, count: int, gen: torch.Generator,
+                         device: torch.device) -> torch.Tensor:
+    """(3 * size * size, count) unit directions, each a random spatial filter times one random
+    colour direction drawn through ``basis``: patch statistics then move colours mostly along the
+    style's own colour axes (an ink style's grey axis), instead of inventing hues."""
+    k = size * size
+    spatial = torch.randn((count, k), generator=gen)
+    colour = torch.randn((count, 3), generator=gen) @ basis.t().cpu()
+    d = (colour[:, :, None] * spatial[:, None, :]).reshape(count, 3 * k).t()
+    return (d / d.norm(dim=0, keepdim=True).clamp_min(1e-12)).to(device)
+
+
 def sorted_projections(samples: torch.Tensor, directions: torch.Tensor) -> torch.Tensor:
     """(S, D) samples on (D, K) directions -> (K, S) projections, each row sorted (a contiguous
     last-dimension sort is several times faster than sorting down the columns)."""
