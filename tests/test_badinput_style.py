@@ -1,5 +1,5 @@
 """Style images, end to end: missing, not an image, truncated -> one line naming the file, exit 2,
-nothing written; grayscale, 16-bit, with alpha, 8k x 8k (downsampled) and 1x1 images all work."""
+nothing written; grayscale, 16-bit, with alpha, 1x1 and 8k x 8k (downsampled) images all work."""
 
 from __future__ import annotations
 
@@ -27,7 +27,7 @@ def write_image(path: Path, pixels: np.ndarray, pixel_type: str) -> Path:
 @pytest.fixture(scope="module")
 def scene(tmp_path_factory) -> Path:
     return write_scene(tmp_path_factory.mktemp("style") / "scene" / "shot.usda",
-                       ["Gray", "Deep", "Alpha", "Huge", "Dot"], uvs_every=100)
+                       ["Gray", "Deep", "Alpha", "Dot"], uvs_every=100)
 
 
 def stripes(h: int, w: int) -> np.ndarray:
@@ -53,7 +53,6 @@ def test_unreadable_style_image_is_one_line_and_exit_2(scene, tmp_path, kind):
     assert not out.exists()
 
 
-@pytest.mark.slow
 def test_unusual_but_valid_style_images_all_work(scene, tmp_path):
     images = tmp_path / "images"
     images.mkdir()
@@ -61,19 +60,28 @@ def test_unusual_but_valid_style_images_all_work(scene, tmp_path):
     deep = write_image(images / "deep.png", (np.dstack([stripes(64, 64)] * 3) * 65535).astype(np.uint16), "uint16")
     rgba = np.dstack([stripes(64, 64)] * 3 + [np.full((64, 64), 0.5, np.float32)])
     alpha = write_image(images / "alpha.png", (rgba * 255).astype(np.uint8), "uint8")
-    huge = write_image(images / "huge.png", (np.dstack([stripes(8192, 8192)] * 3) * 255).astype(np.uint8), "uint8")
     dot = write_image(images / "dot.png", np.array([[[200, 30, 30]]], np.uint8), "uint8")
     out = tmp_path / "out"
     result = invoke(["stylize", scene, "--style", gray, "--style", f"/World/Deep={deep}",
-                     "--style", f"/World/Alpha={alpha}", "--style", f"/World/Huge={huge}",
-                     "--style", f"/World/Dot={dot}", *FAST, "-o", out, "--json"])
+                     "--style", f"/World/Alpha={alpha}", "--style", f"/World/Dot={dot}", *FAST,
+                     "-o", out, "--json"])
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     by_prim = {o["prim"]: o for o in summary["objects"]}
     assert {p: o["status"] for p, o in by_prim.items()} == {f"/World/{n}": "ok" for n in
-                                                           ("Gray", "Deep", "Alpha", "Huge", "Dot")}
+                                                           ("Gray", "Deep", "Alpha", "Dot")}
     assert {p: Path(o["style"]).name for p, o in by_prim.items()} == {
         "/World/Gray": "gray.png", "/World/Deep": "deep.png", "/World/Alpha": "alpha.png",
-        "/World/Huge": "huge.png", "/World/Dot": "dot.png"}
+        "/World/Dot": "dot.png"}
     for record in by_prim.values():
         assert all(Path(t).is_file() for t in record["texture"])
+
+
+@pytest.mark.slow
+def test_an_8k_style_image_is_downsampled_and_works(scene, tmp_path):
+    huge = write_image(tmp_path / "huge.png", (np.dstack([stripes(8192, 8192)] * 3) * 255).astype(np.uint8), "uint8")
+    result = invoke(["stylize", scene, "--style", huge, "--prim", "/World/Gray", *FAST, "-o", tmp_path / "out",
+                     "--json"])
+    assert result.exit_code == 0, result.output
+    (record,) = json.loads(result.stdout)["objects"]
+    assert record["status"] == "ok" and Path(record["style"]).name == "huge.png"
