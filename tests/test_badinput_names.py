@@ -102,3 +102,33 @@ def test_any_prim_paths_give_safe_distinct_slugs(paths):
     for slug in slugs:
         assert_safe_file_name(slug)
     assert len({s.casefold() for s in slugs}) == len(full)
+
+
+@pytest.mark.slow
+def test_a_style_path_from_a_usd_attribute_is_read_where_it_resolves_and_nothing_is_written_there(tmp_path):
+    """An asset layer in another folder points its style at ``@../styles/moss.png@``: the image is
+    read from beside that layer's folder, and the run writes only inside OUTDIR."""
+    import shutil
+
+    (tmp_path / "styles").mkdir()
+    moss = tmp_path / "styles" / "moss.png"
+    shutil.copy(STYLE_IMAGE, moss)
+    (tmp_path / "assets").mkdir()
+    (tmp_path / "assets" / "rock.usda").write_text(
+        '#usda 1.0\n(\n    defaultPrim = "Rock"\n)\n'
+        'def Mesh "Rock" (\n    prepend apiSchemas = ["StyleTexAPI"]\n)\n{\n'
+        '    point3f[] points = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 1)]\n'
+        '    int[] faceVertexCounts = [3, 3, 3, 3]\n'
+        '    int[] faceVertexIndices = [0, 2, 1, 0, 1, 3, 1, 2, 3, 0, 3, 2]\n'
+        '    asset styletex:style = @../styles/moss.png@\n}\n')
+    (tmp_path / "shots").mkdir()
+    scene = tmp_path / "shots" / "shot.usda"
+    scene.write_text('#usda 1.0\n(\n    defaultPrim = "World"\n)\n'
+                     'def Xform "World" {\n    def "Rock" (references = @../assets/rock.usda@) {}\n}\n')
+    around = tree_digest(tmp_path)
+    out = tmp_path / "shots" / "out"
+    result = invoke(["stylize", scene, "--style", STYLE_IMAGE, *FAST, "-o", out, "--json"])
+    assert result.exit_code == 0, result.output
+    (record,) = json.loads(result.stdout)["objects"]
+    assert Path(record["style"]).resolve() == moss.resolve()
+    assert {k: v for k, v in tree_digest(tmp_path).items() if not k.startswith("shots/out/")} == around
