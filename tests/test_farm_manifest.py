@@ -72,13 +72,18 @@ def options(tmp_path: Path) -> StylizeOptions:
         uv_name="map1", time=12.5, seed=7))
 
 
-def test_task_argv_is_parsed_by_stylize_back_into_the_planned_options(options, tmp_path):
+@pytest.mark.parametrize("changes", [{}, {"style_prompt": "", "prompt_template": "{name}"},
+                                     {"style_content": "", "formats": None, "time": None, "uv_name": None}])
+def test_task_argv_is_parsed_by_stylize_back_into_the_planned_options(options, tmp_path, changes):
     """The argv a farm runs gives the stylize command exactly the planned options."""
+    import dataclasses
+
     import typer
 
     from styletex_usd.cli import stylize as stylize_cli
     from styletex_usd.cli.main import app
 
+    options = dataclasses.replace(options, **changes)
     planned = cli_options(options)
     manifest_path = tmp_path / "out dir" / "manifest.json"
     argv = task_argv(options.scene, options.output_dir, planned, manifest_path, "task-0003")
@@ -93,7 +98,7 @@ def test_task_argv_is_parsed_by_stylize_back_into_the_planned_options(options, t
         scene=p["scene"], output_dir=p["output"], style=style, style_overrides=overrides,
         style_content=p["style_content"], style_prompt=p["style_prompt"], prompt_template=p["prompt"],
         preset=p["preset"], resolution=p["resolution"], iterations=p["iterations"],
-        formats=stylize_cli.FORMATS[p["fmt"]], guidance=p["guidance"], include=p["prim"],
+        formats=stylize_cli.FORMATS[p["fmt"]] if p["fmt"] else None, guidance=p["guidance"], include=p["prim"],
         exclude=p["exclude"], uv_name=p["uv"], time=p["time"], seed=p["seed"], force=p["force"],
         models_dir=p["models"], device=p["device"])
     assert cli_options(absolute_options(reparsed)) == planned

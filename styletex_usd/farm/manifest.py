@@ -128,7 +128,9 @@ def task_argv(scene: Path, output_dir: Path, options: dict[str, Any], manifest_p
         argv += ["--style", style]
     for name, flag in _FLAGS.items():
         value = options.get(name)
-        if value is not None and value != "":
+        # None is "not given"; an empty string is passed as given (an empty --prompt is a choice),
+        # except the style content, whose default is the empty string.
+        if value is not None and not (name == "style_content" and value == ""):
             argv += [flag, repr(value) if isinstance(value, float) else str(value)]
     for pattern in options["prim"]:
         argv += ["--prim", pattern]
