@@ -219,13 +219,18 @@ def main() -> None:
     if times:
         arr = np.array(times)
         rows += [("timed iterations", str(len(times))),
-                 ("s / iteration", f"{np.median(arr):.3f} median, {arr.min():.3f} min, {arr.max():.3f} max"),
+                 ("s / iteration" + (" (1st with FLOP counter)" if reuse else ""),
+                  f"{np.median(arr):.3f} median, {arr.min():.3f} min, {arr.max():.3f} max"),
                  ("2500 iterations", f"{np.median(arr) * 2500 / 60:.1f} min per object (paper preset)")]
     if flops:
         unet_cn = sum(v for k, v in flops.items() if k.startswith(("UNet2DConditionModel", "ControlNetModel")))
         rows += [("FLOP iteration t, s", f"t={flop_stats.get('t', float('nan')):.0f}, s={flop_stats.get('s', float('nan')):.0f} "
                                          f"({math.ceil(flop_stats.get('s', 0) / 200) + 1} inversion UNet calls)"),
                  ("UNet+ControlNet FLOPs", f"{tflop(unet_cn)} / iteration")]
+        calls = math.ceil(flop_stats.get("s", 0) / 200) + 1
+        unet_only = flops.get("UNet2DConditionModel", 0.0)
+        rows.append(("UNet per sample-eval", f"{tflop(unet_only / (calls + 4))} (inversion calls + 4 conditions)"))
+        rows.append(("ControlNet per sample", f"{tflop(flops.get('ControlNetModel', 0.0) / 8)} (2 nets x 4 conditions)"))
         for k, v in sorted(flops.items()):
             if k != "total":
                 rows.append((f"  {k}", tflop(v)))
