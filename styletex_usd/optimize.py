@@ -57,6 +57,11 @@ def optimize(field: TextureField, guidance: Guidance, gbuffers: Sequence[GBuffer
     started = time.perf_counter()
     device = guidance_device(guidance)
     field.to(device)
+    # Optional hooks: a guidance that knows its style's dominant colour starts the field there, so
+    # the surfaces no view sees are not left at the init grey.
+    base = guidance.base_colour() if hasattr(guidance, "base_colour") else None
+    if base is not None and hasattr(field, "set_base_colour"):
+        field.set_base_colour(base)
     bank = ViewBank.from_gbuffers(gbuffers, mesh).to(device)
     total = int(config.optimize.iterations)
     params = [p for p in field.parameters() if p.requires_grad]

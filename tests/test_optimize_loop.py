@@ -111,3 +111,25 @@ def test_same_seed_gives_bit_identical_parameters():
     run(c, ConstantColourGuidance(), 15, seed=8, batch=1)
     assert all(torch.equal(x, y) for x, y in zip(a.parameters(), b.parameters()))
     assert not all(torch.equal(x, y) for x, y in zip(a.parameters(), c.parameters()))
+
+
+class BaseColourGuidance(ConstantColourGuidance):
+    def base_colour(self):
+        return torch.tensor([0.2, 0.7, 0.4])
+
+
+def test_a_guidance_base_colour_sets_the_field_start_colour():
+    field = UVPyramidField(UVPyramidConfig(base_resolution=4, max_resolution=16, init_noise=0.0), seed=0)
+    run(field, BaseColourGuidance(), 0)
+    torch.testing.assert_close(field.texture(8).mean((0, 1)), torch.tensor([0.2, 0.7, 0.4]), atol=1e-4, rtol=0)
+
+
+def test_hash_grid_base_colour():
+    from styletex_usd.fields.hash_grid import HashGridConfig, HashGridField
+
+    field = HashGridField(HashGridConfig(levels=2, log2_table_size=8, hidden_width=8), seed=0)
+    field.set_base_colour(torch.tensor([0.2, 0.7, 0.4]))
+    with torch.no_grad():
+        field.mlp[-1].weight.zero_()  # output layer ignores features: the output is its bias alone
+    rgb = field(torch.zeros((2, 3)), None)
+    torch.testing.assert_close(rgb, torch.tensor([[0.2, 0.7, 0.4]] * 2), atol=1e-5, rtol=0)

@@ -133,6 +133,14 @@ class HashGridField(TextureField):
         layers.append(_seeded_linear(width_in, 3, gen))
         self.mlp = nn.Sequential(*layers)
 
+    def set_base_colour(self, rgb: torch.Tensor) -> None:
+        """Make the output bias the logit of ``rgb``: at init (tiny table entries) the whole surface
+        is then the style's dominant colour, and so are surfaces no view sees."""
+        with torch.no_grad():
+            rgb = torch.as_tensor(rgb, dtype=torch.float32).clamp(0.02, 0.98)
+            last = self.mlp[-1]
+            last.bias.copy_(torch.log(rgb / (1 - rgb)).to(last.bias))
+
     def forward(self, positions: torch.Tensor, uv: torch.Tensor | None = None) -> torch.Tensor:
         unit = ((positions + 1.0) * 0.5).clamp(0.0, 1.0)
         if self.tcnn_encoding is not None:

@@ -124,6 +124,23 @@ class UVPyramidField(TextureField):
             for r in self.config.volume_resolutions()])
         self.needs_positions = len(self.volumes) > 0
 
+    def set_base_colour(self, rgb: torch.Tensor) -> None:
+        """Shift the coarsest level so the field's mean colour becomes ``rgb`` (3,) in (0, 1):
+        surfaces no view sees then end up in the style's dominant colour, not the init grey."""
+        with torch.no_grad():
+            rgb = torch.as_tensor(rgb, dtype=torch.float32).clamp(0.02, 0.98).to(self.levels[0].device)
+            target = torch.linalg.solve(self.to_rgb, torch.log(rgb / (1 - rgb)))
+            current = torch.linalg.solve(self.to_rgb, torch.log(self.texture_mean() / (1 - self.texture_mean())))
+            coarse = self.levels[0]
+            coarse += (target - current).view(1, 3, 1, 1)[:, :coarse.shape[1]]
+
+    def texture_mean(self) -> torch.Tensor:
+        uv = (torch.rand((4096, 2), generator=torch.Generator().manual_seed(0))).to(self.levels[0].device)
+        pos = torch.zeros((4096, 3), device=uv.device)
+        with torch.no_grad():
+            rgb = self.forward(pos, uv).mean(0)
+        return rgb.clamp(0.02, 0.98)
+
     def luminance_only(self, resolution: int) -> bool:
         return 0 < self.config.chroma_max_resolution < resolution
 

@@ -139,6 +139,12 @@ class EmbeddedGuidance(Guidance):
             raise RuntimeError("EmbeddedGuidance.step called before start_object")
         return GuidanceStep(*self.loss(views.rgb, views.mask, self._object.style, self._object.gen))
 
+    def base_colour(self) -> torch.Tensor | None:
+        """The current style's mean colour: the optimiser starts fields there (optional hook)."""
+        if self._object is None:
+            return None
+        return self._object.style.colours.mean(dim=0).cpu()
+
     def end_object(self) -> None:
         self._object = None
 
