@@ -12,7 +12,7 @@
    the same file (in a fresh process each, so USD's layer cache does not help either); the issue
    asks for a ratio of at most 3.
 
-    python benchmarks/bench_scale.py [--meshes 1000] [--tasks 2] [--compare-small] [--keep DIR]
+    python benchmarks/bench_scale.py [--meshes 1000] [--tasks 2] [--compare-small] [--inspect-only] [--keep DIR]
 """
 
 from __future__ import annotations
@@ -102,17 +102,29 @@ def bare_open_traverse(scene: Path) -> float:
                                 check=True).stdout)
 
 
-def inspect_warm(scene: Path) -> float:
-    code = ("import sys, time; from pxr import Usd; from typer.testing import CliRunner; "
-            "from styletex_usd.cli.main import app; import styletex_usd.scene.extract; "
+def inspect_warm(scene: Path, warm_up: Path) -> float:
+    """Seconds of one ``inspect SCENE --json`` in a process that already ran it on a one-mesh file
+    (imports and lazy set-up done), so only the per-scene work is timed, as for the bare open."""
+    code = ("import sys, time; from typer.testing import CliRunner; from styletex_usd.cli.main import app; "
+            "r = CliRunner().invoke(app, ['inspect', sys.argv[2], '--json']); assert r.exit_code == 0, r.output; "
             "t = time.perf_counter(); r = CliRunner().invoke(app, ['inspect', sys.argv[1], '--json']); "
             "w = time.perf_counter() - t; assert r.exit_code == 0, r.output; print(w)")
-    return float(subprocess.run([sys.executable, "-c", code, str(scene)], capture_output=True, text=True,
-                                check=True).stdout)
+    return float(subprocess.run([sys.executable, "-c", code, str(scene), str(warm_up)], capture_output=True,
+                                text=True, check=True).stdout)
 
 
-def farm_pipeline(root: Path, count: int, tasks: int) -> list[tuple[str, float, float, str]]:
+def inspect_rows(root: Path, scene: Path) -> list[tuple[str, float, float, str]]:
+    bare = min(bare_open_traverse(scene) for _ in range(3))
+    warm_up = write_many_meshes(root / "scene" / "one.usda", 1)
+    inspect = min(inspect_warm(scene, warm_up) for _ in range(2))
+    return [("bare Usd.Stage.Open + Traverse", bare, float("nan"), ""),
+            ("inspect --json (warm process)", inspect, float("nan"), f"ratio {inspect / bare:.2f} (target <= 3)")]
+
+
+def farm_pipeline(root: Path, count: int, tasks: int, inspect_only: bool) -> list[tuple[str, float, float, str]]:
     scene = write_many_meshes(root / "scene" / f"props{count}.usda", count)
+    if inspect_only:
+        return inspect_rows(root, scene)
     preset = root / "bench-trivial.toml"
     preset.write_text(TRIVIAL_PRESET)
     out = root / f"out{count}"
@@ -130,11 +142,7 @@ def farm_pipeline(root: Path, count: int, tasks: int) -> list[tuple[str, float, 
     summary = json.loads(text)
     ok = sum(1 for o in summary["objects"] if o["status"] == "ok")
     rows.append((f"assemble ({ok}/{len(summary['objects'])} ok)", wall, rss, ""))
-    bare = min(bare_open_traverse(scene) for _ in range(3))
-    inspect = min(inspect_warm(scene) for _ in range(2))
-    rows.append(("bare Usd.Stage.Open + Traverse", bare, float("nan"), ""))
-    rows.append(("inspect (warm process)", inspect, float("nan"), f"ratio {inspect / bare:.2f} (target <= 3)"))
-    return rows
+    return rows + inspect_rows(root, scene)
 
 
 def main() -> None:
@@ -143,13 +151,14 @@ def main() -> None:
     parser.add_argument("--tasks", type=int, default=2)
     parser.add_argument("--compare-small", action="store_true", help="also run a 10x smaller scene")
     parser.add_argument("--keep", type=Path, help="write everything here and keep it")
+    parser.add_argument("--inspect-only", action="store_true", help="only time inspect against the bare open")
     args = parser.parse_args()
     root = args.keep or Path(tempfile.mkdtemp(prefix="styletex-bench-scale-"))
     try:
         sizes = [args.meshes] + ([max(1, args.meshes // 10)] if args.compare_small else [])
         print(f"{'phase':<44} {'wall s':>9} {'peak MiB':>9}  note")
         for count in sizes:
-            for name, wall, rss, note in farm_pipeline(root, count, args.tasks):
+            for name, wall, rss, note in farm_pipeline(root, count, args.tasks, args.inspect_only):
                 print(f"{name:<44} {wall:>9.2f} {rss:>9.0f}  {note}")
         print(f"(cpu count {os.cpu_count()}, load average {os.getloadavg()[0]:.1f}; peak = the process's maxrss)")
     finally:
