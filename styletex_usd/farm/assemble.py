@@ -93,6 +93,8 @@ def _load_result(output_dir: Path, prim: str, key: Any) -> ObjectResult | None:
     result.texture = [str((folder / Path(t).name).resolve()) for t in result.texture]
     if result.status == "ok" and not all(Path(t).is_file() for t in result.texture):
         return None
+    if result.uv_values and not (folder / result.uv_values).is_file():  # xatlas st to author
+        return None
     return result
 
 
