@@ -41,7 +41,7 @@ class EmbeddedConfig:
     style_patches: int = 16384  # style patches kept per level (drawn once per style)
     directions: int = 64  # random projection directions per level, redrawn every step
     color_weight: float = 4.0  # the 1x1 (palette) sliced Wasserstein term
-    color_samples: int = 16384  # foreground pixels it sees per step (all of them when fewer)
+    color_samples: int = 4096  # foreground pixels it sees per step (all of them when fewer)
     tv_weight: float = 0.0  # optional smoothness prior over foreground pixels
     # Patch directions take their colour part along the style's principal colour axes; this share
     # of the largest axis is added to every axis so off-palette hues are still pushed back.
