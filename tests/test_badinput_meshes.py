@@ -75,8 +75,6 @@ def test_unusable_uvs_fall_back_to_xatlas_with_a_warning(outcome, name):
     assert f"warning: </World/{name}>" in stderr
 
 
-@pytest.mark.xfail(strict=True, reason="scene UV selection (scene/primvars.py choose_uv / read_uv_set) does "
-                   "not detect overlapping UV islands yet; issue 4 asks for an xatlas fallback with a warning")
 def test_overlapping_uv_islands_fall_back_to_xatlas_with_a_warning(outcome):
     _, _, summary, _ = outcome
     record = next(o for o in summary["objects"] if o["prim"] == "/World/OverlappingUVs")
