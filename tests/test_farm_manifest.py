@@ -185,3 +185,22 @@ def test_load_manifest_errors_name_the_file(tmp_path):
     bad.write_bytes(np.arange(5, dtype=np.uint8).tobytes())
     with pytest.raises(InputError, match="not readable JSON"):
         load_manifest(bad)
+
+
+@pytest.mark.parametrize("toml, field", [
+    ('name = "x"\n[optimize]\niterations = -3\n', "optimize/iterations"),
+    ('name = "x"\n[bake]\nformats = ["tiff"]\n', "bake/formats/0"),
+    ('name = "x"\nshell = "rm -rf /"\n', "(top level)"),
+    ('[render]\nviews = 4\n', "(top level)"),
+])
+def test_a_preset_failing_its_schema_is_rejected_naming_the_field(tmp_path, toml, field):
+    from _farm_scene import invoke
+
+    preset = tmp_path / "bad.toml"
+    preset.write_text(toml)
+    result = invoke(["plan", tmp_path / "scene.usda", "--style", "ink.png", "--preset", preset, "--tasks", "2",
+                     "-o", tmp_path / "out"])
+    assert result.exit_code == 2
+    errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and f"field '{field}'" in errors[0] and f"@{preset}@" in errors[0], result.stderr
+    assert not (tmp_path / "out").exists()
