@@ -204,3 +204,18 @@ def test_a_preset_failing_its_schema_is_rejected_naming_the_field(tmp_path, toml
     errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and f"field '{field}'" in errors[0] and f"@{preset}@" in errors[0], result.stderr
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("extra, words", [
+    (["--task", "m.json:task-0000", "--tasks", "2"], "--task runs one planned task"),
+    (["--task", "m.json:task-0000", "--executor", "ray"], "--task runs one planned task"),
+    (["--task", "no-colon"], "give MANIFEST:ID"),
+    (["--executor", "slurm"], "--executor slurm: choose one of local, ray"),
+    (["--address", "10.0.0.1:6379"], "--address is for --executor ray"),
+])
+def test_farm_options_of_stylize_are_checked_before_any_work(tmp_path, extra, words):
+    from _farm_scene import invoke
+
+    result = invoke(["stylize", tmp_path / "scene.usda", "--style", "ink.png", "-o", tmp_path / "out", *extra])
+    assert result.exit_code == 2 and words in result.stderr, result.stderr
+    assert not (tmp_path / "out").exists()

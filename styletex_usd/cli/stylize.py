@@ -124,8 +124,9 @@ def farm_runner(executor, address, tasks, task):  # noqa: ANN001, ANN201 - thin 
     from ..farm import executors
 
     if task is not None:
-        if executor != "local":
-            raise UsageError("--task runs one task in this process; drop --executor.")
+        if executor != "local" or address is not None or tasks is not None:
+            raise UsageError("--task runs one planned task in this process; drop --executor, --address "
+                             "and --tasks.")
         from ..farm.manifest import parse_task_ref
 
         manifest_path, task_id = parse_task_ref(task)
