@@ -163,7 +163,8 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
                          seed=options.seed, version=__version__)
         previous = None if options.force else ObjectResult.load(folder)
         if previous is not None and previous.key == key and previous.status == "ok" \
-                and all(Path(t).is_file() for t in previous.texture):
+                and all(Path(t).is_file() for t in previous.texture) \
+                and (previous.uv_values is None or (folder / previous.uv_values).is_file()):
             previous.cached = True
             reporter.object_started(index, len(objects), mesh.prim_path, 0)
             reporter.object_finished(previous)

@@ -42,7 +42,7 @@ class PlainReporter:
                 self._next_report += 0.25
 
     def object_finished(self, result: ObjectResult) -> None:
-        self.out.info(f"[{self._index}/{self._count}] <{result.prim}>: {_outcome(result)}")
+        self.out.info(f"[{self._index}/{self._count}] {_outcome(result)}")
 
 
 class RichReporter(PlainReporter):
@@ -89,7 +89,7 @@ class RichReporter(PlainReporter):
     def object_finished(self, result: ObjectResult) -> None:
         if self._scene_task is not None:
             self.progress.advance(self._scene_task)
-        self.progress.console.print(f"<{result.prim}>: {_outcome(result)}", highlight=False, markup=False)
+        self.progress.console.print(_outcome(result), highlight=False, markup=False)
 
 
 class QuietReporter(PlainReporter):
@@ -104,15 +104,21 @@ class QuietReporter(PlainReporter):
 
     def object_finished(self, result: ObjectResult) -> None:
         if result.status != "ok":  # failures are shown even when quiet
-            self.out.warn(f"<{result.prim}>: {result.error}")
+            self.out.warn(_failure_line(result))
+
+
+def _failure_line(result: ObjectResult) -> str:
+    """Errors usually name their prim already; do not say it twice."""
+    error = result.error or "failed"
+    return error if f"<{result.prim}>" in error else f"<{result.prim}>: {error}"
 
 
 def _outcome(result: ObjectResult) -> str:
     if result.status != "ok":
-        return f"FAILED: {result.error}"
+        return f"FAILED {_failure_line(result)}"
     if result.cached:
-        return "up to date (reused the earlier result)"
-    return f"done in {result.seconds:.1f} s"
+        return f"<{result.prim}>: up to date (reused the earlier result)"
+    return f"<{result.prim}>: done in {result.seconds:.1f} s"
 
 
 def summary_table(summary: RunSummary) -> Table:
