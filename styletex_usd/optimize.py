@@ -70,8 +70,26 @@ def optimize(field: TextureField, guidance: Guidance, gbuffers: Sequence[GBuffer
     opt = torch.optim.Adam(groups, lr=config.optimize.lr, betas=tuple(config.optimize.betas),
                            eps=config.optimize.eps)
     schedule = ViewSchedule(bank.count, config.render.batch, torch.Generator().manual_seed(int(seed)))
-    nonfinite, final_loss = 0, math.nan
     field.train()
+    # Saturated colours (sigmoid of a very negative logit) drag denormal floats through the loss and
+    # its backward pass, which made one example object's steps 10x slower on a CPU. Flushing them
+    # to zero changes nothing visible; the default (off) is restored afterwards.
+    flushing = torch.set_flush_denormal(True)
+    try:
+        nonfinite, final_loss = _run_steps(field, guidance, bank, schedule, opt, params, config, total,
+                                           on_step)
+    finally:
+        if flushing:
+            torch.set_flush_denormal(False)
+    field.eval()
+    if device.type != "cpu" and getattr(field, "tcnn_encoding", None) is None:
+        field.to("cpu")  # the baker samples on the CPU
+    return OptimizeStats(steps=total, nonfinite_steps=nonfinite, final_loss=final_loss,
+                         seconds=time.perf_counter() - started)
+
+
+def _run_steps(field, guidance, bank, schedule, opt, params, config, total, on_step) -> tuple[int, float]:
+    nonfinite, final_loss = 0, math.nan
     for step in range(total):
         views = render_views(field, bank, schedule.next(), config.render.background)
         result = guidance.step(views, step, total)
@@ -91,8 +109,4 @@ def optimize(field: TextureField, guidance: Guidance, gbuffers: Sequence[GBuffer
             stats = {"loss": float(loss.detach()) if finite else math.nan, "nonfinite": float(nonfinite)}
             stats.update(result.stats)
             on_step(step + 1, total, stats)
-    field.eval()
-    if device.type != "cpu" and getattr(field, "tcnn_encoding", None) is None:
-        field.to("cpu")  # the baker samples on the CPU
-    return OptimizeStats(steps=total, nonfinite_steps=nonfinite, final_loss=final_loss,
-                         seconds=time.perf_counter() - started)
+    return nonfinite, final_loss
