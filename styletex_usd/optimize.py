@@ -48,8 +48,13 @@ class ViewSchedule:
 
 
 def guidance_device(guidance: Guidance) -> torch.device:
+    """Where the guidance computes (its ``device`` attribute when it has one; "auto" resolved)."""
     device = getattr(guidance, "device", None)
-    return torch.device(device) if device is not None else torch.device("cpu")
+    if device is None:
+        return torch.device("cpu")
+    if str(device) == "auto":
+        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    return torch.device(device)
 
 
 def optimize(field: TextureField, guidance: Guidance, gbuffers: Sequence[GBuffer], mesh: MeshData,
