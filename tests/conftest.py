@@ -23,6 +23,17 @@ os.environ.setdefault("MKL_NUM_THREADS", _THREADS)
 if "torch" in sys.modules:
     sys.modules["torch"].set_num_threads(int(_THREADS))
 
+# Property tests explore new examples on a developer's machine, but CI must give the same verdict
+# for the same commit: there Hypothesis runs derandomized (examples derived from the test itself).
+try:
+    from hypothesis import settings as _hypothesis_settings
+
+    _hypothesis_settings.register_profile("ci", derandomize=True, print_blob=True)
+    if os.environ.get("CI"):
+        _hypothesis_settings.load_profile("ci")
+except ImportError:  # hypothesis is a test extra
+    pass
+
 
 @pytest.fixture(scope="session")
 def tiny_models_root(tmp_path_factory) -> Path:

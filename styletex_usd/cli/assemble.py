@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import typer
@@ -16,22 +15,15 @@ def assemble_command(
 ) -> None:
     """Check every task of MANIFEST finished and write the final root layer (exit 1 if not)."""
     from ..console import make_output
-    from ..errors import EXIT_OK, EXIT_SOME_FAILED
     from .common import handle_errors
 
     out = make_output(quiet=quiet, json_mode=json_out)
     with handle_errors(out, debug):
         from ..farm.assemble import assemble
+        from .progress import finish
 
         summary = assemble(manifest)
-        if json_out:
-            out.print_json(json.dumps(summary.to_json(), indent=2))
-        elif not quiet:
-            from .progress import summary_table
-
-            out.console.print(summary_table(summary))
-            out.info(f"output layer: {summary.output_layer}")
-        raise typer.Exit(EXIT_SOME_FAILED if summary.failed else EXIT_OK)
+        raise typer.Exit(finish(out, summary, json_out=json_out))
 
 
 def register(app: typer.Typer) -> None:

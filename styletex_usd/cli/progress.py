@@ -134,3 +134,19 @@ def summary_table(summary: RunSummary) -> Table:
         table.add_row(obj.prim, status, obj.uv or "-", f"{obj.seconds:.1f}",
                       obj.texture[0] if obj.texture else (obj.error or "-"))
     return table
+
+
+def finish(out: Output, summary: RunSummary, *, json_out: bool) -> int:
+    """Print a run's closing summary (one JSON object on stdout, or a table on stderr) and return
+    the exit code: 0 when every object succeeded, 1 when some failed. stylize and assemble share it,
+    so a farm's assembled run reports exactly like a single-machine one."""
+    import json
+
+    from ..errors import EXIT_OK, EXIT_SOME_FAILED
+
+    if json_out:
+        out.print_json(json.dumps(summary.to_json(), indent=2))
+    elif not out.quiet:
+        out.console.print(summary_table(summary))
+        out.info(f"output layer: {summary.output_layer}")
+    return EXIT_SOME_FAILED if summary.failed else EXIT_OK

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Optional
 
@@ -74,8 +73,9 @@ def stylize_command(
 ) -> None:
     """Stylize every mesh of SCENE from one reference image; writes textures and a USD layer over it."""
     from ..console import make_output
-    from ..errors import EXIT_OK, EXIT_SOME_FAILED, UsageError
+    from ..errors import UsageError
     from .common import handle_errors
+    from .progress import finish
 
     out = make_output(quiet=quiet, json_mode=json_out)
     with handle_errors(out, debug):
@@ -108,14 +108,7 @@ def stylize_command(
             device=device,
         )
         summary = run_with_progress(options, out, farm_runner(executor, address, tasks, task))
-        if json_out:
-            out.print_json(json.dumps(summary.to_json(), indent=2))
-        elif not quiet:
-            from .progress import summary_table
-
-            out.console.print(summary_table(summary))
-            out.info(f"output layer: {summary.output_layer}")
-        raise typer.Exit(EXIT_SOME_FAILED if summary.failed else EXIT_OK)
+        raise typer.Exit(finish(out, summary, json_out=json_out))
 
 
 def farm_runner(executor, address, tasks, task):  # noqa: ANN001, ANN201 - thin glue

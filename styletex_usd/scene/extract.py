@@ -300,10 +300,13 @@ class _MeshReader:
         points_value = mesh.GetPointsAttr().Get(t)
         counts_value = mesh.GetFaceVertexCountsAttr().Get(t)
         indices_value = mesh.GetFaceVertexIndicesAttr().Get(t)
-        if not points_value or not counts_value:
+        if not counts_value or (not points_value and not indices_value):
             what = "no points" if not points_value else "no faces"
             self.scan.skipped.append((path, f"empty ({what})"))
             return None
+        if not points_value:  # faces that index points which are not there: broken, not empty
+            raise MeshError(f"<{path}>: {len(indices_value)} face-vertex indices but no points; fix the "
+                            "mesh in its source asset or exclude it with --exclude.")
         points = _array(points_value, np.float64, 2, path, "points")
         counts = _array(counts_value, np.int64, 1, path, "faceVertexCounts")
         indices = _array(indices_value if indices_value is not None else [], np.int64, 1, path,
