@@ -57,43 +57,37 @@ def inherited_attribute(prim, name: str, time=None):  # noqa: ANN001, ANN201 - U
 
 
 class InheritedLookup:
-    """:func:`inherited_attribute` for many prims of one stage, remembering every ancestor's answer.
+    """:func:`inherited_attribute` for many prims of one stage, remembering every prim's answer.
 
-    Meshes of a scene share most of their ancestors, so each prim is asked once (one call for all
-    its authored ``styletex:`` properties) instead of once per name per mesh below it.
+    Meshes of a scene share most of their ancestors, so each prim is asked once for all its
+    authored ``styletex:`` properties, and its resolved set (its own values over its parent's) is
+    kept: a mesh then costs one USD call and a dictionary lookup, whatever the names asked.
     """
 
     def __init__(self, time=None) -> None:  # noqa: ANN001
         from pxr import Usd
 
         self.time = Usd.TimeCode.Default() if time is None else time
-        self._authored: dict[object, dict[str, object]] = {}
-        self._cache: dict[tuple[object, str], tuple[object, object]] = {}
-
-    def _own(self, prim, path) -> dict[str, object]:  # noqa: ANN001
-        own = self._authored.get(path)
-        if own is None:
-            own = {prop.GetName(): prop for prop in prim.GetAuthoredPropertiesInNamespace("styletex")}
-            self._authored[path] = own
-        return own
+        self._resolved: dict[object, dict[str, tuple[object, object]]] = {}
 
     def get(self, prim, name: str):  # noqa: ANN001, ANN201
-        chain = []
-        current = prim
-        found: tuple[object, object] = (None, None)
-        while current and not current.IsPseudoRoot():
-            path = current.GetPath()
-            key = (path, name)
-            cached = self._cache.get(key)
-            if cached is not None:
-                found = cached
-                break
-            chain.append(key)
-            attr = self._own(current, path).get(name)
-            if attr is not None and getattr(attr, "HasAuthoredValue", None) and attr.HasAuthoredValue():
-                found = (attr, attr.Get(self.time))
-                break
-            current = current.GetParent()
-        for key in chain:
-            self._cache[key] = found
-        return found
+        """(attribute, value) of the nearest authored ``name`` on ``prim`` or an ancestor, else
+        (None, None)."""
+        return self._resolve(prim).get(name, (None, None))
+
+    def _resolve(self, prim) -> dict[str, tuple[object, object]]:  # noqa: ANN001
+        path = prim.GetPath()
+        resolved = self._resolved.get(path)
+        if resolved is not None:
+            return resolved
+        parent = prim.GetParent()
+        inherited = self._resolve(parent) if parent and not parent.IsPseudoRoot() else {}
+        own = [prop for prop in prim.GetAuthoredPropertiesInNamespace("styletex")
+               if getattr(prop, "HasAuthoredValue", None) and prop.HasAuthoredValue()]
+        if own:
+            resolved = dict(inherited)
+            resolved.update({prop.GetName(): (prop, prop.Get(self.time)) for prop in own})
+        else:
+            resolved = inherited  # shared with the parent; never mutated
+        self._resolved[path] = resolved
+        return resolved
