@@ -6,6 +6,8 @@ end, and a few progress lines per object (every 25 %), so a log stays short but 
 
 from __future__ import annotations
 
+from pathlib import Path
+
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
@@ -121,18 +123,28 @@ def _outcome(result: ObjectResult) -> str:
     return f"<{result.prim}>: done in {result.seconds:.1f} s"
 
 
+def _relative(path: Path, folder: Path) -> str:
+    """Texture paths shown relative to the output folder (the JSON summary keeps them absolute)."""
+    try:
+        return str(path.relative_to(folder))
+    except ValueError:
+        return str(path)
+
+
 def summary_table(summary: RunSummary) -> Table:
     table = Table(title=f"styletex-usd: {len(summary.objects)} objects, guidance {summary.guidance}",
                   title_justify="left")
-    table.add_column("prim")
+    # Paths fold rather than being cut: a log must show the whole prim path and texture file.
+    table.add_column("prim", overflow="fold")
     table.add_column("status")
     table.add_column("uv")
     table.add_column("s", justify="right")
-    table.add_column("texture")
+    table.add_column("texture", overflow="fold")
+    outdir = Path(summary.output_layer).parent
     for obj in sorted(summary.objects, key=lambda o: o.prim):
         status = "cached" if obj.cached else obj.status
-        table.add_row(obj.prim, status, obj.uv or "-", f"{obj.seconds:.1f}",
-                      obj.texture[0] if obj.texture else (obj.error or "-"))
+        texture = _relative(Path(obj.texture[0]), outdir) if obj.texture else (obj.error or "-")
+        table.add_row(obj.prim, status, obj.uv or "-", f"{obj.seconds:.1f}", texture)
     return table
 
 
