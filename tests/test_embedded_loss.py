@@ -172,3 +172,36 @@ def test_supersampled_views_are_box_filtered_back_to_the_loss_resolution():
     a = plain.loss(to_views(view).rgb, to_views(view).mask, feature, torch.Generator().manual_seed(5))[0]
     b = double.loss(to_views(big).rgb, to_views(big).mask, feature, torch.Generator().manual_seed(5))[0]
     assert float(a) == pytest.approx(float(b), rel=1e-5)
+
+
+def test_oriented_directions_are_unit_and_elongated_along_their_angle():
+    from styletex_usd.guidance.patch_stats import oriented_directions
+
+    gen = torch.Generator().manual_seed(0)
+    dirs = oriented_directions(7, 1, torch.eye(3), 64, gen, torch.device("cpu"))
+    assert dirs.shape == (3 * 49, 64)
+    assert torch.allclose(dirs.norm(dim=0), torch.ones(64), atol=1e-5)
+    # The spatial part (summed over colour) must be anisotropic: its energy's second-moment matrix
+    # over tap offsets has clearly unequal eigenvalues (a round blob filter would not).
+    r = torch.arange(7, dtype=torch.float32) - 3
+    y, x = torch.meshgrid(r, r, indexing="ij")
+    coords = torch.stack([x.reshape(-1), y.reshape(-1)], dim=1)
+    ratios = []
+    for j in range(64):
+        energy = dirs[:, j].reshape(3, 49).pow(2).sum(0)
+        w = energy / energy.sum()
+        mean = (w[:, None] * coords).sum(0)
+        c = coords - mean
+        cov = (w[:, None, None] * c[:, :, None] * c[:, None, :]).sum(0)
+        ev = torch.linalg.eigvalsh(cov)
+        ratios.append(float(ev[1] / ev[0].clamp_min(1e-6)))
+    assert np.median(ratios) > 2.0
+
+
+def test_oriented_share_changes_the_loss_and_keeps_it_near_zero_on_the_style_itself():
+    style = ink_strokes(64, seed=1)
+    cfg = EmbeddedConfig(**{**SMALL.__dict__, "oriented_share": 0.75})
+    g, _ = encoded(style, cfg)
+    same = float(g.step(to_views(style), 0, 1).loss)
+    grey = float(g.step(to_views(np.full_like(style, 0.5)), 0, 1).loss)
+    assert grey > 20 * same and grey > 0.01

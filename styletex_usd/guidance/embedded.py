@@ -6,7 +6,10 @@ views are matched to the style's patches of the same level by a sliced Wasserste
 unit directions, redrawn every step), and a 1x1 term matches the colour histogram (the palette's
 proportions). Coarse levels carry the layout of colour masses, fine levels the brush and grain;
 the finest level uses dilated patches so a 5x5 patch sees a 9x9 neighbourhood, enough to tell an
-elongated stroke from a dot. Multi-view consistency comes from the single shared texture field.
+elongated stroke from a dot. A share of the projection directions (``oriented_share``) are
+elongated oriented ridge/edge filters rather than random ones: matching the distribution of
+those responses is what turns round blotches into long strokes. Multi-view consistency comes
+from the single shared texture field.
 
 Text prompts are recorded but not used: there is no language or diffusion model here.
 """
@@ -20,8 +23,8 @@ import torch
 import torch.nn.functional as F
 
 from .base import Guidance, GuidanceStep, ObjectPrompts, RenderedViews, StyleReference
-from .patch_stats import (colour_basis, pyramid, random_directions, sample_patches, separable_directions,
-                          sliced_wasserstein)
+from .patch_stats import (colour_basis, oriented_directions, pyramid, random_directions, sample_patches,
+                          separable_directions, sliced_wasserstein)
 
 VERSION = 1  # bump when the loss changes in a way that changes results (cache keys use it)
 
@@ -40,6 +43,9 @@ class EmbeddedConfig:
     patches: int = 4096  # foreground patches drawn from the views per level and step
     style_patches: int = 16384  # style patches kept per level (drawn once per style)
     directions: int = 64  # random projection directions per level, redrawn every step
+    # Share of those directions that are elongated oriented ridge/edge filters instead of random
+    # spatial filters: they see a stroke's length and direction, which random filters barely do.
+    oriented_share: float = 0.0
     color_weight: float = 4.0  # the 1x1 (palette) sliced Wasserstein term
     color_samples: int = 4096  # foreground pixels it sees per step (all of them when fewer)
     tv_weight: float = 0.0  # optional smoothness prior over foreground pixels
@@ -164,7 +170,11 @@ class EmbeddedGuidance(Guidance):
                                   cfg.dilation(level), cfg.patches, gen)
             if ours.shape[0] < 16:  # too little foreground at this scale to say anything
                 continue
-            dirs = separable_directions(cfg.patch_size, style.basis, cfg.directions, gen, rgb.device)
+            n_oriented = round(cfg.directions * cfg.oriented_share)
+            dirs = separable_directions(cfg.patch_size, style.basis, cfg.directions - n_oriented, gen, rgb.device)
+            if n_oriented > 0:
+                dirs = torch.cat([dirs, oriented_directions(cfg.patch_size, cfg.dilation(level), style.basis,
+                                                            n_oriented, gen, rgb.device)], dim=1)
             sw = sliced_wasserstein(ours, style.levels[level], dirs, gen)
             stats[f"sw{level}"] = float(sw.detach())
             total = total + cfg.level_weight(level) * sw

@@ -175,3 +175,30 @@ def sliced_wasserstein(samples: torch.Tensor, reference: torch.Tensor, direction
             reference = reference[pick.to(reference.device)]
         theirs = quantiles(sorted_projections(reference, directions), ours.shape[1])
     return ((ours - theirs) ** 2).mean()
+
+
+def oriented_directions(size: int, dilation: int, basis: torch.Tensor, count: int, gen: torch.Generator,
+                        device: torch.device) -> torch.Tensor:
+    """(3 * size * size, count) unit directions whose spatial part is an elongated oriented filter
+    (a ridge or an edge detector at a random angle, long along the stroke and thin across it),
+    times a colour direction drawn through ``basis``. Random Gaussian filters are mostly isotropic
+    noise; matching the distribution of oriented line responses is what tells a long brush stroke
+    from a round blotch (as steerable-filter histogram matching does in classic texture synthesis).
+    ``dilation`` is only used to keep the filter's width about one pixel of the level."""
+    r = torch.arange(size, dtype=torch.float32) - size // 2
+    y, x = torch.meshgrid(r, r, indexing="ij")
+    x, y = x.reshape(1, -1), y.reshape(1, -1)
+    theta = torch.rand((count, 1), generator=gen) * torch.pi
+    along = x * torch.cos(theta) + y * torch.sin(theta)
+    across = -x * torch.sin(theta) + y * torch.cos(theta)
+    width = (0.45 + 0.6 * torch.rand((count, 1), generator=gen)) / dilation ** 0.5
+    length = size / 2.0
+    envelope = torch.exp(-0.5 * (across / width) ** 2 - 0.5 * (along / length) ** 2)
+    ridge = (1.0 - (across / width) ** 2) * envelope
+    edge = across / width * envelope
+    is_edge = (torch.rand((count, 1), generator=gen) < 0.5).float()
+    spatial = is_edge * edge + (1.0 - is_edge) * ridge
+    spatial = spatial - spatial.mean(dim=1, keepdim=True) * (1.0 - is_edge)
+    colour = torch.randn((count, 3), generator=gen) @ basis.t().cpu()
+    d = (colour[:, :, None] * spatial[:, None, :]).reshape(count, 3 * size * size).t()
+    return (d / d.norm(dim=0, keepdim=True).clamp_min(1e-12)).to(device)
