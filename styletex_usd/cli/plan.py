@@ -41,25 +41,18 @@ def plan_command(
 ) -> None:
     """Plan SCENE into --tasks N farm tasks; each task's 'argv' in OUTDIR/manifest.json runs it."""
     from ..console import make_output
-    from ..errors import UsageError
     from .common import handle_errors
 
     out = make_output(quiet=quiet, json_mode=json_out)
     with handle_errors(out, debug):
         from ..farm.manifest import MANIFEST_FILE, plan
-        from ..run import StylizeOptions
-        from .stylize import FORMATS, parse_style_options
+        from .stylize import stylize_options
 
-        if fmt is not None and fmt not in FORMATS:
-            raise UsageError(f"--format {fmt}: choose png, exr or both.")
-        default_style, overrides = parse_style_options(style)
-        options = StylizeOptions(
-            scene=scene.absolute(), output_dir=output.absolute(), style=default_style,
-            style_overrides=overrides, style_content=style_content, style_prompt=style_prompt,
-            prompt_template=prompt, preset=preset, resolution=resolution, iterations=iterations,
-            formats=FORMATS[fmt] if fmt else None, guidance=guidance, include=prim, exclude=exclude,
-            uv_name=uv, time=time, seed=seed, force=force, models_dir=models, device=device,
-        )
+        options = stylize_options(
+            scene=scene.absolute(), output_dir=output.absolute(), style=style, fmt=fmt,
+            style_content=style_content, style_prompt=style_prompt, prompt_template=prompt, preset=preset,
+            resolution=resolution, iterations=iterations, guidance=guidance, include=prim, exclude=exclude,
+            uv_name=uv, time=time, seed=seed, force=force, models_dir=models, device=device)
         manifest = plan(options, tasks, reporter=out)
         if json_out:
             out.print_json(json.dumps(manifest, indent=2, ensure_ascii=False))

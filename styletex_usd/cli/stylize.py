@@ -30,6 +30,19 @@ def parse_style_options(values: list[str]) -> tuple[Path | None, list[tuple[str,
     return default, overrides
 
 
+def stylize_options(*, style: list[str], fmt: str | None, **fields):  # noqa: ANN003, ANN201
+    """The library's StylizeOptions from command-line values; stylize and plan share it so that a
+    planned task's argv means exactly what it would mean to stylize."""
+    from ..errors import UsageError
+    from ..run import StylizeOptions
+
+    if fmt is not None and fmt not in FORMATS:
+        raise UsageError(f"--format {fmt}: choose png, exr or both.")
+    default_style, overrides = parse_style_options(style)
+    return StylizeOptions(style=default_style, style_overrides=overrides,
+                          formats=FORMATS[fmt] if fmt else None, **fields)
+
+
 def stylize_command(
     scene: Path = typer.Argument(..., help="The USD scene (.usd, .usda, .usdc, .usdz). Never modified."),
     style: list[str] = typer.Option(
@@ -73,40 +86,17 @@ def stylize_command(
 ) -> None:
     """Stylize every mesh of SCENE from one reference image; writes textures and a USD layer over it."""
     from ..console import make_output
-    from ..errors import UsageError
     from .common import handle_errors
     from .progress import finish
 
     out = make_output(quiet=quiet, json_mode=json_out)
     with handle_errors(out, debug):
-        from ..run import StylizeOptions
-
-        if fmt is not None and fmt not in FORMATS:
-            raise UsageError(f"--format {fmt}: choose png, exr or both.")
-        default_style, overrides = parse_style_options(style)
-        options = StylizeOptions(
-            scene=scene,
-            output_dir=(output or Path("styletex-out") / scene.stem).absolute(),
-            style=default_style,
-            style_overrides=overrides,
-            style_content=style_content,
-            style_prompt=style_prompt,
-            prompt_template=prompt,
-            preset=preset,
-            resolution=resolution,
-            iterations=iterations,
-            formats=FORMATS[fmt] if fmt else None,
-            guidance=guidance,
-            include=prim,
-            exclude=exclude,
-            uv_name=uv,
-            time=time,
-            seed=seed,
-            force=force,
-            preview=preview,
-            models_dir=models,
-            device=device,
-        )
+        options = stylize_options(
+            scene=scene, output_dir=(output or Path("styletex-out") / scene.stem).absolute(), style=style,
+            fmt=fmt, style_content=style_content, style_prompt=style_prompt, prompt_template=prompt,
+            preset=preset, resolution=resolution, iterations=iterations, guidance=guidance, include=prim,
+            exclude=exclude, uv_name=uv, time=time, seed=seed, force=force, preview=preview,
+            models_dir=models, device=device)
         summary = run_with_progress(options, out, farm_runner(executor, address, tasks, task))
         raise typer.Exit(finish(out, summary, json_out=json_out))
 
