@@ -324,10 +324,7 @@ class _MeshReader:
         except TopologyError as exc:
             raise MeshError(f"<{path}>: bad topology: {exc}; fix the mesh in its source asset or "
                             "exclude it with --exclude.") from None
-        # Only points the faces use matter; the common all-finite case costs one pass.
-        if not np.isfinite(points).all() and not np.isfinite(points[np.unique(indices)]).all():
-            raise MeshError(f"<{path}>: points hold NaN or infinite values; fix the mesh in its source "
-                            "asset or exclude it with --exclude.")
+        _check_points_finite(points, indices, path)
         world_points = points @ linear + world[3, :3]
         if not np.isfinite(world_points).all() and not np.isfinite(world_points[np.unique(indices)]).all():
             raise MeshError(f"<{path}>: its world transform makes points infinite or NaN; fix the "
@@ -373,9 +370,7 @@ class _MeshReader:
         except TopologyError as exc:
             raise MeshError(f"<{path}>: bad topology: {exc}; fix the mesh in its source asset or "
                             "exclude it with --exclude.") from None
-        if not np.isfinite(points).all() and not np.isfinite(points[np.unique(indices)]).all():
-            raise MeshError(f"<{path}>: points hold NaN or infinite values; fix the mesh in its source "
-                            "asset or exclude it with --exclude.")
+        _check_points_finite(points, indices, path)
         world = np.asarray(self.xform_cache.GetLocalToWorldTransform(prim), dtype=np.float64)
         if not np.isfinite(world[:, :3]).all():  # the columns points go through
             raise MeshError(f"<{path}>: its world transform makes points infinite or NaN; fix the "
@@ -422,6 +417,14 @@ class _MeshReader:
             triangles = np.flatnonzero(np.isin(triangle_face, faces)).astype(np.int64)
             subsets.append(Subset(path=subset_path, family=family, triangles=triangles))
         return subsets
+
+
+def _check_points_finite(points: np.ndarray, indices: np.ndarray, path: str) -> None:
+    """MeshError when a point the faces use is NaN/inf. Only used points matter; the common
+    all-finite case costs one pass."""
+    if not np.isfinite(points).all() and not np.isfinite(points[np.unique(indices)]).all():
+        raise MeshError(f"<{path}>: points hold NaN or infinite values; fix the mesh in its source "
+                        "asset or exclude it with --exclude.")
 
 
 def _array(value, dtype, ndim: int, path: str, name: str) -> np.ndarray:  # noqa: ANN001
