@@ -13,6 +13,7 @@ from rich.table import Table
 
 from ..console import Output
 from ..results import ObjectResult, RunSummary
+from ..run import SilentReporter
 
 
 class PlainReporter:
@@ -94,18 +95,17 @@ class RichReporter(PlainReporter):
         self.progress.console.print(_outcome(result), highlight=False, markup=False)
 
 
-class QuietReporter(PlainReporter):
-    def info(self, message: str) -> None:
-        pass
+class QuietReporter(SilentReporter):
+    """--quiet: warnings and failed objects only (they are about the user's data)."""
 
-    def object_started(self, index: int, count: int, prim: str, iterations: int) -> None:
-        pass
+    def __init__(self, out: Output) -> None:
+        self.out = out
 
-    def object_step(self, step: int, total: int, stats: dict[str, float]) -> None:
-        pass
+    def warn(self, message: str) -> None:
+        self.out.warn(message)
 
     def object_finished(self, result: ObjectResult) -> None:
-        if result.status != "ok":  # failures are shown even when quiet
+        if result.status != "ok":
             self.out.warn(_failure_line(result))
 
 
