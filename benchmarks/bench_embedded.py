@@ -19,14 +19,14 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from _analytic_views import sphere_views  # noqa: E402
-from _procedural_styles import as_reference, ink_strokes  # noqa: E402
+from _analytic_views import sphere_views
+from _procedural_styles import as_reference, ink_strokes
 
-from styletex_usd.config import load_preset  # noqa: E402
-from styletex_usd.fields.registry import build_field  # noqa: E402
-from styletex_usd.guidance.base import ObjectPrompts  # noqa: E402
-from styletex_usd.guidance.registry import build_guidance  # noqa: E402
-from styletex_usd.render import ViewBank, render_views  # noqa: E402
+from styletex_usd.config import load_preset
+from styletex_usd.fields.registry import build_field
+from styletex_usd.guidance.base import ObjectPrompts
+from styletex_usd.guidance.registry import build_guidance
+from styletex_usd.render import ViewBank, render_views
 
 
 def timed(fn, steps):
@@ -67,8 +67,13 @@ def bench(preset: str, field_type: str, field_options: dict, steps: int):
         guidance.step(views, 0, 1).loss.backward()
         opt.step()
 
-    return (guidance.render_resolution, int(bank.offsets[1]), timed(field_only, steps),
-            timed(loss_only, steps), timed(full, steps))
+    return (
+        guidance.render_resolution,
+        int(bank.offsets[1]),
+        timed(field_only, steps),
+        timed(loss_only, steps),
+        timed(full, steps),
+    )
 
 
 def main() -> None:
@@ -84,13 +89,16 @@ def main() -> None:
         if preset == "preview":
             cases.append(("hash_grid", {}))
         for ftype, fopts in cases:
-            res, fg, f, l, a = bench(preset, ftype, fopts, args.steps)
-            rows.append((preset, ftype, res, fg, f, l, a))
+            res, fg, field_s, loss_s, step_s = bench(preset, ftype, fopts, args.steps)
+            rows.append((preset, ftype, res, fg, field_s, loss_s, step_s))
     print(f"threads={args.threads} steps={args.steps}  (wall s / cpu s per step)")
     print(f"{'preset':8} {'field':11} {'view':>5} {'fg px':>6} {'field':>13} {'loss':>13} {'step':>13}")
-    for preset, ftype, res, fg, f, l, a in rows:
-        cell = lambda t: f"{t[0]:.3f}/{t[1]:.3f}"  # noqa: E731
-        print(f"{preset:8} {ftype:11} {res:5d} {fg:6d} {cell(f):>13} {cell(l):>13} {cell(a):>13}")
+    for preset, ftype, res, fg, field_s, loss_s, step_s in rows:
+        print(f"{preset:8} {ftype:11} {res:5d} {fg:6d} {_cell(field_s):>13} {_cell(loss_s):>13} {_cell(step_s):>13}")
+
+
+def _cell(wall_cpu: tuple[float, float]) -> str:
+    return f"{wall_cpu[0]:.3f}/{wall_cpu[1]:.3f}"
 
 
 if __name__ == "__main__":

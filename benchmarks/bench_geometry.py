@@ -19,14 +19,14 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from _meshes import uv_sphere  # noqa: E402
+from _meshes import uv_sphere
 
-from styletex_usd.bake import bake_texture  # noqa: E402
-from styletex_usd.config import RenderConfig  # noqa: E402
-from styletex_usd.fields.base import TextureField  # noqa: E402
-from styletex_usd.geometry.cameras import orbit_cameras  # noqa: E402
-from styletex_usd.geometry.raycast import RayCaster  # noqa: E402
-from styletex_usd.geometry.uv_unwrap import ensure_uvs  # noqa: E402
+from styletex_usd.bake import bake_texture
+from styletex_usd.config import RenderConfig
+from styletex_usd.fields.base import TextureField
+from styletex_usd.geometry.cameras import orbit_cameras
+from styletex_usd.geometry.raycast import RayCaster
+from styletex_usd.geometry.uv_unwrap import ensure_uvs
 
 
 class PositionColour(TextureField):
@@ -40,7 +40,7 @@ def peak_mib() -> float:
 
 def sphere_with(triangles: int):
     # A lat-long sphere of r rings and 2r segments has about 4 r^2 triangles.
-    rings = max(4, int(round(np.sqrt(triangles / 4.0))))
+    rings = max(4, round(np.sqrt(triangles / 4.0)))
     return uv_sphere(rings, 2 * rings)
 
 
@@ -50,8 +50,7 @@ def main() -> None:
     parser.add_argument("--render", type=int, default=512, help="G-buffer resolution (square)")
     parser.add_argument("--bake", type=int, default=1024, help="texture resolution")
     args = parser.parse_args()
-    print(f"{'triangles':>10} {'xatlas s':>9} {'rays/view':>10} {'cast s/view':>11} "
-          f"{'bake s':>7} {'peak MiB':>9}")
+    print(f"{'triangles':>10} {'xatlas s':>9} {'rays/view':>10} {'cast s/view':>11} {'bake s':>7} {'peak MiB':>9}")
     for count in args.triangles:
         mesh = sphere_with(count)
         t0 = time.perf_counter()
@@ -66,8 +65,11 @@ def main() -> None:
         t0 = time.perf_counter()
         bake_texture(PositionColour(), mesh, args.bake, 8)
         t_bake = time.perf_counter() - t0
-        print(f"{mesh.triangle_count:>10} {t_uv:>9.2f} {args.render ** 2:>10} {t_cast:>11.3f} "
-              f"{t_bake:>7.2f} {peak_mib():>9.0f}", flush=True)
+        print(
+            f"{mesh.triangle_count:>10} {t_uv:>9.2f} {args.render**2:>10} {t_cast:>11.3f} "
+            f"{t_bake:>7.2f} {peak_mib():>9.0f}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -48,12 +48,21 @@ def main(argv: list[str]) -> int:
             if mesh.uv is None:
                 np.save(texture.parent / "st.npy", rng.uniform(0, 1, (mesh.face_vertex_count, 2)).astype(np.float32))
                 values = "st.npy"
-            results.append(ObjectResult(
-                prim=mesh.prim_path, name=mesh.name, key="k", status="ok", texture=[str(texture)],
-                material=material_path_for(stage, mesh.prim_path),
-                uv="xatlas" if mesh.uv is None else mesh.uv.source, uv_primvar=mesh.uv.name if mesh.uv else "st",
-                uv_values=values, bind_targets=list(mesh.instance_roots) if mesh.instanced else [mesh.prim_path],
-                subsets=[s.path for s in mesh.subsets if s.family == "materialBind"]))
+            results.append(
+                ObjectResult(
+                    prim=mesh.prim_path,
+                    name=mesh.name,
+                    key="k",
+                    status="ok",
+                    texture=[str(texture)],
+                    material=material_path_for(stage, mesh.prim_path),
+                    uv="xatlas" if mesh.uv is None else mesh.uv.source,
+                    uv_primvar=mesh.uv.name if mesh.uv else "st",
+                    uv_values=values,
+                    bind_targets=list(mesh.instance_roots) if mesh.instanced else [mesh.prim_path],
+                    subsets=[s.path for s in mesh.subsets if s.family == "materialBind"],
+                )
+            )
         layer = out / "market.styletex.usda"
         t0, c0 = time.perf_counter(), time.process_time()
         write_output_layer(stage, scene, layer, results)
@@ -61,15 +70,17 @@ def main(argv: list[str]) -> int:
         config = PreviewConfig(view_size=args.view_size, supersample=args.supersample)
         print(f"{'sheet':48s} {'tris':>6s} {'wall s':>7s} {'cpu s':>7s}")
         print(f"{'(output layer, all objects)':48s} {'':>6s} {layer_wall:7.2f} {layer_cpu:7.2f}")
-        for mesh, result in zip(objects, results):
+        for mesh, result in zip(objects, results, strict=True):
             t0, c0 = time.perf_counter(), time.process_time()
             write_previews(layer, [mesh], [result], out / "one", config)  # its sheet + a one-object scene
             wall, cpu = (time.perf_counter() - t0) / 2, (time.process_time() - c0) / 2
             print(f"{mesh.prim_path:48s} {mesh.triangle_count:6d} {wall:7.2f} {cpu:7.2f}")
         t0, c0 = time.perf_counter(), time.process_time()
         paths = write_previews(layer, objects, results, out / "all", config)
-        print(f"{'all sheets (' + str(len(paths)) + ')':48s} {'':>6s} {time.perf_counter() - t0:7.2f} "
-              f"{time.process_time() - c0:7.2f}")
+        print(
+            f"{'all sheets (' + str(len(paths)) + ')':48s} {'':>6s} {time.perf_counter() - t0:7.2f} "
+            f"{time.process_time() - c0:7.2f}"
+        )
     return 0
 
 

@@ -24,13 +24,12 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests"))
 
-from _farm_scene import STYLE_IMAGE, add_box  # noqa: E402
+from _farm_scene import STYLE_IMAGE, add_box  # noqa: E402 - the tests' scene helpers, importable once on sys.path
 
 TRIVIAL_PRESET = """\
 name = "bench-trivial"
@@ -68,10 +67,15 @@ def write_many_meshes(path: Path, count: int) -> Path:
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
     world = UsdGeom.Xform.Define(stage, "/World")
     stage.SetDefaultPrim(world.GetPrim())
-    side = int(count ** 0.5) + 1
+    side = int(count**0.5) + 1
     for i in range(count):
-        add_box(stage, f"/World/Props/Box_{i:05d}", size=0.5 + 0.01 * (i % 7),
-                offset=(2.0 * (i % side), 0.0, 2.0 * (i // side)), uvs=(i % 2 == 0))
+        add_box(
+            stage,
+            f"/World/Props/Box_{i:05d}",
+            size=0.5 + 0.01 * (i % 7),
+            offset=(2.0 * (i % side), 0.0, 2.0 * (i // side)),
+            uvs=(i % 2 == 0),
+        )
     stage.GetRootLayer().Save()
     return path
 
@@ -96,29 +100,39 @@ def run_measured(argv: list[str]) -> tuple[float, float, str]:
 
 
 def bare_open_traverse(scene: Path) -> float:
-    code = ("import sys, time; from pxr import Usd; t = time.perf_counter(); s = Usd.Stage.Open(sys.argv[1]); "
-            "n = sum(1 for _ in s.Traverse()); print(time.perf_counter() - t)")
-    return float(subprocess.run([sys.executable, "-c", code, str(scene)], capture_output=True, text=True,
-                                check=True).stdout)
+    code = (
+        "import sys, time; from pxr import Usd; t = time.perf_counter(); s = Usd.Stage.Open(sys.argv[1]); "
+        "n = sum(1 for _ in s.Traverse()); print(time.perf_counter() - t)"
+    )
+    return float(
+        subprocess.run([sys.executable, "-c", code, str(scene)], capture_output=True, text=True, check=True).stdout
+    )
 
 
 def inspect_warm(scene: Path, warm_up: Path) -> float:
     """Seconds of one ``inspect SCENE --json`` in a process that already ran it on a one-mesh file
     (imports and lazy set-up done), so only the per-scene work is timed, as for the bare open."""
-    code = ("import sys, time; from typer.testing import CliRunner; from styletex_usd.cli.main import app; "
-            "r = CliRunner().invoke(app, ['inspect', sys.argv[2], '--json']); assert r.exit_code == 0, r.output; "
-            "t = time.perf_counter(); r = CliRunner().invoke(app, ['inspect', sys.argv[1], '--json']); "
-            "w = time.perf_counter() - t; assert r.exit_code == 0, r.output; print(w)")
-    return float(subprocess.run([sys.executable, "-c", code, str(scene), str(warm_up)], capture_output=True,
-                                text=True, check=True).stdout)
+    code = (
+        "import sys, time; from typer.testing import CliRunner; from styletex_usd.cli.main import app; "
+        "r = CliRunner().invoke(app, ['inspect', sys.argv[2], '--json']); assert r.exit_code == 0, r.output; "
+        "t = time.perf_counter(); r = CliRunner().invoke(app, ['inspect', sys.argv[1], '--json']); "
+        "w = time.perf_counter() - t; assert r.exit_code == 0, r.output; print(w)"
+    )
+    return float(
+        subprocess.run(
+            [sys.executable, "-c", code, str(scene), str(warm_up)], capture_output=True, text=True, check=True
+        ).stdout
+    )
 
 
 def inspect_rows(root: Path, scene: Path) -> list[tuple[str, float, float, str]]:
     bare = min(bare_open_traverse(scene) for _ in range(3))
     warm_up = write_many_meshes(root / "scene" / "one.usda", 1)
     inspect = min(inspect_warm(scene, warm_up) for _ in range(2))
-    return [("bare Usd.Stage.Open + Traverse", bare, float("nan"), ""),
-            ("inspect --json (warm process)", inspect, float("nan"), f"ratio {inspect / bare:.2f} (target <= 3)")]
+    return [
+        ("bare Usd.Stage.Open + Traverse", bare, float("nan"), ""),
+        ("inspect --json (warm process)", inspect, float("nan"), f"ratio {inspect / bare:.2f} (target <= 3)"),
+    ]
 
 
 def farm_pipeline(root: Path, count: int, tasks: int, inspect_only: bool) -> list[tuple[str, float, float, str]]:
@@ -129,9 +143,23 @@ def farm_pipeline(root: Path, count: int, tasks: int, inspect_only: bool) -> lis
     preset.write_text(TRIVIAL_PRESET)
     out = root / f"out{count}"
     rows = []
-    wall, rss, text = run_measured(["styletex-usd", "plan", str(scene), "--style", str(STYLE_IMAGE),
-                                    "--preset", str(preset), "--tasks", str(tasks), "-o", str(out), "--json",
-                                    "--quiet"])
+    wall, rss, text = run_measured(
+        [
+            "styletex-usd",
+            "plan",
+            str(scene),
+            "--style",
+            str(STYLE_IMAGE),
+            "--preset",
+            str(preset),
+            "--tasks",
+            str(tasks),
+            "-o",
+            str(out),
+            "--json",
+            "--quiet",
+        ]
+    )
     manifest = json.loads(text)
     rows.append((f"plan ({count} meshes -> {len(manifest['tasks'])} tasks)", wall, rss, ""))
     for task in manifest["tasks"]:

@@ -50,8 +50,8 @@ print(end - t, t_open - t, t_scan - t_open, end - t_scan, len(scan.objects), tim
 def make_scene(path: Path, meshes: int) -> None:
     """N small meshes (a 6x6-quad grid each, with faceVarying st and a subset every tenth), in
     nested Xforms, like a set-dressing scene of props."""
-    from pxr import Gf, Sdf, Usd, UsdGeom, Vt
     import numpy as np
+    from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
     stage = Usd.Stage.CreateNew(str(path))
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
@@ -60,8 +60,9 @@ def make_scene(path: Path, meshes: int) -> None:
     n = 7
     grid = np.stack(np.meshgrid(np.arange(n), np.arange(n), indexing="ij"), -1).reshape(-1, 2)
     points = Vt.Vec3fArray.FromNumpy(np.c_[grid, np.zeros(len(grid))].astype(np.float32))
-    quads = [(i * n + j, (i + 1) * n + j, (i + 1) * n + j + 1, i * n + j + 1)
-             for i in range(n - 1) for j in range(n - 1)]
+    quads = [
+        (i * n + j, (i + 1) * n + j, (i + 1) * n + j + 1, i * n + j + 1) for i in range(n - 1) for j in range(n - 1)
+    ]
     indices = Vt.IntArray([v for q in quads for v in q])
     counts = Vt.IntArray([4] * len(quads))
     st = Vt.Vec2fArray.FromNumpy((grid[np.asarray(indices)] / (n - 1)).astype(np.float32))
@@ -73,10 +74,12 @@ def make_scene(path: Path, meshes: int) -> None:
         mesh.CreateFaceVertexCountsAttr(counts)
         mesh.CreateFaceVertexIndicesAttr(indices)
         UsdGeom.PrimvarsAPI(mesh.GetPrim()).CreatePrimvar(
-            "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying).Set(st)
+            "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
+        ).Set(st)
         if k % 10 == 0:
-            UsdGeom.Subset.CreateGeomSubset(mesh, "top", UsdGeom.Tokens.face, Vt.IntArray([0, 1, 2]),
-                                            familyName="materialBind")
+            UsdGeom.Subset.CreateGeomSubset(
+                mesh, "top", UsdGeom.Tokens.face, Vt.IntArray([0, 1, 2]), familyName="materialBind"
+            )
     stage.GetRootLayer().Save()
 
 
@@ -88,8 +91,11 @@ def cli_best_of(scene: Path, repeats: int) -> tuple[float, float]:
     for _ in range(repeats):
         before = resource.getrusage(resource.RUSAGE_CHILDREN)
         start = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "styletex_usd.cli.main", "inspect", str(scene), "--style",
-                        "ink.png", "--json"], capture_output=True, check=True)
+        subprocess.run(
+            [sys.executable, "-m", "styletex_usd.cli.main", "inspect", str(scene), "--style", "ink.png", "--json"],
+            capture_output=True,
+            check=True,
+        )
         wall = time.perf_counter() - start
         after = resource.getrusage(resource.RUSAGE_CHILDREN)
         cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -101,8 +107,9 @@ def cli_best_of(scene: Path, repeats: int) -> tuple[float, float]:
 def best_of(code: str, scene: Path, repeats: int) -> list[float]:
     runs = []
     for _ in range(repeats):
-        out = subprocess.run([sys.executable, "-c", code, str(scene)], capture_output=True, text=True,
-                             check=True).stdout.split()
+        out = subprocess.run(
+            [sys.executable, "-c", code, str(scene)], capture_output=True, text=True, check=True
+        ).stdout.split()
         runs.append([float(x) for x in out])
     return min(runs, key=lambda r: r[-1])  # the least disturbed run, by CPU time
 
@@ -121,20 +128,37 @@ def main() -> None:
             bare, bare_cpu = best_of(BARE, scene, args.repeats)
             total, t_open, t_scan, t_prompts, found, cpu = best_of(INSPECT, scene, args.repeats)
             cli_wall, cli_cpu = cli_best_of(scene, args.repeats)
-            rows.append({"meshes": count, "found": int(found), "bare_open_traverse_s": bare,
-                         "inspect_s": total, "open_s": t_open, "scan_s": t_scan, "prompts_s": t_prompts,
-                         "ratio": total / bare, "bare_cpu_s": bare_cpu, "inspect_cpu_s": cpu,
-                         "cpu_ratio": cpu / bare_cpu, "cli_wall_s": cli_wall, "cli_cpu_s": cli_cpu,
-                         "cli_cpu_ratio": cli_cpu / bare_cpu})
+            rows.append(
+                {
+                    "meshes": count,
+                    "found": int(found),
+                    "bare_open_traverse_s": bare,
+                    "inspect_s": total,
+                    "open_s": t_open,
+                    "scan_s": t_scan,
+                    "prompts_s": t_prompts,
+                    "ratio": total / bare,
+                    "bare_cpu_s": bare_cpu,
+                    "inspect_cpu_s": cpu,
+                    "cpu_ratio": cpu / bare_cpu,
+                    "cli_wall_s": cli_wall,
+                    "cli_cpu_s": cli_cpu,
+                    "cli_cpu_ratio": cli_cpu / bare_cpu,
+                }
+            )
     # Wall time is what the issue asks about; on a shared machine CPU time is the steadier of the two.
-    print(f"{'meshes':>7} {'bare open+traverse':>19} {'inspect':>9} {'(open':>7} {'scan':>7} "
-          f"{'prompts)':>9} {'ratio':>6} {'bare cpu':>9} {'inspect cpu':>12} {'cpu ratio':>10} "
-          f"{'CLI wall':>9} {'CLI cpu':>8} {'CLI cpu ratio':>14}")
+    print(
+        f"{'meshes':>7} {'bare open+traverse':>19} {'inspect':>9} {'(open':>7} {'scan':>7} "
+        f"{'prompts)':>9} {'ratio':>6} {'bare cpu':>9} {'inspect cpu':>12} {'cpu ratio':>10} "
+        f"{'CLI wall':>9} {'CLI cpu':>8} {'CLI cpu ratio':>14}"
+    )
     for r in rows:
-        print(f"{r['meshes']:>7} {r['bare_open_traverse_s']:>18.3f}s {r['inspect_s']:>8.3f}s "
-              f"{r['open_s']:>6.3f}s {r['scan_s']:>6.3f}s {r['prompts_s']:>8.3f}s {r['ratio']:>6.2f} "
-              f"{r['bare_cpu_s']:>8.3f}s {r['inspect_cpu_s']:>11.3f}s {r['cpu_ratio']:>10.2f} "
-              f"{r['cli_wall_s']:>8.3f}s {r['cli_cpu_s']:>7.3f}s {r['cli_cpu_ratio']:>14.2f}")
+        print(
+            f"{r['meshes']:>7} {r['bare_open_traverse_s']:>18.3f}s {r['inspect_s']:>8.3f}s "
+            f"{r['open_s']:>6.3f}s {r['scan_s']:>6.3f}s {r['prompts_s']:>8.3f}s {r['ratio']:>6.2f} "
+            f"{r['bare_cpu_s']:>8.3f}s {r['inspect_cpu_s']:>11.3f}s {r['cpu_ratio']:>10.2f} "
+            f"{r['cli_wall_s']:>8.3f}s {r['cli_cpu_s']:>7.3f}s {r['cli_cpu_ratio']:>14.2f}"
+        )
     print(json.dumps(rows))
 
 

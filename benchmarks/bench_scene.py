@@ -27,8 +27,22 @@ STYLE = ROOT / "examples" / "styles" / "ink.png"
 
 def run_stylize(scene: Path, preset: str, outdir: Path, extra: list[str] | None = None) -> tuple[dict, float, float]:
     """Run one stylize subprocess; return (json summary, wall seconds, peak RSS MiB of the child)."""
-    cmd = [sys.executable, "-m", "styletex_usd.cli.main", "stylize", str(scene), "--style", str(STYLE),
-           "--preset", preset, "-o", str(outdir), "--json", "--quiet", *(extra or [])]
+    cmd = [
+        sys.executable,
+        "-m",
+        "styletex_usd.cli.main",
+        "stylize",
+        str(scene),
+        "--style",
+        str(STYLE),
+        "--preset",
+        preset,
+        "-o",
+        str(outdir),
+        "--json",
+        "--quiet",
+        *(extra or []),
+    ]
     start = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, env={**os.environ, "PYTHONUNBUFFERED": "1"})
     wall = time.perf_counter() - start
@@ -76,7 +90,9 @@ def main() -> None:
             summary, wall, peak = run_stylize(EXAMPLE_SCENE, preset, tmp_path / preset)
             secs = [o["seconds"] for o in summary["objects"]]
             per_object[preset] = [(o["prim"], o["seconds"]) for o in summary["objects"]]
-            print(f"| {preset} | {len(secs)} | {wall:.1f} | {max(secs):.1f} | {sum(secs) / len(secs):.1f} | {peak:.0f} |")
+            print(
+                f"| {preset} | {len(secs)} | {wall:.1f} | {max(secs):.1f} | {sum(secs) / len(secs):.1f} | {peak:.0f} |"
+            )
         for preset, rows in per_object.items():
             print(f"\nper object, preset {preset}:")
             print("| prim | s |")

@@ -29,9 +29,9 @@ import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from styletex_usd.guidance.base import ObjectPrompts, RenderedViews  # noqa: E402
-from styletex_usd.guidance.styletex.guidance import StyletexConfig, StyletexGuidance  # noqa: E402
-from styletex_usd.guidance.styletex.spec import ModelSpec  # noqa: E402
+from styletex_usd.guidance.base import ObjectPrompts, RenderedViews
+from styletex_usd.guidance.styletex.guidance import StyletexConfig, StyletexGuidance
+from styletex_usd.guidance.styletex.spec import ModelSpec
 
 
 def lean_components(device: torch.device, dtype: torch.dtype, size: str = "full", seed: int = 0):
@@ -46,8 +46,9 @@ def lean_components(device: torch.device, dtype: torch.dtype, size: str = "full"
 
     dims = DIMS[size]
     tokenizer = build_tokenizer()
-    ids = dict(bos_token_id=tokenizer.bos_token_id, eos_token_id=tokenizer.eos_token_id,
-               pad_token_id=tokenizer.pad_token_id)
+    ids = dict(
+        bos_token_id=tokenizer.bos_token_id, eos_token_id=tokenizer.eos_token_id, pad_token_id=tokenizer.pad_token_id
+    )
     devices = [device.index or 0] if device.type == "cuda" else []
     with torch.random.fork_rng(devices=devices), torch.device(device):
         torch.manual_seed(seed)
@@ -57,14 +58,28 @@ def lean_components(device: torch.device, dtype: torch.dtype, size: str = "full"
         text_cfg = {**dims.sd_text, "vocab_size": dims.sd_text.get("vocab_size", len(tokenizer))}
         text_encoder = CLIPTextModel(CLIPTextConfig(**text_cfg, **ids))
     unet.to(dtype=dtype)
-    style = StyleInjector.attach(unet, StyleInjector.random_weights(unet, dims.projection_dim, n_tokens=N_TOKENS,
-                                                                    seed=seed + 1), source=f"random {size} IP-Adapter")
+    style = StyleInjector.attach(
+        unet,
+        StyleInjector.random_weights(unet, dims.projection_dim, n_tokens=N_TOKENS, seed=seed + 1),
+        source=f"random {size} IP-Adapter",
+    )
     scheduler = DDIMScheduler(**{k: v for k, v in SD15_SCHEDULER.items() if k != "skip_prk_steps"})
     comps = StyletexComponents(
-        unet=unet, vae=vae.to(dtype=dtype), text_encoder=text_encoder.to(dtype=dtype), tokenizer=tokenizer,
-        scheduler=scheduler, controlnets=[n.to(dtype=dtype) for n in controlnets], image_encoder=None,
-        image_processor=None, odcr_text_encoder=None, odcr_tokenizer=tokenizer, style=style, device=device,
-        dtype=dtype, identity={"models": f"random-{size}-lean", "seed": str(seed)})
+        unet=unet,
+        vae=vae.to(dtype=dtype),
+        text_encoder=text_encoder.to(dtype=dtype),
+        tokenizer=tokenizer,
+        scheduler=scheduler,
+        controlnets=[n.to(dtype=dtype) for n in controlnets],
+        image_encoder=None,
+        image_processor=None,
+        odcr_text_encoder=None,
+        odcr_tokenizer=tokenizer,
+        style=style,
+        device=device,
+        dtype=dtype,
+        identity={"models": f"random-{size}-lean", "seed": str(seed)},
+    )
     for module in (unet, vae, text_encoder, *controlnets, style.image_proj):
         module.eval()
         module.requires_grad_(False)
@@ -87,8 +102,7 @@ def sphere_views(resolution: int, device: torch.device):
     normal = torch.where(hit[..., None], p, torch.zeros_like(p))
     depth = torch.where(hit, 3.0 - p[..., 2], torch.zeros_like(b))
     mask = hit.float()[None, None]
-    return (mask.to(device), depth.float()[None, None].to(device),
-            normal.float().permute(2, 0, 1)[None].to(device))
+    return (mask.to(device), depth.float()[None, None].to(device), normal.float().permute(2, 0, 1)[None].to(device))
 
 
 def count_flops(fn) -> dict[str, float]:
@@ -119,10 +133,17 @@ def main() -> None:
     parser.add_argument("--resolution", type=int, default=512)
     parser.add_argument("--step", type=int, default=0, help="optimisation step index (sets the ISM schedule)")
     parser.add_argument("--no-flops", action="store_true", help="skip the FLOP-counting iteration")
-    parser.add_argument("--all-components", action="store_true",
-                        help="build every component (CLIP ViT-H towers too) via build_random_components")
-    parser.add_argument("--size", default="full", choices=("full", "tiny"),
-                        help="full: the real architectures; tiny: the test models (a smoke run of this script)")
+    parser.add_argument(
+        "--all-components",
+        action="store_true",
+        help="build every component (CLIP ViT-H towers too) via build_random_components",
+    )
+    parser.add_argument(
+        "--size",
+        default="full",
+        choices=("full", "tiny"),
+        help="full: the real architectures; tiny: the test models (a smoke run of this script)",
+    )
     parser.add_argument("--threads", type=int, default=None, help="torch CPU threads [torch's default]")
     parser.add_argument("--compile", action="store_true", help="torch.compile the UNet and ControlNets (CUDA)")
     args = parser.parse_args()
@@ -143,9 +164,16 @@ def main() -> None:
     if args.all_components:
         from styletex_usd.guidance.styletex.random_init import build_random_components
 
-        comps = build_random_components(args.size, device=str(device), dtype=str(dtype).replace("torch.", "")
-                                        .replace("float32", "fp32").replace("bfloat16", "bf16")
-                                        .replace("float16", "fp16"), seed=0)
+        comps = build_random_components(
+            args.size,
+            device=str(device),
+            dtype=str(dtype)
+            .replace("torch.", "")
+            .replace("float32", "fp32")
+            .replace("bfloat16", "bf16")
+            .replace("float16", "fp16"),
+            seed=0,
+        )
     else:
         comps = lean_components(device, dtype, args.size)
     build_s = time.perf_counter() - t0
@@ -218,19 +246,30 @@ def main() -> None:
     ]
     if times:
         arr = np.array(times)
-        rows += [("timed iterations", str(len(times))),
-                 ("s / iteration" + (" (1st with FLOP counter)" if reuse else ""),
-                  f"{np.median(arr):.3f} median, {arr.min():.3f} min, {arr.max():.3f} max"),
-                 ("2500 iterations", f"{np.median(arr) * 2500 / 60:.1f} min per object (paper preset)")]
+        rows += [
+            ("timed iterations", str(len(times))),
+            (
+                "s / iteration" + (" (1st with FLOP counter)" if reuse else ""),
+                f"{np.median(arr):.3f} median, {arr.min():.3f} min, {arr.max():.3f} max",
+            ),
+            ("2500 iterations", f"{np.median(arr) * 2500 / 60:.1f} min per object (paper preset)"),
+        ]
     if flops:
         unet_cn = sum(v for k, v in flops.items() if k.startswith(("UNet2DConditionModel", "ControlNetModel")))
-        rows += [("FLOP iteration t, s", f"t={flop_stats.get('t', float('nan')):.0f}, s={flop_stats.get('s', float('nan')):.0f} "
-                                         f"({math.ceil(flop_stats.get('s', 0) / 200) + 1} inversion UNet calls)"),
-                 ("UNet+ControlNet FLOPs", f"{tflop(unet_cn)} / iteration")]
+        rows += [
+            (
+                "FLOP iteration t, s",
+                f"t={flop_stats.get('t', float('nan')):.0f}, s={flop_stats.get('s', float('nan')):.0f} "
+                f"({math.ceil(flop_stats.get('s', 0) / 200) + 1} inversion UNet calls)",
+            ),
+            ("UNet+ControlNet FLOPs", f"{tflop(unet_cn)} / iteration"),
+        ]
         calls = math.ceil(flop_stats.get("s", 0) / 200) + 1
         unet_only = flops.get("UNet2DConditionModel", 0.0)
         rows.append(("UNet per sample-eval", f"{tflop(unet_only / (calls + 4))} (inversion calls + 4 conditions)"))
-        rows.append(("ControlNet per sample", f"{tflop(flops.get('ControlNetModel', 0.0) / 8)} (2 nets x 4 conditions)"))
+        rows.append(
+            ("ControlNet per sample", f"{tflop(flops.get('ControlNetModel', 0.0) / 8)} (2 nets x 4 conditions)")
+        )
         for k, v in sorted(flops.items()):
             if k != "total":
                 rows.append((f"  {k}", tflop(v)))

@@ -78,15 +78,16 @@ def brush_path(rng: np.random.Generator, size: int, length: float) -> np.ndarray
     return start + offsets
 
 
-def ink_stroke(canvas_ink: np.ndarray, rng: np.random.Generator, path: np.ndarray, width: float,
-               density: float, dryness: float) -> None:
+def ink_stroke(
+    canvas_ink: np.ndarray, rng: np.random.Generator, path: np.ndarray, width: float, density: float, dryness: float
+) -> None:
     """Add one stroke's ink density to ``canvas_ink`` (H, W), bristle streaks included."""
     size = canvas_ink.shape[0]
     lo = np.floor(path.min(0) - width - 3).astype(int).clip(0, size - 1)
     hi = np.ceil(path.max(0) + width + 3).astype(int).clip(0, size - 1)
     if np.any(hi <= lo):
         return
-    ys, xs = np.mgrid[lo[1]:hi[1] + 1, lo[0]:hi[0] + 1]
+    ys, xs = np.mgrid[lo[1] : hi[1] + 1, lo[0] : hi[0] + 1]
     pix = np.stack([xs.ravel(), ys.ravel()], 1).astype(np.float64)
     dist, nearest = cKDTree(path).query(pix)
     tangent = np.gradient(path, axis=0)
@@ -106,7 +107,7 @@ def ink_stroke(canvas_ink: np.ndarray, rng: np.random.Generator, path: np.ndarra
     lane = np.clip(((across / profile) + 1.0) / 2.0 * 47, 0, 47).astype(int)
     gap = smoothstep(0.25, 1.0, t) * dryness
     coverage *= smoothstep(gap - 0.08, gap + 0.08, bristles[lane])
-    local = canvas_ink[lo[1]:hi[1] + 1, lo[0]:hi[0] + 1]
+    local = canvas_ink[lo[1] : hi[1] + 1, lo[0] : hi[0] + 1]
     local += (density * coverage).reshape(local.shape)
 
 
@@ -115,14 +116,26 @@ def make_ink(seed: int = 11, size: int = SIZE) -> np.ndarray:
     img = paper(rng, size)
     wash = np.zeros((size, size))
     for _ in range(7):  # diluted grey washes first, wide and soft
-        ink_stroke(wash, rng, brush_path(rng, size, rng.uniform(180, 420)), rng.uniform(14, 30),
-                   rng.uniform(0.18, 0.32), dryness=0.3)
+        ink_stroke(
+            wash,
+            rng,
+            brush_path(rng, size, rng.uniform(180, 420)),
+            rng.uniform(14, 30),
+            rng.uniform(0.18, 0.32),
+            dryness=0.3,
+        )
     wash = ndimage.gaussian_filter(wash, 2.5)
     ink = np.zeros((size, size))
     for _ in range(26):  # then the dark strokes, thin to bold
         width = float(rng.choice([rng.uniform(2.0, 5.0), rng.uniform(6.0, 16.0)], p=[0.45, 0.55]))
-        ink_stroke(ink, rng, brush_path(rng, size, rng.uniform(120, 460)), width,
-                   rng.uniform(0.75, 1.0), dryness=rng.uniform(0.2, 0.85))
+        ink_stroke(
+            ink,
+            rng,
+            brush_path(rng, size, rng.uniform(120, 460)),
+            width,
+            rng.uniform(0.75, 1.0),
+            dryness=rng.uniform(0.2, 0.85),
+        )
     ink = ndimage.gaussian_filter(ink, 0.7)  # a little bleed into the paper fibres
     ink_colour = np.array([0.07, 0.065, 0.07])
     for layer, colour in ((wash, np.array([0.35, 0.34, 0.36])), (ink, ink_colour)):
@@ -134,16 +147,18 @@ def make_ink(seed: int = 11, size: int = SIZE) -> np.ndarray:
 # ------------------------------------------------------------------------------------- mosaic
 
 
-PALETTE = np.array([
-    [0.78, 0.30, 0.18],  # terracotta
-    [0.12, 0.30, 0.66],  # cobalt
-    [0.15, 0.62, 0.62],  # turquoise
-    [0.88, 0.66, 0.18],  # ochre
-    [0.92, 0.89, 0.80],  # bone white
-    [0.62, 0.10, 0.14],  # deep red
-    [0.25, 0.52, 0.24],  # green
-    [0.95, 0.82, 0.45],  # straw
-])
+PALETTE = np.array(
+    [
+        [0.78, 0.30, 0.18],  # terracotta
+        [0.12, 0.30, 0.66],  # cobalt
+        [0.15, 0.62, 0.62],  # turquoise
+        [0.88, 0.66, 0.18],  # ochre
+        [0.92, 0.89, 0.80],  # bone white
+        [0.62, 0.10, 0.14],  # deep red
+        [0.25, 0.52, 0.24],  # green
+        [0.95, 0.82, 0.45],  # straw
+    ]
+)
 
 
 def make_mosaic(seed: int = 23, size: int = SIZE, cells: int = 26) -> np.ndarray:
@@ -186,11 +201,17 @@ def hsv_to_rgb(h, s, v):
     f = h - np.floor(h)
     p, q, t = v * (1 - s), v * (1 - s * f), v * (1 - s * (1 - f))
     table = [(v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q)]
-    out = np.zeros(np.shape(h) + (3,))
+    out = np.zeros((*np.shape(h), 3))
     for k, (r, g, b) in enumerate(table):
         sel = i == k
-        out[sel] = np.stack([np.broadcast_to(r, np.shape(h))[sel], np.broadcast_to(g, np.shape(h))[sel],
-                             np.broadcast_to(b, np.shape(h))[sel]], -1)
+        out[sel] = np.stack(
+            [
+                np.broadcast_to(r, np.shape(h))[sel],
+                np.broadcast_to(g, np.shape(h))[sel],
+                np.broadcast_to(b, np.shape(h))[sel],
+            ],
+            -1,
+        )
     return out
 
 
@@ -207,7 +228,7 @@ def make_impasto(seed: int = 37, size: int = SIZE, dabs: int = 4200) -> np.ndarr
     flow = np.pi * smooth_noise(rng, full, 70.0)
     img = hsv_to_rgb(hue_field, np.full_like(hue_field, 0.5), np.full_like(hue_field, 0.62))
     height = np.zeros((full, full))
-    grids = {r: np.mgrid[-r:r + 1, -r:r + 1].astype(np.float64) for r in range(8, half + 1)}
+    grids = {r: np.mgrid[-r : r + 1, -r : r + 1].astype(np.float64) for r in range(8, half + 1)}
     for _ in range(dabs):
         iy, ix = (int(v) for v in rng.uniform(half, size + half, 2))
         angle = flow[iy, ix] + rng.normal(0, 0.3)
@@ -234,7 +255,7 @@ def make_impasto(seed: int = 37, size: int = SIZE, dabs: int = 4200) -> np.ndarr
     gy, gx = np.gradient(ndimage.gaussian_filter(height, 0.7))
     light = gy * 0.7 - gx * 0.7  # relief lit from the top-left
     img = img * np.clip(1.0 + 0.55 * light, 0.55, 1.6)[..., None] + 0.12 * np.clip(light, 0, None)[..., None]
-    return np.clip(img[half:half + size, half:half + size], 0.0, 1.0)
+    return np.clip(img[half : half + size, half : half + size], 0.0, 1.0)
 
 
 # -------------------------------------------------------------------------------------- output

@@ -36,8 +36,9 @@ def normalize_positions(mesh: MeshData, points: np.ndarray | torch.Tensor) -> np
     return ((np.asarray(points, dtype=np.float64) - centre) / radius).astype(np.float32)
 
 
-def sample_texture(texture: torch.Tensor | np.ndarray, uv: torch.Tensor | np.ndarray, *,
-                   wrap: str = "repeat") -> torch.Tensor | np.ndarray:
+def sample_texture(
+    texture: torch.Tensor | np.ndarray, uv: torch.Tensor | np.ndarray, *, wrap: str = "repeat"
+) -> torch.Tensor | np.ndarray:
     """Bilinear lookup of ``texture`` (H, W, C), row 0 = top (t = 1), at USD st ``uv`` (..., 2).
 
     Texel centres sit at st = ((j + 0.5) / W, 1 - (i + 0.5) / H), exactly like

@@ -66,7 +66,7 @@ class PipelineConfig:
         iterations: int | None = None,
         formats: tuple[str, ...] | None = None,
         guidance: str | None = None,
-    ) -> "PipelineConfig":
+    ) -> PipelineConfig:
         cfg = self
         if resolution is not None:
             if resolution < 8 or resolution > 16384:

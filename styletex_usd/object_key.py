@@ -67,8 +67,7 @@ def canonical_json(value: Any) -> str:
     Floats keep ``repr`` precision (json does that); NaN/Inf get explicit strings so that the
     encoding is valid and stable.
     """
-    return json.dumps(_plain(value), sort_keys=True, separators=(",", ":"), ensure_ascii=False,
-                      allow_nan=False)
+    return json.dumps(_plain(value), sort_keys=True, separators=(",", ":"), ensure_ascii=False, allow_nan=False)
 
 
 def _plain(value: Any) -> Any:
@@ -92,8 +91,16 @@ def _plain(value: Any) -> Any:
     raise TypeError(f"object_key: cannot encode a {type(value).__name__} value canonically")
 
 
-def object_key(mesh: MeshData, style: StyleReference, prompts: ObjectPrompts, config: PipelineConfig,
-               guidance_identity: dict[str, Any], *, seed: int, version: str) -> str:
+def object_key(
+    mesh: MeshData,
+    style: StyleReference,
+    prompts: ObjectPrompts,
+    config: PipelineConfig,
+    guidance_identity: dict[str, Any],
+    *,
+    seed: int,
+    version: str,
+) -> str:
     """The sha256 (hex) of everything that determines ``mesh``'s texture and result record."""
     d = _Digest()
     d.integer("key_format", KEY_FORMAT)

@@ -43,7 +43,7 @@ class ViewSchedule:
     def next(self) -> list[int]:
         while len(self.queue) < self.batch:
             self.queue += torch.randperm(self.count, generator=self.gen).tolist()
-        picked, self.queue = self.queue[:self.batch], self.queue[self.batch:]
+        picked, self.queue = self.queue[: self.batch], self.queue[self.batch :]
         return picked
 
 
@@ -57,8 +57,16 @@ def guidance_device(guidance: Guidance) -> torch.device:
     return torch.device(device)
 
 
-def optimize(field: TextureField, guidance: Guidance, gbuffers: Sequence[GBuffer], mesh: MeshData,
-             config: PipelineConfig, *, seed: int, on_step: StepCallback | None = None) -> OptimizeStats:
+def optimize(
+    field: TextureField,
+    guidance: Guidance,
+    gbuffers: Sequence[GBuffer],
+    mesh: MeshData,
+    config: PipelineConfig,
+    *,
+    seed: int,
+    on_step: StepCallback | None = None,
+) -> OptimizeStats:
     started = time.perf_counter()
     device = guidance_device(guidance)
     field.to(device)
@@ -72,8 +80,7 @@ def optimize(field: TextureField, guidance: Guidance, gbuffers: Sequence[GBuffer
     params = [p for p in field.parameters() if p.requires_grad]
     # A field may ask for per-parameter learning rates (the UV pyramid damps its fine levels).
     groups = field.param_groups(config.optimize.lr) if hasattr(field, "param_groups") else params
-    opt = torch.optim.Adam(groups, lr=config.optimize.lr, betas=tuple(config.optimize.betas),
-                           eps=config.optimize.eps)
+    opt = torch.optim.Adam(groups, lr=config.optimize.lr, betas=tuple(config.optimize.betas), eps=config.optimize.eps)
     schedule = ViewSchedule(bank.count, config.render.batch, torch.Generator().manual_seed(int(seed)))
     field.train()
     # Saturated colours (sigmoid of a very negative logit) drag denormal floats through the loss and
@@ -81,16 +88,16 @@ def optimize(field: TextureField, guidance: Guidance, gbuffers: Sequence[GBuffer
     # to zero changes nothing visible; the default (off) is restored afterwards.
     flushing = torch.set_flush_denormal(True)
     try:
-        nonfinite, final_loss = _run_steps(field, guidance, bank, schedule, opt, params, config, total,
-                                           on_step)
+        nonfinite, final_loss = _run_steps(field, guidance, bank, schedule, opt, params, config, total, on_step)
     finally:
         if flushing:
             torch.set_flush_denormal(False)
     field.eval()
     if device.type != "cpu" and getattr(field, "tcnn_encoding", None) is None:
         field.to("cpu")  # the baker samples on the CPU
-    return OptimizeStats(steps=total, nonfinite_steps=nonfinite, final_loss=final_loss,
-                         seconds=time.perf_counter() - started)
+    return OptimizeStats(
+        steps=total, nonfinite_steps=nonfinite, final_loss=final_loss, seconds=time.perf_counter() - started
+    )
 
 
 def _run_steps(field, guidance, bank, schedule, opt, params, config, total, on_step) -> tuple[int, float]:

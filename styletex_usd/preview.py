@@ -23,7 +23,7 @@ import numpy as np
 from .errors import StyletexError
 from .geometry.cameras import orbit_direction, up_vector
 from .geometry.gbuffer import Camera
-from .io.images import read_image_rgb, srgb_to_linear, linear_to_srgb, write_texture
+from .io.images import linear_to_srgb, read_image_rgb, srgb_to_linear, write_texture
 from .naming import prim_slug
 from .results import ObjectResult
 from .scene.mesh_data import MeshData, UVSet
@@ -57,8 +57,9 @@ class _Shaded:
     extra_instances: list[np.ndarray] = field(default_factory=list)  # 4x4 maps first instance -> other
 
 
-def write_previews(layer_path, objects: list[MeshData], results: list[ObjectResult], folder,  # noqa: ANN001
-                   config: PreviewConfig | None = None) -> list[str]:
+def write_previews(
+    layer_path, objects: list[MeshData], results: list[ObjectResult], folder, config: PreviewConfig | None = None
+) -> list[str]:
     """Write the sheets into ``folder``; returns their absolute paths (objects sorted by prim, then
     the scene sheet). Objects without an ok result get no sheet of their own."""
     from pxr import Usd
@@ -84,34 +85,54 @@ def write_previews(layer_path, objects: list[MeshData], results: list[ObjectResu
         written.append(str(path.resolve()))
     if drawables:
         up_axis = next(iter(drawables.values()))[0].up_axis
-        sheet = render_sheet([d for _, d in drawables.values()], up_axis, config.scene_view_size, config,
-                             instances=True)
+        sheet = render_sheet(
+            [d for _, d in drawables.values()], up_axis, config.scene_view_size, config, instances=True
+        )
         path = folder / SCENE_SHEET
         write_texture(path, sheet, "png")
         written.append(str(path.resolve()))
     return written
 
 
-def render_sheet(drawables: list[_Shaded], up_axis: str, view_size: int, config: PreviewConfig, *,
-                 instances: bool) -> np.ndarray:
+def render_sheet(
+    drawables: list[_Shaded], up_axis: str, view_size: int, config: PreviewConfig, *, instances: bool
+) -> np.ndarray:
     """A 2x2 (for four views) sheet, (H, W, 3) sRGB, row 0 = top."""
     from .geometry.raycast import cast_gbuffers
 
     merged, owner, uv = _merge(drawables, instances)
-    mesh = MeshData(prim_path="/preview", name="preview", points=merged[0], triangles=merged[1],
-                    corner_face_vertex=np.zeros_like(merged[1]), triangle_face=np.arange(len(merged[1])),
-                    face_vertex_count=0, uv=UVSet("st", "faceVarying", uv, "preview"), up_axis=up_axis)
+    mesh = MeshData(
+        prim_path="/preview",
+        name="preview",
+        points=merged[0],
+        triangles=merged[1],
+        corner_face_vertex=np.zeros_like(merged[1]),
+        triangle_face=np.arange(len(merged[1])),
+        face_vertex_count=0,
+        uv=UVSet("st", "faceVarying", uv, "preview"),
+        up_axis=up_axis,
+    )
     size = view_size * config.supersample
     used = mesh.points[np.unique(mesh.triangles)]
-    cameras = [framed_camera(used, orbit_direction(azimuth, elevation, up_axis), up_vector(up_axis),
-                             config.fovy_deg, size, config.margin) for azimuth, elevation in config.views]
+    cameras = [
+        framed_camera(
+            used,
+            orbit_direction(azimuth, elevation, up_axis),
+            up_vector(up_axis),
+            config.fovy_deg,
+            size,
+            config.margin,
+        )
+        for azimuth, elevation in config.views
+    ]
     views = [_shade(g, drawables, owner, config) for g in cast_gbuffers(mesh, cameras)]
     views = [_downsample(v, config.supersample) for v in views]
     return _tile(views, config)
 
 
-def framed_camera(points: np.ndarray, direction: np.ndarray, up: np.ndarray, fovy_deg: float, size: int,
-                  margin: float) -> Camera:
+def framed_camera(
+    points: np.ndarray, direction: np.ndarray, up: np.ndarray, fovy_deg: float, size: int, margin: float
+) -> Camera:
     """A square camera looking along ``-direction`` at the points' box centre, as close as it can be
     with every point inside the view (less ``margin``): a tight fit, where a bounding sphere would
     leave long flat scenes small in the frame."""
@@ -126,11 +147,10 @@ def framed_camera(points: np.ndarray, direction: np.ndarray, up: np.ndarray, fov
     distance = float(np.max(np.maximum(np.abs(rel[:, 0]), np.abs(rel[:, 1])) / tan_half + rel[:, 2]))
     extent = float(np.linalg.norm(hi - lo))
     distance = max(distance, 1e-6 + float(rel[:, 2].max()), 1e-3 * max(extent, 1e-9))
-    return Camera(eye=centre + distance * direction, target=centre, up=up, fovy_deg=fovy_deg,
-                  width=size, height=size)
+    return Camera(eye=centre + distance * direction, target=centre, up=up, fovy_deg=fovy_deg, width=size, height=size)
 
 
-def _shade(gbuffer, drawables: list[_Shaded], owner: np.ndarray, config: PreviewConfig) -> np.ndarray:  # noqa: ANN001
+def _shade(gbuffer, drawables: list[_Shaded], owner: np.ndarray, config: PreviewConfig) -> np.ndarray:
     from .bake import sample_texture
 
     h, w = gbuffer.mask.shape
@@ -168,8 +188,11 @@ def _merge(drawables: list[_Shaded], instances: bool):
             uvs.append(uv)
             owner.append(np.full(len(d.triangles), index))
             offset += len(d.points)
-    return ((np.concatenate(points), np.concatenate(triangles)), np.concatenate(owner),
-            np.concatenate(uvs).astype(np.float32))
+    return (
+        (np.concatenate(points), np.concatenate(triangles)),
+        np.concatenate(owner),
+        np.concatenate(uvs).astype(np.float32),
+    )
 
 
 def _downsample(image: np.ndarray, factor: int) -> np.ndarray:
@@ -188,7 +211,7 @@ def _tile(views: list[np.ndarray], config: PreviewConfig) -> np.ndarray:
     for n, view in enumerate(views):
         r, c = divmod(n, cols)
         y, x = g + r * (size + g), g + c * (size + g)
-        sheet[y:y + size, x:x + size] = view
+        sheet[y : y + size, x : x + size] = view
     return np.clip(sheet, 0.0, 1.0).astype(np.float32)
 
 
@@ -196,7 +219,7 @@ def _tile(views: list[np.ndarray], config: PreviewConfig) -> np.ndarray:
 # What the output layer binds.
 
 
-def _drawable(stage, mesh: MeshData, textured: bool) -> _Shaded:  # noqa: ANN001
+def _drawable(stage, mesh: MeshData, textured: bool) -> _Shaded:
     texture, uv = None, None
     prim = stage.GetPrimAtPath(mesh.prim_path)
     if textured and prim:
@@ -212,11 +235,10 @@ def _drawable(stage, mesh: MeshData, textured: bool) -> _Shaded:  # noqa: ANN001
     extra = []
     if mesh.instanced and prim:
         extra = _instance_placements(stage, mesh)
-    return _Shaded(points=mesh.points, triangles=mesh.triangles, uv=uv, texture=texture,
-                   extra_instances=extra)
+    return _Shaded(points=mesh.points, triangles=mesh.triangles, uv=uv, texture=texture, extra_instances=extra)
 
 
-def _bound_texture(prim) -> tuple[str, str] | None:  # noqa: ANN001
+def _bound_texture(prim) -> tuple[str, str] | None:
     """(resolved texture file, UV primvar name) of the UsdUVTexture feeding diffuseColor."""
     from pxr import UsdShade
 
@@ -242,14 +264,13 @@ def _bound_texture(prim) -> tuple[str, str] | None:  # noqa: ANN001
     return resolved, str(varname)
 
 
-def _corner_uvs(prim, mesh: MeshData, varname: str) -> np.ndarray | None:  # noqa: ANN001
+def _corner_uvs(prim, mesh: MeshData, varname: str) -> np.ndarray | None:
     """(F, 3, 2) UVs of the mesh's triangles for the primvar the material reads."""
     from pxr import UsdGeom
 
     if mesh.uv is not None and mesh.uv.name == varname:
         return mesh.uv.corners
-    primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar(varname) if UsdGeom.PrimvarsAPI(prim).HasPrimvar(varname) \
-        else None
+    primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar(varname) if UsdGeom.PrimvarsAPI(prim).HasPrimvar(varname) else None
     if primvar is None or primvar.GetInterpolation() != UsdGeom.Tokens.faceVarying:
         return None  # the writer authors new UVs faceVarying; other cases come with mesh.uv
     values = np.asarray(primvar.ComputeFlattened(), dtype=np.float32)
@@ -258,7 +279,7 @@ def _corner_uvs(prim, mesh: MeshData, varname: str) -> np.ndarray | None:  # noq
     return values[mesh.corner_face_vertex]
 
 
-def _instance_placements(stage, mesh: MeshData) -> list[np.ndarray]:  # noqa: ANN001
+def _instance_placements(stage, mesh: MeshData) -> list[np.ndarray]:
     """4x4 (column-vector) maps from the first instance's world space to every other instance's."""
     from pxr import Usd, UsdGeom
 
@@ -266,7 +287,7 @@ def _instance_placements(stage, mesh: MeshData) -> list[np.ndarray]:  # noqa: AN
     first = next((r for r in roots if mesh.prim_path.startswith(r + "/")), None)
     if first is None:
         return []
-    suffix = mesh.prim_path[len(first):]
+    suffix = mesh.prim_path[len(first) :]
     time = Usd.TimeCode.Default()
 
     def world(path: str) -> np.ndarray | None:

@@ -49,7 +49,7 @@ class ViewBank:
         return int(self.mask.shape[2]), int(self.mask.shape[3])
 
     @classmethod
-    def from_gbuffers(cls, gbuffers: Sequence[GBuffer], mesh: MeshData) -> "ViewBank":
+    def from_gbuffers(cls, gbuffers: Sequence[GBuffer], mesh: MeshData) -> ViewBank:
         if not gbuffers:
             raise ValueError(f"<{mesh.prim_path}>: no views to render (zero G-buffers)")
         h, w = gbuffers[0].resolution
@@ -71,20 +71,26 @@ class ViewBank:
             offsets=offsets,
             mask=torch.from_numpy(np.stack([g.mask for g in gbuffers]).astype(np.float32))[:, None],
             depth=torch.from_numpy(np.stack([g.depth for g in gbuffers]).astype(np.float32))[:, None],
-            normal_view=torch.from_numpy(
-                np.stack([g.normal_view for g in gbuffers]).astype(np.float32)).permute(0, 3, 1, 2).contiguous(),
+            normal_view=torch.from_numpy(np.stack([g.normal_view for g in gbuffers]).astype(np.float32))
+            .permute(0, 3, 1, 2)
+            .contiguous(),
         )
 
-    def to(self, device: torch.device | str) -> "ViewBank":
+    def to(self, device: torch.device | str) -> ViewBank:
         return ViewBank(
-            positions=self.positions.to(device), uv=None if self.uv is None else self.uv.to(device),
-            pixel=self.pixel.to(device), offsets=list(self.offsets), mask=self.mask.to(device),
-            depth=self.depth.to(device), normal_view=self.normal_view.to(device),
+            positions=self.positions.to(device),
+            uv=None if self.uv is None else self.uv.to(device),
+            pixel=self.pixel.to(device),
+            offsets=list(self.offsets),
+            mask=self.mask.to(device),
+            depth=self.depth.to(device),
+            normal_view=self.normal_view.to(device),
         )
 
 
-def render_views(field: TextureField, bank: ViewBank, indices: Sequence[int],
-                 background: float | Sequence[float] = 1.0) -> RenderedViews:
+def render_views(
+    field: TextureField, bank: ViewBank, indices: Sequence[int], background: float | Sequence[float] = 1.0
+) -> RenderedViews:
     """Render views ``indices`` of ``bank``: (B, 3, H, W) colours over ``background``."""
     indices = [int(i) for i in indices]
     h, w = bank.resolution
@@ -94,8 +100,12 @@ def render_views(field: TextureField, bank: ViewBank, indices: Sequence[int],
         raise ValueError("this texture field needs UVs but the views were cast without them")
     colours = field(bank.positions[rows], None if bank.uv is None else bank.uv[rows])  # (n, 3)
     # Target slot of each sample in the flat (B*H*W) image.
-    view_of_row = torch.cat([torch.full((bank.offsets[i + 1] - bank.offsets[i],), b, dtype=torch.int64,
-                                        device=device) for b, i in enumerate(indices)])
+    view_of_row = torch.cat(
+        [
+            torch.full((bank.offsets[i + 1] - bank.offsets[i],), b, dtype=torch.int64, device=device)
+            for b, i in enumerate(indices)
+        ]
+    )
     slot = view_of_row * (h * w) + bank.pixel[rows]
     bg = torch.as_tensor(background, dtype=colours.dtype, device=device).reshape(-1)
     flat = bg.expand(3).repeat(len(indices) * h * w, 1)  # (B*H*W, 3) background

@@ -48,7 +48,7 @@ class ObjectResult:
         return data
 
     @classmethod
-    def from_json(cls, data: dict[str, Any]) -> "ObjectResult":
+    def from_json(cls, data: dict[str, Any]) -> ObjectResult:
         known = set(cls.__dataclass_fields__)
         return cls(**{k: v for k, v in data.items() if k in known})
 
@@ -56,7 +56,7 @@ class ObjectResult:
         write_text_atomic(folder / RESULT_FILE, json.dumps(self.to_json(), indent=2, sort_keys=True))
 
     @classmethod
-    def load(cls, folder: Path) -> "ObjectResult | None":
+    def load(cls, folder: Path) -> ObjectResult | None:
         path = folder / RESULT_FILE
         try:
             data = json.loads(path.read_text(encoding="utf-8"))

@@ -117,8 +117,9 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
 
     # 2. Stage and objects. The input is opened read-only and never saved.
     stage = open_stage(options.scene)
-    scan = scan_stage(stage, include=options.include, exclude=options.exclude,
-                      uv_name=options.uv_name, time=options.time)
+    scan = scan_stage(
+        stage, include=options.include, exclude=options.exclude, uv_name=options.uv_name, time=options.time
+    )
     for warning in scan.warnings:
         reporter.warn(warning)
     objects = scan.objects
@@ -130,11 +131,13 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
         raise InputError(
             f"@{options.scene}@: no mesh to texture"
             + (f" ({len(scan.skipped)} prims skipped: {', '.join(reasons)})" if scan.skipped else "")
-            + "; check --prim/--exclude, or run `styletex-usd inspect` on the scene.")
+            + "; check --prim/--exclude, or run `styletex-usd inspect` on the scene."
+        )
 
     # 3. Styles and prompts, per object. Each distinct image is loaded once.
     settings = resolve_object_settings(
-        stage, objects,
+        stage,
+        objects,
         default_style=options.style,
         style_overrides=options.style_overrides,
         default_content=options.style_content,
@@ -145,8 +148,12 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
     styles = {key: load_style_image(key[0], key[1]) for key in style_keys}
 
     # 4. Guidance, and one style feature per distinct style.
-    guidance = build_guidance(config, models_dir=options.models_dir, device=options.device,
-                              cache_dir=options.output_dir / ".styletex" / "cache")
+    guidance = build_guidance(
+        config,
+        models_dir=options.models_dir,
+        device=options.device,
+        cache_dir=options.output_dir / ".styletex" / "cache",
+    )
     reporter.info(f"guidance: {guidance.describe()}")
     # Only now, with the inputs and models known good, is anything written.
     layer_path = output_layer_path(options)
@@ -159,12 +166,23 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
         setting = settings[mesh.prim_path]
         style_key = (setting.style_path, setting.content_prompt)
         folder = options.output_dir / OBJECTS_DIR / prim_slug(mesh.prim_path)
-        key = object_key(mesh, styles[style_key], setting.prompts, config, guidance.identity(),
-                         seed=options.seed, version=__version__)
+        key = object_key(
+            mesh,
+            styles[style_key],
+            setting.prompts,
+            config,
+            guidance.identity(),
+            seed=options.seed,
+            version=__version__,
+        )
         previous = None if options.force else ObjectResult.load(folder)
-        if previous is not None and previous.key == key and previous.status == "ok" \
-                and all(Path(t).is_file() for t in previous.texture) \
-                and (previous.uv_values is None or (folder / previous.uv_values).is_file()):
+        if (
+            previous is not None
+            and previous.key == key
+            and previous.status == "ok"
+            and all(Path(t).is_file() for t in previous.texture)
+            and (previous.uv_values is None or (folder / previous.uv_values).is_file())
+        ):
             previous.cached = True
             reporter.object_started(index, len(objects), mesh.prim_path, 0)
             reporter.object_finished(previous)
@@ -175,16 +193,31 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
         try:
             validate_mesh(mesh)
             mesh = clean_mesh(mesh)  # drops zero-area / duplicate triangles, warns about non-manifold edges
-            result = texture_object(mesh, features[style_key], setting.prompts, config, guidance,
-                                    folder=folder, key=key, seed=object_seed(options.seed, mesh.prim_path),
-                                    reporter=reporter)
+            result = texture_object(
+                mesh,
+                features[style_key],
+                setting.prompts,
+                config,
+                guidance,
+                folder=folder,
+                key=key,
+                seed=object_seed(options.seed, mesh.prim_path),
+                reporter=reporter,
+            )
             result.style = str(setting.style_path)
             result.material = material_path_for(stage, mesh.prim_path)
         except StyletexError as exc:
             # One object failing does not stop the scene: record it and go on.
-            result = ObjectResult(prim=mesh.prim_path, name=mesh.name, key=key, status="failed",
-                                  error=str(exc), guidance=guidance.name, style=str(setting.style_path),
-                                  prompt=setting.prompts.prompt)
+            result = ObjectResult(
+                prim=mesh.prim_path,
+                name=mesh.name,
+                key=key,
+                status="failed",
+                error=str(exc),
+                guidance=guidance.name,
+                style=str(setting.style_path),
+                prompt=setting.prompts.prompt,
+            )
         result.seconds = time.perf_counter() - t0
         result.save(folder)
         reporter.object_finished(result)
@@ -193,14 +226,21 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
     # Meshes the scan could not read (bad topology, NaN points) fail on their own; the rest go on.
     for prim_path, error in getattr(scan, "invalid", []):
         if options.only_prims is None or prim_path in options.only_prims:
-            failed = ObjectResult(prim=prim_path, name=prim_path.rsplit("/", 1)[-1], key="",
-                                  status="failed", error=error, guidance=guidance.name)
+            failed = ObjectResult(
+                prim=prim_path,
+                name=prim_path.rsplit("/", 1)[-1],
+                key="",
+                status="failed",
+                error=error,
+                guidance=guidance.name,
+            )
             reporter.object_finished(failed)
             results.append(failed)
 
     # 6. The output layer over the untouched input, then previews.
-    write_output_layer(stage, options.scene, layer_path, results,
-                       info=LayerInfo(guidance=guidance.name, preset=config.name))
+    write_output_layer(
+        stage, options.scene, layer_path, results, info=LayerInfo(guidance=guidance.name, preset=config.name)
+    )
     summary = RunSummary(
         output_layer=str(layer_path.resolve()),
         guidance=guidance.name,
@@ -217,8 +257,18 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
     return summary
 
 
-def texture_object(mesh, style_feature, prompts, config: PipelineConfig, guidance, *, folder: Path,
-                   key: str, seed: int, reporter: Reporter) -> ObjectResult:
+def texture_object(
+    mesh,
+    style_feature,
+    prompts,
+    config: PipelineConfig,
+    guidance,
+    *,
+    folder: Path,
+    key: str,
+    seed: int,
+    reporter: Reporter,
+) -> ObjectResult:
     """Optimise and bake one object's texture into ``folder``; return its (unsaved) result."""
     import numpy as np
 
@@ -236,13 +286,13 @@ def texture_object(mesh, style_feature, prompts, config: PipelineConfig, guidanc
     texture_field = build_field(config.field_type, config.field_options, seed=seed)
     guidance.start_object(prompts, style_feature, seed=seed)
     try:
-        stats = optimize(texture_field, guidance, gbuffers, mesh, config, seed=seed,
-                         on_step=reporter.object_step)
+        stats = optimize(texture_field, guidance, gbuffers, mesh, config, seed=seed, on_step=reporter.object_step)
     finally:
         guidance.end_object()
     if stats.nonfinite_steps == stats.steps and stats.steps > 0:
-        raise MeshError(f"<{mesh.prim_path}>: every optimisation step was NaN/Inf; "
-                        "try --preset preview or another --seed.")
+        raise MeshError(
+            f"<{mesh.prim_path}>: every optimisation step was NaN/Inf; try --preset preview or another --seed."
+        )
     rgb = bake_texture(texture_field, mesh, config.bake.resolution, config.bake.padding)
     del gbuffers, texture_field  # per-object memory is freed before the next object
 
@@ -259,12 +309,21 @@ def texture_object(mesh, style_feature, prompts, config: PipelineConfig, guidanc
         with atomic_path(folder / uv_values) as tmp:
             np.save(tmp, facevarying_st(mesh).astype(np.float32), allow_pickle=False)
     return ObjectResult(
-        prim=mesh.prim_path, name=mesh.name, key=key, status="ok", texture=textures,
-        uv=mesh.uv.source, uv_primvar=mesh.uv.name, uv_values=uv_values,
+        prim=mesh.prim_path,
+        name=mesh.name,
+        key=key,
+        status="ok",
+        texture=textures,
+        uv=mesh.uv.source,
+        uv_primvar=mesh.uv.name,
+        uv_values=uv_values,
         bind_targets=list(mesh.instance_roots) if mesh.instanced else [mesh.prim_path],
         subsets=[s.path for s in mesh.subsets if s.family == "materialBind"],
-        prompt=prompts.prompt, guidance=guidance.name, iterations=stats.steps,
-        nonfinite_steps=stats.nonfinite_steps, warnings=list(mesh.warnings),
+        prompt=prompts.prompt,
+        guidance=guidance.name,
+        iterations=stats.steps,
+        nonfinite_steps=stats.nonfinite_steps,
+        warnings=list(mesh.warnings),
     )
 
 

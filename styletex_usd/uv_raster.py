@@ -124,8 +124,8 @@ def _candidates(corners: np.ndarray, r: int) -> Iterator[_Candidates]:
     pair_row = row_lo[pair_tri] + (np.arange(len(pair_tri)) - np.repeat(np.cumsum(ny) - ny, ny))
     pairs_per_chunk = max(1, CHUNK_PAIRS // 8)
     for start in range(0, len(pair_tri), pairs_per_chunk):
-        tri = pair_tri[start:start + pairs_per_chunk]
-        row = pair_row[start:start + pairs_per_chunk]
+        tri = pair_tri[start : start + pairs_per_chunk]
+        row = pair_row[start : start + pairs_per_chunk]
         col_lo, col_hi = _row_spans(pts[tri], row)
         col_hi = np.minimum(col_hi, col_lo + MAX_TILES * r)
         count = np.maximum(col_hi - col_lo + 1, 0)

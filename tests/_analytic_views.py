@@ -23,10 +23,16 @@ def sphere_mesh(rings: int = 12, segments: int = 24) -> MeshData:
             tris += [[a, c, b], [b, c, d]]
     tris = np.array(tris, np.int64)
     n = len(tris)
-    return MeshData(prim_path="/World/Sphere", name="Sphere", points=np.array(pts, np.float64),
-                    triangles=tris, corner_face_vertex=np.arange(n * 3).reshape(n, 3),
-                    triangle_face=np.arange(n), face_vertex_count=n * 3,
-                    uv=UVSet("st", "faceVarying", np.zeros((n, 3, 2), np.float32), "existing:st"))
+    return MeshData(
+        prim_path="/World/Sphere",
+        name="Sphere",
+        points=np.array(pts, np.float64),
+        triangles=tris,
+        corner_face_vertex=np.arange(n * 3).reshape(n, 3),
+        triangle_face=np.arange(n),
+        face_vertex_count=n * 3,
+        uv=UVSet("st", "faceVarying", np.zeros((n, 3, 2), np.float32), "existing:st"),
+    )
 
 
 def orbit(count: int, resolution: int, distance: float = 3.2, fovy: float = 40.0, seed: int = 0) -> list[Camera]:
@@ -36,8 +42,16 @@ def orbit(count: int, resolution: int, distance: float = 3.2, fovy: float = 40.0
         az = 2 * np.pi * i / count
         el = np.radians(rng.uniform(-20, 40))
         eye = distance * np.array([np.cos(el) * np.sin(az), np.sin(el), np.cos(el) * np.cos(az)])
-        cams.append(Camera(eye=eye, target=np.zeros(3), up=np.array([0.0, 1.0, 0.0]), fovy_deg=fovy,
-                           width=resolution, height=resolution))
+        cams.append(
+            Camera(
+                eye=eye,
+                target=np.zeros(3),
+                up=np.array([0.0, 1.0, 0.0]),
+                fovy_deg=fovy,
+                width=resolution,
+                height=resolution,
+            )
+        )
     return cams
 
 
@@ -61,10 +75,17 @@ def sphere_gbuffer(camera: Camera) -> GBuffer:
     for arr in (p, n, n_view, uv):
         arr[zero] = 0
     depth[zero] = 0
-    return GBuffer(camera=camera, mask=hit, triangle=np.where(hit, 0, -1).astype(np.int64),
-                   barycentric=np.zeros(hit.shape + (2,), np.float32), position=p.astype(np.float32),
-                   normal_world=n.astype(np.float32), normal_view=n_view.astype(np.float32),
-                   depth=depth.astype(np.float32), uv=uv.astype(np.float32))
+    return GBuffer(
+        camera=camera,
+        mask=hit,
+        triangle=np.where(hit, 0, -1).astype(np.int64),
+        barycentric=np.zeros((*hit.shape, 2), np.float32),
+        position=p.astype(np.float32),
+        normal_world=n.astype(np.float32),
+        normal_view=n_view.astype(np.float32),
+        depth=depth.astype(np.float32),
+        uv=uv.astype(np.float32),
+    )
 
 
 def sphere_views(count: int = 4, resolution: int = 64, seed: int = 0) -> tuple[MeshData, list[GBuffer]]:

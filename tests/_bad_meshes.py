@@ -12,7 +12,7 @@ NAN = float("nan")
 INF = float("inf")
 
 
-def _mesh(stage, path, points, counts, indices, st=None, st_interp="faceVarying"):  # noqa: ANN001, ANN202
+def _mesh(stage, path, points, counts, indices, st=None, st_interp="faceVarying"):
     from pxr import Gf, Sdf, UsdGeom, Vt
 
     mesh = UsdGeom.Mesh.Define(stage, path)
@@ -25,7 +25,7 @@ def _mesh(stage, path, points, counts, indices, st=None, st_interp="faceVarying"
     return mesh
 
 
-def _grid(n: int, offset=(0.0, 0.0, 0.0)):  # noqa: ANN202
+def _grid(n: int, offset=(0.0, 0.0, 0.0)):
     """An n x n grid of quads in the z = 0 plane: points, counts, indices, and per-corner st."""
     points = [(offset[0] + i / n, offset[1] + j / n, offset[2]) for j in range(n + 1) for i in range(n + 1)]
     counts, indices, st = [], [], []
@@ -77,21 +77,24 @@ def write_bad_mesh_scene(path: Path) -> Path:
     points += [(3.0, 0.0, 0.0), (3.5, 0.0, 0.0), (4.0, 0.0, 0.0)]
     v = len(points) - 3
     counts += [3, 4]
-    indices += [v, v + 1, v + 2] + indices[:4]
-    st += [(0, 0), (0.5, 0), (1, 0)] + st[:4]
+    indices += [v, v + 1, v + 2, *indices[:4]]
+    st += [(0, 0), (0.5, 0), (1, 0), *st[:4]]
     _mesh(stage, "/World/ZeroAreaAndDuplicates", points, counts, indices, st)
     # Three triangles sharing one edge (0-1): a non-manifold "fin".
-    _mesh(stage, "/World/NonManifold",
-          [(6, 0, 0), (7, 0, 0), (6.5, 1, 0), (6.5, -1, 0), (6.5, 0, 1)], [3, 3, 3],
-          [0, 1, 2, 1, 0, 3, 0, 1, 4],
-          st=[(0, 0), (1, 0), (0.5, 1), (1, 0), (0, 0), (0.5, 0.0), (0, 0.1), (1, 0.1), (0.5, 0.6)])
+    _mesh(
+        stage,
+        "/World/NonManifold",
+        [(6, 0, 0), (7, 0, 0), (6.5, 1, 0), (6.5, -1, 0), (6.5, 0, 1)],
+        [3, 3, 3],
+        [0, 1, 2, 1, 0, 3, 0, 1, 4],
+        st=[(0, 0), (1, 0), (0.5, 1), (1, 0), (0, 0), (0.5, 0.0), (0, 0.1), (1, 0.1), (0.5, 0.6)],
+    )
     points, counts, indices, st = _grid(2, offset=(9, 0, 0))
-    _mesh(stage, "/World/NanUVs", points, counts, indices, [(NAN, NAN)] + st[1:])
+    _mesh(stage, "/World/NanUVs", points, counts, indices, [(NAN, NAN), *st[1:]])
     points, counts, indices, st = _grid(2, offset=(12, 0, 0))
     _mesh(stage, "/World/ZeroUVs", points, counts, indices, [(0.0, 0.0)] * len(st))
     points, counts, indices, st = _grid(2, offset=(15, 0, 0))
     # Every quad mapped onto the whole unit square: islands lie on top of each other.
-    _mesh(stage, "/World/OverlappingUVs", points, counts, indices,
-          [(0, 0), (1, 0), (1, 1), (0, 1)] * (len(st) // 4))
+    _mesh(stage, "/World/OverlappingUVs", points, counts, indices, [(0, 0), (1, 0), (1, 1), (0, 1)] * (len(st) // 4))
     stage.GetRootLayer().Save()
     return path

@@ -30,7 +30,7 @@ def _box(size: float, offset: tuple[float, float, float]) -> tuple[np.ndarray, l
     return corners, [4] * 6, [i for q in quads for i in q]
 
 
-def add_box(stage, path: str, *, size: float = 1.0, offset=(0.0, 0.0, 0.0), uvs: bool = True):  # noqa: ANN001, ANN201
+def add_box(stage, path: str, *, size: float = 1.0, offset=(0.0, 0.0, 0.0), uvs: bool = True):
     from pxr import Gf, Sdf, UsdGeom, Vt
 
     points, counts, indices = _box(size, offset)
@@ -40,8 +40,9 @@ def add_box(stage, path: str, *, size: float = 1.0, offset=(0.0, 0.0, 0.0), uvs:
     mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(indices))
     mesh.CreateExtentAttr([Gf.Vec3f(*map(float, points.min(0))), Gf.Vec3f(*map(float, points.max(0)))])
     if uvs:
-        st = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
-                                                     UsdGeom.Tokens.faceVarying)
+        st = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(
+            "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
+        )
         # Each face gets its own cell of a 3x2 atlas.
         values = []
         for face in range(6):
@@ -64,8 +65,13 @@ def write_scene(path: Path, names: list[str] | None = None, *, uvs_every: int = 
     world = UsdGeom.Xform.Define(stage, "/World")
     stage.SetDefaultPrim(world.GetPrim())
     for index, name in enumerate(names):
-        add_box(stage, f"/World/{name}", size=1.0 + 0.25 * index, offset=(2.0 * index, 0.0, 0.0),
-                uvs=(index % uvs_every) != 1)
+        add_box(
+            stage,
+            f"/World/{name}",
+            size=1.0 + 0.25 * index,
+            offset=(2.0 * index, 0.0, 0.0),
+            uvs=(index % uvs_every) != 1,
+        )
     stage.GetRootLayer().Save()
     return path
 
@@ -78,11 +84,12 @@ def styletex_exe() -> list[str]:
 def run_cli(args: list[str], *, cwd: Path | None = None, timeout: float = 120) -> subprocess.CompletedProcess:
     """``styletex-usd ARGS`` in a subprocess (a real process: exit codes and streams as a farm sees them)."""
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    return subprocess.run([*styletex_exe(), *map(str, args)], cwd=cwd, env=env, capture_output=True,
-                          text=True, timeout=timeout)
+    return subprocess.run(
+        [*styletex_exe(), *map(str, args)], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
+    )
 
 
-def invoke(args: list[str]):  # noqa: ANN201
+def invoke(args: list[str]):
     """``styletex-usd ARGS`` in this process (faster), through typer's test runner."""
     from typer.testing import CliRunner
 

@@ -7,8 +7,17 @@ import numpy as np
 from styletex_usd.scene.mesh_data import MeshData, UVSet
 
 
-def mesh_from(points, triangles, *, uv_corners=None, prim_path="/World/Test", up_axis="Y",
-              face_vertex_count=None, corner_face_vertex=None, triangle_face=None) -> MeshData:
+def mesh_from(
+    points,
+    triangles,
+    *,
+    uv_corners=None,
+    prim_path="/World/Test",
+    up_axis="Y",
+    face_vertex_count=None,
+    corner_face_vertex=None,
+    triangle_face=None,
+) -> MeshData:
     points = np.asarray(points, dtype=np.float64)
     triangles = np.asarray(triangles, dtype=np.int64)
     f = len(triangles)
@@ -20,12 +29,23 @@ def mesh_from(points, triangles, *, uv_corners=None, prim_path="/World/Test", up
         face_vertex_count = int(np.asarray(corner_face_vertex).max()) + 1 if f else 0
     uv = None
     if uv_corners is not None:
-        uv = UVSet(name="st", interpolation="faceVarying",
-                   corners=np.asarray(uv_corners, dtype=np.float32), source="existing:st")
-    return MeshData(prim_path=prim_path, name=prim_path.rsplit("/", 1)[-1], points=points,
-                    triangles=triangles, corner_face_vertex=np.asarray(corner_face_vertex, dtype=np.int64),
-                    triangle_face=np.asarray(triangle_face, dtype=np.int64),
-                    face_vertex_count=face_vertex_count, uv=uv, up_axis=up_axis)
+        uv = UVSet(
+            name="st",
+            interpolation="faceVarying",
+            corners=np.asarray(uv_corners, dtype=np.float32),
+            source="existing:st",
+        )
+    return MeshData(
+        prim_path=prim_path,
+        name=prim_path.rsplit("/", 1)[-1],
+        points=points,
+        triangles=triangles,
+        corner_face_vertex=np.asarray(corner_face_vertex, dtype=np.int64),
+        triangle_face=np.asarray(triangle_face, dtype=np.int64),
+        face_vertex_count=face_vertex_count,
+        uv=uv,
+        up_axis=up_axis,
+    )
 
 
 def unit_quad(z: float = 0.0, *, with_uv: bool = True, offset=(0.0, 0.0, 0.0)) -> MeshData:
@@ -34,8 +54,14 @@ def unit_quad(z: float = 0.0, *, with_uv: bool = True, offset=(0.0, 0.0, 0.0)) -
     pts = np.array([[-1, -1, z], [1, -1, z], [1, 1, z], [-1, 1, z]], dtype=np.float64) + np.asarray(offset)
     tris = np.array([[0, 1, 2], [0, 2, 3]])
     st = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=np.float32)
-    return mesh_from(pts, tris, uv_corners=st[tris] if with_uv else None,
-                     corner_face_vertex=tris.copy(), triangle_face=np.array([0, 0]), face_vertex_count=4)
+    return mesh_from(
+        pts,
+        tris,
+        uv_corners=st[tris] if with_uv else None,
+        corner_face_vertex=tris.copy(),
+        triangle_face=np.array([0, 0]),
+        face_vertex_count=4,
+    )
 
 
 def uv_sphere(rings: int = 24, segments: int = 48, radius: float = 1.0, *, with_uv: bool = False) -> MeshData:
@@ -46,7 +72,10 @@ def uv_sphere(rings: int = 24, segments: int = 48, radius: float = 1.0, *, with_
     body = np.stack([np.sin(t) * np.cos(p), np.cos(t), np.sin(t) * np.sin(p)], axis=-1).reshape(-1, 3)
     points = np.concatenate([[[0, 1, 0]], body, [[0, -1, 0]]]) * radius
     top, bottom = 0, len(points) - 1
-    ring = lambda r, s: 1 + r * segments + (s % segments)  # noqa: E731
+
+    def ring(r: int, s: int) -> int:
+        return 1 + r * segments + (s % segments)
+
     tris = []
     for s in range(segments):
         tris.append([top, ring(0, s + 1), ring(0, s)])

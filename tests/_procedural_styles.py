@@ -21,7 +21,7 @@ def ink_strokes(size: int = 256, seed: int = 0) -> np.ndarray:
         dx, dy = np.cos(angle), np.sin(angle)
         along = (xx - cx) * dx + (yy - cy) * dy
         across = -(xx - cx) * dy + (yy - cy) * dx
-        stroke = np.exp(-(across / width) ** 2) * (np.abs(along) < length / 2)
+        stroke = np.exp(-((across / width) ** 2)) * (np.abs(along) < length / 2)
         ink = rng.uniform(0.05, 0.3)
         img = img * (1 - stroke[..., None] * 0.85) + stroke[..., None] * 0.85 * ink
     return np.clip(img, 0, 1)

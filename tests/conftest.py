@@ -3,7 +3,8 @@
 ``tiny_models_root``: tiny random StyleTex components (SD1.5 block structure, seeded) saved once per
 session in the hub repos' layouts, ``ROOT/<org>/<repo>/...`` -- what ``--models ROOT`` expects.
 ``tiny_components``: those components loaded back through the real loader, on the CPU.
-Tests must not modify either (a test that changes the style layer scales restores them); a test that needs a variant copies the root under its own tmp_path.
+Tests must not modify either (a test that changes the style layer scales restores them); a test that
+needs a variant copies the root under its own tmp_path.
 """
 
 from __future__ import annotations

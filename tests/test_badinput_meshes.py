@@ -8,7 +8,6 @@ import json
 from pathlib import Path
 
 import pytest
-
 from _bad_meshes import EXPECTED, write_bad_mesh_scene
 from _farm_scene import FAST, STYLE_IMAGE, invoke
 
@@ -25,7 +24,7 @@ def outcome(tmp_path_factory) -> tuple[Path, int, dict, str]:
 
 
 def test_exit_code_is_1_and_the_good_mesh_is_textured(outcome):
-    out, code, summary, _ = outcome
+    _out, code, summary, _ = outcome
     assert code == 1
     good = next(o for o in summary["objects"] if o["prim"] == "/World/Good")
     assert good["status"] == "ok" and all(Path(t).is_file() for t in good["texture"])

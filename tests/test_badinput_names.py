@@ -11,10 +11,10 @@ import unicodedata
 from pathlib import Path
 
 import pytest
+from _farm_scene import FAST, STYLE_IMAGE, invoke, tree_digest, write_scene
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from _farm_scene import FAST, STYLE_IMAGE, invoke, tree_digest, write_scene
 from styletex_usd.naming import prim_slug
 
 WINDOWS_DEVICES = {"CON", "PRN", "AUX", "NUL", *(f"COM{i}" for i in range(1, 10)), *(f"LPT{i}" for i in range(1, 10))}
@@ -80,10 +80,17 @@ def test_unusual_prim_names_get_safe_unique_folders_and_nothing_leaves_outdir(tm
 
 def test_slugs_are_stable_across_processes():
     paths = [f"/World/{n}" for n in NAMES]
-    code = "import json, sys; from styletex_usd.naming import prim_slug; " \
-           "print(json.dumps([prim_slug(p) for p in json.loads(sys.argv[1])]))"
-    other = subprocess.run([sys.executable, "-c", code, json.dumps(paths)], capture_output=True, text=True,
-                           check=True, env={"PYTHONHASHSEED": "7", "PATH": ""})
+    code = (
+        "import json, sys; from styletex_usd.naming import prim_slug; "
+        "print(json.dumps([prim_slug(p) for p in json.loads(sys.argv[1])]))"
+    )
+    other = subprocess.run(
+        [sys.executable, "-c", code, json.dumps(paths)],
+        capture_output=True,
+        text=True,
+        check=True,
+        env={"PYTHONHASHSEED": "7", "PATH": ""},
+    )
     assert json.loads(other.stdout) == [prim_slug(p) for p in paths]
 
 
@@ -117,14 +124,17 @@ def test_a_style_path_from_a_usd_attribute_is_read_where_it_resolves_and_nothing
     (tmp_path / "assets" / "rock.usda").write_text(
         '#usda 1.0\n(\n    defaultPrim = "Rock"\n)\n'
         'def Mesh "Rock" (\n    prepend apiSchemas = ["StyleTexAPI"]\n)\n{\n'
-        '    point3f[] points = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 1)]\n'
-        '    int[] faceVertexCounts = [3, 3, 3, 3]\n'
-        '    int[] faceVertexIndices = [0, 2, 1, 0, 1, 3, 1, 2, 3, 0, 3, 2]\n'
-        '    asset styletex:style = @../styles/moss.png@\n}\n')
+        "    point3f[] points = [(0, 0, 0), (1, 0, 0), (1, 1, 0), (0, 1, 1)]\n"
+        "    int[] faceVertexCounts = [3, 3, 3, 3]\n"
+        "    int[] faceVertexIndices = [0, 2, 1, 0, 1, 3, 1, 2, 3, 0, 3, 2]\n"
+        "    asset styletex:style = @../styles/moss.png@\n}\n"
+    )
     (tmp_path / "shots").mkdir()
     scene = tmp_path / "shots" / "shot.usda"
-    scene.write_text('#usda 1.0\n(\n    defaultPrim = "World"\n)\n'
-                     'def Xform "World" {\n    def "Rock" (references = @../assets/rock.usda@) {}\n}\n')
+    scene.write_text(
+        '#usda 1.0\n(\n    defaultPrim = "World"\n)\n'
+        'def Xform "World" {\n    def "Rock" (references = @../assets/rock.usda@) {}\n}\n'
+    )
     around = tree_digest(tmp_path)
     out = tmp_path / "shots" / "out"
     result = invoke(["stylize", scene, "--style", STYLE_IMAGE, *FAST, "-o", out, "--json"])

@@ -47,7 +47,7 @@ def test_refuses_the_scene_itself_even_with_force(scene):
     for force in (False, True):
         with pytest.raises(OutputError, match="is the input scene"):
             prepare_output_dir(scene, scene, scene / "x.usda", force=force)
-        with pytest.raises(OutputError, match="input scene|not inside"):
+        with pytest.raises(OutputError, match=r"input scene|not inside"):
             prepare_output_dir(scene.parent, scene, scene, force=force)
     assert scene.read_text() == "#usda 1.0\n"
 
@@ -103,8 +103,12 @@ def test_outdir_on_a_pseudo_filesystem_is_refused(scene):
 @pytest.mark.parametrize("existing", ["layer", "objects", "tasks", "manifest.json"])
 def test_unmarked_folder_with_existing_outputs_is_refused_then_force_takes_it(scene, existing):
     out = scene.parent  # -o . next to the scene: the user's own folder
-    target = {"layer": layer_in(out), "objects": out / "objects" / "mine.png",
-              "tasks": out / "tasks" / "t.usda", "manifest.json": out / "manifest.json"}[existing]
+    target = {
+        "layer": layer_in(out),
+        "objects": out / "objects" / "mine.png",
+        "tasks": out / "tasks" / "t.usda",
+        "manifest.json": out / "manifest.json",
+    }[existing]
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_bytes(b"user data")
     before = snapshot(out)

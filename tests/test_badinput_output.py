@@ -9,11 +9,10 @@ import json
 from pathlib import Path
 
 import pytest
-
 from _farm_scene import FAST, STYLE_IMAGE, invoke, tree_digest, write_scene
 
 
-def stylize(scene: Path, out: Path, *extra):  # noqa: ANN201
+def stylize(scene: Path, out: Path, *extra):
     return invoke(["stylize", scene, "--style", STYLE_IMAGE, *FAST, "-o", out, "--json", *extra])
 
 
@@ -61,7 +60,7 @@ def test_disk_full_during_a_texture_write(tmp_path, monkeypatch):
     out = tmp_path / "out"
     real_write = images._write_oiio
 
-    def fill_up(tmp, pixels, *args, **kwargs):  # noqa: ANN001, ANN202
+    def fill_up(tmp, pixels, *args, **kwargs):
         if "Barrel" in str(tmp.parent):
             tmp.write_bytes(b"\x89PNG\r\n\x1a\n half a texture")  # what a full disk leaves behind
             raise OSError(errno.ENOSPC, "No space left on device")

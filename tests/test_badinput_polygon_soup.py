@@ -15,7 +15,7 @@ PRIM = "/Soup"
 
 
 @st.composite
-def soups(draw):  # noqa: ANN001, ANN201
+def soups(draw):
     n_points = draw(st.integers(0, 9))
     counts = draw(st.lists(st.integers(0, 7), min_size=0, max_size=6))
     total = sum(counts)
@@ -24,14 +24,15 @@ def soups(draw):  # noqa: ANN001, ANN201
     indices = draw(st.lists(st.integers(0, max(high, 0)), min_size=total, max_size=total)) if high >= 0 else []
     if broken == "count" and indices:
         indices = indices[:-1]
-    points = draw(st.lists(st.tuples(*[st.floats(-10, 10, allow_nan=False, width=32)] * 3),
-                           min_size=n_points, max_size=n_points))
+    points = draw(
+        st.lists(st.tuples(*[st.floats(-10, 10, allow_nan=False, width=32)] * 3), min_size=n_points, max_size=n_points)
+    )
     uv_mode = draw(st.sampled_from(["none", "faceVarying", "vertex", "faceVarying-indexed"]))
     seed = draw(st.integers(0, 2**16))
     return points, counts, indices, uv_mode, seed
 
 
-def author(points, counts, indices, uv_mode, seed):  # noqa: ANN001, ANN201
+def author(points, counts, indices, uv_mode, seed):
     from pxr import Gf, Sdf, Usd, UsdGeom, Vt
 
     stage = Usd.Stage.CreateInMemory()
@@ -57,16 +58,15 @@ def author(points, counts, indices, uv_mode, seed):  # noqa: ANN001, ANN201
     return stage, authored
 
 
-def valid_topology(points, counts, indices) -> bool:  # noqa: ANN001
+def valid_topology(points, counts, indices) -> bool:
     """What USD calls a well-formed mesh, with every face a polygon (3 or more corners)."""
-    return (sum(counts) == len(indices) and all(0 <= i < len(points) for i in indices)
-            and all(c >= 3 for c in counts))
+    return sum(counts) == len(indices) and all(0 <= i < len(points) for i in indices) and all(c >= 3 for c in counts)
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(soups())
 def test_polygon_soups_become_valid_triangle_meshes_or_clear_errors(soup):
-    points, counts, indices, uv_mode, seed = soup
+    points, counts, indices, uv_mode, _seed = soup
     stage, authored = author(*soup)
     scan = scan_stage(stage, include=[], exclude=[], uv_name=None, time=None)
     found = [m for m in scan.objects if m.prim_path == PRIM]
@@ -90,7 +90,7 @@ def test_polygon_soups_become_valid_triangle_meshes_or_clear_errors(soup):
     assert len(tris) == sum(c - 2 for c in counts if c >= 3)
     assert tris.dtype == np.int64 and tris.shape == (len(tris), 3)
     assert np.array_equal(tris, fvi[cfv])  # triangles are the authored corners
-    assert ((0 <= tris) & (tris < len(points))).all()
+    assert ((tris >= 0) & (tris < len(points))).all()
     # Each triangle's corners belong to the polygon it says it came from.
     starts = np.concatenate([[0], np.cumsum(counts)[:-1]]) if counts else np.zeros(0, np.int64)
     start = starts[mesh.triangle_face]

@@ -8,11 +8,10 @@ import json
 from pathlib import Path
 
 import pytest
-
 from _farm_scene import FAST, STYLE_IMAGE, add_box, invoke, tree_digest, write_scene
 
 
-def stylize(scene: Path, out: Path, *extra):  # noqa: ANN201
+def stylize(scene: Path, out: Path, *extra):
     return invoke(["stylize", scene, "--style", STYLE_IMAGE, *FAST, "-o", out, "--json", *extra])
 
 
@@ -35,8 +34,10 @@ def test_a_folder_as_scene(tmp_path):
     assert_refused(stylize(tmp_path, tmp_path / "out"), tmp_path / "out", f"@{tmp_path}@")
 
 
-@pytest.mark.parametrize("name, data", [("notes.txt", b"hello"), ("garbage.usda", b"#usda 1.0\n(((( not usd"),
-                                        ("binary.usd", bytes(range(256)) * 4)])
+@pytest.mark.parametrize(
+    "name, data",
+    [("notes.txt", b"hello"), ("garbage.usda", b"#usda 1.0\n(((( not usd"), ("binary.usd", bytes(range(256)) * 4)],
+)
 def test_not_usd(tmp_path, name, data):
     scene = tmp_path / name
     scene.write_bytes(data)

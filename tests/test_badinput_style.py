@@ -8,7 +8,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from _farm_scene import FAST, STYLE_IMAGE, invoke, write_scene
 
 
@@ -26,8 +25,9 @@ def write_image(path: Path, pixels: np.ndarray, pixel_type: str) -> Path:
 
 @pytest.fixture(scope="module")
 def scene(tmp_path_factory) -> Path:
-    return write_scene(tmp_path_factory.mktemp("style") / "scene" / "shot.usda",
-                       ["Gray", "Deep", "Alpha", "Dot"], uvs_every=100)
+    return write_scene(
+        tmp_path_factory.mktemp("style") / "scene" / "shot.usda", ["Gray", "Deep", "Alpha", "Dot"], uvs_every=100
+    )
 
 
 def stripes(h: int, w: int) -> np.ndarray:
@@ -62,17 +62,36 @@ def test_unusual_but_valid_style_images_all_work(scene, tmp_path):
     alpha = write_image(images / "alpha.png", (rgba * 255).astype(np.uint8), "uint8")
     dot = write_image(images / "dot.png", np.array([[[200, 30, 30]]], np.uint8), "uint8")
     out = tmp_path / "out"
-    result = invoke(["stylize", scene, "--style", gray, "--style", f"/World/Deep={deep}",
-                     "--style", f"/World/Alpha={alpha}", "--style", f"/World/Dot={dot}", *FAST,
-                     "-o", out, "--json"])
+    result = invoke(
+        [
+            "stylize",
+            scene,
+            "--style",
+            gray,
+            "--style",
+            f"/World/Deep={deep}",
+            "--style",
+            f"/World/Alpha={alpha}",
+            "--style",
+            f"/World/Dot={dot}",
+            *FAST,
+            "-o",
+            out,
+            "--json",
+        ]
+    )
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     by_prim = {o["prim"]: o for o in summary["objects"]}
-    assert {p: o["status"] for p, o in by_prim.items()} == {f"/World/{n}": "ok" for n in
-                                                           ("Gray", "Deep", "Alpha", "Dot")}
+    assert {p: o["status"] for p, o in by_prim.items()} == {
+        f"/World/{n}": "ok" for n in ("Gray", "Deep", "Alpha", "Dot")
+    }
     assert {p: Path(o["style"]).name for p, o in by_prim.items()} == {
-        "/World/Gray": "gray.png", "/World/Deep": "deep.png", "/World/Alpha": "alpha.png",
-        "/World/Dot": "dot.png"}
+        "/World/Gray": "gray.png",
+        "/World/Deep": "deep.png",
+        "/World/Alpha": "alpha.png",
+        "/World/Dot": "dot.png",
+    }
     for record in by_prim.values():
         assert all(Path(t).is_file() for t in record["texture"])
 
@@ -80,8 +99,9 @@ def test_unusual_but_valid_style_images_all_work(scene, tmp_path):
 @pytest.mark.slow
 def test_an_8k_style_image_is_downsampled_and_works(scene, tmp_path):
     huge = write_image(tmp_path / "huge.png", (np.dstack([stripes(8192, 8192)] * 3) * 255).astype(np.uint8), "uint8")
-    result = invoke(["stylize", scene, "--style", huge, "--prim", "/World/Gray", *FAST, "-o", tmp_path / "out",
-                     "--json"])
+    result = invoke(
+        ["stylize", scene, "--style", huge, "--prim", "/World/Gray", *FAST, "-o", tmp_path / "out", "--json"]
+    )
     assert result.exit_code == 0, result.output
     (record,) = json.loads(result.stdout)["objects"]
     assert record["status"] == "ok" and Path(record["style"]).name == "huge.png"

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from _meshes import unit_quad, uv_sphere
+
 from styletex_usd.bake import bake_texture, normalize_positions, pad_gutters, sample_texture
 from styletex_usd.fields.base import TextureField
 from styletex_usd.uv_raster import rasterize_uv, to_texel_space
@@ -113,8 +113,9 @@ def test_bilinear_lookups_on_the_surface_match_the_field(sphere):
 
 def test_padding_fills_gutters_with_the_nearest_island_colour(sphere):
     res, padding = 64, 3
-    tex = bake_texture(ImageField(torch.rand(res, res, 3, generator=torch.Generator().manual_seed(0))),
-                       sphere, res, padding)
+    tex = bake_texture(
+        ImageField(torch.rand(res, res, 3, generator=torch.Generator().manual_seed(0))), sphere, res, padding
+    )
     raster = rasterize_uv(sphere.uv.corners, res)
     covered = raster.covered
     from scipy.ndimage import distance_transform_edt
@@ -183,12 +184,14 @@ def test_sample_texture_matches_grid_sample_inside_and_is_differentiable():
     # Clamp mode equals grid_sample's border padding everywhere.
     uv_out = torch.rand(300, 2, generator=g) * 1.6 - 0.3
     grid = torch.stack([2 * uv_out[:, 0] - 1, 1 - 2 * uv_out[:, 1]], dim=-1)[None, None]
-    ref = torch.nn.functional.grid_sample(tex.detach().permute(2, 0, 1)[None], grid, align_corners=False,
-                                          padding_mode="border")
+    ref = torch.nn.functional.grid_sample(
+        tex.detach().permute(2, 0, 1)[None], grid, align_corners=False, padding_mode="border"
+    )
     torch.testing.assert_close(sample_texture(tex.detach(), uv_out, wrap="clamp"), ref[0, :, 0].T)
     # Repeat mode is periodic.
-    torch.testing.assert_close(sample_texture(tex.detach(), uv_out), sample_texture(tex.detach(), uv_out + 1.0),
-                               atol=1e-5, rtol=0)
+    torch.testing.assert_close(
+        sample_texture(tex.detach(), uv_out), sample_texture(tex.detach(), uv_out + 1.0), atol=1e-5, rtol=0
+    )
 
 
 def test_normalize_positions_unit_ball_numpy_and_torch(sphere):

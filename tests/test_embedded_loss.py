@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from _procedural_styles import as_reference, ink_strokes, mosaic
+
 from styletex_usd.config import PipelineConfig
 from styletex_usd.errors import UsageError
 from styletex_usd.fields.uv_pyramid import UVPyramidConfig, UVPyramidField
@@ -16,8 +16,9 @@ from styletex_usd.guidance.embedded import EmbeddedConfig, EmbeddedGuidance
 from styletex_usd.guidance.registry import build_guidance
 
 PROMPTS = ObjectPrompts("thing", "a thing, ink style", "")
-SMALL = EmbeddedConfig(render_resolution=64, levels=3, patches=1024, style_patches=4096, directions=32,
-                       color_samples=2048)
+SMALL = EmbeddedConfig(
+    render_resolution=64, levels=3, patches=1024, style_patches=4096, directions=32, color_samples=2048
+)
 
 
 def encoded(image, config=SMALL, seed=0):
@@ -69,18 +70,31 @@ def test_only_foreground_counts():
     view = ink_strokes(64)
     outside_changed = view.copy()
     outside_changed[mask == 0] = [1.0, 0.0, 1.0]
-    a = g.loss(to_views(view, mask).rgb, to_views(view, mask).mask, g._object.style,
-               torch.Generator().manual_seed(3))[0]
-    b = g.loss(to_views(outside_changed, mask).rgb, to_views(outside_changed, mask).mask, g._object.style,
-               torch.Generator().manual_seed(3))[0]
+    a = g.loss(to_views(view, mask).rgb, to_views(view, mask).mask, g._object.style, torch.Generator().manual_seed(3))[
+        0
+    ]
+    b = g.loss(
+        to_views(outside_changed, mask).rgb,
+        to_views(outside_changed, mask).mask,
+        g._object.style,
+        torch.Generator().manual_seed(3),
+    )[0]
     assert float(a) == pytest.approx(float(b), rel=1e-6)
 
 
 def test_empty_foreground_gives_a_zero_loss_with_a_graph():
     g, _ = encoded(mosaic(64))
     rgb = torch.full((1, 3, 64, 64), 0.5, requires_grad=True)
-    step = g.step(RenderedViews(rgb=rgb, mask=torch.zeros(1, 1, 64, 64), depth=torch.zeros(1, 1, 64, 64),
-                                normal_view=torch.zeros(1, 3, 64, 64)), 0, 1)
+    step = g.step(
+        RenderedViews(
+            rgb=rgb,
+            mask=torch.zeros(1, 1, 64, 64),
+            depth=torch.zeros(1, 1, 64, 64),
+            normal_view=torch.zeros(1, 3, 64, 64),
+        ),
+        0,
+        1,
+    )
     assert float(step.loss.detach()) == 0.0
     step.loss.backward()
 
@@ -134,13 +148,15 @@ def test_encode_style_is_deterministic_per_image():
     style = ink_strokes(64)
     _, a = encoded(style)
     _, b = encoded(style)
-    assert all(torch.equal(x, y) for x, y in zip(a.levels, b.levels))
+    assert all(torch.equal(x, y) for x, y in zip(a.levels, b.levels, strict=True))
 
 
 def test_registry_builds_embedded_and_rejects_unknowns():
     cfg = PipelineConfig(name="t", guidance="embedded", guidance_options={"embedded": {"render_resolution": 96}})
     g = build_guidance(cfg, models_dir=None, device="cpu", cache_dir=None)
-    assert isinstance(g, EmbeddedGuidance) and g.render_resolution == 96 * g.config.supersample and g.name == "embedded"
+    assert (
+        isinstance(g, EmbeddedGuidance) and g.render_resolution == 96 * g.config.supersample and g.name == "embedded"
+    )
     assert "no diffusion model" in g.describe() and "weights-free" in g.describe()
     assert g.identity()["config"]["render_resolution"] == 96
     with pytest.raises(UsageError, match=r"--guidance magic.*embedded, styletex"):

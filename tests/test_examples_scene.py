@@ -7,9 +7,8 @@ import importlib.util
 
 import numpy as np
 import pytest
-from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdShade
-
 from _paths import EXAMPLES_DIR
+from pxr import Gf, Kind, Sdf, Usd, UsdGeom, UsdShade
 
 SCENE_DIR = EXAMPLES_DIR / "scenes" / "market"
 ROOT = SCENE_DIR / "market.usda"
@@ -35,7 +34,7 @@ def meshes(stage):
 def test_generator_is_deterministic_and_matches_the_committed_files(tmp_path):
     generator = load_generator()
     first = generator.generate(tmp_path / "a")
-    second = generator.generate(tmp_path / "b")
+    generator.generate(tmp_path / "b")
     assert [p.relative_to(tmp_path / "a").as_posix() for p in first] == FILES
     for name in FILES:
         fresh = (tmp_path / "a" / name).read_bytes()
@@ -71,8 +70,11 @@ def test_at_least_six_props_of_reasonable_size_and_a_few_thousand_triangles(stag
 def test_uv_variety(stage):
     kinds = {}
     for prim in meshes(stage):
-        uv_sets = [pv for pv in UsdGeom.PrimvarsAPI(prim).GetPrimvars()
-                   if pv.GetTypeName() == Sdf.ValueTypeNames.TexCoord2fArray]
+        uv_sets = [
+            pv
+            for pv in UsdGeom.PrimvarsAPI(prim).GetPrimvars()
+            if pv.GetTypeName() == Sdf.ValueTypeNames.TexCoord2fArray
+        ]
         kinds[str(prim.GetPath())] = uv_sets
     with_uvs = {p: s for p, s in kinds.items() if s}
     without = [p for p, s in kinds.items() if not s]
@@ -98,14 +100,15 @@ def test_ngons_including_concave_ones(stage):
         indices = np.asarray(mesh.GetFaceVertexIndicesAttr().Get())
         offset = 0
         for count in counts:
-            face = points[indices[offset:offset + count]]
+            face = points[indices[offset : offset + count]]
             offset += count
             if count <= 4:
                 continue
             ngons += 1
             normal = sum(np.cross(face[i], face[(i + 1) % count]) for i in range(count))
-            turns = [np.dot(np.cross(face[i] - face[i - 1], face[(i + 1) % count] - face[i]), normal)
-                     for i in range(count)]
+            turns = [
+                np.dot(np.cross(face[i] - face[i - 1], face[(i + 1) % count] - face[i]), normal) for i in range(count)
+            ]
             concave += any(t < -1e-9 for t in turns)
     assert ngons >= 4 and concave >= 2
 

@@ -8,9 +8,8 @@ import json
 
 import numpy as np
 import pytest
-from scipy import ndimage
-
 from _paths import EXAMPLES_DIR
+from scipy import ndimage
 
 STYLES_DIR = EXAMPLES_DIR / "styles"
 NAMES = ["ink.png", "mosaic.png", "impasto.png"]
@@ -84,11 +83,12 @@ def test_mosaic_is_many_colourful_tiles_with_light_grout():
     rgb = read_rgb(STYLES_DIR / "mosaic.png")
     grout = (saturation(rgb) < 0.12) & (rgb.mean(axis=-1) > 0.6) & (rgb.mean(axis=-1) < 0.85)
     assert 0.08 < grout.mean() < 0.45
-    tiles, count = ndimage.label(~ndimage.binary_dilation(grout))
+    tiles, _count = ndimage.label(~ndimage.binary_dilation(grout))
     sizes = np.bincount(tiles.ravel())[1:]
     assert (sizes > 40).sum() > 250  # hundreds of small tiles
-    hues = np.round(np.arctan2(np.sqrt(3) * (rgb[..., 1] - rgb[..., 2]),
-                               2 * rgb[..., 0] - rgb[..., 1] - rgb[..., 2]) / (np.pi / 3))
+    hues = np.round(
+        np.arctan2(np.sqrt(3) * (rgb[..., 1] - rgb[..., 2]), 2 * rgb[..., 0] - rgb[..., 1] - rgb[..., 2]) / (np.pi / 3)
+    )
     colourful = saturation(rgb) > 0.4
     assert len(np.unique(hues[colourful])) >= 4  # several distinct hues
 

@@ -13,8 +13,15 @@ from hypothesis import strategies as st
 
 from styletex_usd.errors import InputError, UsageError
 from styletex_usd.farm.executors import _check_same_plan, absolute_options
-from styletex_usd.farm.manifest import (CostModel, balance, cli_options, estimate_cost, parse_task_ref,
-                                        task_argv, validate_manifest)
+from styletex_usd.farm.manifest import (
+    CostModel,
+    balance,
+    cli_options,
+    estimate_cost,
+    parse_task_ref,
+    task_argv,
+    validate_manifest,
+)
 from styletex_usd.run import StylizeOptions
 
 
@@ -23,7 +30,7 @@ def optimal_makespan(costs: list[float], bins: int) -> float:
     best = float("inf")
     for assignment in itertools.product(range(bins), repeat=len(costs)):
         loads = [0.0] * bins
-        for cost, b in zip(costs, assignment):
+        for cost, b in zip(costs, assignment, strict=True):
             loads[b] += cost
         best = min(best, max(loads))
     return best
@@ -64,16 +71,36 @@ def test_cost_grows_with_triangles_times_iterations_plus_a_constant():
 
 @pytest.fixture
 def options(tmp_path: Path) -> StylizeOptions:
-    return absolute_options(StylizeOptions(
-        scene=tmp_path / "my scene" / "shot.usda", output_dir=tmp_path / "out dir",
-        style=tmp_path / "ink.png", style_overrides=[("/World/Rock*", tmp_path / "moss=1.png")],
-        style_content="a woman", style_prompt=None, prompt_template="{name}, {style}", preset="preview",
-        resolution=32, iterations=2, formats=("png", "exr"), include=["/World/*"], exclude=["*Proxy*"],
-        uv_name="map1", time=12.5, seed=7))
+    return absolute_options(
+        StylizeOptions(
+            scene=tmp_path / "my scene" / "shot.usda",
+            output_dir=tmp_path / "out dir",
+            style=tmp_path / "ink.png",
+            style_overrides=[("/World/Rock*", tmp_path / "moss=1.png")],
+            style_content="a woman",
+            style_prompt=None,
+            prompt_template="{name}, {style}",
+            preset="preview",
+            resolution=32,
+            iterations=2,
+            formats=("png", "exr"),
+            include=["/World/*"],
+            exclude=["*Proxy*"],
+            uv_name="map1",
+            time=12.5,
+            seed=7,
+        )
+    )
 
 
-@pytest.mark.parametrize("changes", [{}, {"style_prompt": "", "prompt_template": "{name}"},
-                                     {"style_content": "", "formats": None, "time": None, "uv_name": None}])
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {},
+        {"style_prompt": "", "prompt_template": "{name}"},
+        {"style_content": "", "formats": None, "time": None, "uv_name": None},
+    ],
+)
 def test_task_argv_is_parsed_by_stylize_back_into_the_planned_options(options, tmp_path, changes):
     """The argv a farm runs gives the stylize command exactly the planned options."""
     import dataclasses
@@ -95,19 +122,33 @@ def test_task_argv_is_parsed_by_stylize_back_into_the_planned_options(options, t
     p = ctx.params
     style, overrides = stylize_cli.parse_style_options(p["style"])
     reparsed = StylizeOptions(
-        scene=p["scene"], output_dir=p["output"], style=style, style_overrides=overrides,
-        style_content=p["style_content"], style_prompt=p["style_prompt"], prompt_template=p["prompt"],
-        preset=p["preset"], resolution=p["resolution"], iterations=p["iterations"],
-        formats=stylize_cli.FORMATS[p["fmt"]] if p["fmt"] else None, guidance=p["guidance"], include=p["prim"],
-        exclude=p["exclude"], uv_name=p["uv"], time=p["time"], seed=p["seed"], force=p["force"],
-        models_dir=p["models"], device=p["device"])
+        scene=p["scene"],
+        output_dir=p["output"],
+        style=style,
+        style_overrides=overrides,
+        style_content=p["style_content"],
+        style_prompt=p["style_prompt"],
+        prompt_template=p["prompt"],
+        preset=p["preset"],
+        resolution=p["resolution"],
+        iterations=p["iterations"],
+        formats=stylize_cli.FORMATS[p["fmt"]] if p["fmt"] else None,
+        guidance=p["guidance"],
+        include=p["prim"],
+        exclude=p["exclude"],
+        uv_name=p["uv"],
+        time=p["time"],
+        seed=p["seed"],
+        force=p["force"],
+        models_dir=p["models"],
+        device=p["device"],
+    )
     assert cli_options(absolute_options(reparsed)) == planned
     assert p["task"] == f"{manifest_path}:task-0003"
 
 
 def test_a_task_run_with_other_options_than_planned_is_refused(options, tmp_path):
-    manifest = {"scene": str(options.scene), "output_dir": str(options.output_dir),
-                "options": cli_options(options)}
+    manifest = {"scene": str(options.scene), "output_dir": str(options.output_dir), "options": cli_options(options)}
     _check_same_plan(options, manifest, tmp_path / "m.json")  # the same: accepted
     import dataclasses
 
@@ -128,14 +169,25 @@ def test_parse_task_ref_keeps_colons_of_the_path():
 def good_manifest() -> dict:
     argv = ["styletex-usd", "stylize", "/s/shot.usda"]
     return {
-        "format": 1, "version": "0.1.0", "scene": "/s/shot.usda", "output_dir": "/o",
+        "format": 1,
+        "version": "0.1.0",
+        "scene": "/s/shot.usda",
+        "output_dir": "/o",
         "output_layer": "/o/shot.styletex.usda",
-        "options": {"style": ["/s/ink.png"], "prompt": "{name}", "preset": "preview", "prim": [],
-                    "exclude": [], "seed": 0},
+        "options": {
+            "style": ["/s/ink.png"],
+            "prompt": "{name}",
+            "preset": "preview",
+            "prim": [],
+            "exclude": [],
+            "seed": 0,
+        },
         "objects": ["/A", "/B", "/C"],
         "skipped": [{"prim": "/Cam", "reason": "not a mesh"}],
-        "tasks": [{"id": "task-0000", "objects": ["/A", "/C"], "argv": argv, "cost": 2.0},
-                  {"id": "task-0001", "objects": ["/B"], "argv": argv, "cost": 1.0}],
+        "tasks": [
+            {"id": "task-0000", "objects": ["/A", "/C"], "argv": argv, "cost": 2.0},
+            {"id": "task-0001", "objects": ["/B"], "argv": argv, "cost": 1.0},
+        ],
     }
 
 
@@ -143,18 +195,21 @@ def test_a_good_manifest_validates():
     validate_manifest(good_manifest(), Path("/o/manifest.json"))
 
 
-@pytest.mark.parametrize("edit, field", [
-    (lambda m: m["tasks"][1].update(id="../../etc/passwd"), "tasks/1/id"),
-    (lambda m: m["tasks"][0].update(id="a.b"), "tasks/0/id"),
-    (lambda m: m.update(scene="relative/shot.usda"), "scene"),
-    (lambda m: m["options"].update(seed="0"), "options/seed"),
-    (lambda m: m["options"].update(exec="rm -rf /"), "options"),
-    (lambda m: m.update(extra=1), "(top level)"),
-    (lambda m: m["tasks"][0].update(objects=[]), "tasks/0/objects"),
-    (lambda m: m["tasks"][0].update(argv="styletex-usd stylize"), "tasks/0/argv"),
-    (lambda m: m.pop("tasks"), "(top level)"),
-    (lambda m: m["tasks"][0].update(layer="../x.usda"), "tasks/0/layer"),
-])
+@pytest.mark.parametrize(
+    "edit, field",
+    [
+        (lambda m: m["tasks"][1].update(id="../../etc/passwd"), "tasks/1/id"),
+        (lambda m: m["tasks"][0].update(id="a.b"), "tasks/0/id"),
+        (lambda m: m.update(scene="relative/shot.usda"), "scene"),
+        (lambda m: m["options"].update(seed="0"), "options/seed"),
+        (lambda m: m["options"].update(exec="rm -rf /"), "options"),
+        (lambda m: m.update(extra=1), "(top level)"),
+        (lambda m: m["tasks"][0].update(objects=[]), "tasks/0/objects"),
+        (lambda m: m["tasks"][0].update(argv="styletex-usd stylize"), "tasks/0/argv"),
+        (lambda m: m.pop("tasks"), "(top level)"),
+        (lambda m: m["tasks"][0].update(layer="../x.usda"), "tasks/0/layer"),
+    ],
+)
 def test_a_manifest_failing_its_schema_names_the_field(edit, field):
     manifest = copy.deepcopy(good_manifest())
     edit(manifest)
@@ -163,12 +218,15 @@ def test_a_manifest_failing_its_schema_names_the_field(edit, field):
     assert f"field '{field}'" in str(info.value) and "@/o/manifest.json@" in str(info.value)
 
 
-@pytest.mark.parametrize("edit, words", [
-    (lambda m: m["tasks"][1].update(id="task-0000"), "not unique"),
-    (lambda m: m["tasks"][1].update(objects=["/B", "/A"]), "in two tasks"),
-    (lambda m: m["tasks"][1].update(objects=["/Z"]), "not in 'objects'"),
-    (lambda m: m.update(objects=["/A", "/B", "/C", "/D"]), "in no task"),
-])
+@pytest.mark.parametrize(
+    "edit, words",
+    [
+        (lambda m: m["tasks"][1].update(id="task-0000"), "not unique"),
+        (lambda m: m["tasks"][1].update(objects=["/B", "/A"]), "in two tasks"),
+        (lambda m: m["tasks"][1].update(objects=["/Z"]), "not in 'objects'"),
+        (lambda m: m.update(objects=["/A", "/B", "/C", "/D"]), "in no task"),
+    ],
+)
 def test_a_manifest_with_inconsistent_tasks_is_rejected(edit, words):
     manifest = copy.deepcopy(good_manifest())
     edit(manifest)
@@ -187,32 +245,50 @@ def test_load_manifest_errors_name_the_file(tmp_path):
         load_manifest(bad)
 
 
-@pytest.mark.parametrize("toml, field", [
-    ('name = "x"\n[optimize]\niterations = -3\n', "optimize/iterations"),
-    ('name = "x"\n[bake]\nformats = ["tiff"]\n', "bake/formats/0"),
-    ('name = "x"\nshell = "rm -rf /"\n', "(top level)"),
-    ('[render]\nviews = 4\n', "(top level)"),
-])
+@pytest.mark.parametrize(
+    "toml, field",
+    [
+        ('name = "x"\n[optimize]\niterations = -3\n', "optimize/iterations"),
+        ('name = "x"\n[bake]\nformats = ["tiff"]\n', "bake/formats/0"),
+        ('name = "x"\nshell = "rm -rf /"\n', "(top level)"),
+        ("[render]\nviews = 4\n", "(top level)"),
+    ],
+)
 def test_a_preset_failing_its_schema_is_rejected_naming_the_field(tmp_path, toml, field):
     from _farm_scene import invoke
 
     preset = tmp_path / "bad.toml"
     preset.write_text(toml)
-    result = invoke(["plan", tmp_path / "scene.usda", "--style", "ink.png", "--preset", preset, "--tasks", "2",
-                     "-o", tmp_path / "out"])
+    result = invoke(
+        [
+            "plan",
+            tmp_path / "scene.usda",
+            "--style",
+            "ink.png",
+            "--preset",
+            preset,
+            "--tasks",
+            "2",
+            "-o",
+            tmp_path / "out",
+        ]
+    )
     assert result.exit_code == 2
     errors = [line for line in result.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and f"field '{field}'" in errors[0] and f"@{preset}@" in errors[0], result.stderr
     assert not (tmp_path / "out").exists()
 
 
-@pytest.mark.parametrize("extra, words", [
-    (["--task", "m.json:task-0000", "--tasks", "2"], "--task runs one planned task"),
-    (["--task", "m.json:task-0000", "--executor", "ray"], "--task runs one planned task"),
-    (["--task", "no-colon"], "give MANIFEST:ID"),
-    (["--executor", "slurm"], "--executor slurm: choose one of local, ray"),
-    (["--address", "10.0.0.1:6379"], "--address is for --executor ray"),
-])
+@pytest.mark.parametrize(
+    "extra, words",
+    [
+        (["--task", "m.json:task-0000", "--tasks", "2"], "--task runs one planned task"),
+        (["--task", "m.json:task-0000", "--executor", "ray"], "--task runs one planned task"),
+        (["--task", "no-colon"], "give MANIFEST:ID"),
+        (["--executor", "slurm"], "--executor slurm: choose one of local, ray"),
+        (["--address", "10.0.0.1:6379"], "--address is for --executor ray"),
+    ],
+)
 def test_farm_options_of_stylize_are_checked_before_any_work(tmp_path, extra, words):
     from _farm_scene import invoke
 

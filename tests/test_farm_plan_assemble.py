@@ -9,7 +9,6 @@ import shlex
 from pathlib import Path
 
 import pytest
-
 from _farm_scene import FAST, STYLE_IMAGE, invoke, run_cli, summary_without_timing, textures, write_scene
 
 pytestmark = pytest.mark.slow  # a handful of real runs of the tool (a few seconds each)
@@ -17,8 +16,7 @@ pytestmark = pytest.mark.slow  # a handful of real runs of the tool (a few secon
 
 @pytest.fixture(scope="module")
 def scene(tmp_path_factory) -> Path:
-    return write_scene(tmp_path_factory.mktemp("farm") / "scene" / "shot.usda",
-                       ["Crate", "Barrel", "Lamp", "Stool"])
+    return write_scene(tmp_path_factory.mktemp("farm") / "scene" / "shot.usda", ["Crate", "Barrel", "Lamp", "Stool"])
 
 
 @pytest.fixture(scope="module")
@@ -38,8 +36,7 @@ def normalise(summary: dict, out: Path) -> dict:
 @pytest.fixture(scope="module")
 def planned(scene) -> tuple[Path, dict]:
     out = scene.parent.parent / "farm"
-    done = invoke(["plan", scene, "--style", STYLE_IMAGE, *FAST, "--seed", "3", "--tasks", "3",
-                   "-o", out, "--json"])
+    done = invoke(["plan", scene, "--style", STYLE_IMAGE, *FAST, "--seed", "3", "--tasks", "3", "-o", out, "--json"])
     assert done.exit_code == 0, done.output
     manifest = json.loads(done.stdout)
     assert json.loads((out / "manifest.json").read_text()) == manifest
@@ -51,8 +48,11 @@ def test_manifest_lists_balanced_tasks_covering_every_object(planned, scene):
     assert manifest["scene"] == str(scene.resolve()) and manifest["output_dir"] == str(out.resolve())
     assert len(manifest["tasks"]) == 3
     covered = [p for t in manifest["tasks"] for p in t["objects"]]
-    assert sorted(covered) == sorted(manifest["objects"]) == sorted(
-        f"/World/{n}" for n in ("Crate", "Barrel", "Lamp", "Stool"))
+    assert (
+        sorted(covered)
+        == sorted(manifest["objects"])
+        == sorted(f"/World/{n}" for n in ("Crate", "Barrel", "Lamp", "Stool"))
+    )
     for task in manifest["tasks"]:
         assert task["argv"][:3] == ["styletex-usd", "stylize", str(scene.resolve())]
         assert task["argv"][-2:] == ["--task", f"{out.resolve() / 'manifest.json'}:{task['id']}"]
@@ -103,20 +103,20 @@ def test_tasks_run_as_is_then_assemble_equals_single_machine(planned, single):
 def test_a_task_of_another_plan_is_not_assembled(planned, scene, tmp_path):
     """Re-planning with another seed makes earlier task records stale: assemble refuses them."""
     out, _ = planned
-    replanned = invoke(["plan", scene, "--style", STYLE_IMAGE, *FAST, "--seed", "4", "--tasks", "3",
-                        "-o", out, "--json"])
+    replanned = invoke(
+        ["plan", scene, "--style", STYLE_IMAGE, *FAST, "--seed", "4", "--tasks", "3", "-o", out, "--json"]
+    )
     assert replanned.exit_code == 0, replanned.output
     try:
         done = invoke(["assemble", out / "manifest.json"])
         assert done.exit_code == 1 and "tasks are not finished" in done.stderr
     finally:  # put the module's plan back for any later test
-        restored = invoke(["plan", scene, "--style", STYLE_IMAGE, *FAST, "--seed", "3", "--tasks", "3",
-                           "-o", out])
+        restored = invoke(["plan", scene, "--style", STYLE_IMAGE, *FAST, "--seed", "3", "--tasks", "3", "-o", out])
         assert restored.exit_code == 0, restored.output
 
 
 def test_a_task_run_with_other_options_is_refused(planned):
-    out, manifest = planned
+    _out, manifest = planned
     argv = list(manifest["tasks"][0]["argv"][1:])
     argv[argv.index("--seed") + 1] = "99"
     done = invoke(argv)
@@ -126,7 +126,7 @@ def test_a_task_run_with_other_options_is_refused(planned):
 
 def test_a_tampered_manifest_is_rejected_naming_the_field(planned, tmp_path):
     _, manifest = planned
-    bad = dict(manifest, tasks=[dict(manifest["tasks"][0], id="../../escape")] + manifest["tasks"][1:])
+    bad = dict(manifest, tasks=[dict(manifest["tasks"][0], id="../../escape"), *manifest["tasks"][1:]])
     path = tmp_path / "manifest.json"
     path.write_text(json.dumps(bad))
     done = invoke(["assemble", path])
@@ -147,6 +147,7 @@ def test_failed_and_unreadable_meshes_assemble_like_a_single_run(tmp_path):
     assert json.loads(sharded.stdout)["failed"] == json.loads(single.stdout)["failed"] != []
     layer = "bad.styletex.usda"
     assert (tmp_path / "sharded" / layer).read_bytes() == (tmp_path / "single" / layer).read_bytes()
-    assert normalise(json.loads(sharded.stdout), tmp_path / "sharded") == \
-        normalise(json.loads(single.stdout), tmp_path / "single")
+    assert normalise(json.loads(sharded.stdout), tmp_path / "sharded") == normalise(
+        json.loads(single.stdout), tmp_path / "single"
+    )
     assert textures(tmp_path / "sharded") == textures(tmp_path / "single")

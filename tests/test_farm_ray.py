@@ -8,7 +8,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from _farm_scene import FAST, STYLE_IMAGE, invoke, run_cli, summary_without_timing, textures, write_scene
 
 pytest.importorskip("ray")
@@ -36,11 +35,29 @@ def test_ray_executor_equals_single_process_and_leaves_no_process(tmp_path):
     scene = write_scene(tmp_path / "scene" / "shot.usda", ["Crate", "Barrel", "Lamp"])
     before = ray_processes()
 
-    single = invoke(["stylize", scene, "--style", STYLE_IMAGE, *FAST, "--seed", "2", "-o",
-                     tmp_path / "single", "--json"])
+    single = invoke(
+        ["stylize", scene, "--style", STYLE_IMAGE, *FAST, "--seed", "2", "-o", tmp_path / "single", "--json"]
+    )
     assert single.exit_code == 0, single.output
-    distributed = run_cli(["stylize", scene, "--style", STYLE_IMAGE, *FAST, "--seed", "2", "-o",
-                           tmp_path / "ray", "--json", "--executor", "ray", "--tasks", "2"], timeout=300)
+    distributed = run_cli(
+        [
+            "stylize",
+            scene,
+            "--style",
+            STYLE_IMAGE,
+            *FAST,
+            "--seed",
+            "2",
+            "-o",
+            tmp_path / "ray",
+            "--json",
+            "--executor",
+            "ray",
+            "--tasks",
+            "2",
+        ],
+        timeout=300,
+    )
     assert distributed.returncode == 0, distributed.stderr
     assert "task task-0000 finished" in distributed.stderr and "task task-0001 finished" in distributed.stderr
 

@@ -11,20 +11,21 @@ import torch
 from styletex_usd.fields.hash_grid import HashGridConfig, HashGridField
 
 # Small enough to be fast, large enough that coarse levels are dense and fine ones hashed.
-SMALL = HashGridConfig(levels=5, features_per_level=2, log2_table_size=10, base_resolution=4,
-                       per_level_scale=2.0, hidden_width=16)
+SMALL = HashGridConfig(
+    levels=5, features_per_level=2, log2_table_size=10, base_resolution=4, per_level_scale=2.0, hidden_width=16
+)
 
 
 def naive_encoding(field: HashGridField, point01: np.ndarray) -> np.ndarray:
     """Per point, per level, per corner, in plain Python integers (no vectorisation, no torch ops)."""
     cfg = field.config
-    table_size = 2 ** cfg.log2_table_size
+    table_size = 2**cfg.log2_table_size
     out = []
     for level in range(cfg.levels):
-        res = int(math.floor(cfg.base_resolution * cfg.per_level_scale ** level))
+        res = math.floor(cfg.base_resolution * cfg.per_level_scale**level)
         table = field.encoding.tables[level].detach().numpy().astype(np.float64)
         scaled = [c * res for c in point01]
-        base = [min(max(int(math.floor(v)), 0), res - 1) for v in scaled]
+        base = [min(max(math.floor(v), 0), res - 1) for v in scaled]
         frac = [scaled[k] - base[k] for k in range(3)]
         acc = np.zeros(cfg.features_per_level)
         for dx in (0, 1):
@@ -35,8 +36,11 @@ def naive_encoding(field: HashGridField, point01: np.ndarray) -> np.ndarray:
                         row = x + y * (res + 1) + z * (res + 1) ** 2
                     else:
                         row = ((x * 1) ^ (y * 2654435761) ^ (z * 805459861)) % table_size
-                    w = (frac[0] if dx else 1 - frac[0]) * (frac[1] if dy else 1 - frac[1]) \
+                    w = (
+                        (frac[0] if dx else 1 - frac[0])
+                        * (frac[1] if dy else 1 - frac[1])
                         * (frac[2] if dz else 1 - frac[2])
+                    )
                     acc += w * table[row]
         out.append(acc)
     return np.concatenate(out)
@@ -57,7 +61,7 @@ def test_encoding_matches_naive_reference():
 
 
 def test_levels_both_dense_and_hashed_in_the_test_config():
-    table = 2 ** SMALL.log2_table_size
+    table = 2**SMALL.log2_table_size
     kinds = {(r + 1) ** 3 <= table for r in SMALL.level_resolutions()}
     assert kinds == {True, False}
 
@@ -74,7 +78,7 @@ def test_gradients_reach_table_and_mlp_and_output_is_a_colour():
 
 def test_seeded_init_is_reproducible_and_seed_dependent():
     a, b, c = HashGridField(SMALL, seed=5), HashGridField(SMALL, seed=5), HashGridField(SMALL, seed=6)
-    for pa, pb in zip(a.parameters(), b.parameters()):
+    for pa, pb in zip(a.parameters(), b.parameters(), strict=True):
         assert torch.equal(pa, pb)
     assert not torch.equal(a.mlp[0].weight, c.mlp[0].weight)
 

@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import torch
-
 from _analytic_views import sphere_views
+
 from styletex_usd.fields.uv_pyramid import UVPyramidConfig, UVPyramidField
 from styletex_usd.render import ViewBank, render_views
 

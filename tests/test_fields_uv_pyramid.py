@@ -28,8 +28,10 @@ def test_texture_equals_upsampled_sum_of_levels():
     # Independent reference: F.interpolate of each level to the top resolution, summed, sigmoid.
     cfg = UVPyramidConfig(base_resolution=4, max_resolution=32, init_noise=0.5)
     field = UVPyramidField(cfg, seed=4)
-    ref = sum(torch.nn.functional.interpolate(l.detach(), size=(32, 32), mode="bilinear",
-                                              align_corners=False) for l in field.levels)
+    ref = sum(
+        torch.nn.functional.interpolate(level.detach(), size=(32, 32), mode="bilinear", align_corners=False)
+        for level in field.levels
+    )
     ref = torch.sigmoid(ref[0].permute(1, 2, 0) @ field.to_rgb.t())  # parameter colour basis -> RGB
     torch.testing.assert_close(field.texture(32), ref, atol=1e-5, rtol=1e-5)
 
@@ -92,11 +94,12 @@ def test_volume_levels_make_colour_depend_on_position_and_defer_to_the_baker():
 
 
 def test_chroma_scale_keeps_the_init_colour_and_damps_hue_steps():
-    cfg = UVPyramidConfig(base_resolution=4, max_resolution=4, init_noise=0.0, init_color=(0.3, 0.6, 0.2),
-                          chroma_scale=0.25)
+    cfg = UVPyramidConfig(
+        base_resolution=4, max_resolution=4, init_noise=0.0, init_color=(0.3, 0.6, 0.2), chroma_scale=0.25
+    )
     field = UVPyramidField(cfg, seed=0)
     torch.testing.assert_close(field.texture(4)[1, 2], torch.tensor([0.3, 0.6, 0.2]))
     # A unit step on each parameter axis: the grey axis moves all channels alike, chroma axes 4x less.
     grey, chroma = field.to_rgb[:, 0], field.to_rgb[:, 1]
-    torch.testing.assert_close(grey, torch.full((3,), 3 ** -0.5))
+    torch.testing.assert_close(grey, torch.full((3,), 3**-0.5))
     assert float(chroma.norm()) == pytest.approx(0.25)

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _meshes import unit_quad, uv_sphere
+
 from styletex_usd.config import RenderConfig
 from styletex_usd.geometry.cameras import orbit_cameras
 from styletex_usd.geometry.raycast import cast_gbuffers
@@ -47,7 +47,7 @@ def test_cameras_orbit_the_bounding_sphere(up_axis):
         d = cam.eye - centre
         d = d - (d @ up) * up
         horiz.append(d / np.linalg.norm(d))
-    for a, b in zip(horiz, horiz[1:] + horiz[:1]):
+    for a, b in zip(horiz, horiz[1:] + horiz[:1], strict=True):
         assert np.degrees(np.arccos(np.clip(a @ b, -1, 1))) == pytest.approx(30.0, abs=1e-6)
 
 
@@ -57,15 +57,15 @@ def test_same_seed_same_cameras_other_seed_other_cameras():
     a = orbit_cameras(mesh, cfg, 32, seed=7)
     b = orbit_cameras(mesh, cfg, 32, seed=7)
     c = orbit_cameras(mesh, cfg, 32, seed=8)
-    assert all(np.array_equal(x.eye, y.eye) and x.fovy_deg == y.fovy_deg for x, y in zip(a, b))
-    assert not all(np.array_equal(x.eye, y.eye) for x, y in zip(a, c))
+    assert all(np.array_equal(x.eye, y.eye) and x.fovy_deg == y.fovy_deg for x, y in zip(a, b, strict=True))
+    assert not all(np.array_equal(x.eye, y.eye) for x, y in zip(a, c, strict=True))
 
 
 def test_every_view_sees_the_object_and_it_fills_the_frame():
     mesh = uv_sphere(12, 24)
     cams = orbit_cameras(mesh, RenderConfig(views=8), 48, seed=0)
     for g in cast_gbuffers(mesh, cams):
-        rows, cols = np.nonzero(g.mask)
+        rows, _cols = np.nonzero(g.mask)
         # Tangent to the vertical field of view: the object spans (almost) the whole height.
         assert rows.max() - rows.min() >= 48 * 0.8
 

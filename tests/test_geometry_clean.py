@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _meshes import mesh_from, unit_quad, uv_sphere
+
 from styletex_usd.errors import MeshError
 from styletex_usd.geometry.clean import clean_mesh, count_nonmanifold_edges, validate_mesh
 from styletex_usd.scene.mesh_data import Subset
@@ -16,13 +16,16 @@ def test_valid_meshes_pass():
     validate_mesh(uv_sphere(6, 8))
 
 
-@pytest.mark.parametrize("case, fragment", [
-    ("empty", "no triangles"),
-    ("nan", "NaN"),
-    ("inf", "NaN or infinite"),
-    ("degenerate", "zero area"),
-    ("out_of_range", "reference vertex 7"),
-])
+@pytest.mark.parametrize(
+    "case, fragment",
+    [
+        ("empty", "no triangles"),
+        ("nan", "NaN"),
+        ("inf", "NaN or infinite"),
+        ("degenerate", "zero area"),
+        ("out_of_range", "reference vertex 7"),
+    ],
+)
 def test_bad_meshes_raise_one_line_naming_the_prim(case, fragment):
     pts = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0]], dtype=np.float64)
     tris = np.array([[0, 1, 2]])
@@ -36,8 +39,13 @@ def test_bad_meshes_raise_one_line_naming_the_prim(case, fragment):
         pts = np.array([[0, 0, 0], [1, 1, 1], [2, 2, 2]], dtype=np.float64)  # collinear
     elif case == "out_of_range":
         tris = np.array([[0, 1, 7]])
-    mesh = mesh_from(pts, tris, prim_path="/World/Bad", face_vertex_count=3,
-                     corner_face_vertex=np.zeros((len(tris), 3), dtype=np.int64))
+    mesh = mesh_from(
+        pts,
+        tris,
+        prim_path="/World/Bad",
+        face_vertex_count=3,
+        corner_face_vertex=np.zeros((len(tris), 3), dtype=np.int64),
+    )
     with pytest.raises(MeshError) as info:
         validate_mesh(mesh)
     message = str(info.value)
@@ -51,17 +59,21 @@ def test_nan_in_an_unreferenced_point_is_fine():
 
 def test_clean_removes_zero_area_and_duplicates_keeping_bookkeeping():
     pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 2, 0]], dtype=np.float64)
-    tris = np.array([
-        [0, 1, 2],  # keep
-        [0, 0, 1],  # repeated index -> zero area
-        [2, 1, 0],  # duplicate of 0 (other winding)
-        [0, 2, 4],  # collinear -> zero area
-        [0, 2, 3],  # keep
-    ])
+    tris = np.array(
+        [
+            [0, 1, 2],  # keep
+            [0, 0, 1],  # repeated index -> zero area
+            [2, 1, 0],  # duplicate of 0 (other winding)
+            [0, 2, 4],  # collinear -> zero area
+            [0, 2, 3],  # keep
+        ]
+    )
     uv = np.random.default_rng(0).random((5, 3, 2)).astype(np.float32)
     mesh = mesh_from(pts, tris, uv_corners=uv, face_vertex_count=15)
-    mesh.subsets = [Subset("/World/Test/a", "materialBind", np.array([0, 2, 4])),
-                    Subset("/World/Test/b", "materialBind", np.array([1, 3]))]
+    mesh.subsets = [
+        Subset("/World/Test/a", "materialBind", np.array([0, 2, 4])),
+        Subset("/World/Test/b", "materialBind", np.array([1, 3])),
+    ]
     cleaned = clean_mesh(mesh)
     kept = np.array([0, 4])
     assert np.array_equal(cleaned.triangles, tris[kept])

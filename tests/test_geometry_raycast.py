@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-
 from _meshes import mesh_from, unit_quad, uv_sphere
+
 from styletex_usd.bake import sample_texture
 from styletex_usd.geometry.gbuffer import Camera
 from styletex_usd.geometry.raycast import RayCaster, cast_gbuffers
@@ -14,8 +14,14 @@ from styletex_usd.geometry.raycast import RayCaster, cast_gbuffers
 
 def front_camera(distance=4.0, size=64, fovy=40.0, offset=(0.0, 0.0, 0.0)):
     offset = np.asarray(offset, dtype=np.float64)
-    return Camera(eye=offset + [0.0, 0.0, distance], target=offset.copy(), up=np.array([0.0, 1.0, 0.0]),
-                  fovy_deg=fovy, width=size, height=size)
+    return Camera(
+        eye=offset + [0.0, 0.0, distance],
+        target=offset.copy(),
+        up=np.array([0.0, 1.0, 0.0]),
+        fovy_deg=fovy,
+        width=size,
+        height=size,
+    )
 
 
 def test_quad_facing_camera_matches_hand_computation():
@@ -40,8 +46,14 @@ def test_quad_facing_camera_matches_hand_computation():
 
 
 def test_normals_flip_to_face_the_camera_from_behind():
-    cam = Camera(eye=np.array([0.0, 0.0, -4.0]), target=np.zeros(3), up=np.array([0.0, 1.0, 0.0]),
-                 fovy_deg=40.0, width=32, height=32)
+    cam = Camera(
+        eye=np.array([0.0, 0.0, -4.0]),
+        target=np.zeros(3),
+        up=np.array([0.0, 1.0, 0.0]),
+        fovy_deg=40.0,
+        width=32,
+        height=32,
+    )
     (g,) = cast_gbuffers(unit_quad(), [cam])
     assert g.mask.any()
     assert np.abs(g.normal_world[g.mask] - np.array([0.0, 0.0, -1.0])).max() <= 1e-6
@@ -122,8 +134,11 @@ def test_texture_orientation_top_left_texel_lands_top_left():
     # The same lookup through grid_sample (what a UV-space field may use) agrees.
     grid = torch.from_numpy(np.stack([2 * g.uv[..., 0] - 1, 1 - 2 * g.uv[..., 1]], axis=-1))[None]
     img = torch.from_numpy(texture).permute(2, 0, 1)[None]
-    ref = torch.nn.functional.grid_sample(img, grid, mode="bilinear", align_corners=False,
-                                          padding_mode="border")[0].permute(1, 2, 0).numpy()
+    ref = (
+        torch.nn.functional.grid_sample(img, grid, mode="bilinear", align_corners=False, padding_mode="border")[0]
+        .permute(1, 2, 0)
+        .numpy()
+    )
     # (Away from the image border, where "repeat" and grid_sample's "border" differ by design.)
     interior = g.mask & (np.abs(g.uv - 0.5) < 0.5 - 0.5 / res).all(axis=-1)
     assert interior.sum() > 1000

@@ -4,10 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from _meshes import mesh_from, unit_quad, uv_sphere
+
 from styletex_usd.geometry.uv_unwrap import (
-    ensure_uvs, facevarying_st, facevarying_st_with_conflicts, uv_overlap_fraction, uv_problem,
+    ensure_uvs,
+    facevarying_st,
+    facevarying_st_with_conflicts,
+    uv_overlap_fraction,
+    uv_problem,
 )
 from styletex_usd.uv_raster import to_texel_space
 
@@ -53,10 +57,15 @@ def test_facevarying_st_first_triangle_wins_and_counts_conflicts():
     # shared face-vertices 0 and 2 (a seam through the diagonal); face-vertex 4 is unreferenced.
     pts = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=np.float64)
     tris = np.array([[0, 1, 2], [0, 2, 3]])
-    corners = np.array([[[0.1, 0.1], [0.2, 0.1], [0.2, 0.2]],
-                        [[0.6, 0.6], [0.7, 0.7], [0.6, 0.7]]], dtype=np.float32)
-    mesh = mesh_from(pts, tris, uv_corners=corners, corner_face_vertex=tris.copy(),
-                     triangle_face=np.array([0, 0]), face_vertex_count=5)
+    corners = np.array([[[0.1, 0.1], [0.2, 0.1], [0.2, 0.2]], [[0.6, 0.6], [0.7, 0.7], [0.6, 0.7]]], dtype=np.float32)
+    mesh = mesh_from(
+        pts,
+        tris,
+        uv_corners=corners,
+        corner_face_vertex=tris.copy(),
+        triangle_face=np.array([0, 0]),
+        face_vertex_count=5,
+    )
     values, conflicts = facevarying_st_with_conflicts(mesh)
     assert conflicts == 2
     np.testing.assert_allclose(values, [[0.1, 0.1], [0.2, 0.1], [0.2, 0.2], [0.6, 0.7], [0.0, 0.0]])
@@ -65,9 +74,11 @@ def test_facevarying_st_first_triangle_wins_and_counts_conflicts():
 
 def test_overlap_fraction_detects_stacked_islands():
     quad = unit_quad()
-    stacked = mesh_from(np.concatenate([quad.points, quad.points + [0, 0, 1]]),
-                        np.concatenate([quad.triangles, quad.triangles + 4]),
-                        uv_corners=np.concatenate([quad.uv.corners, quad.uv.corners]))
+    stacked = mesh_from(
+        np.concatenate([quad.points, quad.points + [0, 0, 1]]),
+        np.concatenate([quad.triangles, quad.triangles + 4]),
+        uv_corners=np.concatenate([quad.uv.corners, quad.uv.corners]),
+    )
     assert uv_overlap_fraction(stacked, 64) > 0.95
     assert uv_overlap_fraction(quad, 64) < 0.05  # only the shared diagonal's texels
 
@@ -113,7 +124,7 @@ def test_pieces_never_split_an_authored_polygon():
     # A bumpy grid of quads, two triangles per authored polygon, unwrapped in many pieces. (With
     # 13 x 13 quads, triangle-level median cuts would cut 72 face-vertices' polygons in two.)
     n = 13
-    ys, xs = np.mgrid[0:n + 1, 0:n + 1]
+    ys, xs = np.mgrid[0 : n + 1, 0 : n + 1]
     pts = np.stack([xs.ravel(), ys.ravel(), 0.3 * np.sin(xs.ravel()) * np.cos(ys.ravel())], axis=1)
     idx = np.arange((n + 1) ** 2).reshape(n + 1, n + 1)
     quads = np.stack([idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, 1:].ravel(), idx[1:, :-1].ravel()], 1)
@@ -128,12 +139,15 @@ def test_pieces_never_split_an_authored_polygon():
     assert uv_overlap_fraction(out, 256) == 0.0
 
 
-@pytest.mark.parametrize("case, reason", [
-    ("nan", "NaN/Inf"),
-    ("zero", "zero UV area"),
-    ("stacked", "overlapping islands"),
-    ("tiled", "repeating"),  # world-scale UVs (-38..38) repeat the texture many times
-])
+@pytest.mark.parametrize(
+    "case, reason",
+    [
+        ("nan", "NaN/Inf"),
+        ("zero", "zero UV area"),
+        ("stacked", "overlapping islands"),
+        ("tiled", "repeating"),  # world-scale UVs (-38..38) repeat the texture many times
+    ],
+)
 def test_unusable_existing_uvs_fall_back_to_xatlas_with_a_warning(case, reason):
     mesh = uv_sphere(6, 12)
     corners = ensure_uvs(mesh).uv.corners.copy()

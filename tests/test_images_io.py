@@ -84,11 +84,9 @@ def test_linear_exr_is_encoded_to_srgb(tmp_path):
 
 
 def test_one_pixel_image_is_a_flat_colour(tmp_path):
-    ref = load_style_image(write_fixture(tmp_path / "one.png", np.array([[[10, 20, 30]]], np.uint8),
-                                         "uint8"), "")
+    ref = load_style_image(write_fixture(tmp_path / "one.png", np.array([[[10, 20, 30]]], np.uint8), "uint8"), "")
     assert min(ref.image.shape[:2]) >= images.MIN_STYLE_SIDE
-    np.testing.assert_allclose(ref.image, np.broadcast_to([10 / 255, 20 / 255, 30 / 255], ref.image.shape),
-                               atol=1e-6)
+    np.testing.assert_allclose(ref.image, np.broadcast_to([10 / 255, 20 / 255, 30 / 255], ref.image.shape), atol=1e-6)
 
 
 def test_large_image_is_area_downsampled_keeping_aspect(tmp_path):
@@ -130,7 +128,7 @@ def test_truncated_png(tmp_path):
     path = write_fixture(tmp_path / "cut.png", px, "uint8")
     data = path.read_bytes()
     path.write_bytes(data[: len(data) // 2])
-    with pytest.raises(InputError, match="truncated or corrupt|not a readable image"):
+    with pytest.raises(InputError, match=r"truncated or corrupt|not a readable image"):
         load_style_image(path, "")
 
 
@@ -212,7 +210,7 @@ def test_unwritable_folder(tmp_path):
     try:
         if (folder / "x").exists() or _can_write(folder):
             pytest.skip("running as root: permissions are not enforced")
-        with pytest.raises(OutputError, match="basecolor.png"):
+        with pytest.raises(OutputError, match=r"basecolor\.png"):
             write_texture(folder / "basecolor.png", np.zeros((2, 2, 3), np.float32), "png")
     finally:
         folder.chmod(0o700)
@@ -246,8 +244,9 @@ def test_downsampling_reads_in_strips_and_matches_a_whole_image_reference(tmp_pa
     assert ref.image.shape == (20, 13, 3)
     a = px[..., 3:4] / 255.0
     over_white = px[..., :3] / 255.0 * a + (1 - a)
-    expected = np.einsum("hwc,nw->hnc", np.tensordot(images.area_weights(45, 20), over_white, axes=(1, 0)),
-                         images.area_weights(30, 13))
+    expected = np.einsum(
+        "hwc,nw->hnc", np.tensordot(images.area_weights(45, 20), over_white, axes=(1, 0)), images.area_weights(30, 13)
+    )
     np.testing.assert_allclose(ref.image, expected, atol=1e-5)
     full = load_style_image(path, "", max_side=1000)  # no shrinking: strips concatenated exactly
     np.testing.assert_allclose(full.image, over_white, atol=1e-6)

@@ -6,18 +6,17 @@ import json
 from pathlib import Path
 
 import pytest
+from _paths import EXAMPLES_DIR, SCENES_DIR
 from typer.testing import CliRunner
 
 from styletex_usd.cli.main import app
-
-from _paths import EXAMPLES_DIR, SCENES_DIR
 
 MARKET = EXAMPLES_DIR / "scenes" / "market" / "market.usda"
 TEXCOORD = SCENES_DIR / "test_assets/TextureCoordinateTest/TextureCoordinateTest.usda"
 PYRAMIDS = SCENES_DIR / "full_assets/SubdivisionSurfaces/Creases_SpinningPyramids.usda"
 
 
-def invoke(*args: str):  # noqa: ANN201
+def invoke(*args: str):
     return CliRunner().invoke(app, ["inspect", *args], env={"COLUMNS": "300"})
 
 
@@ -44,19 +43,30 @@ def test_json_reports_instancing() -> None:
     report = inspect_json(str(PYRAMIDS))
     assert all(o["instanced"] and len(o["instance_roots"]) == 1 for o in report["objects"])
     assert {o["instance_roots"][0] for o in report["objects"]} == {
-        "/World/Pyramid_NoCreases", "/World/Pyramid_EdgeCreases", "/World/Pyramid_CornerCreases"}
+        "/World/Pyramid_NoCreases",
+        "/World/Pyramid_EdgeCreases",
+        "/World/Pyramid_CornerCreases",
+    }
     # No --style: the scan is still shown, the prompt says the style is missing.
     assert all(o["style"] is None and o["style_error"] for o in report["objects"])
 
 
 @pytest.mark.skipif(not MARKET.is_file(), reason="no example scene")
 def test_selection_options_and_the_table() -> None:
-    report = inspect_json(str(MARKET), "--exclude", "*/Apples/*", "--style", "ink.png",
-                          "--prompt", "a {name} painted in {style}", "--style-prompt", "sumi-e")
+    report = inspect_json(
+        str(MARKET),
+        "--exclude",
+        "*/Apples/*",
+        "--style",
+        "ink.png",
+        "--prompt",
+        "a {name} painted in {style}",
+        "--style-prompt",
+        "sumi-e",
+    )
     prims = [o["prim"] for o in report["objects"]]
     assert prims and not any("/Apples/" in p for p in prims)
-    assert all(o["prompt"].startswith("a ") and o["prompt"].endswith(" painted in sumi-e")
-               for o in report["objects"])
+    assert all(o["prompt"].startswith("a ") and o["prompt"].endswith(" painted in sumi-e") for o in report["objects"])
     assert {s["reason"] for s in report["skipped"] if "/Apples/" in s["prim"]} == {"excluded by --exclude"}
 
     table = invoke(str(MARKET), "--style", "ink.png")

@@ -23,12 +23,23 @@ from styletex_usd.scene.mesh_data import MeshData, Subset, UVSet
 def make_mesh(**changes) -> MeshData:
     points = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0]], dtype=np.float64)
     triangles = np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64)
-    uv = UVSet("st", "faceVarying",
-               np.array([[[0, 0], [1, 0], [1, 1]], [[0, 0], [1, 1], [0, 1]]], dtype=np.float32),
-               "existing:st")
-    mesh = MeshData("/World/Crate", "Crate", points, triangles,
-                    np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64), np.array([0, 0], dtype=np.int64), 4,
-                    uv=uv, up_axis="Y")
+    uv = UVSet(
+        "st",
+        "faceVarying",
+        np.array([[[0, 0], [1, 0], [1, 1]], [[0, 0], [1, 1], [0, 1]]], dtype=np.float32),
+        "existing:st",
+    )
+    mesh = MeshData(
+        "/World/Crate",
+        "Crate",
+        points,
+        triangles,
+        np.array([[0, 1, 2], [0, 2, 3]], dtype=np.int64),
+        np.array([0, 0], dtype=np.int64),
+        4,
+        uv=uv,
+        up_axis="Y",
+    )
     return dataclasses.replace(mesh, **changes)
 
 
@@ -53,10 +64,8 @@ def test_key_is_a_sha256_hex_and_repeatable():
 def test_key_is_stable_across_processes_with_different_hash_seeds():
     """No Python hash() anywhere: a child process with another PYTHONHASHSEED agrees (this one's
     is random per run unless the environment pins it)."""
-    code = (
-        "import sys; sys.path.insert(0, %r); import test_keys_object_key as t; print(t.key())"
-        % os.path.dirname(__file__)
-    )
+    here = os.path.dirname(__file__)
+    code = f"import sys; sys.path.insert(0, {here!r}); import test_keys_object_key as t; print(t.key())"
     hash_seed = "1" if os.environ.get("PYTHONHASHSEED") != "1" else "2"
     env = dict(os.environ, PYTHONHASHSEED=hash_seed)
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
@@ -68,19 +77,22 @@ def _bump(value: float) -> float:
 
 
 MUTATIONS = {
-    "one point moved by one ulp": lambda: dict(mesh=make_mesh(points=np.where(
-        np.arange(12).reshape(4, 3) == 4, _bump(1.0), make_mesh().points))),
+    "one point moved by one ulp": lambda: dict(
+        mesh=make_mesh(points=np.where(np.arange(12).reshape(4, 3) == 4, _bump(1.0), make_mesh().points))
+    ),
     "points as float32, same values": lambda: dict(mesh=make_mesh(points=make_mesh().points.astype(np.float32))),
     "triangle winding": lambda: dict(mesh=make_mesh(triangles=np.array([[0, 2, 1], [0, 2, 3]]))),
     "triangles, same bytes other shape": lambda: dict(mesh=make_mesh(triangles=make_mesh().triangles.reshape(3, 2))),
-    "uv corner": lambda: dict(mesh=make_mesh(uv=dataclasses.replace(
-        make_mesh().uv, corners=make_mesh().uv.corners + np.float32(1e-3)))),
+    "uv corner": lambda: dict(
+        mesh=make_mesh(uv=dataclasses.replace(make_mesh().uv, corners=make_mesh().uv.corners + np.float32(1e-3)))
+    ),
     "uv primvar name": lambda: dict(mesh=make_mesh(uv=dataclasses.replace(make_mesh().uv, name="map1"))),
     "no uv (xatlas)": lambda: dict(mesh=make_mesh(uv=None)),
     "corner_face_vertex": lambda: dict(mesh=make_mesh(corner_face_vertex=np.array([[0, 1, 2], [3, 4, 5]]))),
     "prim path (seeds the object)": lambda: dict(mesh=make_mesh(prim_path="/World/Crate2")),
-    "materialBind subset": lambda: dict(mesh=make_mesh(subsets=[
-        Subset("/World/Crate/top", "materialBind", np.array([0], dtype=np.int64))])),
+    "materialBind subset": lambda: dict(
+        mesh=make_mesh(subsets=[Subset("/World/Crate/top", "materialBind", np.array([0], dtype=np.int64))])
+    ),
     "up axis": lambda: dict(mesh=make_mesh(up_axis="Z")),
     "instance roots": lambda: dict(mesh=make_mesh(instanced=True, instance_roots=["/World/A", "/World/B"])),
     "style image bytes": lambda: dict(style=dataclasses.replace(STYLE, sha256="cd" * 32)),
@@ -124,12 +136,19 @@ def test_canonical_json_is_one_spelling_and_refuses_what_it_cannot_encode():
 
 
 @settings(max_examples=40, deadline=None)
-@given(st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=9, max_size=9),
-       st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=9, max_size=9))
+@given(
+    st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=9, max_size=9),
+    st.lists(st.floats(-1e6, 1e6, allow_nan=False), min_size=9, max_size=9),
+)
 def test_distinct_point_sets_give_distinct_keys(a, b):
-    mesh_a = make_mesh(points=np.array(a, dtype=np.float64).reshape(3, 3),
-                       triangles=np.array([[0, 1, 2]]), corner_face_vertex=np.array([[0, 1, 2]]),
-                       triangle_face=np.array([0]), face_vertex_count=3, uv=None)
+    mesh_a = make_mesh(
+        points=np.array(a, dtype=np.float64).reshape(3, 3),
+        triangles=np.array([[0, 1, 2]]),
+        corner_face_vertex=np.array([[0, 1, 2]]),
+        triangle_face=np.array([0]),
+        face_vertex_count=3,
+        uv=None,
+    )
     mesh_b = dataclasses.replace(mesh_a, points=np.array(b, dtype=np.float64).reshape(3, 3))
     same_bytes = mesh_a.points.tobytes() == mesh_b.points.tobytes()
     assert (key(mesh=mesh_a) == key(mesh=mesh_b)) == same_bytes

@@ -3,11 +3,10 @@
 from __future__ import annotations
 
 import math
-from dataclasses import replace
 
 import torch
-
 from _analytic_views import sphere_views
+
 from styletex_usd.config import OptimizeConfig, PipelineConfig, RenderConfig
 from styletex_usd.fields.uv_pyramid import UVPyramidConfig, UVPyramidField
 from styletex_usd.guidance.base import Guidance, GuidanceStep
@@ -47,8 +46,9 @@ class ConstantColourGuidance(Guidance):
 
 
 def config(iterations, batch=2, lr=0.05):
-    return PipelineConfig(name="t", render=RenderConfig(views=4, batch=batch),
-                          optimize=OptimizeConfig(iterations=iterations, lr=lr))
+    return PipelineConfig(
+        name="t", render=RenderConfig(views=4, batch=batch), optimize=OptimizeConfig(iterations=iterations, lr=lr)
+    )
 
 
 def small_field(seed=0):
@@ -60,8 +60,15 @@ def run(field, guidance, iterations, seed=0, **kw):
 
     mesh, gbs = sphere_views(count=4, resolution=24)
     steps = []
-    stats = optimize(field, guidance, gbs, mesh, config(iterations, **kw), seed=seed,
-                     on_step=lambda s, t, d: steps.append((s, t, d)))
+    stats = optimize(
+        field,
+        guidance,
+        gbs,
+        mesh,
+        config(iterations, **kw),
+        seed=seed,
+        on_step=lambda s, t, d: steps.append((s, t, d)),
+    )
     return stats, steps
 
 
@@ -71,7 +78,7 @@ def test_rendered_colour_converges_to_the_guidance_target():
     assert stats.steps == 120 and stats.nonfinite_steps == 0 and stats.final_loss < 1e-3
     assert [s for s, _, _ in steps] == list(range(1, 121)) and steps[-1][1] == 120
     assert steps[-1][2]["extra"] == 1.0 and "loss" in steps[-1][2]
-    mesh, gbs = sphere_views(count=1, resolution=24)
+    _mesh, gbs = sphere_views(count=1, resolution=24)
     colours = field(None, torch.from_numpy(gbs[0].uv[gbs[0].mask])).detach()
     torch.testing.assert_close(colours.mean(0), TARGET, atol=0.03, rtol=0)
 
@@ -88,7 +95,7 @@ def test_nan_step_is_counted_and_leaves_the_field_unchanged():
     stats, steps = run(field, ConstantColourGuidance(nan_steps={0}), 1)
     assert stats.nonfinite_steps == 1 and math.isnan(stats.final_loss)
     assert math.isnan(steps[0][2]["loss"]) and steps[0][2]["nonfinite"] == 1.0
-    assert all(torch.equal(a, b) for a, b in zip(before, field.parameters()))
+    assert all(torch.equal(a, b) for a, b in zip(before, field.parameters(), strict=True))
 
 
 def test_nan_in_the_middle_skips_only_that_update():
@@ -101,7 +108,7 @@ def test_zero_iterations_leave_the_field_at_its_init():
     before = [p.detach().clone() for p in field.parameters()]
     stats, steps = run(field, ConstantColourGuidance(), 0)
     assert stats.steps == 0 and stats.nonfinite_steps == 0 and steps == []
-    assert all(torch.equal(a, b) for a, b in zip(before, field.parameters()))
+    assert all(torch.equal(a, b) for a, b in zip(before, field.parameters(), strict=True))
 
 
 def test_same_seed_gives_bit_identical_parameters():
@@ -109,8 +116,8 @@ def test_same_seed_gives_bit_identical_parameters():
     run(a, ConstantColourGuidance(), 15, seed=7, batch=1)
     run(b, ConstantColourGuidance(), 15, seed=7, batch=1)
     run(c, ConstantColourGuidance(), 15, seed=8, batch=1)
-    assert all(torch.equal(x, y) for x, y in zip(a.parameters(), b.parameters()))
-    assert not all(torch.equal(x, y) for x, y in zip(a.parameters(), c.parameters()))
+    assert all(torch.equal(x, y) for x, y in zip(a.parameters(), b.parameters(), strict=True))
+    assert not all(torch.equal(x, y) for x, y in zip(a.parameters(), c.parameters(), strict=True))
 
 
 class BaseColourGuidance(ConstantColourGuidance):

@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-import pytest
+from _paths import EXAMPLES_DIR
 from pxr import Sdf, Usd, UsdGeom, Vt
 
 from styletex_usd.io.images import read_image_rgb, write_texture
@@ -16,8 +16,6 @@ from styletex_usd.preview import GREY, PreviewConfig, _instance_placements, writ
 from styletex_usd.results import ObjectResult
 from styletex_usd.scene.mesh_data import MeshData, UVSet
 from styletex_usd.scene.write_layer import material_path_for, write_output_layer
-
-from _paths import EXAMPLES_DIR
 
 QUADRANTS = {  # texture quadrant -> colour; st (0, 0) is the image's bottom-left
     "bottom_left": (0.9, 0.1, 0.1),
@@ -56,10 +54,17 @@ def quad_scene(folder: Path) -> tuple[Path, MeshData]:
     UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, "faceVarying").Set(st)
     stage.GetRootLayer().Save()
     corners = np.array([[st[0], st[1], st[2]], [st[0], st[2], st[3]]], dtype=np.float32)
-    data = MeshData(prim_path="/World/Quad", name="Quad", points=points,
-                    triangles=np.array([[0, 1, 2], [0, 2, 3]]), corner_face_vertex=np.array([[0, 1, 2], [0, 2, 3]]),
-                    triangle_face=np.array([0, 0]), face_vertex_count=4,
-                    uv=UVSet("st", "faceVarying", corners, "existing:st"), up_axis="Y")
+    data = MeshData(
+        prim_path="/World/Quad",
+        name="Quad",
+        points=points,
+        triangles=np.array([[0, 1, 2], [0, 2, 3]]),
+        corner_face_vertex=np.array([[0, 1, 2], [0, 2, 3]]),
+        triangle_face=np.array([0, 0]),
+        face_vertex_count=4,
+        uv=UVSet("st", "faceVarying", corners, "existing:st"),
+        up_axis="Y",
+    )
     return folder / "quad.usda", data
 
 
@@ -69,9 +74,18 @@ def textured_quad(tmp_path, status: str = "ok"):
     outdir = tmp_path / "out"
     texture = outdir / "objects" / prim_slug(mesh.prim_path) / "basecolor.png"
     write_texture(texture, quadrant_texture(), "png")
-    result = ObjectResult(prim=mesh.prim_path, name="Quad", key="k", status=status, texture=[str(texture)],
-                          material=material_path_for(stage, mesh.prim_path), uv="existing:st", uv_primvar="st",
-                          bind_targets=[mesh.prim_path], guidance="embedded")
+    result = ObjectResult(
+        prim=mesh.prim_path,
+        name="Quad",
+        key="k",
+        status=status,
+        texture=[str(texture)],
+        material=material_path_for(stage, mesh.prim_path),
+        uv="existing:st",
+        uv_primvar="st",
+        bind_targets=[mesh.prim_path],
+        guidance="embedded",
+    )
     layer = outdir / "quad.styletex.usda"
     write_output_layer(stage, scene, layer, [result])
     return layer, mesh, result, outdir, texture
@@ -80,7 +94,7 @@ def textured_quad(tmp_path, status: str = "ok"):
 def view(sheet: np.ndarray, index: int, size: int, gap: int = 4) -> np.ndarray:
     row, col = divmod(index, 2)
     y, x = gap + row * (size + gap), gap + col * (size + gap)
-    return sheet[y:y + size, x:x + size]
+    return sheet[y : y + size, x : x + size]
 
 
 def centroid_of(image: np.ndarray, colour) -> np.ndarray:
@@ -148,12 +162,20 @@ def test_instances_are_placed_by_their_own_transforms():
         return np.c_[local, np.ones(len(local))] @ matrix  # Gf: row vectors
 
     first = world_points(roots[0] + "/Apple")[:, :3]
-    mesh = MeshData(prim_path=roots[0] + "/Apple", name="Apple", points=first, triangles=np.zeros((0, 3), int),
-                    corner_face_vertex=np.zeros((0, 3), int), triangle_face=np.zeros(0, int), face_vertex_count=0,
-                    instanced=True, instance_roots=list(reversed(roots)))
+    mesh = MeshData(
+        prim_path=roots[0] + "/Apple",
+        name="Apple",
+        points=first,
+        triangles=np.zeros((0, 3), int),
+        corner_face_vertex=np.zeros((0, 3), int),
+        triangle_face=np.zeros(0, int),
+        face_vertex_count=0,
+        instanced=True,
+        instance_roots=list(reversed(roots)),
+    )
     placements = _instance_placements(stage, mesh)
     assert len(placements) == 3
-    for root, matrix in zip(roots[1:], placements):
+    for root, matrix in zip(roots[1:], placements, strict=True):
         moved = (np.c_[first, np.ones(len(first))] @ matrix.T)[:, :3]
         np.testing.assert_allclose(moved, world_points(root + "/Apple")[:, :3], atol=1e-6)
         assert np.abs(moved - first).max() > 1.0  # they really are elsewhere
@@ -175,17 +197,27 @@ def test_example_scene_gets_one_sheet_per_textured_object_and_one_for_the_scene(
         if mesh.uv is None:
             np.save(texture.parent / "st.npy", rng.uniform(0, 1, (mesh.face_vertex_count, 2)).astype(np.float32))
             uv_values = "st.npy"
-        results.append(ObjectResult(
-            prim=mesh.prim_path, name=mesh.name, key="k", status="failed" if n == 0 else "ok",
-            texture=[str(texture)], material=material_path_for(stage, mesh.prim_path),
-            uv="xatlas" if mesh.uv is None else mesh.uv.source, uv_primvar=mesh.uv.name if mesh.uv else "st",
-            uv_values=uv_values, bind_targets=list(mesh.instance_roots) if mesh.instanced else [mesh.prim_path],
-            subsets=[s.path for s in mesh.subsets if s.family == "materialBind"]))
+        results.append(
+            ObjectResult(
+                prim=mesh.prim_path,
+                name=mesh.name,
+                key="k",
+                status="failed" if n == 0 else "ok",
+                texture=[str(texture)],
+                material=material_path_for(stage, mesh.prim_path),
+                uv="xatlas" if mesh.uv is None else mesh.uv.source,
+                uv_primvar=mesh.uv.name if mesh.uv else "st",
+                uv_values=uv_values,
+                bind_targets=list(mesh.instance_roots) if mesh.instanced else [mesh.prim_path],
+                subsets=[s.path for s in mesh.subsets if s.family == "materialBind"],
+            )
+        )
     layer = outdir / "market.styletex.usda"
     write_output_layer(stage, scene, layer, results)
-    paths = write_previews(layer, objects, results, outdir / "preview", PreviewConfig(view_size=48,
-                                                                                     scene_view_size=96))
-    expected = sorted(f"{prim_slug(r.prim)}.png" for r in results if r.status == "ok") + ["scene.png"]
+    paths = write_previews(
+        layer, objects, results, outdir / "preview", PreviewConfig(view_size=48, scene_view_size=96)
+    )
+    expected = [*sorted(f"{prim_slug(r.prim)}.png" for r in results if r.status == "ok"), "scene.png"]
     assert [Path(p).name for p in paths] == expected
     for path in paths[:-1]:
         sheet = read_image_rgb(Path(path))

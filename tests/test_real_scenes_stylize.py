@@ -12,10 +12,9 @@ import json
 from pathlib import Path
 
 import pytest
-from pxr import Sdf, Usd, UsdShade
-
 from _farm_scene import FAST, invoke
 from _paths import SCENES_DIR
+from pxr import Sdf, Usd, UsdShade
 
 REAL_SCENES = [
     "full_assets/Vehicles/USD_Mini_Car_Kit/assets/vehicles/vehicleVariants.usda",
@@ -52,8 +51,21 @@ def test_stylize_binds_every_texturable_mesh_of_a_real_scene(tmp_path, relative)
     before = {p: p.read_bytes() for p in scene.parent.rglob("*") if p.is_file()}
     out = tmp_path / "out"
 
-    result = invoke(["stylize", str(scene), "--style", str(Path(__file__).parents[1] / "examples/styles/ink.png"),
-                     *FAST, "--resolution", "32", "-o", str(out), "--json", "--quiet"])
+    result = invoke(
+        [
+            "stylize",
+            str(scene),
+            "--style",
+            str(Path(__file__).parents[1] / "examples/styles/ink.png"),
+            *FAST,
+            "--resolution",
+            "32",
+            "-o",
+            str(out),
+            "--json",
+            "--quiet",
+        ]
+    )
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     assert summary["guidance"] == "embedded" and summary["failed"] == []
@@ -66,7 +78,7 @@ def test_stylize_binds_every_texturable_mesh_of_a_real_scene(tmp_path, relative)
         targets = mesh.instance_roots if mesh.instanced else [mesh.prim_path]
         for target in targets:
             # For instances, look at the mesh inside each instance (an instance proxy).
-            inner = mesh.prim_path[len(mesh.instance_roots[0]):] if mesh.instanced else ""
+            inner = mesh.prim_path[len(mesh.instance_roots[0]) :] if mesh.instanced else ""
             prim = output.GetPrimAtPath(Sdf.Path(target + inner))
             material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
             assert material, f"<{prim.GetPath()}> has no bound material"

@@ -10,7 +10,6 @@ import re
 from pathlib import Path
 
 import pytest
-
 from _farm_scene import FAST, STYLE_IMAGE, invoke, summary_without_timing, textures, tree_digest, write_scene
 
 pytestmark = pytest.mark.slow

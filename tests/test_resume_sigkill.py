@@ -12,7 +12,6 @@ import time
 from pathlib import Path
 
 import pytest
-
 from _farm_scene import FAST, STYLE_IMAGE, run_cli, styletex_exe, textures, write_scene
 
 pytestmark = pytest.mark.slow
@@ -47,8 +46,9 @@ def test_sigkill_mid_object_then_rerun_recomputes_only_the_unfinished(tmp_path):
     scene = write_scene(tmp_path / "scene" / "shot.usda", NAMES)
     out = tmp_path / "killed"
     command = [*styletex_exe(), "stylize", str(scene), "--style", str(STYLE_IMAGE), *ARGS, "-o", str(out)]
-    process = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
-                               env=dict(os.environ, PYTHONUNBUFFERED="1"))
+    process = subprocess.Popen(
+        command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=dict(os.environ, PYTHONUNBUFFERED="1")
+    )
     try:
         deadline = time.monotonic() + 120
         while not list(out.glob("objects/*/result.json")):

@@ -10,8 +10,7 @@ from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 from styletex_usd.scene.extract import scan_stage
 
 # A unit cube centred at the origin, every quad counter-clockwise seen from outside.
-CUBE_POINTS = [(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1),
-               (-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1)]
+CUBE_POINTS = [(-1, -1, -1), (1, -1, -1), (1, 1, -1), (-1, 1, -1), (-1, -1, 1), (1, -1, 1), (1, 1, 1), (-1, 1, 1)]
 CUBE_FACES = [[0, 3, 2, 1], [4, 5, 6, 7], [0, 1, 5, 4], [2, 3, 7, 6], [1, 2, 6, 5], [0, 4, 7, 3]]
 
 
@@ -23,12 +22,13 @@ def cube(stage: Usd.Stage, path: str, *, reverse: bool = False, uv: bool = True)
     mesh.CreateFaceVertexIndicesAttr([i for f in faces for i in f])
     if uv:
         primvar = UsdGeom.PrimvarsAPI(mesh.GetPrim()).CreatePrimvar(
-            "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying)
+            "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
+        )
         primvar.Set(Vt.Vec2fArray([(0, 0), (1, 0), (1, 1), (0, 1)] * 6))
     return mesh
 
 
-def outward_fraction(mesh) -> float:  # noqa: ANN001
+def outward_fraction(mesh) -> float:
     """Share of triangles whose right-handed normal points away from the mesh centre."""
     p = mesh.points[mesh.triangles]
     normal = np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0])
@@ -36,7 +36,7 @@ def outward_fraction(mesh) -> float:  # noqa: ANN001
     return float(np.mean(np.einsum("ij,ij->i", normal, p.mean(axis=1) - centre) > 0))
 
 
-def by_path(scan):  # noqa: ANN001, ANN201
+def by_path(scan):
     return {m.prim_path: m for m in scan.objects}, dict(scan.skipped)
 
 
@@ -58,7 +58,8 @@ def test_skip_reasons() -> None:
     empty = UsdGeom.Mesh.Define(stage, "/World/Empty")
     empty.CreatePointsAttr([])
     UsdGeom.Xform.Define(stage, "/World/NoTex").GetPrim().CreateAttribute(
-        "styletex:skip", Sdf.ValueTypeNames.Bool).Set(True)
+        "styletex:skip", Sdf.ValueTypeNames.Bool
+    ).Set(True)
     cube(stage, "/World/NoTex/Child")
     cube(stage, "/World/SelfSkip").GetPrim().CreateAttribute("styletex:skip", Sdf.ValueTypeNames.Bool).Set(True)
     over = stage.OverridePrim("/World/JustAnOver")
@@ -144,13 +145,16 @@ def test_animated_points_and_transforms_follow_the_time() -> None:
     assert np.allclose(at2.points, np.asarray(CUBE_POINTS) * 2 + [0, 100, 0])
 
 
-@pytest.mark.parametrize("reverse, orientation, scale, outward", [
-    (False, "rightHanded", (1, 1, 1), 1.0),
-    (True, "leftHanded", (1, 1, 1), 1.0),  # authored clockwise, declared so
-    (True, "rightHanded", (1, 1, 1), 0.0),  # authored inside out: kept as authored
-    (False, "rightHanded", (-1, 1, 1), 1.0),  # mirrored transform flips winding back
-    (True, "leftHanded", (1, -1, 1), 1.0),  # both at once
-])
+@pytest.mark.parametrize(
+    "reverse, orientation, scale, outward",
+    [
+        (False, "rightHanded", (1, 1, 1), 1.0),
+        (True, "leftHanded", (1, 1, 1), 1.0),  # authored clockwise, declared so
+        (True, "rightHanded", (1, 1, 1), 0.0),  # authored inside out: kept as authored
+        (False, "rightHanded", (-1, 1, 1), 1.0),  # mirrored transform flips winding back
+        (True, "leftHanded", (1, -1, 1), 1.0),  # both at once
+    ],
+)
 def test_winding_is_counter_clockwise_from_outside(reverse, orientation, scale, outward) -> None:
     stage = Usd.Stage.CreateInMemory()
     mesh = cube(stage, "/C", reverse=reverse)
@@ -171,7 +175,7 @@ def test_bad_topology_is_invalid_and_the_rest_goes_on() -> None:
     short.CreateFaceVertexCountsAttr([3, 3])
     short.CreateFaceVertexIndicesAttr([0, 1, 2])
     nan = cube(stage, "/NaN", uv=False)
-    nan.GetPointsAttr().Set(Vt.Vec3fArray([(float("nan"), 0, 0)] + CUBE_POINTS[1:]))
+    nan.GetPointsAttr().Set(Vt.Vec3fArray([(float("nan"), 0, 0), *CUBE_POINTS[1:]]))
     scan = scan_stage(stage)
     assert [m.prim_path for m in scan.objects] == ["/Good"]
     invalid = dict(scan.invalid)
@@ -198,8 +202,9 @@ def test_subsets_map_to_triangles_and_material_binding_is_read() -> None:
     mesh = cube(stage, "/C")
     material = UsdShade.Material.Define(stage, "/Looks/Paint")
     UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(material)
-    top = UsdGeom.Subset.CreateGeomSubset(mesh, "top", UsdGeom.Tokens.face, [1, 3],
-                                          familyName=UsdShade.Tokens.materialBind)
+    top = UsdGeom.Subset.CreateGeomSubset(
+        mesh, "top", UsdGeom.Tokens.face, [1, 3], familyName=UsdShade.Tokens.materialBind
+    )
     UsdGeom.Subset.CreateGeomSubset(mesh, "sel", UsdGeom.Tokens.face, [0], familyName="selection")
     UsdGeom.Subset.CreateGeomSubset(mesh, "pts", UsdGeom.Tokens.point, [0, 1], familyName="points")
     result = scan_stage(stage).objects[0]
@@ -213,7 +218,7 @@ def test_subsets_map_to_triangles_and_material_binding_is_read() -> None:
     assert np.all(np.isin(result.triangle_face[subsets["/C/top"].triangles], top.GetIndicesAttr().Get()))
 
 
-def instanced_stage(prototype_meshes=("Body",), uv: bool = True, instances=("I_c", "I_a", "I_b")):  # noqa: ANN001, ANN201
+def instanced_stage(prototype_meshes=("Body",), uv: bool = True, instances=("I_c", "I_a", "I_b")):
     stage = Usd.Stage.CreateInMemory()
     proto = stage.CreateClassPrim("/Proto")
     for name in prototype_meshes:
@@ -254,10 +259,13 @@ def test_hidden_or_excluded_instances_are_not_bind_targets() -> None:
     assert skipped["/World/I_a/Body"] == "invisible" and skipped["/World/I_c/Body"] == "excluded by --exclude"
 
 
-@pytest.mark.parametrize("meshes, uv, words", [
-    (("Body", "Wheel"), True, "holds 2 texturable meshes"),
-    (("Body",), False, "without usable UVs"),
-])
+@pytest.mark.parametrize(
+    "meshes, uv, words",
+    [
+        (("Body", "Wheel"), True, "holds 2 texturable meshes"),
+        (("Body",), False, "without usable UVs"),
+    ],
+)
 def test_prototypes_that_cannot_be_bound_per_mesh_are_skipped_with_the_reason(meshes, uv, words) -> None:
     scan = scan_stage(instanced_stage(meshes, uv=uv))
     assert scan.objects == []

@@ -7,12 +7,11 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _paths import SCENES_DIR
 from pxr import Gf, Usd, UsdGeom
 
 from styletex_usd.scene.extract import scan_stage
 from styletex_usd.scene.stage_io import open_stage
-
-from _paths import SCENES_DIR
 
 pytestmark = pytest.mark.skipif(not SCENES_DIR.is_dir(), reason=f"no shared scenes at {SCENES_DIR}")
 
@@ -23,7 +22,7 @@ PYRAMIDS = SCENES_DIR / "full_assets/SubdivisionSurfaces/Creases_SpinningPyramid
 MESHES = SCENES_DIR / "test_assets/schemaTests/usdGeom/meshes"
 
 
-def scan(path: Path, **kwargs):  # noqa: ANN003, ANN201
+def scan(path: Path, **kwargs):
     return scan_stage(open_stage(path), **kwargs)
 
 
@@ -32,8 +31,7 @@ def test_every_scene_scans_into_consistent_meshes(path: Path) -> None:
     result = scan(path)
     stage = Usd.Stage.Open(str(path))
     meshes = [p for p in Usd.PrimRange.Stage(stage, Usd.TraverseInstanceProxies()) if p.IsA(UsdGeom.Mesh)]
-    accounted = {m.prim_path for m in result.objects} | {p for p, _ in result.skipped} | \
-        {p for p, _ in result.invalid}
+    accounted = {m.prim_path for m in result.objects} | {p for p, _ in result.skipped} | {p for p, _ in result.invalid}
     # Every mesh is textured, skipped with a reason or invalid with an error.
     assert {str(p.GetPath()) for p in meshes} <= accounted
     for mesh in result.objects:
@@ -58,8 +56,10 @@ def test_car_kit_map1_uvs_subsets_and_world_extents() -> None:
     for mesh in result.objects:
         assert mesh.uv is not None and mesh.uv.name == "map1" and mesh.uv.interpolation == "faceVarying"
         prim = stage.GetPrimAtPath(mesh.prim_path)
-        authored = {str(s.GetPath()) for s in UsdGeom.Subset.GetGeomSubsets(
-            UsdGeom.Imageable(prim), UsdGeom.Tokens.face, "materialBind")}
+        authored = {
+            str(s.GetPath())
+            for s in UsdGeom.Subset.GetGeomSubsets(UsdGeom.Imageable(prim), UsdGeom.Tokens.face, "materialBind")
+        }
         binds = [s for s in mesh.subsets if s.family == "materialBind"]
         assert {s.path for s in binds} == authored
         assert all(s.triangles.size for s in binds)
@@ -133,8 +133,7 @@ def test_empty_mesh_is_skipped_and_five_sided_faces_triangulate() -> None:
 
     five = scan(MESHES / "5_face/5_face.usda")
     stage = Usd.Stage.Open(str(MESHES / "5_face/5_face.usda"))
-    counts = np.asarray(UsdGeom.Mesh(stage.GetPrimAtPath(five.objects[0].prim_path))
-                        .GetFaceVertexCountsAttr().Get())
+    counts = np.asarray(UsdGeom.Mesh(stage.GetPrimAtPath(five.objects[0].prim_path)).GetFaceVertexCountsAttr().Get())
     assert 5 in counts
     assert five.objects[0].triangle_count == int((counts - 2).sum())
 
@@ -143,5 +142,4 @@ def test_implicit_primitives_are_reported_as_not_meshes() -> None:
     result = scan(SCENES_DIR / "test_assets/schemaTests/usdGeom/primitives/all_primitives.usda")
     assert result.objects == []
     reasons = dict(result.skipped)
-    assert reasons == {f"/World/{t}": f"not a mesh ({t})"
-                       for t in ("Capsule", "Cone", "Cube", "Cylinder", "Sphere")}
+    assert reasons == {f"/World/{t}": f"not a mesh ({t})" for t in ("Capsule", "Cone", "Cube", "Cylinder", "Sphere")}

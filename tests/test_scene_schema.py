@@ -30,38 +30,47 @@ def test_schema_is_usable_from_the_schema_registry_once_registered() -> None:
         "assert names == {'styletex:prompt', 'styletex:style', 'styletex:styleContent', 'styletex:skip'}, names\n"
         "assert prim.GetAttribute('styletex:style').GetTypeName() == Sdf.ValueTypeNames.Asset\n"
         "assert prim.GetAttribute('styletex:skip').Get() is False\n"
-        "print('ok')\n")
+        "print('ok')\n"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr
 
 
-@pytest.mark.parametrize("name, words", [
-    ("WoodenBarrel_01", "wooden barrel 01"),
-    ("ink_wash", "ink wash"),
-    ("HTTPServerRack", "http server rack"),
-    ("4wdBody", "4wd body"),
-    ("lamp-post.v2", "lamp post v2"),
-    ("Chair", "chair"),
-])
+@pytest.mark.parametrize(
+    "name, words",
+    [
+        ("WoodenBarrel_01", "wooden barrel 01"),
+        ("ink_wash", "ink wash"),
+        ("HTTPServerRack", "http server rack"),
+        ("4wdBody", "4wd body"),
+        ("lamp-post.v2", "lamp post v2"),
+        ("Chair", "chair"),
+    ],
+)
 def test_readable_name(name: str, words: str) -> None:
     assert readable_name(name) == words
 
 
-@pytest.mark.parametrize("path, words", [
-    ("/Room/WoodenBarrel_01", "wooden barrel 01"),
-    ("/Asset/BackPlane/BackPlaneMesh/submesh", "back plane mesh"),
-    ("/World/Pyramid_NoCreases/geo/shape", "pyramid no creases"),
-    ("/Props/Chair/geo/Mesh_0", "chair"),
-    ("/mesh", "mesh"),
-])
+@pytest.mark.parametrize(
+    "path, words",
+    [
+        ("/Room/WoodenBarrel_01", "wooden barrel 01"),
+        ("/Asset/BackPlane/BackPlaneMesh/submesh", "back plane mesh"),
+        ("/World/Pyramid_NoCreases/geo/shape", "pyramid no creases"),
+        ("/Props/Chair/geo/Mesh_0", "chair"),
+        ("/mesh", "mesh"),
+    ],
+)
 def test_generic_prim_names_give_way_to_the_nearest_telling_ancestor(path: str, words: str) -> None:
     assert object_name(path) == words
 
 
 def test_inspect_side_of_prompts_does_not_import_torch() -> None:
-    code = ("import sys\nfrom styletex_usd.scene.prompts import resolve_object_texts\n"
-            "import styletex_usd.scene.extract, styletex_usd.cli.inspect\n"
-            "assert 'torch' not in sys.modules\nprint('ok')\n")
+    code = (
+        "import sys\nfrom styletex_usd.scene.prompts import resolve_object_texts\n"
+        "import styletex_usd.scene.extract, styletex_usd.cli.inspect\n"
+        "assert 'torch' not in sys.modules\nprint('ok')\n"
+    )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert done.returncode == 0 and done.stdout.strip() == "ok", done.stderr
 
@@ -76,10 +85,15 @@ def two_meshes_stage() -> Usd.Stage:
     return stage
 
 
-def settings_for(stage: Usd.Stage, **kwargs):  # noqa: ANN003, ANN201
+def settings_for(stage: Usd.Stage, **kwargs):
     objects = scan_stage(stage).objects
-    options = {"default_style": Path("styles/ink_wash.png"), "style_overrides": [], "default_content": "",
-               "prompt_template": "{name}, {style}", "style_prompt": None}
+    options = {
+        "default_style": Path("styles/ink_wash.png"),
+        "style_overrides": [],
+        "default_content": "",
+        "prompt_template": "{name}, {style}",
+        "style_prompt": None,
+    }
     options.update(kwargs)
     return resolve_object_settings(stage, objects, **options)
 
@@ -117,8 +131,11 @@ def test_api_applied_with_fallbacks_does_not_mask_an_ancestor(tmp_path: Path) ->
 
 
 def test_style_overrides_first_match_and_content_only_for_the_default(tmp_path: Path) -> None:
-    settings = settings_for(two_meshes_stage(), default_content="a harbour",
-                            style_overrides=[("/Room/Shelf/*", Path("oil.png")), ("/Room/*", Path("pencil.png"))])
+    settings = settings_for(
+        two_meshes_stage(),
+        default_content="a harbour",
+        style_overrides=[("/Room/Shelf/*", Path("oil.png")), ("/Room/*", Path("pencil.png"))],
+    )
     barrel, lamp = settings["/Room/Shelf/WoodenBarrel_01"], settings["/Room/Lamp"]
     assert barrel.style_path == Path("oil.png") and barrel.prompts.prompt == "wooden barrel 01, oil style"
     assert lamp.style_path == Path("pencil.png")
@@ -127,8 +144,7 @@ def test_style_overrides_first_match_and_content_only_for_the_default(tmp_path: 
 
 def test_no_style_for_an_object_is_a_usage_error_naming_it() -> None:
     with pytest.raises(UsageError, match="</Room/Lamp>"):
-        settings_for(two_meshes_stage(), default_style=None,
-                     style_overrides=[("/Room/Shelf/*", Path("oil.png"))])
+        settings_for(two_meshes_stage(), default_style=None, style_overrides=[("/Room/Shelf/*", Path("oil.png"))])
 
 
 @pytest.mark.parametrize("template", ["{name} {material}", "{0}", "{name", "{}"])
@@ -146,14 +162,16 @@ def test_style_asset_resolves_relative_to_the_layer_that_authors_it(tmp_path: Pa
     (tmp_path / "props" / "barrel.usda").write_text(
         '#usda 1.0\n(\n    defaultPrim = "Barrel"\n)\n'
         'def Mesh "Barrel" (\n    prepend apiSchemas = ["StyleTexAPI"]\n)\n{\n'
-        '    point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]\n'
-        '    int[] faceVertexCounts = [3]\n    int[] faceVertexIndices = [0, 1, 2]\n'
-        '    asset styletex:style = @./textures/wood.png@\n'
-        '    string styletex:styleContent = "planks"\n}\n')
+        "    point3f[] points = [(0, 0, 0), (1, 0, 0), (0, 1, 0)]\n"
+        "    int[] faceVertexCounts = [3]\n    int[] faceVertexIndices = [0, 1, 2]\n"
+        "    asset styletex:style = @./textures/wood.png@\n"
+        '    string styletex:styleContent = "planks"\n}\n'
+    )
     (tmp_path / "scene.usda").write_text(
         '#usda 1.0\ndef Xform "World" {\n    def "Barrel" (references = @./props/barrel.usda@) {}\n'
         '    def "Other" (references = @./props/barrel.usda@) {\n'
-        '        asset styletex:style = @./missing.png@\n    }\n}\n')
+        "        asset styletex:style = @./missing.png@\n    }\n}\n"
+    )
     stage = open_stage(tmp_path / "scene.usda")
     objects = [m for m in scan_stage(stage).objects if m.prim_path == "/World/Barrel"]
     settings = resolve_object_settings(stage, objects, default_style=Path("ignored.png"))

@@ -48,7 +48,7 @@ def test_not_a_usd_suffix(tmp_path: Path) -> None:
     assert_one_line_input_error(path, "not a USD file")
 
 
-def test_garbage_usda(tmp_path: Path, capfd) -> None:  # noqa: ANN001
+def test_garbage_usda(tmp_path: Path, capfd) -> None:
     path = tmp_path / "garbage.usda"
     path.write_text("this is not a USD layer {\n")
     assert_one_line_input_error(path, "cannot be read as USD", "not a valid usda layer")
@@ -76,13 +76,14 @@ def test_usdz_opens_and_scans(tmp_path: Path) -> None:
     assert [m.prim_path for m in scan.objects] == ["/Cube"]
 
 
-def test_unresolved_sublayer_and_reference_are_warnings(tmp_path: Path, capfd) -> None:  # noqa: ANN001
+def test_unresolved_sublayer_and_reference_are_warnings(tmp_path: Path, capfd) -> None:
     write_cube_layer(tmp_path / "cube.usda")
     scene = tmp_path / "scene.usda"
     scene.write_text(
         "#usda 1.0\n(\n    subLayers = [@./missing_sublayer.usda@]\n)\n"
         'def Xform "Lost" (references = @./missing_ref.usda@) {}\n'
-        'def "Found" (references = @./cube.usda@</Cube>) {}\n')
+        'def "Found" (references = @./cube.usda@</Cube>) {}\n'
+    )
     before = scene.read_bytes()
     stage = open_stage(scene)
     scan = scan_stage(stage)
@@ -97,7 +98,7 @@ def test_unresolved_sublayer_and_reference_are_warnings(tmp_path: Path, capfd) -
     assert not stage.GetRootLayer().dirty
 
 
-def test_stderr_works_after_capture(tmp_path: Path, capfd) -> None:  # noqa: ANN001
+def test_stderr_works_after_capture(tmp_path: Path, capfd) -> None:
     # The fd-level redirection is undone: later writes to stderr still arrive.
     open_stage(write_cube_layer(tmp_path / "c.usda"))
     os.write(2, b"still-here\n")

@@ -45,7 +45,7 @@ def check_polygon_triangulation(xy: np.ndarray, tris: np.ndarray) -> None:
     areas = signed_areas(xy, tris)
     assert np.all(areas > -1e-12), areas
     assert areas.sum() == pytest.approx(shoelace(xy), rel=1e-9, abs=1e-12)
-    for tri, area in zip(tris, areas):
+    for tri, area in zip(tris, areas, strict=True):
         if area > 1e-9:
             assert point_in_polygon(xy[tri].mean(axis=0), xy)
 
@@ -53,8 +53,8 @@ def check_polygon_triangulation(xy: np.ndarray, tris: np.ndarray) -> None:
 L_SHAPE = np.array([[0, 0], [2, 0], [2, 1], [1, 1], [1, 2], [0, 2]], dtype=float)
 # Starting at (2, 1): a fan from vertex 0 would put a triangle outside the polygon.
 L_FAN_FAILS = np.roll(L_SHAPE, -2, axis=0)
-STAR = np.array([[np.cos(a) * r, np.sin(a) * r] for a, r in
-                 zip(np.linspace(0, 2 * np.pi, 10, endpoint=False), [1.0, 0.4] * 5)])
+_STAR_ANGLES = np.linspace(0, 2 * np.pi, 10, endpoint=False)
+STAR = np.array([[np.cos(a) * r, np.sin(a) * r] for a, r in zip(_STAR_ANGLES, [1.0, 0.4] * 5, strict=True)])
 
 
 @pytest.mark.parametrize("xy", [L_SHAPE, L_FAN_FAILS, STAR], ids=["L", "L-fan-fails", "star"])
@@ -70,8 +70,7 @@ def test_a_fan_of_that_l_would_be_wrong() -> None:
     n = len(L_FAN_FAILS)
     fan = np.stack([np.zeros(n - 2, int), np.arange(1, n - 1), np.arange(2, n)], axis=1)
     areas = signed_areas(L_FAN_FAILS, fan)
-    assert areas.min() < 0 or any(not point_in_polygon(L_FAN_FAILS[t].mean(0), L_FAN_FAILS)
-                                  for t in fan)
+    assert areas.min() < 0 or any(not point_in_polygon(L_FAN_FAILS[t].mean(0), L_FAN_FAILS) for t in fan)
 
 
 def test_concave_polygon_in_a_tilted_plane() -> None:
@@ -87,9 +86,26 @@ def test_concave_polygon_in_a_tilted_plane() -> None:
 
 def test_bookkeeping_for_mixed_faces() -> None:
     # A triangle, a quad, a concave pentagon and a hexagon, sharing points through an index array.
-    points = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [2, 0, 0], [3, 0, 0], [3, 2, 0],
-                       [2.5, 0.5, 0], [2, 2, 0], [4, 0, 0], [5, 0, 0], [5.5, 1, 0], [5, 2, 0], [4, 2, 0],
-                       [3.5, 1, 0]], dtype=float)
+    points = np.array(
+        [
+            [0, 0, 0],
+            [1, 0, 0],
+            [1, 1, 0],
+            [0, 1, 0],
+            [2, 0, 0],
+            [3, 0, 0],
+            [3, 2, 0],
+            [2.5, 0.5, 0],
+            [2, 2, 0],
+            [4, 0, 0],
+            [5, 0, 0],
+            [5.5, 1, 0],
+            [5, 2, 0],
+            [4, 2, 0],
+            [3.5, 1, 0],
+        ],
+        dtype=float,
+    )
     counts = [3, 4, 5, 6]
     indices = [0, 1, 2, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14]
     result = triangulate(counts, indices, points)
@@ -98,7 +114,7 @@ def test_bookkeeping_for_mixed_faces() -> None:
     offsets = np.r_[0, np.cumsum(counts)[:-1]]
     idx = np.asarray(indices)
     # Every corner's face-vertex belongs to its own face, and the point is that face-vertex's point.
-    for tri, cfv, face in zip(result.triangles, result.corner_face_vertex, result.triangle_face):
+    for tri, cfv, face in zip(result.triangles, result.corner_face_vertex, result.triangle_face, strict=True):
         assert np.all((cfv >= offsets[face]) & (cfv < offsets[face] + counts[face]))
         assert np.array_equal(tri, idx[cfv])
     # Each face's triangles tile it (the pentagon is concave at (2.5, 0.5)).
@@ -106,7 +122,7 @@ def test_bookkeeping_for_mixed_faces() -> None:
     for face, n in enumerate(counts):
         sel = result.triangle_face == face
         local = result.corner_face_vertex[sel] - offsets[face]
-        check_polygon_triangulation(points[idx[offsets[face]:offsets[face] + n], :2], local)
+        check_polygon_triangulation(points[idx[offsets[face] : offsets[face] + n], :2], local)
 
 
 def test_flip_reverses_every_triangle_and_keeps_the_corners() -> None:
@@ -117,12 +133,15 @@ def test_flip_reverses_every_triangle_and_keeps_the_corners() -> None:
     assert np.all(signed_areas(L_SHAPE, flipped.triangles) <= 1e-12)
 
 
-@pytest.mark.parametrize("counts, indices, n_points, message", [
-    ([3, 2], [0, 1, 2, 0, 1], 3, "face 1 has 2 vertices"),
-    ([3, 3], [0, 1, 2, 0, 1], 3, "sum to 6"),
-    ([3], [0, 1, 5], 3, "faceVertexIndices holds 5"),
-    ([3], [0, -1, 2], 3, "faceVertexIndices holds -1"),
-])
+@pytest.mark.parametrize(
+    "counts, indices, n_points, message",
+    [
+        ([3, 2], [0, 1, 2, 0, 1], 3, "face 1 has 2 vertices"),
+        ([3, 3], [0, 1, 2, 0, 1], 3, "sum to 6"),
+        ([3], [0, 1, 5], 3, "faceVertexIndices holds 5"),
+        ([3], [0, -1, 2], 3, "faceVertexIndices holds -1"),
+    ],
+)
 def test_invalid_topology_is_a_clear_error(counts, indices, n_points, message) -> None:
     with pytest.raises(TopologyError, match=message):
         triangulate(counts, indices, np.zeros((n_points, 3)))
@@ -138,8 +157,9 @@ def test_degenerate_and_self_touching_polygons_still_give_n_minus_2_triangles() 
 
 # --- property test: random soups of random simple polygons -------------------------------------
 
+
 @st.composite
-def star_polygon(draw):  # noqa: ANN001, ANN201
+def star_polygon(draw):
     """A random simple polygon: star-shaped around its centre (so possibly very concave)."""
     n = draw(st.integers(3, 12))
     radii = draw(st.lists(st.floats(0.25, 1.0), min_size=n, max_size=n))
@@ -149,13 +169,13 @@ def star_polygon(draw):  # noqa: ANN001, ANN201
 
 
 @settings(max_examples=60, deadline=None)
-@given(polygons=st.lists(star_polygon(), min_size=1, max_size=6), seed=st.integers(0, 2**16),
-       flip=st.booleans())
+@given(polygons=st.lists(star_polygon(), min_size=1, max_size=6), seed=st.integers(0, 2**16), flip=st.booleans())
 def test_random_polygon_soups(polygons, seed, flip) -> None:
     rng = np.random.default_rng(seed)
     # Each polygon in its own random plane, with its points shuffled in the point array.
     rotations = [np.linalg.qr(rng.normal(size=(3, 3)))[0] for _ in polygons]
-    points3 = [np.c_[p, np.zeros(len(p))] @ q.T + rng.normal(size=3) * 5 for p, q in zip(polygons, rotations)]
+    planar = [np.c_[p, np.zeros(len(p))] for p in polygons]
+    points3 = [p @ q.T + rng.normal(size=3) * 5 for p, q in zip(planar, rotations, strict=True)]
     all_points = np.concatenate(points3)
     order = rng.permutation(len(all_points))
     shuffled = all_points[order]
@@ -168,10 +188,11 @@ def test_random_polygon_soups(polygons, seed, flip) -> None:
     assert np.array_equal(result.triangles, indices[result.corner_face_vertex])
     # A per-corner attribute (UVs) read through corner_face_vertex lands on the same points.
     uv_per_face_vertex = all_points[:, :2] * 0.5 + 0.5
-    assert np.allclose(uv_per_face_vertex[result.corner_face_vertex],
-                       uv_per_face_vertex[np.argsort(where)[result.triangles]])
+    assert np.allclose(
+        uv_per_face_vertex[result.corner_face_vertex], uv_per_face_vertex[np.argsort(where)[result.triangles]]
+    )
     offsets = np.r_[0, np.cumsum(counts)[:-1]]
-    for face, (poly, q) in enumerate(zip(polygons, rotations)):
+    for face, poly in enumerate(polygons):
         sel = result.triangle_face == face
         local = result.corner_face_vertex[sel] - offsets[face]
         assert local.min() >= 0 and local.max() < counts[face]
@@ -181,17 +202,16 @@ def test_random_polygon_soups(polygons, seed, flip) -> None:
 
 
 @settings(max_examples=80, deadline=None)
-@given(counts=st.lists(st.integers(0, 7), min_size=1, max_size=8), n_points=st.integers(1, 12),
-       data=st.data())
+@given(counts=st.lists(st.integers(0, 7), min_size=1, max_size=8), n_points=st.integers(1, 12), data=st.data())
 def test_random_topology_is_triangulated_or_refused_clearly(counts, n_points, data) -> None:
     # Arbitrary (often broken) topology: either a consistent triangulation, or TopologyError,
     # and exactly when the topology is broken (independent check below).
     total = sum(counts)
     extra = data.draw(st.integers(-2, 2))
-    indices = data.draw(st.lists(st.integers(-1, n_points), min_size=max(total + extra, 0),
-                                 max_size=max(total + extra, 0)))
-    broken = (min(counts) < 3 or len(indices) != total
-              or any(i < 0 or i >= n_points for i in indices))
+    indices = data.draw(
+        st.lists(st.integers(-1, n_points), min_size=max(total + extra, 0), max_size=max(total + extra, 0))
+    )
+    broken = min(counts) < 3 or len(indices) != total or any(i < 0 or i >= n_points for i in indices)
     points = np.random.default_rng(0).normal(size=(n_points, 3))
     if broken:
         with pytest.raises(TopologyError):
@@ -200,5 +220,4 @@ def test_random_topology_is_triangulated_or_refused_clearly(counts, n_points, da
     result = triangulate(counts, indices, points)
     assert result.triangles.shape == (sum(c - 2 for c in counts), 3)
     assert np.array_equal(result.triangles, np.asarray(indices)[result.corner_face_vertex])
-    assert np.array_equal(np.bincount(result.triangle_face, minlength=len(counts)),
-                          np.asarray(counts) - 2)
+    assert np.array_equal(np.bincount(result.triangle_face, minlength=len(counts)), np.asarray(counts) - 2)

@@ -26,15 +26,21 @@ def make_stage(orientation: str = "rightHanded") -> tuple[Usd.Stage, UsdGeom.Mes
     return stage, mesh
 
 
-def add_uv(mesh: UsdGeom.Mesh, name: str, interpolation: str, values, indices=None,
-           type_name=Sdf.ValueTypeNames.TexCoord2fArray) -> None:
+def add_uv(
+    mesh: UsdGeom.Mesh,
+    name: str,
+    interpolation: str,
+    values,
+    indices=None,
+    type_name=Sdf.ValueTypeNames.TexCoord2fArray,
+) -> None:
     primvar = UsdGeom.PrimvarsAPI(mesh.GetPrim()).CreatePrimvar(name, type_name, interpolation)
     primvar.Set(Vt.Vec2fArray([tuple(v) for v in values]))
     if indices is not None:
         primvar.SetIndices(Vt.IntArray(list(indices)))
 
 
-def only_mesh(stage: Usd.Stage, **kwargs):  # noqa: ANN003, ANN201
+def only_mesh(stage: Usd.Stage, **kwargs):
     scan = scan_stage(stage, **kwargs)
     assert len(scan.objects) == 1, scan
     return scan.objects[0]
@@ -45,9 +51,11 @@ def test_vertex_interpolation() -> None:
     add_uv(mesh, "st", "vertex", [(0.0, 0.1), (0.2, 0.3), (0.4, 0.5), (0.6, 0.7), (0.8, 0.9)])
     uv = only_mesh(stage).uv
     assert uv.name == "st" and uv.interpolation == "vertex" and uv.source == "existing:st"
-    expected = [[(0.0, 0.1), (0.2, 0.3), (0.4, 0.5)],
-                [(0.0, 0.1), (0.4, 0.5), (0.6, 0.7)],
-                [(0.2, 0.3), (0.8, 0.9), (0.4, 0.5)]]
+    expected = [
+        [(0.0, 0.1), (0.2, 0.3), (0.4, 0.5)],
+        [(0.0, 0.1), (0.4, 0.5), (0.6, 0.7)],
+        [(0.2, 0.3), (0.8, 0.9), (0.4, 0.5)],
+    ]
     assert uv.corners.dtype == np.float32 and uv.corners.shape == (3, 3, 2)
     assert np.allclose(uv.corners, expected)
 
@@ -76,9 +84,11 @@ def test_face_varying_indexed() -> None:
 def test_vertex_indexed() -> None:
     stage, mesh = make_stage()
     add_uv(mesh, "st", "vertex", [(0.5, 0.5), (0.25, 0.75)], indices=[0, 1, 0, 1, 1])
-    expected = [[(0.5, 0.5), (0.25, 0.75), (0.5, 0.5)],
-                [(0.5, 0.5), (0.5, 0.5), (0.25, 0.75)],
-                [(0.25, 0.75), (0.25, 0.75), (0.5, 0.5)]]
+    expected = [
+        [(0.5, 0.5), (0.25, 0.75), (0.5, 0.5)],
+        [(0.5, 0.5), (0.5, 0.5), (0.25, 0.75)],
+        [(0.25, 0.75), (0.25, 0.75), (0.5, 0.5)],
+    ]
     assert np.allclose(only_mesh(stage).uv.corners, expected)
 
 
@@ -146,12 +156,15 @@ def test_uv_option_picks_a_primvar_and_warns_when_missing() -> None:
     assert "</M>" in warning and "nope" in warning and "lightmap" in warning and "st" in warning
 
 
-@pytest.mark.parametrize("values, indices, interpolation, message", [
-    ([(0, 0), (1, np.nan), (1, 1), (0, 1), (0.5, 0.5)], None, "vertex", "NaN"),
-    ([(0, 0)] * 5, None, "vertex", "all zero"),
-    ([(0, 0), (1, 0), (1, 1)], None, "vertex", "3 elements where vertex needs 5"),
-    ([(0, 0), (1, 0)], [0, 1, 2, 0, 1, 0, 1], "faceVarying", "indices outside"),
-])
+@pytest.mark.parametrize(
+    "values, indices, interpolation, message",
+    [
+        ([(0, 0), (1, np.nan), (1, 1), (0, 1), (0.5, 0.5)], None, "vertex", "NaN"),
+        ([(0, 0)] * 5, None, "vertex", "all zero"),
+        ([(0, 0), (1, 0), (1, 1)], None, "vertex", "3 elements where vertex needs 5"),
+        ([(0, 0), (1, 0)], [0, 1, 2, 0, 1, 0, 1], "faceVarying", "indices outside"),
+    ],
+)
 def test_unusable_uvs_fall_back_to_automatic_with_a_warning(values, indices, interpolation, message) -> None:
     stage, mesh = make_stage()
     add_uv(mesh, "st", interpolation, values, indices=indices)
@@ -162,8 +175,7 @@ def test_unusable_uvs_fall_back_to_automatic_with_a_warning(values, indices, int
 
 def test_uvs_at_a_time_code() -> None:
     stage, mesh = make_stage()
-    primvar = UsdGeom.PrimvarsAPI(mesh.GetPrim()).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray,
-                                                                "uniform")
+    primvar = UsdGeom.PrimvarsAPI(mesh.GetPrim()).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, "uniform")
     primvar.Set(Vt.Vec2fArray([(0, 0), (1, 1)]), 1.0)
     primvar.Set(Vt.Vec2fArray([(0.5, 0.5), (0.25, 0.25)]), 10.0)
     assert np.allclose(only_mesh(stage, time=10.0).uv.corners[2], [(0.25, 0.25)] * 3)

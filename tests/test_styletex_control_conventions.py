@@ -11,8 +11,14 @@ from styletex_usd.guidance.styletex.control import control_images, depth_control
 
 def camera(res=33) -> Camera:
     # At the origin looking down world -Z with +Y up: camera space == world space (OpenGL axes).
-    return Camera(eye=np.zeros(3), target=np.array([0.0, 0.0, -1.0]), up=np.array([0.0, 1.0, 0.0]),
-                  fovy_deg=40.0, width=res, height=res)
+    return Camera(
+        eye=np.zeros(3),
+        target=np.array([0.0, 0.0, -1.0]),
+        up=np.array([0.0, 1.0, 0.0]),
+        fovy_deg=40.0,
+        width=res,
+        height=res,
+    )
 
 
 def cast_sphere(cam: Camera, centre=(0.0, 0.0, -4.0), radius=1.0):
@@ -20,7 +26,7 @@ def cast_sphere(cam: Camera, centre=(0.0, 0.0, -4.0), radius=1.0):
     dirs = cam.ray_directions()
     c = np.asarray(centre)
     b = dirs @ c
-    disc = b ** 2 - (c @ c - radius ** 2)
+    disc = b**2 - (c @ c - radius**2)
     hit = disc > 0
     dist = np.where(hit, b - np.sqrt(np.maximum(disc, 0)), 0.0)
     points = dirs * dist[..., None]
@@ -60,7 +66,7 @@ def test_plane_facing_the_camera_is_uniform_blue_and_flat():
 
 def test_sphere_left_right_top_bottom_colours_follow_bae():
     res = 65
-    n, d, m = cast_sphere(camera(res))
+    n, _d, m = cast_sphere(camera(res))
     img = normal_control(n, m)[0]
     mid = res // 2
     cols = torch.nonzero(m[0, 0, mid] > 0).flatten()
@@ -81,7 +87,7 @@ def test_sphere_left_right_top_bottom_colours_follow_bae():
 
 def test_sphere_depth_is_near_bright_far_dark_background_zero():
     res = 65
-    n, d, m = cast_sphere(camera(res))
+    _n, d, m = cast_sphere(camera(res))
     depth = depth_control(d, m)[0]
     mid = res // 2
     fg = m[0, 0] > 0
@@ -108,8 +114,8 @@ def test_resized_to_render_resolution_in_unit_range():
 
 
 def test_per_view_normalisation_in_a_batch():
-    n1, d1, m1 = cast_sphere(camera(33), centre=(0, 0, -4))
-    n2, d2, m2 = cast_sphere(camera(33), centre=(0, 0, -8))
+    _n1, d1, m1 = cast_sphere(camera(33), centre=(0, 0, -4))
+    _n2, d2, m2 = cast_sphere(camera(33), centre=(0, 0, -8))
     depth = depth_control(torch.cat([d1, d2]), torch.cat([m1, m2]))
     # each view reaches 1 at its own nearest point, however far the object is
     assert depth[0].max() == 1.0 and depth[1].max() == 1.0

@@ -20,7 +20,6 @@ STYLE = REPO / "examples" / "styles" / "ink.png"
 PRIMS = ["/Market/Barrel/Barrel"]
 
 
-
 @pytest.fixture(autouse=True)
 def one_torch_thread():
     """One intra-op thread while this module runs: on the shared 2-core machine, 2-thread OpenMP
@@ -31,6 +30,7 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
 
 @pytest.fixture
 def offline(monkeypatch):
@@ -60,9 +60,27 @@ def test_stylize_with_styletex_guidance_on_tiny_models(tiny_models_root, tmp_pat
     scene_dir = tmp_path / "scene"
     shutil.copytree(SCENE.parent, scene_dir)
     out = tmp_path / "out"
-    args = ["stylize", str(scene_dir / SCENE.name), "--style", str(STYLE), "--guidance", "styletex",
-            "--preset", "styletex-tiny", "--models", str(tiny_models_root), "--iterations", "3",
-            "--resolution", "64", "--json", "-o", str(out), "--device", "cpu"]
+    args = [
+        "stylize",
+        str(scene_dir / SCENE.name),
+        "--style",
+        str(STYLE),
+        "--guidance",
+        "styletex",
+        "--preset",
+        "styletex-tiny",
+        "--models",
+        str(tiny_models_root),
+        "--iterations",
+        "3",
+        "--resolution",
+        "64",
+        "--json",
+        "-o",
+        str(out),
+        "--device",
+        "cpu",
+    ]
     for prim in PRIMS:
         args += ["--prim", prim]
     result = CliRunner().invoke(app, args, catch_exceptions=False)

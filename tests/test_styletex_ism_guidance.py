@@ -10,16 +10,15 @@ import torch
 
 pytest.importorskip("diffusers")
 
-from styletex_usd.guidance.base import ObjectPrompts  # noqa: E402
-from styletex_usd.guidance.styletex.control import control_images  # noqa: E402
-from styletex_usd.guidance.styletex.guidance import StyletexConfig, StyletexGuidance  # noqa: E402
-from styletex_usd.guidance.styletex.ism import IsmConfig  # noqa: E402
-from styletex_usd.guidance.styletex.spec import ModelSpec  # noqa: E402
+from _analytic_views import sphere_views
 
-from _analytic_views import sphere_views  # noqa: E402
+from styletex_usd.guidance.base import ObjectPrompts
+from styletex_usd.guidance.styletex.control import control_images
+from styletex_usd.guidance.styletex.guidance import StyletexConfig, StyletexGuidance
+from styletex_usd.guidance.styletex.ism import IsmConfig
+from styletex_usd.guidance.styletex.spec import ModelSpec
 
 PROMPTS = ObjectPrompts(name="ball", prompt="a ball, ink wash painting", content_prompt="a woman")
-
 
 
 @pytest.fixture(autouse=True)
@@ -32,6 +31,7 @@ def one_torch_thread():
     torch.set_num_threads(1)
     yield
     torch.set_num_threads(before)
+
 
 @pytest.fixture(scope="module")
 def components(tiny_components):
@@ -62,8 +62,7 @@ def field_and_views(bank, seed=0):
     from styletex_usd.fields.hash_grid import HashGridConfig, HashGridField
     from styletex_usd.render import render_views
 
-    field = HashGridField(HashGridConfig(levels=4, log2_table_size=10, base_resolution=4, hidden_width=16),
-                          seed=seed)
+    field = HashGridField(HashGridConfig(levels=4, log2_table_size=10, base_resolution=4, hidden_width=16), seed=seed)
     return field, render_views(field, bank, [0], 1.0)
 
 
@@ -75,8 +74,14 @@ def test_four_conditions_in_one_unet_call_with_style_on_the_fourth(components, b
     cn_forward = components.controlnets[0].forward
 
     def unet_spy(sample, timestep, *args, **kwargs):
-        calls.append({"batch": sample.shape[0], "t": timestep, "kwargs": kwargs.get("cross_attention_kwargs"),
-                      "control": kwargs.get("down_block_additional_residuals") is not None})
+        calls.append(
+            {
+                "batch": sample.shape[0],
+                "t": timestep,
+                "kwargs": kwargs.get("cross_attention_kwargs"),
+                "control": kwargs.get("down_block_additional_residuals") is not None,
+            }
+        )
         return unet_forward(sample, timestep, *args, **kwargs)
 
     def cn_spy(*args, **kwargs):
@@ -181,14 +186,22 @@ def test_nonfinite_prediction_is_reported_not_hidden(components, bank, monkeypat
 
 
 def test_config_reads_the_preset_table():
-    cfg = StyletexConfig.from_options({"lambda_cfg": 5.0, "ism_target": "release", "grad_scale": 0.2,
-                                       "ism": {"delta_t": 40}, "control_scales": [0.5, 0.4],
-                                       "models": {}, "style_layers": {"mid": 1}})
+    cfg = StyletexConfig.from_options(
+        {
+            "lambda_cfg": 5.0,
+            "ism_target": "release",
+            "grad_scale": 0.2,
+            "ism": {"delta_t": 40},
+            "control_scales": [0.5, 0.4],
+            "models": {},
+            "style_layers": {"mid": 1},
+        }
+    )
     assert cfg.ism == IsmConfig(lambda_cfg=5.0, target="release", grad_scale=0.2, delta_t=40)
     assert cfg.control_scales == (0.5, 0.4)
     from styletex_usd.errors import UsageError
 
-    with pytest.raises(UsageError, match="guidance.styletex.lamda"):
+    with pytest.raises(UsageError, match=r"guidance\.styletex\.lamda"):
         StyletexConfig.from_options({"lamda": 1})
 
 
@@ -196,8 +209,9 @@ def test_from_config_reads_the_tiny_preset_and_models_root(tiny_models_root, tmp
     from styletex_usd.config import load_preset
 
     monkeypatch.setenv("STYLETEX_MODELS", str(tiny_models_root))  # the fallback when --models is absent
-    guidance = StyletexGuidance.from_config(load_preset("styletex-tiny"), models_dir=None, device="cpu",
-                                            cache_dir=tmp_path)
+    guidance = StyletexGuidance.from_config(
+        load_preset("styletex-tiny"), models_dir=None, device="cpu", cache_dir=tmp_path
+    )
     assert guidance.name == "styletex"
     assert guidance.render_resolution == 64
     text = guidance.describe()
@@ -217,8 +231,12 @@ def test_paper_preset_numbers():
     options = config.guidance_options["styletex"]
     cfg = StyletexConfig.from_options(options)
     assert config.guidance == "styletex" and cfg.render_resolution == 512
-    assert (config.optimize.iterations, config.optimize.lr, config.optimize.betas, config.optimize.eps) == \
-        (2500, 0.005, (0.9, 0.99), 1e-15)
+    assert (config.optimize.iterations, config.optimize.lr, config.optimize.betas, config.optimize.eps) == (
+        2500,
+        0.005,
+        (0.9, 0.99),
+        1e-15,
+    )
     assert config.field_type == "hash_grid" and config.field_options["levels"] == 16
     assert config.field_options["log2_table_size"] == 19
     assert cfg.ism == IsmConfig()  # the preset spells out the method.md defaults

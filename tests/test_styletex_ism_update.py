@@ -22,7 +22,7 @@ A, B = 0.5, 0.25
 
 def sd_alphas_cumprod() -> torch.Tensor:
     """SD1.5's scaled-linear beta schedule (0.00085 -> 0.012, 1000 steps), written out here."""
-    betas = torch.linspace(0.00085 ** 0.5, 0.012 ** 0.5, 1000, dtype=torch.float64) ** 2
+    betas = torch.linspace(0.00085**0.5, 0.012**0.5, 1000, dtype=torch.float64) ** 2
     return torch.cumprod(1.0 - betas, dim=0)
 
 
@@ -67,8 +67,9 @@ def reference_update(x0, noise, t, s, abar, *, lambda_cfg, lambda_style, grad_sc
     return x_s, x_t, delta, w, grad_scale * w * delta
 
 
-@pytest.mark.parametrize("t,s,target", [(480, 430, "lucid"), (900, 800, "lucid"), (60, 0, "lucid"),
-                                        (700, 650, "release")])
+@pytest.mark.parametrize(
+    "t,s,target", [(480, 430, "lucid"), (900, 800, "lucid"), (60, 0, "lucid"), (700, 650, "release")]
+)
 def test_one_update_matches_hand_written_reference(t, s, target):
     gen = torch.Generator().manual_seed(3)
     x0 = torch.randn(2, 4, 8, 8, generator=gen, dtype=torch.float64)
@@ -78,7 +79,8 @@ def test_one_update_matches_hand_written_reference(t, s, target):
     predictor = ToyPredictor()
     out = ism_update(x0, Timesteps(t=t, s=s, delta_t=t - s, warm_up_rate=0.0), predictor, abar, cfg, noise=noise)
     ref_xs, ref_xt, ref_delta, ref_w, ref_grad = reference_update(
-        x0, noise, t, s, abar, lambda_cfg=7.5, lambda_style=7.5, grad_scale=0.1, target_kind=target)
+        x0, noise, t, s, abar, lambda_cfg=7.5, lambda_style=7.5, grad_scale=0.1, target_kind=target
+    )
     torch.testing.assert_close(out.x_s, ref_xs)
     torch.testing.assert_close(out.x_t, ref_xt)
     torch.testing.assert_close(out.delta, ref_delta)
@@ -118,7 +120,7 @@ def test_loss_gradient_equals_grad_over_batch():
     loss = ism_loss(x0, grad)
     loss.backward()
     torch.testing.assert_close(x0.grad, grad / 3)
-    assert loss.item() == pytest.approx(0.5 * (grad ** 2).sum().item() / 3)
+    assert loss.item() == pytest.approx(0.5 * (grad**2).sum().item() / 3)
 
 
 def reference_schedule(step, draw_high):

@@ -8,34 +8,38 @@ import torch
 
 pytest.importorskip("diffusers")
 
-from styletex_usd.errors import UsageError  # noqa: E402
-from styletex_usd.guidance.styletex.ip_adapter import (  # noqa: E402
+from styletex_usd.errors import UsageError
+from styletex_usd.guidance.styletex.ip_adapter import (
     STYLETEX_LAYER_SCALES,
     StyleAttnProcessor,
     expand_layer_scales,
 )
 
 # Written out by hand from method.md's list (diffusers naming), not derived from the code under test.
-PAPER_13 = sorted([
-    "down_blocks.1.attentions.0.transformer_blocks.0.attn2.processor",
-    "down_blocks.2.attentions.0.transformer_blocks.0.attn2.processor",
-    "down_blocks.2.attentions.1.transformer_blocks.0.attn2.processor",
-    "mid_block.attentions.0.transformer_blocks.0.attn2.processor",
-    "up_blocks.1.attentions.0.transformer_blocks.0.attn2.processor",
-    "up_blocks.1.attentions.1.transformer_blocks.0.attn2.processor",
-    "up_blocks.1.attentions.2.transformer_blocks.0.attn2.processor",
-    "up_blocks.2.attentions.0.transformer_blocks.0.attn2.processor",
-    "up_blocks.2.attentions.1.transformer_blocks.0.attn2.processor",
-    "up_blocks.2.attentions.2.transformer_blocks.0.attn2.processor",
-    "up_blocks.3.attentions.0.transformer_blocks.0.attn2.processor",
-    "up_blocks.3.attentions.1.transformer_blocks.0.attn2.processor",
-    "up_blocks.3.attentions.2.transformer_blocks.0.attn2.processor",
-])
-UNSTYLED_3 = sorted([
-    "down_blocks.0.attentions.0.transformer_blocks.0.attn2.processor",
-    "down_blocks.0.attentions.1.transformer_blocks.0.attn2.processor",
-    "down_blocks.1.attentions.1.transformer_blocks.0.attn2.processor",
-])
+PAPER_13 = sorted(
+    [
+        "down_blocks.1.attentions.0.transformer_blocks.0.attn2.processor",
+        "down_blocks.2.attentions.0.transformer_blocks.0.attn2.processor",
+        "down_blocks.2.attentions.1.transformer_blocks.0.attn2.processor",
+        "mid_block.attentions.0.transformer_blocks.0.attn2.processor",
+        "up_blocks.1.attentions.0.transformer_blocks.0.attn2.processor",
+        "up_blocks.1.attentions.1.transformer_blocks.0.attn2.processor",
+        "up_blocks.1.attentions.2.transformer_blocks.0.attn2.processor",
+        "up_blocks.2.attentions.0.transformer_blocks.0.attn2.processor",
+        "up_blocks.2.attentions.1.transformer_blocks.0.attn2.processor",
+        "up_blocks.2.attentions.2.transformer_blocks.0.attn2.processor",
+        "up_blocks.3.attentions.0.transformer_blocks.0.attn2.processor",
+        "up_blocks.3.attentions.1.transformer_blocks.0.attn2.processor",
+        "up_blocks.3.attentions.2.transformer_blocks.0.attn2.processor",
+    ]
+)
+UNSTYLED_3 = sorted(
+    [
+        "down_blocks.0.attentions.0.transformer_blocks.0.attn2.processor",
+        "down_blocks.0.attentions.1.transformer_blocks.0.attn2.processor",
+        "down_blocks.1.attentions.1.transformer_blocks.0.attn2.processor",
+    ]
+)
 
 
 @pytest.fixture
@@ -68,11 +72,11 @@ def test_dict_expansion_rules():
     assert scales["up_blocks.3.attentions.2.transformer_blocks.0.attn2.processor"] == 2.0
     assert scales["mid_block.attentions.0.transformer_blocks.0.attn2.processor"] == 0.0  # unlisted -> 0
     assert set(expand_layer_scales(names, 0.7).values()) == {0.7}
-    with pytest.raises(UsageError, match="style_layers.down.block_1"):
+    with pytest.raises(UsageError, match=r"style_layers\.down\.block_1"):
         expand_layer_scales(names, {"down": {"block_1": [1, 1, 1]}})
-    with pytest.raises(UsageError, match="style_layers.sideways"):
+    with pytest.raises(UsageError, match=r"style_layers\.sideways"):
         expand_layer_scales(names, {"sideways": 1})
-    with pytest.raises(UsageError, match="style_layers.up.block_0"):
+    with pytest.raises(UsageError, match=r"style_layers\.up\.block_0"):
         expand_layer_scales(names, {"up": {"block_0": 1}})  # up_blocks.0 has no cross-attention
 
 
@@ -138,7 +142,7 @@ def test_style_term_matches_an_independent_ip_adapter_formula(tiny_components, s
         h = attn.heads
         d = q.shape[-1] // h
         q, k, v = (x.view(x.shape[0], x.shape[1], h, d).permute(0, 2, 1, 3) for x in (q, k, v))
-        w = torch.softmax(q @ k.transpose(-1, -2) / d ** 0.5, dim=-1)
+        w = torch.softmax(q @ k.transpose(-1, -2) / d**0.5, dim=-1)
         return (w @ v).permute(0, 2, 1, 3).reshape(q.shape[0], -1, h * d)
 
     with torch.no_grad():
@@ -161,9 +165,12 @@ def test_whole_unet_masked_samples_match_a_call_without_tokens(tiny_components):
     text = torch.randn(4, 77, c.unet.config.cross_attention_dim, generator=gen)
     tokens = c.style.tokens(torch.randn(4, c.style.image_embed_dim, generator=gen))
     with torch.no_grad():
-        mixed = c.unet(x, 500, encoder_hidden_states=text,
-                       cross_attention_kwargs={"style_tokens": tokens,
-                                               "style_mask": torch.tensor([0.0, 0.0, 0.0, 1.0])}).sample
+        mixed = c.unet(
+            x,
+            500,
+            encoder_hidden_states=text,
+            cross_attention_kwargs={"style_tokens": tokens, "style_mask": torch.tensor([0.0, 0.0, 0.0, 1.0])},
+        ).sample
         plain = c.unet(x, 500, encoder_hidden_states=text).sample
     assert torch.equal(mixed[:3], plain[:3])
     assert not torch.allclose(mixed[3], plain[3])

@@ -51,8 +51,10 @@ def test_check_lists_missing_rows_with_paths_and_exits_2(tiny_models_root, tmp_p
 
 def test_check_reads_the_preset_table(tiny_models_root, tmp_path):
     preset = tmp_path / "custom.toml"
-    preset.write_text('name = "custom"\n[guidance]\nname = "styletex"\n[guidance.styletex.models]\n'
-                      'controlnet_depth = "someone/other-depth"\n')
+    preset.write_text(
+        'name = "custom"\n[guidance]\nname = "styletex"\n[guidance.styletex.models]\n'
+        'controlnet_depth = "someone/other-depth"\n'
+    )
     result = run("check", "--models", str(tiny_models_root), "--preset", str(preset), "--json")
     assert result.exit_code == 2
     rows = {r["component"]: r for r in json.loads(result.stdout)["components"]}

@@ -11,10 +11,10 @@ import torch
 
 pytest.importorskip("diffusers")
 
-from styletex_usd.errors import EXIT_USAGE, ModelError, UsageError  # noqa: E402
-from styletex_usd.guidance.styletex import models as models_mod  # noqa: E402
-from styletex_usd.guidance.styletex.models import check_components, load_components  # noqa: E402
-from styletex_usd.guidance.styletex.spec import SD15_WITHDRAWN_ID, ModelSpec  # noqa: E402
+from styletex_usd.errors import EXIT_USAGE, ModelError, UsageError
+from styletex_usd.guidance.styletex import models as models_mod
+from styletex_usd.guidance.styletex.models import check_components, load_components
+from styletex_usd.guidance.styletex.spec import SD15_WITHDRAWN_ID, ModelSpec
 
 SPEC = ModelSpec()
 
@@ -35,9 +35,19 @@ def copy_root(src: Path, dst: Path) -> Path:
 def test_tiny_components_load_from_models_root(tiny_models_root):
     checks = check_components(SPEC, models_dir=tiny_models_root)
     assert [c.found for c in checks] == [True] * len(checks)
-    assert {c.name for c in checks} >= {"sd15/unet", "sd15/vae", "sd15/text_encoder", "sd15/tokenizer",
-                                        "sd15/scheduler", "controlnet_normal", "controlnet_depth",
-                                        "ip_adapter", "image_encoder", "odcr_text", "odcr_tokenizer"}
+    assert {c.name for c in checks} >= {
+        "sd15/unet",
+        "sd15/vae",
+        "sd15/text_encoder",
+        "sd15/tokenizer",
+        "sd15/scheduler",
+        "controlnet_normal",
+        "controlnet_depth",
+        "ip_adapter",
+        "image_encoder",
+        "odcr_text",
+        "odcr_tokenizer",
+    }
     comps = load_components(SPEC, models_dir=tiny_models_root, device="cpu")
     from diffusers import DDIMScheduler
 
@@ -112,7 +122,7 @@ def test_fp16_variant_files_are_accepted(tiny_models_root, tiny_components, tmp_
     checks = {c.name: c for c in check_components(SPEC, models_dir=root)}
     assert checks["sd15/unet"].variant == "fp16" and checks["image_encoder"].variant == "fp16"
     comps = load_components(SPEC, models_dir=root, device="cpu")
-    for a, b in zip(comps.unet.parameters(), tiny_components.unet.parameters()):
+    for a, b in zip(comps.unet.parameters(), tiny_components.unet.parameters(), strict=True):
         assert torch.equal(a, b)
 
 
@@ -128,8 +138,10 @@ def test_env_models_root_and_withdrawn_sd15_id(tiny_models_root, tmp_path, monke
 
 
 def test_local_folder_values_in_the_spec(tiny_models_root):
-    spec = ModelSpec(controlnet_depth=str(tiny_models_root / SPEC.controlnet_depth),
-                     controlnet_normal=str(tiny_models_root / "nowhere" / "normal"))
+    spec = ModelSpec(
+        controlnet_depth=str(tiny_models_root / SPEC.controlnet_depth),
+        controlnet_normal=str(tiny_models_root / "nowhere" / "normal"),
+    )
     checks = {c.name: c for c in check_components(spec, models_dir=tiny_models_root)}
     assert checks["controlnet_depth"].found
     assert not checks["controlnet_normal"].found
@@ -192,15 +204,17 @@ def test_tiny_save_is_deterministic_and_in_hub_layout(tmp_path):
     save_random_components(b, "tiny", seed=3)
     files = sorted(p.relative_to(a).as_posix() for p in a.rglob("*") if p.is_file())
     assert files == sorted(p.relative_to(b).as_posix() for p in b.rglob("*") if p.is_file())
-    for expected in ("stable-diffusion-v1-5/stable-diffusion-v1-5/unet/diffusion_pytorch_model.safetensors",
-                     "stable-diffusion-v1-5/stable-diffusion-v1-5/scheduler/scheduler_config.json",
-                     "stable-diffusion-v1-5/stable-diffusion-v1-5/tokenizer/vocab.json",
-                     "stable-diffusion-v1-5/stable-diffusion-v1-5/model_index.json",
-                     "h94/IP-Adapter/models/ip-adapter_sd15.safetensors",
-                     "h94/IP-Adapter/models/image_encoder/model.safetensors",
-                     "laion/CLIP-ViT-H-14-laion2B-s32B-b79K/model.safetensors",
-                     "laion/CLIP-ViT-H-14-laion2B-s32B-b79K/merges.txt",
-                     "lllyasviel/control_v11f1p_sd15_depth/diffusion_pytorch_model.safetensors"):
+    for expected in (
+        "stable-diffusion-v1-5/stable-diffusion-v1-5/unet/diffusion_pytorch_model.safetensors",
+        "stable-diffusion-v1-5/stable-diffusion-v1-5/scheduler/scheduler_config.json",
+        "stable-diffusion-v1-5/stable-diffusion-v1-5/tokenizer/vocab.json",
+        "stable-diffusion-v1-5/stable-diffusion-v1-5/model_index.json",
+        "h94/IP-Adapter/models/ip-adapter_sd15.safetensors",
+        "h94/IP-Adapter/models/image_encoder/model.safetensors",
+        "laion/CLIP-ViT-H-14-laion2B-s32B-b79K/model.safetensors",
+        "laion/CLIP-ViT-H-14-laion2B-s32B-b79K/merges.txt",
+        "lllyasviel/control_v11f1p_sd15_depth/diffusion_pytorch_model.safetensors",
+    ):
         assert expected in files
     assert not any(f.endswith((".bin", ".pt", ".ckpt", ".pth")) for f in files)
     for rel in files:
@@ -241,8 +255,12 @@ def test_build_random_components_in_memory_work_end_to_end():
     ids = comps.tokenizer("a barrel", padding="max_length", max_length=77, return_tensors="pt").input_ids
     with torch.no_grad():
         text = comps.text_encoder(ids)[0]
-        out = comps.unet(torch.zeros(1, 4, 8, 8), 10, encoder_hidden_states=text,
-                         cross_attention_kwargs={"style_tokens": tokens, "style_mask": torch.ones(1)}).sample
+        out = comps.unet(
+            torch.zeros(1, 4, 8, 8),
+            10,
+            encoder_hidden_states=text,
+            cross_attention_kwargs={"style_tokens": tokens, "style_mask": torch.ones(1)},
+        ).sample
     assert out.shape == (1, 4, 8, 8) and torch.isfinite(out).all()
 
 
@@ -268,8 +286,11 @@ def test_odcr_cache_identity_follows_the_weight_files(tiny_models_root, tiny_com
     root = copy_root(tiny_models_root, tmp_path / "models")
 
     def fingerprints():
-        return {c.name: models_mod._fingerprint(c) for c in check_components(SPEC, models_dir=root)
-                if c.name in ("image_encoder", "odcr_text")}
+        return {
+            c.name: models_mod._fingerprint(c)
+            for c in check_components(SPEC, models_dir=root)
+            if c.name in ("image_encoder", "odcr_text")
+        }
 
     before = fingerprints()
     enc = root / SPEC.ip_adapter / SPEC.image_encoder_subfolder / "model.safetensors"
@@ -280,4 +301,5 @@ def test_odcr_cache_identity_follows_the_weight_files(tiny_models_root, tiny_com
     assert before["odcr_text"] == after["odcr_text"]
     # Loaded components carry these fingerprints in the identity the ODCR cache keys on.
     assert {"files:image_encoder", "files:odcr_text", "files:ip_adapter", "sd15", "dtype"} <= set(
-        tiny_components.identity)
+        tiny_components.identity
+    )

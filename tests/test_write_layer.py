@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _paths import EXAMPLES_DIR, SCENES_DIR
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
 from styletex_usd.naming import prim_slug
@@ -23,8 +24,6 @@ from styletex_usd.scene.write_layer import (
     material_path_for,
     write_output_layer,
 )
-
-from _paths import EXAMPLES_DIR, SCENES_DIR
 
 MARKET = EXAMPLES_DIR / "scenes" / "market"
 
@@ -39,9 +38,18 @@ def write_tiny_texture(path: Path, colour=(0.8, 0.2, 0.1)) -> None:
     assert buf.write(str(path)), oiio.geterror()
 
 
-def fake_result(stage: Usd.Stage, outdir: Path, prim: str, *, uv: str, uv_primvar: str = "st",
-                bind_targets: list[str] | None = None, subsets: list[str] | None = None,
-                formats: tuple[str, ...] = ("png",), rng: np.random.Generator | None = None) -> ObjectResult:
+def fake_result(
+    stage: Usd.Stage,
+    outdir: Path,
+    prim: str,
+    *,
+    uv: str,
+    uv_primvar: str = "st",
+    bind_targets: list[str] | None = None,
+    subsets: list[str] | None = None,
+    formats: tuple[str, ...] = ("png",),
+    rng: np.random.Generator | None = None,
+) -> ObjectResult:
     folder = outdir / "objects" / prim_slug(prim)
     textures = []
     for fmt in formats:
@@ -54,17 +62,32 @@ def fake_result(stage: Usd.Stage, outdir: Path, prim: str, *, uv: str, uv_primva
         rng = rng or np.random.default_rng(0)
         np.save(folder / "st.npy", rng.uniform(0, 1, (count, 2)).astype(np.float32), allow_pickle=False)
         uv_values = "st.npy"
-    return ObjectResult(prim=prim, name=prim.rsplit("/", 1)[-1], key=f"key-{prim_slug(prim)}", status="ok",
-                        texture=textures, material=material_path_for(stage, prim), uv=uv,
-                        uv_primvar=uv_primvar, uv_values=uv_values, bind_targets=bind_targets or [prim],
-                        subsets=subsets or [], guidance="embedded")
+    return ObjectResult(
+        prim=prim,
+        name=prim.rsplit("/", 1)[-1],
+        key=f"key-{prim_slug(prim)}",
+        status="ok",
+        texture=textures,
+        material=material_path_for(stage, prim),
+        uv=uv,
+        uv_primvar=uv_primvar,
+        uv_values=uv_values,
+        bind_targets=bind_targets or [prim],
+        subsets=subsets or [],
+        guidance="embedded",
+    )
 
 
 def market_results(stage: Usd.Stage, outdir: Path) -> list[ObjectResult]:
     apples = [f"/Market/Apples/Apple_{n:02d}" for n in range(1, 5)]
     results = [
-        fake_result(stage, outdir, "/Market/Counter/Counter", uv="existing:st",
-                    subsets=["/Market/Counter/Counter/Legs", "/Market/Counter/Counter/Top"]),
+        fake_result(
+            stage,
+            outdir,
+            "/Market/Counter/Counter",
+            uv="existing:st",
+            subsets=["/Market/Counter/Counter/Legs", "/Market/Counter/Counter/Top"],
+        ),
         fake_result(stage, outdir, "/Market/Barrel/Barrel", uv="existing:st", formats=("png", "exr")),
         fake_result(stage, outdir, "/Market/Crate/Crate", uv="existing:map1", uv_primvar="map1", formats=("exr",)),
         fake_result(stage, outdir, "/Market/Vase/Vase", uv="xatlas"),
@@ -72,14 +95,18 @@ def market_results(stage: Usd.Stage, outdir: Path) -> list[ObjectResult]:
         fake_result(stage, outdir, "/Market/Lantern/Lantern", uv="xatlas"),
         fake_result(stage, outdir, "/Market/Apples/Apple_01/Apple", uv="existing:st", bind_targets=apples),
     ]
-    failed = ObjectResult(prim="/Market/Bowl/Bowl", name="Bowl", key="k", status="failed", error="boom",
-                          guidance="embedded")
-    return results + [failed]
+    failed = ObjectResult(
+        prim="/Market/Bowl/Bowl", name="Bowl", key="k", status="failed", error="boom", guidance="embedded"
+    )
+    return [*results, failed]
 
 
 def tree_hashes(folder: Path) -> dict[str, str]:
-    return {str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
-            for p in sorted(folder.rglob("*")) if p.is_file()}
+    return {
+        str(p.relative_to(folder)): hashlib.sha256(p.read_bytes()).hexdigest()
+        for p in sorted(folder.rglob("*"))
+        if p.is_file()
+    }
 
 
 @pytest.fixture()
@@ -94,8 +121,15 @@ def market(tmp_path):
     before = tree_hashes(scene_dir)
     layer = outdir / "market.styletex.usda"
     write_output_layer(stage, scene, layer, results)
-    return {"scene": scene, "scene_dir": scene_dir, "outdir": outdir, "stage": stage, "results": results,
-            "layer": layer, "before": before}
+    return {
+        "scene": scene,
+        "scene_dir": scene_dir,
+        "outdir": outdir,
+        "stage": stage,
+        "results": results,
+        "layer": layer,
+        "before": before,
+    }
 
 
 def bound(prim: Usd.Prim, purpose: str = UsdShade.Tokens.allPurpose) -> str:
@@ -220,7 +254,7 @@ def test_material_names_are_valid_unique_and_stable():
     paths = ["/World/a-b", "/World/a_b", "/World/9lives", "/World/caf\u00e9/mesh", "/World/x" * 30]
     names = [material_name(p) for p in paths]
     assert len(set(names)) == len(names)
-    for path, name in zip(paths, names):
+    for path, name in zip(paths, names, strict=True):
         assert Sdf.Path.IsValidIdentifier(name), name
         assert material_path_for(stage, path) == f"/World/Looks/{name}"
         assert material_name(path) == name
@@ -239,7 +273,8 @@ def build_mini_scene(folder: Path) -> Path:
     proto.SetDefaultPrim(root.GetPrim())
     mesh = quad_strip(proto, "/Thing/Geo")
     UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, "vertex").Set(
-        Vt.Vec2fArray([(0, 0), (1, 0), (1, 1), (0, 1), (0.5, 0), (0.5, 1)]))
+        Vt.Vec2fArray([(0, 0), (1, 0), (1, 1), (0, 1), (0.5, 0), (0.5, 1)])
+    )
     red = plain_material(proto, "/Thing/Red")
     for name, faces in (("Left", [0]), ("Right", [1])):
         subset = UsdGeom.Subset.Define(proto, f"/Thing/Geo/{name}")
@@ -296,8 +331,14 @@ def mini(tmp_path):
     outdir = tmp_path / "out" / "deep"
     results = [
         fake_result(stage, outdir, "/Plain", uv="xatlas"),
-        fake_result(stage, outdir, "/Inst1/Geo", uv="existing:st", bind_targets=["/Inst1", "/Inst2"],
-                    subsets=["/Inst1/Geo/Left", "/Inst1/Geo/Right"]),
+        fake_result(
+            stage,
+            outdir,
+            "/Inst1/Geo",
+            uv="existing:st",
+            bind_targets=["/Inst1", "/Inst2"],
+            subsets=["/Inst1/Geo/Left", "/Inst1/Geo/Right"],
+        ),
     ]
     before = tree_hashes(scene.parent)
     layer = outdir / "mini.styletex.usda"
@@ -328,8 +369,9 @@ def test_mini_scene_purpose_binding_and_rejected_indexed_st(mini):
     primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("st")
     assert not primvar.IsIndexed()
     assert primvar.GetInterpolation() == "faceVarying"
-    np.testing.assert_array_equal(np.asarray(primvar.ComputeFlattened()),
-                                  np.load(Path(plain.texture[0]).parent / "st.npy"))
+    np.testing.assert_array_equal(
+        np.asarray(primvar.ComputeFlattened()), np.load(Path(plain.texture[0]).parent / "st.npy")
+    )
 
 
 def test_instance_roots_win_over_subset_bindings_inside_the_prototype(mini):
@@ -356,13 +398,18 @@ def test_mini_car_kit_asset_bindings_and_validation(tmp_path):
     for prim in stage.Traverse():
         if not prim.IsA(UsdGeom.Mesh):
             continue
-        subsets = [str(s.GetPrim().GetPath())
-                   for s in UsdShade.MaterialBindingAPI(prim).GetMaterialBindSubsets()]
-        names = [p.GetPrimvarName() for p in UsdGeom.PrimvarsAPI(prim).GetPrimvars()
-                 if p.GetTypeName() == Sdf.ValueTypeNames.TexCoord2fArray]
+        subsets = [str(s.GetPrim().GetPath()) for s in UsdShade.MaterialBindingAPI(prim).GetMaterialBindSubsets()]
+        names = [
+            p.GetPrimvarName()
+            for p in UsdGeom.PrimvarsAPI(prim).GetPrimvars()
+            if p.GetTypeName() == Sdf.ValueTypeNames.TexCoord2fArray
+        ]
         uv = ("existing:" + names[0]) if names else "xatlas"
-        results.append(fake_result(stage, outdir, str(prim.GetPath()), uv=uv,
-                                   uv_primvar=names[0] if names else "st", subsets=subsets))
+        results.append(
+            fake_result(
+                stage, outdir, str(prim.GetPath()), uv=uv, uv_primvar=names[0] if names else "st", subsets=subsets
+            )
+        )
     assert results and any(r.subsets for r in results)
     layer = outdir / "4wd.styletex.usda"
     write_output_layer(stage, scene, layer, results)

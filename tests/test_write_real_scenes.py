@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _paths import SCENES_DIR
 from pxr import Usd, UsdGeom, UsdShade
 
 from styletex_usd.io.images import write_texture
@@ -15,8 +16,6 @@ from styletex_usd.naming import prim_slug
 from styletex_usd.results import ObjectResult
 from styletex_usd.scene.validate import new_errors
 from styletex_usd.scene.write_layer import material_path_for, write_output_layer
-
-from _paths import SCENES_DIR
 
 SCENES = [
     "full_assets/Vehicles/USD_Mini_Car_Kit/assets/vehicles/vehicleVariants.usda",
@@ -38,14 +37,22 @@ def results_for(stage: Usd.Stage, objects, outdir) -> list[ObjectResult]:
             st = np.random.default_rng(1).uniform(0, 1, (mesh.face_vertex_count, 2)).astype(np.float32)
             np.save(folder / "st.npy", st, allow_pickle=False)
             uv_values = "st.npy"
-        results.append(ObjectResult(
-            prim=mesh.prim_path, name=mesh.name, key="k", status="ok",
-            texture=[str((folder / "basecolor.png").resolve())],
-            material=material_path_for(stage, mesh.prim_path),
-            uv="xatlas" if mesh.uv is None else mesh.uv.source,
-            uv_primvar=mesh.uv.name if mesh.uv is not None else "st", uv_values=uv_values,
-            bind_targets=list(mesh.instance_roots) if mesh.instanced else [mesh.prim_path],
-            subsets=[s.path for s in mesh.subsets if s.family == "materialBind"], guidance="embedded"))
+        results.append(
+            ObjectResult(
+                prim=mesh.prim_path,
+                name=mesh.name,
+                key="k",
+                status="ok",
+                texture=[str((folder / "basecolor.png").resolve())],
+                material=material_path_for(stage, mesh.prim_path),
+                uv="xatlas" if mesh.uv is None else mesh.uv.source,
+                uv_primvar=mesh.uv.name if mesh.uv is not None else "st",
+                uv_values=uv_values,
+                bind_targets=list(mesh.instance_roots) if mesh.instanced else [mesh.prim_path],
+                subsets=[s.path for s in mesh.subsets if s.family == "materialBind"],
+                guidance="embedded",
+            )
+        )
     return results
 
 
@@ -64,11 +71,11 @@ def test_every_scanned_mesh_renders_with_its_new_material(tmp_path, relative):
     layer = outdir / f"{scene.stem}.styletex.usda"
     write_output_layer(stage, scene, layer, results)
     out = Usd.Stage.Open(str(layer))
-    for mesh, result in zip(objects, results):
+    for mesh, result in zip(objects, results, strict=True):
         prims = [out.GetPrimAtPath(result.prim)]
         if mesh.instanced:  # every instance, through its proxy of the prototype mesh
             first = next(r for r in mesh.instance_roots if result.prim.startswith(r + "/"))
-            prims = [out.GetPrimAtPath(root + result.prim[len(first):]) for root in mesh.instance_roots]
+            prims = [out.GetPrimAtPath(root + result.prim[len(first) :]) for root in mesh.instance_roots]
         for prim in prims:
             material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
             assert material and str(material.GetPath()) == result.material, prim.GetPath()

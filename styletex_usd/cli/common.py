@@ -30,6 +30,5 @@ def handle_errors(out: Output, debug: bool) -> Iterator[None]:
     except Exception as exc:  # noqa: BLE001 - the last line of defence for the user
         if debug:
             out.console.print_exception()
-        out.error(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback "
-                  "and report it)")
+        out.error(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback and report it)")
         raise typer.Exit(EXIT_USAGE) from None

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any, Optional
+from typing import Any
 
 import typer
 
@@ -17,12 +17,15 @@ def inspect_command(
     scene: Path = typer.Argument(..., help="The USD scene (.usd, .usda, .usdc, .usdz). Read only."),
     prim: list[str] = typer.Option([], "--prim", help="Only prims matching this glob (repeatable)."),
     exclude: list[str] = typer.Option([], "--exclude", help="Skip prims matching this glob (repeatable)."),
-    uv: Optional[str] = typer.Option(None, "--uv", help="UV primvar to use [default: st, then any texCoord2f]."),
-    time: Optional[float] = typer.Option(None, "--time", help="Time code for points and transforms [default: default time]."),
+    uv: str | None = typer.Option(None, "--uv", help="UV primvar to use [default: st, then any texCoord2f]."),
+    time: float | None = typer.Option(
+        None, "--time", help="Time code for points and transforms [default: default time]."
+    ),
     style: list[str] = typer.Option(
-        [], "--style", "-s", help="Default style image; repeat as PATTERN=IMAGE for per-prim images."),
+        [], "--style", "-s", help="Default style image; repeat as PATTERN=IMAGE for per-prim images."
+    ),
     prompt: str = typer.Option("{name}, {style}", "--prompt", help="Prompt template: {name} and {style}."),
-    style_prompt: Optional[str] = typer.Option(None, "--style-prompt", help="The {style} words of the prompt."),
+    style_prompt: str | None = typer.Option(None, "--style-prompt", help="The {style} words of the prompt."),
     style_content: str = typer.Option("", "--style-content", help="What the default style image shows."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
@@ -44,9 +47,15 @@ def inspect_command(
         stage = open_stage(scene)
         # Inspect shows no geometry, so it skips triangulating and transforming (same verdicts).
         scan = scan_stage(stage, include=prim, exclude=exclude, uv_name=uv, time=time, geometry=False)
-        settings = object_settings(stage, scan.objects, default_style=default_style,
-                                   overrides=overrides, default_content=style_content,
-                                   prompt_template=prompt, style_prompt=style_prompt)
+        settings = object_settings(
+            stage,
+            scan.objects,
+            default_style=default_style,
+            overrides=overrides,
+            default_content=style_content,
+            prompt_template=prompt,
+            style_prompt=style_prompt,
+        )
         report = scan_report(scan, settings)
         if json_out:
             out.print_json(json.dumps(report, indent=2))
@@ -54,8 +63,9 @@ def inspect_command(
             print_report(out, report)
 
 
-def object_settings(stage, objects, *, default_style, overrides, default_content,  # noqa: ANN001
-                    prompt_template, style_prompt) -> dict[str, dict[str, Any]]:
+def object_settings(
+    stage, objects, *, default_style, overrides, default_content, prompt_template, style_prompt
+) -> dict[str, dict[str, Any]]:
     """Style, content prompt and prompt per object, as stylize would resolve them.
 
     Without any style image the scan is still worth showing: the prompt is then filled with the
@@ -64,13 +74,22 @@ def object_settings(stage, objects, *, default_style, overrides, default_content
     from ..errors import StyletexError
     from ..scene.prompts import fill_template, object_name, resolve_object_texts
 
-    def row(text) -> dict[str, Any]:  # noqa: ANN001
-        return {"style": str(text.style_path), "style_source": text.style_source,
-                "content_prompt": text.content_prompt, "prompt": text.prompt, "style_error": None}
+    def row(text) -> dict[str, Any]:
+        return {
+            "style": str(text.style_path),
+            "style_source": text.style_source,
+            "content_prompt": text.content_prompt,
+            "prompt": text.prompt,
+            "style_error": None,
+        }
 
-    options = {"default_style": default_style, "style_overrides": overrides,
-               "default_content": default_content, "prompt_template": prompt_template,
-               "style_prompt": style_prompt}
+    options = {
+        "default_style": default_style,
+        "style_overrides": overrides,
+        "default_content": default_content,
+        "prompt_template": prompt_template,
+        "style_prompt": style_prompt,
+    }
     try:  # the usual case, in one pass (ancestor lookups are shared)
         return {path: row(text) for path, text in resolve_object_texts(stage, objects, **options).items()}
     except StyletexError:
@@ -80,43 +99,50 @@ def object_settings(stage, objects, *, default_style, overrides, default_content
         try:
             rows[mesh.prim_path] = row(resolve_object_texts(stage, [mesh], **options)[mesh.prim_path])
         except StyletexError as exc:
-            rows[mesh.prim_path] = {"style": None, "style_source": None, "content_prompt": "",
-                                    "prompt": fill_template(prompt_template, object_name(mesh.prim_path),
-                                                            style_prompt or "<style>"),
-                                    "style_error": str(exc)}
+            rows[mesh.prim_path] = {
+                "style": None,
+                "style_source": None,
+                "content_prompt": "",
+                "prompt": fill_template(prompt_template, object_name(mesh.prim_path), style_prompt or "<style>"),
+                "style_error": str(exc),
+            }
     return rows
 
 
-def uv_label(mesh) -> str:  # noqa: ANN001
+def uv_label(mesh) -> str:
     return f"{mesh.uv.name} ({mesh.uv.interpolation})" if mesh.uv is not None else "none: xatlas"
 
 
-def subset_triangles(subset) -> int:  # noqa: ANN001 - Subset or SubsetSummary
+def subset_triangles(subset) -> int:
     count = getattr(subset, "triangle_count", None)
     return int(count) if count is not None else int(subset.triangles.size)
 
 
-def scan_report(scan, settings: dict[str, dict[str, Any]]) -> dict[str, Any]:  # noqa: ANN001
+def scan_report(scan, settings: dict[str, dict[str, Any]]) -> dict[str, Any]:
     """The --json object: objects, skipped, invalid, warnings, up_axis, meters_per_unit."""
     objects = []
     for mesh in scan.objects:
-        objects.append({
-            "prim": mesh.prim_path,
-            "name": mesh.name,
-            "triangles": mesh.triangle_count,
-            "uv": None if mesh.uv is None else {"name": mesh.uv.name, "interpolation": mesh.uv.interpolation,
-                                                "source": mesh.uv.source},
-            "uv_label": uv_label(mesh),
-            "instanced": mesh.instanced,
-            "instance_roots": list(mesh.instance_roots),
-            "prototype": mesh.prototype_key,
-            "subsets": [{"path": s.path, "family": s.family, "triangles": subset_triangles(s)}
-                        for s in mesh.subsets],
-            "bound_material": mesh.bound_material,
-            "double_sided": mesh.double_sided,
-            **settings.get(mesh.prim_path, {}),
-            "warnings": list(mesh.warnings),
-        })
+        objects.append(
+            {
+                "prim": mesh.prim_path,
+                "name": mesh.name,
+                "triangles": mesh.triangle_count,
+                "uv": None
+                if mesh.uv is None
+                else {"name": mesh.uv.name, "interpolation": mesh.uv.interpolation, "source": mesh.uv.source},
+                "uv_label": uv_label(mesh),
+                "instanced": mesh.instanced,
+                "instance_roots": list(mesh.instance_roots),
+                "prototype": mesh.prototype_key,
+                "subsets": [
+                    {"path": s.path, "family": s.family, "triangles": subset_triangles(s)} for s in mesh.subsets
+                ],
+                "bound_material": mesh.bound_material,
+                "double_sided": mesh.double_sided,
+                **settings.get(mesh.prim_path, {}),
+                "warnings": list(mesh.warnings),
+            }
+        )
     return {
         "objects": objects,
         "skipped": [{"prim": p, "reason": r} for p, r in scan.skipped],
@@ -127,27 +153,40 @@ def scan_report(scan, settings: dict[str, dict[str, Any]]) -> dict[str, Any]:  #
     }
 
 
-def print_report(out, report: dict[str, Any]) -> None:  # noqa: ANN001
+def print_report(out, report: dict[str, Any]) -> None:
     from rich.table import Table
     from rich.text import Text
 
     objects = report["objects"]
-    table = Table(title=f"{len(objects)} mesh(es) to texture (upAxis {report['up_axis']}, "
-                        f"metersPerUnit {report['meters_per_unit']:g})", title_justify="left")
+    table = Table(
+        title=f"{len(objects)} mesh(es) to texture (upAxis {report['up_axis']}, "
+        f"metersPerUnit {report['meters_per_unit']:g})",
+        title_justify="left",
+    )
     for column in ("prim", "tris", "UV", "instancing", "bind subsets", "bound material", "prompt"):
         table.add_column(column, overflow="fold")
     for row in objects:
         if row["instanced"]:
             roots = row["instance_roots"]
-            instancing = f"prototype mesh, {len(roots)} instance(s):\n" + "\n".join(roots[:3]) + \
-                ("\n..." if len(roots) > 3 else "")
+            instancing = (
+                f"prototype mesh, {len(roots)} instance(s):\n"
+                + "\n".join(roots[:3])
+                + ("\n..." if len(roots) > 3 else "")
+            )
         else:
             instancing = "-"
         binds = [s for s in row["subsets"] if s["family"] == "materialBind"]
         subsets = "\n".join(s["path"].rsplit("/", 1)[-1] for s in binds) or "-"
         prompt = row["prompt"] if row.get("style_error") is None else f"{row['prompt']} (no style image)"
-        table.add_row(Text(row["prim"]), str(row["triangles"]), Text(row["uv_label"]), Text(instancing),
-                      Text(subsets), Text(row["bound_material"] or "-"), Text(prompt))
+        table.add_row(
+            Text(row["prim"]),
+            str(row["triangles"]),
+            Text(row["uv_label"]),
+            Text(instancing),
+            Text(subsets),
+            Text(row["bound_material"] or "-"),
+            Text(prompt),
+        )
     out.console.print(table)
 
     if report["skipped"]:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -32,7 +31,7 @@ def _spec_from_preset(preset: str):
     return ModelSpec.from_dict(config.guidance_options.get("styletex", {}).get("models", {}))
 
 
-def _where(models_dir: Optional[Path]) -> str:
+def _where(models_dir: Path | None) -> str:
     from ..guidance.styletex.models import hf_cache_dir, models_root
 
     root = models_root(models_dir)
@@ -41,7 +40,7 @@ def _where(models_dir: Optional[Path]) -> str:
 
 @models_app.command("check")
 def check_command(
-    models: Optional[Path] = typer.Option(None, "--models", help=MODELS_HELP),
+    models: Path | None = typer.Option(None, "--models", help=MODELS_HELP),
     preset: str = typer.Option("styletex-sd15", "--preset", help="Preset whose [guidance.styletex.models] to check."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
@@ -59,18 +58,24 @@ def check_command(
         checks = check_components(spec, models_dir=models)
         ok = all(c.found for c in checks)
         if json_out:
-            out.print_json(json.dumps({"ok": ok, "where": _where(models), "preset": preset,
-                                       "components": [c.to_dict() for c in checks]}, indent=2))
+            out.print_json(
+                json.dumps(
+                    {"ok": ok, "where": _where(models), "preset": preset, "components": [c.to_dict() for c in checks]},
+                    indent=2,
+                )
+            )
         else:
             _print_table(out, checks, _where(models))
             if not ok:
                 missing = sum(not c.found for c in checks)
-                out.error(f"{missing} of {len(checks)} components missing or unusable; "
-                          "get them with `styletex-usd models fetch` or --models DIR.")
+                out.error(
+                    f"{missing} of {len(checks)} components missing or unusable; "
+                    "get them with `styletex-usd models fetch` or --models DIR."
+                )
     raise typer.Exit(EXIT_OK if ok else EXIT_USAGE)
 
 
-def _print_table(out, checks, where: str) -> None:  # noqa: ANN001
+def _print_table(out, checks, where: str) -> None:
     if out.interactive:
         from rich.table import Table
 
@@ -89,7 +94,7 @@ def _print_table(out, checks, where: str) -> None:  # noqa: ANN001
 
 @models_app.command("fetch")
 def fetch_command(
-    models: Optional[Path] = typer.Option(None, "--models", help=MODELS_HELP),
+    models: Path | None = typer.Option(None, "--models", help=MODELS_HELP),
     preset: str = typer.Option("styletex-sd15", "--preset", help="Preset whose [guidance.styletex.models] to fetch."),
     fp16: bool = typer.Option(False, "--fp16", help="Fetch the half-size *.fp16.safetensors weights."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
@@ -104,8 +109,9 @@ def fetch_command(
 
         spec = _spec_from_preset(preset)
         out.info(f"fetching into the {_where(models)}")
-        fetch_components(spec, models_dir=models, variant="fp16" if fp16 else None,
-                         on_repo=lambda repo: out.info(f"  {repo}"))
+        fetch_components(
+            spec, models_dir=models, variant="fp16" if fp16 else None, on_repo=lambda repo: out.info(f"  {repo}")
+        )
         missing = [c for c in check_components(spec, models_dir=models) if not c.found]
         if missing:
             from ..errors import ModelError
@@ -117,8 +123,11 @@ def fetch_command(
 @models_app.command("random")
 def random_command(
     models: Path = typer.Option(..., "--models", help="New models root to write DIR/<org>/<repo>/... into."),
-    size: str = typer.Option("tiny", "--size", help="tiny (toy widths, SD1.5 block structure) or full "
-                             "(the published architectures: several GB)."),
+    size: str = typer.Option(
+        "tiny",
+        "--size",
+        help="tiny (toy widths, SD1.5 block structure) or full (the published architectures: several GB).",
+    ),
     seed: int = typer.Option(0, "--seed", help="Seed of the random weights."),
     preset: str = typer.Option("styletex-sd15", "--preset", help="Preset whose repo ids name the folders."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
@@ -139,15 +148,20 @@ def random_command(
         spec = _spec_from_preset(preset)
         for repo in spec.repo_ids():
             if is_local_folder(repo):
-                raise UsageError(f"--preset {preset}: {repo} is a local folder; random components are only "
-                                 "written for hub repo ids.")
+                raise UsageError(
+                    f"--preset {preset}: {repo} is a local folder; random components are only "
+                    "written for hub repo ids."
+                )
             if (models / repo).exists():
-                raise OutputError(f"@{models / repo}@ already exists; random weights are never written over "
-                                  "a component: choose an empty --models DIR.")
+                raise OutputError(
+                    f"@{models / repo}@ already exists; random weights are never written over "
+                    "a component: choose an empty --models DIR."
+                )
         save_random_components(models, size, spec, seed=seed)
-        out.warn(f"wrote {size} RANDOM-weight components under {models}: for smoke tests only, their "
-                 "textures are noise.")
+        out.warn(
+            f"wrote {size} RANDOM-weight components under {models}: for smoke tests only, their textures are noise."
+        )
 
 
-def register(app) -> None:  # noqa: ANN001
+def register(app) -> None:
     app.add_typer(models_app, name="models")

@@ -64,7 +64,7 @@ class RichReporter(PlainReporter):
         self._scene_task = None
         self._object_task = None
 
-    def __enter__(self) -> "RichReporter":
+    def __enter__(self) -> RichReporter:
         self.progress.start()
         return self
 
@@ -132,8 +132,9 @@ def _relative(path: Path, folder: Path) -> str:
 
 
 def summary_table(summary: RunSummary) -> Table:
-    table = Table(title=f"styletex-usd: {len(summary.objects)} objects, guidance {summary.guidance}",
-                  title_justify="left")
+    table = Table(
+        title=f"styletex-usd: {len(summary.objects)} objects, guidance {summary.guidance}", title_justify="left"
+    )
     # Paths fold rather than being cut: a log must show the whole prim path and texture file.
     table.add_column("prim", overflow="fold")
     table.add_column("status")

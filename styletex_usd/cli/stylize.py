@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Optional
 
 import typer
 
@@ -23,14 +22,16 @@ def parse_style_options(values: list[str]) -> tuple[Path | None, list[tuple[str,
         if sep and right and (left.startswith("/") or any(c in left for c in "*?[")):
             overrides.append((left, Path(right)))
         elif default is not None:
-            raise UsageError(f"--style given twice ({default} and {value}); give one default image "
-                             "and assign others with --style '/prim/pattern*=image.png'.")
+            raise UsageError(
+                f"--style given twice ({default} and {value}); give one default image "
+                "and assign others with --style '/prim/pattern*=image.png'."
+            )
         else:
             default = Path(value)
     return default, overrides
 
 
-def stylize_options(*, style: list[str], fmt: str | None, **fields):  # noqa: ANN003, ANN201
+def stylize_options(*, style: list[str], fmt: str | None, **fields):
     """The library's StylizeOptions from command-line values; stylize and plan share it so that a
     planned task's argv means exactly what it would mean to stylize."""
     from ..errors import UsageError
@@ -39,50 +40,69 @@ def stylize_options(*, style: list[str], fmt: str | None, **fields):  # noqa: AN
     if fmt is not None and fmt not in FORMATS:
         raise UsageError(f"--format {fmt}: choose png, exr or both.")
     default_style, overrides = parse_style_options(style)
-    return StylizeOptions(style=default_style, style_overrides=overrides,
-                          formats=FORMATS[fmt] if fmt else None, **fields)
+    return StylizeOptions(
+        style=default_style, style_overrides=overrides, formats=FORMATS[fmt] if fmt else None, **fields
+    )
 
 
 def stylize_command(
     scene: Path = typer.Argument(..., help="The USD scene (.usd, .usda, .usdc, .usdz). Never modified."),
     style: list[str] = typer.Option(
-        ..., "--style", "-s",
-        help="Reference style image; repeat as PATTERN=IMAGE to give prims matching a glob their own."),
-    output: Optional[Path] = typer.Option(
-        None, "--output", "-o", help="Output folder [default: ./styletex-out/<scene name>]."),
+        ...,
+        "--style",
+        "-s",
+        help="Reference style image; repeat as PATTERN=IMAGE to give prims matching a glob their own.",
+    ),
+    output: Path | None = typer.Option(
+        None, "--output", "-o", help="Output folder [default: ./styletex-out/<scene name>]."
+    ),
     preset: str = typer.Option("default", "--preset", "-p", help="A preset under pipelines/ or a .toml path."),
-    guidance: Optional[str] = typer.Option(
-        None, "--guidance", "-g", help="embedded (weights-free, default) or styletex (SD1.5 diffusion)."),
-    resolution: Optional[int] = typer.Option(None, "--resolution", "-r", help="Texture size in texels."),
-    iterations: Optional[int] = typer.Option(None, "--iterations", "-n", help="Optimisation steps per object."),
-    fmt: Optional[str] = typer.Option(None, "--format", help="png (8-bit sRGB), exr (half, linear) or both."),
+    guidance: str | None = typer.Option(
+        None, "--guidance", "-g", help="embedded (weights-free, default) or styletex (SD1.5 diffusion)."
+    ),
+    resolution: int | None = typer.Option(None, "--resolution", "-r", help="Texture size in texels."),
+    iterations: int | None = typer.Option(None, "--iterations", "-n", help="Optimisation steps per object."),
+    fmt: str | None = typer.Option(None, "--format", help="png (8-bit sRGB), exr (half, linear) or both."),
     prompt: str = typer.Option("{name}, {style}", "--prompt", help="Prompt template: {name} and {style}."),
-    style_prompt: Optional[str] = typer.Option(
-        None, "--style-prompt", help="The {style} words [default: from the image name, 'ink style']."),
+    style_prompt: str | None = typer.Option(
+        None, "--style-prompt", help="The {style} words [default: from the image name, 'ink style']."
+    ),
     style_content: str = typer.Option(
-        "", "--style-content", help="What the default style image shows (ODCR removes it), e.g. 'a woman with an umbrella'."),
+        "",
+        "--style-content",
+        help="What the default style image shows (ODCR removes it), e.g. 'a woman with an umbrella'.",
+    ),
     prim: list[str] = typer.Option([], "--prim", help="Only prims matching this glob (repeatable)."),
     exclude: list[str] = typer.Option([], "--exclude", help="Skip prims matching this glob (repeatable)."),
-    uv: Optional[str] = typer.Option(None, "--uv", help="UV primvar to use [default: st, then any texCoord2f]."),
-    time: Optional[float] = typer.Option(None, "--time", help="Time code for points and transforms [default: default time]."),
+    uv: str | None = typer.Option(None, "--uv", help="UV primvar to use [default: st, then any texCoord2f]."),
+    time: float | None = typer.Option(
+        None, "--time", help="Time code for points and transforms [default: default time]."
+    ),
     seed: int = typer.Option(0, "--seed", help="Random seed; same seed, same textures."),
     force: bool = typer.Option(False, "--force", help="Redo finished objects and overwrite outputs."),
     preview: bool = typer.Option(False, "--preview", help="Also write PNG contact sheets of the result."),
-    models: Optional[Path] = typer.Option(
-        None, "--models", envvar="STYLETEX_MODELS", help="Model root laid out DIR/<org>/<repo> (styletex guidance)."),
+    models: Path | None = typer.Option(
+        None, "--models", envvar="STYLETEX_MODELS", help="Model root laid out DIR/<org>/<repo> (styletex guidance)."
+    ),
     device: str = typer.Option("auto", "--device", help="auto, cpu or cuda."),
     json_out: bool = typer.Option(False, "--json", help="Print one JSON summary object on stdout."),
     quiet: bool = typer.Option(False, "--quiet", "-q", help="Only warnings and errors."),
     debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
     # Farm options (library side in styletex_usd/farm/).
     executor: str = typer.Option(
-        "local", "--executor", help="local (this process) or ray (tasks on a Ray cluster, then assembled)."),
-    address: Optional[str] = typer.Option(
-        None, "--address", help="Ray cluster address for --executor ray [default: a private local one on 127.0.0.1]."),
-    tasks: Optional[int] = typer.Option(
-        None, "--tasks", help="Split into N planned tasks, run on --executor and assembled [default: one run; ray: one per CPU]."),
-    task: Optional[str] = typer.Option(
-        None, "--task", help="Run one task of a plan, MANIFEST:ID (what each 'argv' of `styletex-usd plan` does)."),
+        "local", "--executor", help="local (this process) or ray (tasks on a Ray cluster, then assembled)."
+    ),
+    address: str | None = typer.Option(
+        None, "--address", help="Ray cluster address for --executor ray [default: a private local one on 127.0.0.1]."
+    ),
+    tasks: int | None = typer.Option(
+        None,
+        "--tasks",
+        help="Split into N planned tasks, run on --executor and assembled [default: one run; ray: one per CPU].",
+    ),
+    task: str | None = typer.Option(
+        None, "--task", help="Run one task of a plan, MANIFEST:ID (what each 'argv' of `styletex-usd plan` does)."
+    ),
 ) -> None:
     """Stylize every mesh of SCENE from one reference image; writes textures and a USD layer over it."""
     from ..console import make_output
@@ -92,24 +112,39 @@ def stylize_command(
     out = make_output(quiet=quiet, json_mode=json_out)
     with handle_errors(out, debug):
         options = stylize_options(
-            scene=scene, output_dir=(output or Path("styletex-out") / scene.stem).absolute(), style=style,
-            fmt=fmt, style_content=style_content, style_prompt=style_prompt, prompt_template=prompt,
-            preset=preset, resolution=resolution, iterations=iterations, guidance=guidance, include=prim,
-            exclude=exclude, uv_name=uv, time=time, seed=seed, force=force, preview=preview,
-            models_dir=models, device=device)
+            scene=scene,
+            output_dir=(output or Path("styletex-out") / scene.stem).absolute(),
+            style=style,
+            fmt=fmt,
+            style_content=style_content,
+            style_prompt=style_prompt,
+            prompt_template=prompt,
+            preset=preset,
+            resolution=resolution,
+            iterations=iterations,
+            guidance=guidance,
+            include=prim,
+            exclude=exclude,
+            uv_name=uv,
+            time=time,
+            seed=seed,
+            force=force,
+            preview=preview,
+            models_dir=models,
+            device=device,
+        )
         summary = run_with_progress(options, out, farm_runner(executor, address, tasks, task))
         raise typer.Exit(finish(out, summary, json_out=json_out))
 
 
-def farm_runner(executor, address, tasks, task):  # noqa: ANN001, ANN201 - thin glue
+def farm_runner(executor, address, tasks, task):
     """``run.stylize``, or one planned task (--task), or plan + Ray + assemble (--executor ray)."""
     from ..errors import UsageError
     from ..farm import executors
 
     if task is not None:
         if executor != "local" or address is not None or tasks is not None:
-            raise UsageError("--task runs one planned task in this process; drop --executor, --address "
-                             "and --tasks.")
+            raise UsageError("--task runs one planned task in this process; drop --executor, --address and --tasks.")
         from ..farm.manifest import parse_task_ref
 
         manifest_path, task_id = parse_task_ref(task)
@@ -118,11 +153,13 @@ def farm_runner(executor, address, tasks, task):  # noqa: ANN001, ANN201 - thin 
         return None
     executors.make_executor(executor, address=address)  # checks the name and --address
     return lambda options, reporter: executors.run_planned(
-        options, executor=executor, address=address, tasks=tasks, reporter=reporter)
+        options, executor=executor, address=address, tasks=tasks, reporter=reporter
+    )
 
 
-def run_with_progress(options, out, runner=None):  # noqa: ANN001, ANN201 - thin glue
+def run_with_progress(options, out, runner=None):
     from ..run import stylize as run_stylize
+
     stylize = runner or run_stylize
     from .progress import PlainReporter, QuietReporter, RichReporter
 

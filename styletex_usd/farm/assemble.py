@@ -77,10 +77,12 @@ def collect_results(manifest: dict[str, Any]) -> tuple[list[ObjectResult], dict[
         ids = [t["id"] for t in missing_tasks]
         named = ", ".join(ids[:_LISTED]) + (f" and {len(ids) - _LISTED} more" if len(ids) > _LISTED else "")
         prims = ", ".join(f"<{p}>" for p in missing_objects[:_LISTED]) + (
-            f" and {len(missing_objects) - _LISTED} more" if len(missing_objects) > _LISTED else "")
+            f" and {len(missing_objects) - _LISTED} more" if len(missing_objects) > _LISTED else ""
+        )
         raise IncompleteRunError(
             f"{len(ids)} of {len(manifest['tasks'])} tasks are not finished ({named}; objects {prims}); "
-            f"run each one's 'argv' from the manifest, e.g. {shlex.join(missing_tasks[0]['argv'])}")
+            f"run each one's 'argv' from the manifest, e.g. {shlex.join(missing_tasks[0]['argv'])}"
+        )
     return [by_prim[prim] for prim in manifest["objects"]], facts
 
 
@@ -112,13 +114,20 @@ def assemble(manifest_path: Path) -> RunSummary:
     output_dir = Path(manifest["output_dir"])
     layer_path = Path(manifest["output_layer"])
     if not scene.is_file():
-        raise InputError(f"the manifest's scene @{scene}@ does not exist here; run assemble where "
-                         "the scene is at the same path, or plan again.")
+        raise InputError(
+            f"the manifest's scene @{scene}@ does not exist here; run assemble where "
+            "the scene is at the same path, or plan again."
+        )
     stage = open_stage(scene)
     # Every task is finished, so nothing else writes in OUTDIR now: sweep all temporaries.
     prepare_output_dir(output_dir, scene, layer_path, force=False)
-    write_output_layer(stage, scene, layer_path, results,
-                       info=LayerInfo(guidance=facts.get("guidance", ""), preset=facts.get("preset", "")))
+    write_output_layer(
+        stage,
+        scene,
+        layer_path,
+        results,
+        info=LayerInfo(guidance=facts.get("guidance", ""), preset=facts.get("preset", "")),
+    )
     summary = RunSummary(
         output_layer=str(layer_path.resolve()),
         guidance=facts.get("guidance", ""),

@@ -17,13 +17,22 @@ from ..errors import StyletexError, UsageError
 from ..io.atomic import sweep_temporaries, write_text_atomic
 from ..naming import prim_slug
 from ..results import RunSummary
-from .manifest import (MACHINE_LOCAL_OPTIONS, MANIFEST_FILE, cli_options, find_task, load_manifest,
-                       manifest_digest, plan, task_layer_path, task_record_path)
+from .manifest import (
+    MACHINE_LOCAL_OPTIONS,
+    MANIFEST_FILE,
+    cli_options,
+    find_task,
+    load_manifest,
+    manifest_digest,
+    plan,
+    task_layer_path,
+    task_record_path,
+)
 
 EXECUTORS = ("local", "ray")
 
 
-def absolute_options(options):  # noqa: ANN001, ANN201 - run.StylizeOptions
+def absolute_options(options):
     """Paths made absolute: a worker process does not share the driver's working directory."""
     return replace(
         options,
@@ -35,7 +44,7 @@ def absolute_options(options):  # noqa: ANN001, ANN201 - run.StylizeOptions
     )
 
 
-def run_task(options, manifest_path: Path, tid: str, reporter=None) -> RunSummary:  # noqa: ANN001
+def run_task(options, manifest_path: Path, tid: str, reporter=None) -> RunSummary:
     """Run one task of a plan: ``options`` must be the plan's (the task's argv gives exactly those)."""
     from ..run import stylize
 
@@ -50,15 +59,25 @@ def run_task(options, manifest_path: Path, tid: str, reporter=None) -> RunSummar
         folder = output_dir / "objects" / prim_slug(prim)
         if folder.is_dir():
             sweep_temporaries(folder)
-    summary = stylize(replace(options, output_dir=output_dir, only_prims=list(task["objects"]),
-                              layer_path=task_layer_path(output_dir, tid), preview=False), reporter)
+    summary = stylize(
+        replace(
+            options,
+            output_dir=output_dir,
+            only_prims=list(task["objects"]),
+            layer_path=task_layer_path(output_dir, tid),
+            preview=False,
+        ),
+        reporter,
+    )
     done = {o.prim: o.key for o in summary.objects}
     absent = [p for p in task["objects"] if p not in done]
     if absent:
         from ..errors import InputError
 
-        raise InputError(f"@{manifest['scene']}@ has changed since the plan: <{absent[0]}> is no "
-                         f"longer a mesh to texture; plan again with `styletex-usd plan`.")
+        raise InputError(
+            f"@{manifest['scene']}@ has changed since the plan: <{absent[0]}> is no "
+            f"longer a mesh to texture; plan again with `styletex-usd plan`."
+        )
     record = {
         "manifest": manifest_digest(manifest),
         "task": tid,
@@ -76,19 +95,25 @@ def run_task(options, manifest_path: Path, tid: str, reporter=None) -> RunSummar
     return summary
 
 
-def _check_same_plan(options, manifest: dict[str, Any], manifest_path: Path) -> None:  # noqa: ANN001
+def _check_same_plan(options, manifest: dict[str, Any], manifest_path: Path) -> None:
     if str(options.scene) != manifest["scene"]:
-        raise UsageError(f"--task {manifest_path}: the plan is for @{manifest['scene']}@, not "
-                         f"@{options.scene}@; run the task's argv from the manifest as it is.")
+        raise UsageError(
+            f"--task {manifest_path}: the plan is for @{manifest['scene']}@, not "
+            f"@{options.scene}@; run the task's argv from the manifest as it is."
+        )
     if str(options.output_dir) != manifest["output_dir"]:
-        raise UsageError(f"--task {manifest_path}: the plan writes to -o @{manifest['output_dir']}@, "
-                         f"not @{options.output_dir}@; run the task's argv from the manifest as it is.")
+        raise UsageError(
+            f"--task {manifest_path}: the plan writes to -o @{manifest['output_dir']}@, "
+            f"not @{options.output_dir}@; run the task's argv from the manifest as it is."
+        )
     given = cli_options(options)
     for name, planned in manifest["options"].items():
         if name not in MACHINE_LOCAL_OPTIONS and given.get(name) != planned:
             flag = "--" + name.replace("_", "-")
-            raise UsageError(f"--task {manifest_path}: {flag} is {given.get(name)!r} here but "
-                             f"{planned!r} in the plan; run the task's argv from the manifest as it is.")
+            raise UsageError(
+                f"--task {manifest_path}: {flag} is {given.get(name)!r} here but "
+                f"{planned!r} in the plan; run the task's argv from the manifest as it is."
+            )
 
 
 @dataclass
@@ -98,13 +123,13 @@ class LocalExecutor:
     def slots(self) -> int:
         return 1
 
-    def run_tasks(self, options, manifest_path: Path, task_ids: list[str], reporter=None) -> None:  # noqa: ANN001
+    def run_tasks(self, options, manifest_path: Path, task_ids: list[str], reporter=None) -> None:
         for tid in task_ids:
             run_task(options, manifest_path, tid, reporter)
             if reporter is not None:
                 reporter.info(f"task {tid} finished")
 
-    def __enter__(self) -> "LocalExecutor":
+    def __enter__(self) -> LocalExecutor:
         return self
 
     def __exit__(self, *exc: object) -> None:
@@ -124,19 +149,24 @@ class RayExecutor:
     num_cpus: int = 2
     _started: bool = False
 
-    def __enter__(self) -> "RayExecutor":
+    def __enter__(self) -> RayExecutor:
         try:
             import ray
         except ImportError:
             raise UsageError("--executor ray needs Ray: pip install 'styletex-usd[ray]'.") from None
         if not ray.is_initialized():
             if self.address:
-                ray.init(address=self.address, include_dashboard=False, log_to_driver=False,
-                         configure_logging=False)
+                ray.init(address=self.address, include_dashboard=False, log_to_driver=False, configure_logging=False)
             else:
                 # "local": a fresh private instance, never some other cluster found on the machine.
-                ray.init(address="local", num_cpus=self.num_cpus, include_dashboard=False,
-                         _node_ip_address="127.0.0.1", log_to_driver=False, configure_logging=False)
+                ray.init(
+                    address="local",
+                    num_cpus=self.num_cpus,
+                    include_dashboard=False,
+                    _node_ip_address="127.0.0.1",
+                    log_to_driver=False,
+                    configure_logging=False,
+                )
             self._started = True
         return self
 
@@ -152,7 +182,7 @@ class RayExecutor:
 
         return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
-    def run_tasks(self, options, manifest_path: Path, task_ids: list[str], reporter=None) -> None:  # noqa: ANN001
+    def run_tasks(self, options, manifest_path: Path, task_ids: list[str], reporter=None) -> None:
         import ray
         import torch
 
@@ -180,7 +210,7 @@ class RayExecutor:
             raise RuntimeError(f"a Ray task failed: {first}")
 
 
-def _ray_task(options, manifest_path: str, tid: str, threads: int) -> str:  # noqa: ANN001
+def _ray_task(options, manifest_path: str, tid: str, threads: int) -> str:
     import torch
 
     torch.set_num_threads(threads)
@@ -198,8 +228,9 @@ def make_executor(name: str, *, address: str | None = None) -> LocalExecutor | R
     raise UsageError(f"--executor {name}: choose one of {', '.join(EXECUTORS)}.")
 
 
-def run_planned(options, *, executor: str, address: str | None = None, tasks: int | None = None,
-                reporter=None) -> RunSummary:  # noqa: ANN001
+def run_planned(
+    options, *, executor: str, address: str | None = None, tasks: int | None = None, reporter=None
+) -> RunSummary:
     """Plan ``options`` into tasks, run them on ``executor`` and assemble: the same output (layer
     bytes, textures, summary) as ``run.stylize(options)``."""
     from .assemble import assemble
@@ -217,8 +248,10 @@ def run_planned(options, *, executor: str, address: str | None = None, tasks: in
         from ..scene.stage_io import open_stage
 
         stage = open_stage(options.scene)
-        scan = scan_stage(stage, include=options.include, exclude=options.exclude,
-                          uv_name=options.uv_name, time=options.time)
-        summary.preview = write_previews(Path(summary.output_layer), scan.objects, summary.objects,
-                                         options.output_dir / "preview")
+        scan = scan_stage(
+            stage, include=options.include, exclude=options.exclude, uv_name=options.uv_name, time=options.time
+        )
+        summary.preview = write_previews(
+            Path(summary.output_layer), scan.objects, summary.objects, options.output_dir / "preview"
+        )
     return summary

@@ -80,14 +80,17 @@ def task_record_path(output_dir: Path, tid: str) -> Path:
     return Path(output_dir) / TASKS_DIR / f"{tid}.json"
 
 
-def cli_options(options) -> dict[str, Any]:  # noqa: ANN001 - run.StylizeOptions
+def cli_options(options) -> dict[str, Any]:
     """The stylize options of a run, as the command line spells them, with absolute paths (a farm
     machine does not share the planner's working directory)."""
     styles = [str(Path(options.style).absolute())] if options.style is not None else []
     styles += [f"{pattern}={Path(image).absolute()}" for pattern, image in options.style_overrides]
     formats = tuple(options.formats) if options.formats else None
-    fmt = {("png",): "png", ("exr",): "exr", ("png", "exr"): "both", ("exr", "png"): "both"}.get(formats) \
-        if formats else None
+    fmt = (
+        {("png",): "png", ("exr",): "exr", ("png", "exr"): "both", ("exr", "png"): "both"}.get(formats)
+        if formats
+        else None
+    )
     preset = options.preset
     if preset.endswith(".toml"):
         preset = str(Path(preset).absolute())
@@ -114,15 +117,23 @@ def cli_options(options) -> dict[str, Any]:  # noqa: ANN001 - run.StylizeOptions
 
 # Option name in the manifest -> flag of ``styletex-usd stylize``.
 _FLAGS = {
-    "style_content": "--style-content", "style_prompt": "--style-prompt", "prompt": "--prompt",
-    "preset": "--preset", "resolution": "--resolution", "iterations": "--iterations",
-    "format": "--format", "guidance": "--guidance", "uv": "--uv", "time": "--time", "seed": "--seed",
-    "models": "--models", "device": "--device",
+    "style_content": "--style-content",
+    "style_prompt": "--style-prompt",
+    "prompt": "--prompt",
+    "preset": "--preset",
+    "resolution": "--resolution",
+    "iterations": "--iterations",
+    "format": "--format",
+    "guidance": "--guidance",
+    "uv": "--uv",
+    "time": "--time",
+    "seed": "--seed",
+    "models": "--models",
+    "device": "--device",
 }
 
 
-def task_argv(scene: Path, output_dir: Path, options: dict[str, Any], manifest_path: Path,
-              tid: str) -> list[str]:
+def task_argv(scene: Path, output_dir: Path, options: dict[str, Any], manifest_path: Path, tid: str) -> list[str]:
     argv = ["styletex-usd", "stylize", str(scene)]
     for style in options["style"]:
         argv += ["--style", style]
@@ -142,7 +153,7 @@ def task_argv(scene: Path, output_dir: Path, options: dict[str, Any], manifest_p
     return argv
 
 
-def plan(options, tasks: int, *, cost_model: CostModel = CostModel(), reporter=None) -> dict[str, Any]:  # noqa: ANN001
+def plan(options, tasks: int, *, cost_model: CostModel = CostModel(), reporter=None) -> dict[str, Any]:
     """Scan the scene and write ``OUTDIR/manifest.json``; returns the manifest.
 
     Checks what a task would fail on anyway (scene, preset, style images, the output folder) so a
@@ -156,26 +167,37 @@ def plan(options, tasks: int, *, cost_model: CostModel = CostModel(), reporter=N
     from ..scene.stage_io import open_stage
 
     config = load_preset(options.preset).with_overrides(
-        resolution=options.resolution, iterations=options.iterations, formats=options.formats,
-        guidance=options.guidance)
+        resolution=options.resolution,
+        iterations=options.iterations,
+        formats=options.formats,
+        guidance=options.guidance,
+    )
     if options.style is None and not options.style_overrides:
         raise UsageError("--style is required: give the reference style image, e.g. --style ink.png.")
     scene = Path(options.scene).absolute()
     output_dir = Path(options.output_dir).absolute()
     stage = open_stage(scene)
-    scan = scan_stage(stage, include=options.include, exclude=options.exclude,
-                      uv_name=options.uv_name, time=options.time)
+    scan = scan_stage(
+        stage, include=options.include, exclude=options.exclude, uv_name=options.uv_name, time=options.time
+    )
     if reporter is not None:
         for warning in scan.warnings:
             reporter.warn(warning)
     invalid = list(getattr(scan, "invalid", []))
     if not scan.objects and not invalid:
-        raise InputError(f"@{options.scene}@: no mesh to texture; check --prim/--exclude, or run "
-                         "`styletex-usd inspect` on the scene.")
+        raise InputError(
+            f"@{options.scene}@: no mesh to texture; check --prim/--exclude, or run "
+            "`styletex-usd inspect` on the scene."
+        )
     settings = resolve_object_settings(
-        stage, scan.objects, default_style=options.style, style_overrides=options.style_overrides,
-        default_content=options.style_content, prompt_template=options.prompt_template,
-        style_prompt=options.style_prompt)
+        stage,
+        scan.objects,
+        default_style=options.style,
+        style_overrides=options.style_overrides,
+        default_content=options.style_content,
+        prompt_template=options.prompt_template,
+        style_prompt=options.style_prompt,
+    )
     for style_path, content in sorted({(s.style_path, s.content_prompt) for s in settings.values()}):
         load_style_image(style_path, content)  # fails now, with the image's name, if unreadable
 
@@ -191,13 +213,15 @@ def plan(options, tasks: int, *, cost_model: CostModel = CostModel(), reporter=N
     task_list = []
     for index, group in enumerate(balance(costs, tasks)):
         tid = task_id(index)
-        task_list.append({
-            "id": tid,
-            "objects": group,
-            "argv": task_argv(scene, output_dir, cli, manifest_path, tid),
-            "cost": round(sum(cost_of[p] for p in group), 3),
-            "layer": f"{TASKS_DIR}/{tid}.usda",
-        })
+        task_list.append(
+            {
+                "id": tid,
+                "objects": group,
+                "argv": task_argv(scene, output_dir, cli, manifest_path, tid),
+                "cost": round(sum(cost_of[p] for p in group), 3),
+                "layer": f"{TASKS_DIR}/{tid}.usda",
+            }
+        )
     manifest = {
         "format": MANIFEST_FORMAT,
         "version": __version__,
@@ -207,8 +231,12 @@ def plan(options, tasks: int, *, cost_model: CostModel = CostModel(), reporter=N
         "options": cli,
         "objects": [prim for prim, _ in costs],
         "skipped": [{"prim": p, "reason": r} for p, r in scan.skipped],
-        "cost_model": {"unit": "triangle-iterations", "per_iteration": cost_model.per_iteration,
-                       "per_object": cost_model.per_object, "iterations": iterations},
+        "cost_model": {
+            "unit": "triangle-iterations",
+            "per_iteration": cost_model.per_iteration,
+            "per_object": cost_model.per_object,
+            "iterations": iterations,
+        },
         "tasks": task_list,
     }
     validate_manifest(manifest, manifest_path)
@@ -216,7 +244,7 @@ def plan(options, tasks: int, *, cost_model: CostModel = CostModel(), reporter=N
     return manifest
 
 
-def _with(options, **changes):  # noqa: ANN001, ANN202
+def _with(options, **changes):
     from dataclasses import replace
 
     return replace(options, **changes)
@@ -233,8 +261,10 @@ def validate_manifest(manifest: Any, path: Path) -> None:
     for task in manifest["tasks"]:
         for prim in task["objects"]:
             if prim in seen or prim not in listed:
-                raise InputError(f"manifest @{path}@: field 'tasks/{task['id']}/objects': <{prim}> is "
-                                 "in two tasks or not in 'objects'; plan again.")
+                raise InputError(
+                    f"manifest @{path}@: field 'tasks/{task['id']}/objects': <{prim}> is "
+                    "in two tasks or not in 'objects'; plan again."
+                )
             seen.add(prim)
     if seen != listed:
         missing = sorted(listed - seen)
@@ -248,8 +278,9 @@ def load_manifest(path: Path) -> dict[str, Any]:
     except FileNotFoundError:
         raise InputError(f"manifest @{path}@ does not exist; write it with `styletex-usd plan`.") from None
     except (OSError, ValueError) as exc:
-        raise InputError(f"manifest @{path}@ is not readable JSON ({exc}); write it again with "
-                         "`styletex-usd plan`.") from None
+        raise InputError(
+            f"manifest @{path}@ is not readable JSON ({exc}); write it again with `styletex-usd plan`."
+        ) from None
     validate_manifest(manifest, path)
     return manifest
 
@@ -264,8 +295,7 @@ def find_task(manifest: dict[str, Any], tid: str, path: Path) -> dict[str, Any]:
         if task["id"] == tid:
             return task
     ids = [t["id"] for t in manifest["tasks"]]
-    raise UsageError(f"--task {path}:{tid}: no such task in the manifest; its tasks are "
-                     f"{ids[0]} to {ids[-1]}.")
+    raise UsageError(f"--task {path}:{tid}: no such task in the manifest; its tasks are {ids[0]} to {ids[-1]}.")
 
 
 def parse_task_ref(value: str) -> tuple[Path, str]:

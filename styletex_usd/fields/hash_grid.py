@@ -43,13 +43,13 @@ class HashGridConfig:
             raise ValueError(f"backend '{self.backend}' must be 'torch' or 'auto'")
 
     def level_resolutions(self) -> list[int]:
-        return [int(self.base_resolution * self.per_level_scale ** level) for level in range(self.levels)]
+        return [int(self.base_resolution * self.per_level_scale**level) for level in range(self.levels)]
 
 
 def level_indices(corner: torch.Tensor, resolution: int, table_size: int) -> torch.Tensor:
     """(..., 3) int64 grid corners of one level -> (...,) table rows."""
     side = resolution + 1
-    if side ** 3 <= table_size:
+    if side**3 <= table_size:
         return corner[..., 0] + corner[..., 1] * side + corner[..., 2] * side * side
     hashed = (corner[..., 0] * PRIMES[0]) ^ (corner[..., 1] * PRIMES[1]) ^ (corner[..., 2] * PRIMES[2])
     return hashed & (table_size - 1)
@@ -59,7 +59,7 @@ class HashGridEncoding(nn.Module):
     def __init__(self, config: HashGridConfig, gen: torch.Generator):
         super().__init__()
         self.config = config
-        self.table_size = 2 ** config.log2_table_size
+        self.table_size = 2**config.log2_table_size
         self.resolutions = config.level_resolutions()
         tables = []
         for res in self.resolutions:
@@ -68,9 +68,11 @@ class HashGridEncoding(nn.Module):
             tables.append(nn.Parameter(init))
         self.tables = nn.ParameterList(tables)
         # Offsets of the 8 cube corners, (8, 3).
-        self.register_buffer("corner_offsets", torch.tensor(
-            [[(c >> 0) & 1, (c >> 1) & 1, (c >> 2) & 1] for c in range(8)], dtype=torch.int64),
-            persistent=False)
+        self.register_buffer(
+            "corner_offsets",
+            torch.tensor([[(c >> 0) & 1, (c >> 1) & 1, (c >> 2) & 1] for c in range(8)], dtype=torch.int64),
+            persistent=False,
+        )
 
     @property
     def output_dim(self) -> int:
@@ -79,7 +81,7 @@ class HashGridEncoding(nn.Module):
     def forward(self, unit: torch.Tensor) -> torch.Tensor:
         """unit: (N, 3) in [0, 1] -> (N, levels * features)."""
         outs = []
-        for table, res in zip(self.tables, self.resolutions):
+        for table, res in zip(self.tables, self.resolutions, strict=True):
             scaled = unit * res
             base = torch.floor(scaled).clamp(0, res - 1)
             frac = scaled - base  # in [0, 1]; exactly 1 on the upper boundary
@@ -96,7 +98,7 @@ class HashGridEncoding(nn.Module):
 def _seeded_linear(fan_in: int, fan_out: int, gen: torch.Generator) -> nn.Linear:
     """nn.Linear initialised from ``gen`` (PyTorch's default init reads the global RNG)."""
     layer = nn.Linear(fan_in, fan_out)
-    bound = 1.0 / fan_in ** 0.5
+    bound = 1.0 / fan_in**0.5
     with torch.no_grad():
         layer.weight.copy_((torch.rand(layer.weight.shape, generator=gen) * 2 - 1) * bound)
         layer.bias.copy_((torch.rand(layer.bias.shape, generator=gen) * 2 - 1) * bound)
@@ -114,13 +116,18 @@ class HashGridField(TextureField):
         if self.config.backend == "auto" and _tcnn_usable():
             import tinycudann as tcnn  # optional; untested here (no CUDA)
 
-            self.tcnn_encoding = tcnn.Encoding(3, {
-                "otype": "HashGrid", "n_levels": self.config.levels,
-                "n_features_per_level": self.config.features_per_level,
-                "log2_hashmap_size": self.config.log2_table_size,
-                "base_resolution": self.config.base_resolution,
-                "per_level_scale": self.config.per_level_scale,
-            }, seed=int(seed) & 0xFFFFFFFF)
+            self.tcnn_encoding = tcnn.Encoding(
+                3,
+                {
+                    "otype": "HashGrid",
+                    "n_levels": self.config.levels,
+                    "n_features_per_level": self.config.features_per_level,
+                    "log2_hashmap_size": self.config.log2_table_size,
+                    "base_resolution": self.config.base_resolution,
+                    "per_level_scale": self.config.per_level_scale,
+                },
+                seed=int(seed) & 0xFFFFFFFF,
+            )
             self.encoding = None
             width_in = self.tcnn_encoding.n_output_dims
         else:
@@ -152,7 +159,7 @@ class HashGridField(TextureField):
 
 def _tcnn_usable() -> bool:
     try:
-        import tinycudann  # noqa: F401
-    except Exception:
+        import tinycudann  # noqa: F401 - imported only to see whether it loads
+    except Exception:  # noqa: BLE001 - a broken tiny-cuda-nn build (any import error) means the PyTorch backend
         return False
     return torch.cuda.is_available()

@@ -16,9 +16,7 @@ def config_from_options(cls: type[C], options: dict[str, Any], *, where: str) ->
     known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
     unknown = sorted(set(options) - known)
     if unknown:
-        raise UsageError(
-            f"{where}: unknown option '{unknown[0]}'; known options are {', '.join(sorted(known))}."
-        )
+        raise UsageError(f"{where}: unknown option '{unknown[0]}'; known options are {', '.join(sorted(known))}.")
     values = {k: tuple(v) if isinstance(v, list) else v for k, v in options.items()}
     try:
         return cls(**values)

@@ -11,8 +11,8 @@ from .options import config_from_options
 FIELD_TYPES = ("uv_pyramid", "hash_grid")
 
 
-def build_field(type: str, options: dict[str, Any], *, seed: int) -> TextureField:  # noqa: A002
-    where = f"preset [field] (type = \"{type}\")"
+def build_field(type: str, options: dict[str, Any], *, seed: int) -> TextureField:
+    where = f'preset [field] (type = "{type}")'
     if type == "uv_pyramid":
         from .uv_pyramid import UVPyramidConfig, UVPyramidField
 
@@ -21,4 +21,4 @@ def build_field(type: str, options: dict[str, Any], *, seed: int) -> TextureFiel
         from .hash_grid import HashGridConfig, HashGridField
 
         return HashGridField(config_from_options(HashGridConfig, options, where=where), seed=seed)
-    raise UsageError(f"preset [field] type \"{type}\" is unknown; choose one of {', '.join(FIELD_TYPES)}.")
+    raise UsageError(f'preset [field] type "{type}" is unknown; choose one of {", ".join(FIELD_TYPES)}.')

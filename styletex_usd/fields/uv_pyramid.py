@@ -86,11 +86,13 @@ class UVPyramidConfig:
 
 
 # Orthonormal opponent colour basis, columns: grey (luminance), red-green, yellow-blue.
-OPPONENT = torch.tensor([
-    [1 / 3 ** 0.5, 1 / 2 ** 0.5, 1 / 6 ** 0.5],
-    [1 / 3 ** 0.5, -1 / 2 ** 0.5, 1 / 6 ** 0.5],
-    [1 / 3 ** 0.5, 0.0, -2 / 6 ** 0.5],
-])
+OPPONENT = torch.tensor(
+    [
+        [1 / 3**0.5, 1 / 2**0.5, 1 / 6**0.5],
+        [1 / 3**0.5, -1 / 2**0.5, 1 / 6**0.5],
+        [1 / 3**0.5, 0.0, -2 / 6**0.5],
+    ]
+)
 
 
 class UVPyramidField(TextureField):
@@ -104,8 +106,7 @@ class UVPyramidField(TextureField):
         scale = torch.tensor([1.0, self.config.chroma_scale, self.config.chroma_scale])
         # Plain RGB parameters unless hue is to be damped or subsampled (see chroma_scale).
         plain = self.config.chroma_scale == 1.0 and self.config.chroma_max_resolution == 0
-        self.register_buffer("to_rgb", torch.eye(3) if plain else OPPONENT @ torch.diag(scale),
-                             persistent=False)
+        self.register_buffer("to_rgb", torch.eye(3) if plain else OPPONENT @ torch.diag(scale), persistent=False)
         colour = torch.tensor(self.config.init_color, dtype=torch.float32)
         bias = torch.linalg.solve(self.to_rgb, torch.log(colour / (1.0 - colour))).view(1, 3, 1, 1)
         grey = (torch.ones(3) if plain else torch.tensor([1.0, 0.0, 0.0])).view(1, 3, 1, 1)
@@ -119,9 +120,12 @@ class UVPyramidField(TextureField):
                 level = level + bias  # the init colour lives in the coarsest level
             levels.append(nn.Parameter(level))
         self.levels = nn.ParameterList(levels)
-        self.volumes = nn.ParameterList([
-            nn.Parameter(torch.randn((1, 1, r, r, r), generator=gen) * grey[..., None] * self.config.init_noise)
-            for r in self.config.volume_resolutions()])
+        self.volumes = nn.ParameterList(
+            [
+                nn.Parameter(torch.randn((1, 1, r, r, r), generator=gen) * grey[..., None] * self.config.init_noise)
+                for r in self.config.volume_resolutions()
+            ]
+        )
         self.needs_positions = len(self.volumes) > 0
 
     def set_base_colour(self, rgb: torch.Tensor) -> None:
@@ -132,7 +136,7 @@ class UVPyramidField(TextureField):
             target = torch.linalg.solve(self.to_rgb, torch.log(rgb / (1 - rgb)))
             current = torch.linalg.solve(self.to_rgb, torch.log(self.texture_mean() / (1 - self.texture_mean())))
             coarse = self.levels[0]
-            coarse += (target - current).view(1, 3, 1, 1)[:, :coarse.shape[1]]
+            coarse += (target - current).view(1, 3, 1, 1)[:, : coarse.shape[1]]
 
     def texture_mean(self) -> torch.Tensor:
         uv = (torch.rand((4096, 2), generator=torch.Generator().manual_seed(0))).to(self.levels[0].device)
@@ -146,8 +150,7 @@ class UVPyramidField(TextureField):
 
     def param_groups(self, lr: float) -> list[dict]:
         """Adam parameter groups: level i (coarsest first) gets lr * decay^i."""
-        groups = [{"params": [level], "lr": lr * self.config.fine_lr_decay ** i}
-                  for i, level in enumerate(self.levels)]
+        groups = [{"params": [level], "lr": lr * self.config.fine_lr_decay**i} for i, level in enumerate(self.levels)]
         return groups + [{"params": [v], "lr": lr} for v in self.volumes]
 
     @staticmethod
@@ -162,8 +165,9 @@ class UVPyramidField(TextureField):
         grid = self.st_to_grid(uv).view(1, 1, -1, 2)
         total = None
         for level in self.levels:
-            sample = F.grid_sample(level, grid, mode=self.config.interpolation,
-                                   padding_mode="border", align_corners=False)
+            sample = F.grid_sample(
+                level, grid, mode=self.config.interpolation, padding_mode="border", align_corners=False
+            )
             if sample.shape[1] == 1:  # a luminance-only level: its value is on the grey axis
                 sample = F.pad(sample, (0, 0, 0, 0, 0, 2))
             total = sample if total is None else total + sample

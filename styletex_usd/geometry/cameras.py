@@ -61,9 +61,17 @@ def orbit_cameras(mesh: MeshData, render_cfg: RenderConfig, resolution: int, *, 
     fovys = rng.uniform(fov_lo, fov_hi, size=count) if fov_hi > fov_lo else np.full(count, fov_lo)
 
     cameras = []
-    for az, el, fovy in zip(azimuths, elevations, fovys):
+    for az, el, fovy in zip(azimuths, elevations, fovys, strict=True):
         distance = camera_distance(radius, float(fovy), render_cfg.distance_factor)
         eye = centre + distance * orbit_direction(float(az), float(el), mesh.up_axis)
-        cameras.append(Camera(eye=eye, target=np.array(centre, dtype=np.float64), up=up,
-                              fovy_deg=float(fovy), width=int(resolution), height=int(resolution)))
+        cameras.append(
+            Camera(
+                eye=eye,
+                target=np.array(centre, dtype=np.float64),
+                up=up,
+                fovy_deg=float(fovy),
+                width=int(resolution),
+                height=int(resolution),
+            )
+        )
     return cameras

@@ -46,21 +46,27 @@ def validate_mesh(mesh: MeshData) -> None:
     used = np.unique(tris)
     if not np.isfinite(points[used]).all():
         bad = int(used[~np.isfinite(points[used]).all(axis=1)][0])
-        raise MeshError(f"{where}: point {bad} is NaN or infinite (at the requested time); "
-                        "fix the points or pick another --time.")
+        raise MeshError(
+            f"{where}: point {bad} is NaN or infinite (at the requested time); fix the points or pick another --time."
+        )
     areas = triangle_areas(points, tris)
     if not np.isfinite(areas).all() or float(areas.sum()) <= 0.0:
-        raise MeshError(f"{where}: every triangle has zero area (degenerate mesh); "
-                        "fix the geometry or exclude it with --exclude.")
+        raise MeshError(
+            f"{where}: every triangle has zero area (degenerate mesh); fix the geometry or exclude it with --exclude."
+        )
     if mesh.uv is not None:
         corners = np.asarray(mesh.uv.corners)
         if corners.shape != (tris.shape[0], 3, 2):
-            raise MeshError(f"{where}: UV set '{mesh.uv.name}' has shape {corners.shape}, expected "
-                            f"({tris.shape[0]}, 3, 2); pick another with --uv.")
+            raise MeshError(
+                f"{where}: UV set '{mesh.uv.name}' has shape {corners.shape}, expected "
+                f"({tris.shape[0]}, 3, 2); pick another with --uv."
+            )
     for name, arr in (("corner_face_vertex", mesh.corner_face_vertex), ("triangle_face", mesh.triangle_face)):
         if np.asarray(arr).shape[0] != tris.shape[0]:
-            raise MeshError(f"{where}: internal bookkeeping '{name}' does not match the triangles; "
-                            "this is a bug in extraction, please report it.")
+            raise MeshError(
+                f"{where}: internal bookkeeping '{name}' does not match the triangles; "
+                "this is a bug in extraction, please report it."
+            )
 
 
 def clean_mesh(mesh: MeshData) -> MeshData:
@@ -103,8 +109,10 @@ def clean_mesh(mesh: MeshData) -> MeshData:
         warnings.append(f"<{mesh.prim_path}>: removed {int(duplicate.sum())} duplicate triangle(s).")
     nonmanifold = count_nonmanifold_edges(tris[keep])
     if nonmanifold:
-        warnings.append(f"<{mesh.prim_path}>: {nonmanifold} non-manifold edge(s) (shared by more than two "
-                        "triangles); texturing works, but check the model if seams look wrong.")
+        warnings.append(
+            f"<{mesh.prim_path}>: {nonmanifold} non-manifold edge(s) (shared by more than two "
+            "triangles); texturing works, but check the model if seams look wrong."
+        )
     if keep.all() and len(warnings) == len(mesh.warnings):
         return mesh
     return subset_triangles(mesh, keep, warnings=warnings)

@@ -53,13 +53,17 @@ def ensure_uvs(mesh: MeshData, config: UnwrapConfig | None = None) -> MeshData:
         problem = uv_problem(mesh, config)
         if problem is None:
             return mesh
-        warnings.append(f"<{mesh.prim_path}>: UV set '{mesh.uv.name}' is unusable ({problem}); "
-                        "using new xatlas UVs (authored as faceVarying primvars:st).")
+        warnings.append(
+            f"<{mesh.prim_path}>: UV set '{mesh.uv.name}' is unusable ({problem}); "
+            "using new xatlas UVs (authored as faceVarying primvars:st)."
+        )
     try:
         corners = xatlas_corners(mesh.points, mesh.triangles, config, faces=mesh.triangle_face)
     except RuntimeError as exc:
-        raise MeshError(f"<{mesh.prim_path}>: xatlas could not unwrap the mesh ({exc}); author UVs "
-                        "(primvars:st) on it or exclude it with --exclude.") from None
+        raise MeshError(
+            f"<{mesh.prim_path}>: xatlas could not unwrap the mesh ({exc}); author UVs "
+            "(primvars:st) on it or exclude it with --exclude."
+        ) from None
     uv = UVSet(name="st", interpolation="faceVarying", corners=corners, source="xatlas")
     unwrapped = dataclasses.replace(mesh, uv=uv, warnings=warnings)
     _, conflicts = facevarying_st_with_conflicts(unwrapped)
@@ -71,8 +75,9 @@ def ensure_uvs(mesh: MeshData, config: UnwrapConfig | None = None) -> MeshData:
     return unwrapped
 
 
-def xatlas_corners(points: np.ndarray, triangles: np.ndarray, config: UnwrapConfig,
-                   faces: np.ndarray | None = None) -> np.ndarray:
+def xatlas_corners(
+    points: np.ndarray, triangles: np.ndarray, config: UnwrapConfig, faces: np.ndarray | None = None
+) -> np.ndarray:
     """(F, 3, 2) float32 UVs in [0, 1] for every triangle, in one atlas. ``faces`` (the authored
     polygon of each triangle) keeps a polygon's triangles in one piece when the mesh is split."""
     tris = np.asarray(triangles, dtype=np.int64)
@@ -130,13 +135,14 @@ def _xatlas_single(positions: np.ndarray, tris: np.ndarray, config: UnwrapConfig
     raise RuntimeError("xatlas could not pack the charts into one atlas")
 
 
-def _xatlas_pieces(positions: np.ndarray, tris: np.ndarray, config: UnwrapConfig,
-                   faces: np.ndarray | None = None) -> np.ndarray:
+def _xatlas_pieces(
+    positions: np.ndarray, tris: np.ndarray, config: UnwrapConfig, faces: np.ndarray | None = None
+) -> np.ndarray:
     """Unwrap spatial pieces separately at a common texel density, then shelf-pack their atlases."""
     a, b, c = (positions[tris[:, k]] for k in range(3))
     total_area = float(0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1).sum())
     # Aim at ~50% of the final square being charts (xatlas packs ~70%, shelves lose some more).
-    texels_per_unit = float(np.sqrt(0.5 * config.resolution ** 2 / max(total_area, 1e-30)))
+    texels_per_unit = float(np.sqrt(0.5 * config.resolution**2 / max(total_area, 1e-30)))
     pieces = _split_by_polygon((a + b + c) / 3.0, faces, config.max_piece_triangles)
     corners = np.zeros((len(tris), 3, 2), dtype=np.float64)
     sizes = []
@@ -150,7 +156,7 @@ def _xatlas_pieces(positions: np.ndarray, tris: np.ndarray, config: UnwrapConfig
         corners[piece] = uv * size  # texels of this piece's atlas
         sizes.append(size)
     offsets, side = shelf_pack(np.array(sizes), gap=float(config.padding))
-    for piece, offset in zip(pieces, offsets):
+    for piece, offset in zip(pieces, offsets, strict=True):
         corners[piece] += offset
     return np.clip(corners / side, 0.0, 1.0).astype(np.float32)
 
@@ -170,7 +176,7 @@ def _split_by_polygon(centroids: np.ndarray, faces: np.ndarray | None, max_size:
     tri_label = label[inverse]
     order = np.argsort(tri_label, kind="stable")
     bounds = np.searchsorted(tri_label[order], np.arange(label.max() + 2))
-    return [order[bounds[k]:bounds[k + 1]] for k in range(label.max() + 1)]
+    return [order[bounds[k] : bounds[k + 1]] for k in range(label.max() + 1)]
 
 
 def split_spatially(centroids: np.ndarray, max_size: int) -> list[np.ndarray]:

@@ -75,5 +75,5 @@ class Guidance(ABC):
     def step(self, views: RenderedViews, step: int, total_steps: int) -> GuidanceStep:
         """The loss for one iteration."""
 
-    def end_object(self) -> None:
+    def end_object(self) -> None:  # noqa: B027 - optional hook: most guidances hold no per-object state
         """Free per-object state (called after the last step)."""

@@ -23,8 +23,15 @@ import torch
 import torch.nn.functional as F
 
 from .base import Guidance, GuidanceStep, ObjectPrompts, RenderedViews, StyleReference
-from .patch_stats import (colour_basis, oriented_directions, pyramid, random_directions, sample_patches,
-                          separable_directions, sliced_wasserstein)
+from .patch_stats import (
+    colour_basis,
+    oriented_directions,
+    pyramid,
+    random_directions,
+    sample_patches,
+    separable_directions,
+    sliced_wasserstein,
+)
 
 VERSION = 1  # bump when the loss changes in a way that changes results (cache keys use it)
 
@@ -111,8 +118,10 @@ class EmbeddedGuidance(Guidance):
 
     # -- Guidance interface -------------------------------------------------------------------
     def describe(self) -> str:
-        return ("embedded (weights-free multi-scale patch sliced-Wasserstein style loss; "
-                "no diffusion model, text prompts are recorded but not used)")
+        return (
+            "embedded (weights-free multi-scale patch sliced-Wasserstein style loss; "
+            "no diffusion model, text prompts are recorded but not used)"
+        )
 
     def identity(self) -> dict[str, Any]:
         return {"name": self.name, "version": VERSION, "config": asdict(self.config)}
@@ -125,20 +134,20 @@ class EmbeddedGuidance(Guidance):
         scale = cfg.style_scale * cfg.render_resolution / min(h, w)
         size = (max(8, round(h * scale)), max(8, round(w * scale)))
         if size != (h, w):
-            image = F.interpolate(image, size=size, mode="bilinear", align_corners=False,
-                                  antialias=True).clamp(0, 1)
+            image = F.interpolate(image, size=size, mode="bilinear", align_corners=False, antialias=True).clamp(0, 1)
         image = image.to(self.device)
         gen = torch.Generator().manual_seed(_seed_from(style.sha256, cfg.seed))
         imgs, _ = pyramid(image, cfg.levels)
-        levels = [sample_patches(img, None, cfg.patch_size, cfg.dilation(i), cfg.style_patches, gen)
-                  for i, img in enumerate(imgs)]
+        levels = [
+            sample_patches(img, None, cfg.patch_size, cfg.dilation(i), cfg.style_patches, gen)
+            for i, img in enumerate(imgs)
+        ]
         colours = sample_patches(image, None, 1, 1, cfg.color_samples * 2, gen)
         basis = colour_basis(colours, cfg.colour_floor)
         return StylePatchSets(sha256=style.sha256, levels=levels, colours=colours, basis=basis, size=size)
 
     def start_object(self, prompts: ObjectPrompts, style_feature: StylePatchSets, seed: int) -> None:
-        self._object = _ObjectState(style=style_feature, gen=torch.Generator().manual_seed(int(seed)),
-                                    prompts=prompts)
+        self._object = _ObjectState(style=style_feature, gen=torch.Generator().manual_seed(int(seed)), prompts=prompts)
 
     def step(self, views: RenderedViews, step: int, total_steps: int) -> GuidanceStep:
         if self._object is None:
@@ -155,8 +164,9 @@ class EmbeddedGuidance(Guidance):
         self._object = None
 
     # -- the loss ------------------------------------------------------------------------------
-    def loss(self, rgb: torch.Tensor, mask: torch.Tensor | None, style: StylePatchSets,
-             gen: torch.Generator) -> tuple[torch.Tensor, dict[str, float]]:
+    def loss(
+        self, rgb: torch.Tensor, mask: torch.Tensor | None, style: StylePatchSets, gen: torch.Generator
+    ) -> tuple[torch.Tensor, dict[str, float]]:
         """Style loss of images (B, 3, H, W) against ``style``; only foreground patches count."""
         cfg = self.config
         total = rgb.sum() * 0.0  # keeps the graph when no patch is usable
@@ -166,23 +176,30 @@ class EmbeddedGuidance(Guidance):
         for level, img in enumerate(imgs):
             if level >= len(style.levels) or cfg.level_weight(level) == 0:
                 continue
-            ours = sample_patches(img, None if masks is None else masks[level], cfg.patch_size,
-                                  cfg.dilation(level), cfg.patches, gen)
+            ours = sample_patches(
+                img, None if masks is None else masks[level], cfg.patch_size, cfg.dilation(level), cfg.patches, gen
+            )
             if ours.shape[0] < 16:  # too little foreground at this scale to say anything
                 continue
             n_oriented = round(cfg.directions * cfg.oriented_share)
             dirs = separable_directions(cfg.patch_size, style.basis, cfg.directions - n_oriented, gen, rgb.device)
             if n_oriented > 0:
-                dirs = torch.cat([dirs, oriented_directions(cfg.patch_size, cfg.dilation(level), style.basis,
-                                                            n_oriented, gen, rgb.device)], dim=1)
+                dirs = torch.cat(
+                    [
+                        dirs,
+                        oriented_directions(
+                            cfg.patch_size, cfg.dilation(level), style.basis, n_oriented, gen, rgb.device
+                        ),
+                    ],
+                    dim=1,
+                )
             sw = sliced_wasserstein(ours, style.levels[level], dirs, gen)
             stats[f"sw{level}"] = float(sw.detach())
             total = total + cfg.level_weight(level) * sw
         if cfg.color_weight > 0:
             ours = sample_patches(rgb, mask, 1, 1, cfg.color_samples, gen)
             if ours.shape[0] >= 16:
-                dirs = torch.cat([torch.eye(3, device=rgb.device),
-                                  random_directions(3, 13, gen, rgb.device)], dim=1)
+                dirs = torch.cat([torch.eye(3, device=rgb.device), random_directions(3, 13, gen, rgb.device)], dim=1)
                 sw = sliced_wasserstein(ours, style.colours, dirs, gen)
                 stats["color"] = float(sw.detach())
                 total = total + cfg.color_weight * sw
@@ -196,8 +213,7 @@ class EmbeddedGuidance(Guidance):
         return total, stats
 
 
-def downsample(rgb: torch.Tensor, mask: torch.Tensor | None, factor: int
-               ) -> tuple[torch.Tensor, torch.Tensor | None]:
+def downsample(rgb: torch.Tensor, mask: torch.Tensor | None, factor: int) -> tuple[torch.Tensor, torch.Tensor | None]:
     """Box-filter supersampled views; a pixel stays foreground only if all its sub-pixels are."""
     if factor <= 1:
         return rgb, mask

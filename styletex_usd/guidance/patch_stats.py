@@ -43,8 +43,9 @@ def erode(mask: torch.Tensor, size: int, dilation: int = 1) -> torch.Tensor:
     return 1.0 - F.max_pool2d(outside, size, stride=1, dilation=dilation)
 
 
-def pyramid(images: torch.Tensor, levels: int, mask: torch.Tensor | None = None
-            ) -> tuple[list[torch.Tensor], list[torch.Tensor] | None]:
+def pyramid(
+    images: torch.Tensor, levels: int, mask: torch.Tensor | None = None
+) -> tuple[list[torch.Tensor], list[torch.Tensor] | None]:
     """Level 0 is the image; level k+1 = avgpool2(blur(level k)).
 
     With a mask the blur is a normalised convolution, blur(img * m) / blur(m): background colour
@@ -87,8 +88,9 @@ def valid_centres(mask: torch.Tensor, size: int, dilation: int) -> torch.Tensor:
     return torch.nonzero(ok.reshape(-1) > 0.5, as_tuple=False).reshape(-1)
 
 
-def sample_patches(images: torch.Tensor, masks: torch.Tensor | None, size: int, dilation: int,
-                   count: int, gen: torch.Generator) -> torch.Tensor:
+def sample_patches(
+    images: torch.Tensor, masks: torch.Tensor | None, size: int, dilation: int, count: int, gen: torch.Generator
+) -> torch.Tensor:
     """Up to ``count`` random patches from a batch (B, C, H, W) whose footprint is all foreground."""
     b, _, h, w = images.shape
     offsets = patch_offsets(w, size, dilation, images.device)
@@ -130,8 +132,9 @@ def colour_basis(pixels: torch.Tensor, floor: float = 0.1) -> torch.Tensor:
     return basis.to(pixels.dtype)
 
 
-def separable_directions(size: int, basis: torch.Tensor, count: int, gen: torch.Generator,
-                         device: torch.device) -> torch.Tensor:
+def separable_directions(
+    size: int, basis: torch.Tensor, count: int, gen: torch.Generator, device: torch.device
+) -> torch.Tensor:
     """(3 * size * size, count) unit directions, each a random spatial filter times one random
     colour direction drawn through ``basis``: patch statistics then move colours mostly along the
     style's own colour axes (an ink style's grey axis), instead of inventing hues."""
@@ -161,8 +164,9 @@ def quantiles(sorted_values: torch.Tensor, count: int) -> torch.Tensor:
     return sorted_values[:, lo] * (1 - frac) + sorted_values[:, hi] * frac
 
 
-def sliced_wasserstein(samples: torch.Tensor, reference: torch.Tensor, directions: torch.Tensor,
-                       gen: torch.Generator | None = None) -> torch.Tensor:
+def sliced_wasserstein(
+    samples: torch.Tensor, reference: torch.Tensor, directions: torch.Tensor, gen: torch.Generator | None = None
+) -> torch.Tensor:
     """Mean squared quantile difference of the two sets' projections on ``directions`` (D, K).
 
     With ``gen``, a reference larger than ``samples`` is subsampled to the same size each call (a
@@ -171,14 +175,15 @@ def sliced_wasserstein(samples: torch.Tensor, reference: torch.Tensor, direction
     ours = sorted_projections(samples, directions)
     with torch.no_grad():
         if gen is not None and reference.shape[0] > samples.shape[0]:
-            pick = torch.randperm(reference.shape[0], generator=gen)[:samples.shape[0]]
+            pick = torch.randperm(reference.shape[0], generator=gen)[: samples.shape[0]]
             reference = reference[pick.to(reference.device)]
         theirs = quantiles(sorted_projections(reference, directions), ours.shape[1])
     return ((ours - theirs) ** 2).mean()
 
 
-def oriented_directions(size: int, dilation: int, basis: torch.Tensor, count: int, gen: torch.Generator,
-                        device: torch.device) -> torch.Tensor:
+def oriented_directions(
+    size: int, dilation: int, basis: torch.Tensor, count: int, gen: torch.Generator, device: torch.device
+) -> torch.Tensor:
     """(3 * size * size, count) unit directions whose spatial part is an elongated oriented filter
     (a ridge or an edge detector at a random angle, long along the stroke and thin across it),
     times a colour direction drawn through ``basis``. Random Gaussian filters are mostly isotropic
@@ -191,7 +196,7 @@ def oriented_directions(size: int, dilation: int, basis: torch.Tensor, count: in
     theta = torch.rand((count, 1), generator=gen) * torch.pi
     along = x * torch.cos(theta) + y * torch.sin(theta)
     across = -x * torch.sin(theta) + y * torch.cos(theta)
-    width = (0.45 + 0.6 * torch.rand((count, 1), generator=gen)) / dilation ** 0.5
+    width = (0.45 + 0.6 * torch.rand((count, 1), generator=gen)) / dilation**0.5
     length = size / 2.0
     envelope = torch.exp(-0.5 * (across / width) ** 2 - 0.5 * (along / length) ** 2)
     ridge = (1.0 - (across / width) ** 2) * envelope

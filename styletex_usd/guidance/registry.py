@@ -12,8 +12,9 @@ from .base import Guidance
 GUIDANCE_NAMES = ("embedded", "styletex")
 
 
-def build_guidance(config: PipelineConfig, *, models_dir: Path | None, device: str,
-                   cache_dir: Path | None) -> Guidance:
+def build_guidance(
+    config: PipelineConfig, *, models_dir: Path | None, device: str, cache_dir: Path | None
+) -> Guidance:
     if config.guidance == "embedded":
         from .embedded import EmbeddedConfig, EmbeddedGuidance
 

@@ -118,8 +118,12 @@ def read_image_rgb(path: Path, *, max_side: int | None = None) -> np.ndarray:
             if raw is None or inp.has_error:
                 err = inp.geterror() if inp.has_error else "no pixels"
                 raise InputError(f"@{path}@: image data is truncated or corrupt ({err}); {fix}.")
-            rgb = _over_white_srgb(np.asarray(raw, dtype=np.float32).reshape(y1 - y0, w, spec.nchannels),
-                                   spec, linear=linear, unassociated=unassociated)
+            rgb = _over_white_srgb(
+                np.asarray(raw, dtype=np.float32).reshape(y1 - y0, w, spec.nchannels),
+                spec,
+                linear=linear,
+                unassociated=unassociated,
+            )
             if shrink:
                 acc += rows_w[:, y0:y1] @ rgb.astype(np.float32).reshape(y1 - y0, w * 3)
             else:
@@ -139,10 +143,8 @@ def _over_white_srgb(pixels: np.ndarray, spec, *, linear: bool, unassociated: bo
     rgb = np.nan_to_num(rgb, nan=0.0, posinf=1.0, neginf=0.0)
     if alpha is not None:
         a = np.clip(np.nan_to_num(alpha, nan=1.0), 0.0, 1.0)[..., None]
-        if unassociated:
-            rgb = rgb * a + (1.0 - a)  # straight alpha: C a + white (1 - a)
-        else:
-            rgb = rgb + (1.0 - a)  # premultiplied: C' + white (1 - a)
+        # Straight alpha: C a + white (1 - a); premultiplied: C' + white (1 - a).
+        rgb = rgb * a + (1.0 - a) if unassociated else rgb + (1.0 - a)
     if linear:
         rgb = linear_to_srgb(rgb)
     return np.clip(rgb, 0.0, 1.0)
@@ -164,8 +166,7 @@ def area_weights(size: int, new_size: int, *, sparse: bool = False):
     lo, hi = out_idx * ratio, (out_idx + 1) * ratio
     overlap = np.clip(np.minimum(hi, in_idx + 1) - np.maximum(lo, in_idx), 0.0, None) / ratio
     keep = overlap > 0
-    matrix = csr_matrix((overlap[keep].astype(np.float32), (out_idx[keep], in_idx[keep])),
-                        shape=(new_size, size))
+    matrix = csr_matrix((overlap[keep].astype(np.float32), (out_idx[keep], in_idx[keep])), shape=(new_size, size))
     return matrix if sparse else matrix.toarray().astype(np.float64)
 
 
@@ -176,10 +177,8 @@ def _split_channels(pixels: np.ndarray, spec) -> tuple[np.ndarray, np.ndarray | 
         alpha_index = n - 1
     alpha = pixels[..., alpha_index] if 0 <= alpha_index < n else None
     colour = [i for i in range(n) if i != alpha_index]
-    if len(colour) >= 3:
-        rgb = pixels[..., colour[:3]]
-    else:  # grey (possibly with alpha)
-        rgb = np.repeat(pixels[..., colour[:1]], 3, axis=2)
+    # Grey (possibly with alpha) is repeated into three channels.
+    rgb = pixels[..., colour[:3]] if len(colour) >= 3 else np.repeat(pixels[..., colour[:1]], 3, axis=2)
     return rgb, alpha
 
 
@@ -222,8 +221,9 @@ def write_texture(path: Path, rgb: np.ndarray, fmt: str) -> None:
         with atomic_path(path) as tmp:
             _write_oiio(tmp, pixels, pixel_type, colorspace, extra)
     except OSError as exc:
-        raise OutputError(f"@{path}@: cannot write texture ({exc.strerror or exc}); "
-                          "free disk space or choose a writable -o folder.") from None
+        raise OutputError(
+            f"@{path}@: cannot write texture ({exc.strerror or exc}); free disk space or choose a writable -o folder."
+        ) from None
 
 
 def _write_oiio(tmp: Path, pixels: np.ndarray, pixel_type: str, colorspace: str, extra: dict) -> None:

@@ -40,20 +40,27 @@ def prepare_output_dir(outdir: Path, scene: Path, layer_path: Path, *, force: bo
 
     if out_resolved == scene_resolved or (out_resolved.exists() and not out_resolved.is_dir()):
         what = "is the input scene" if out_resolved == scene_resolved else "is a file, not a folder"
-        raise OutputError(f"-o @{outdir}@ {what}; give a folder for the outputs, e.g. -o "
-                          f"{scene_resolved.parent / (scene_resolved.stem + '_styletex')}.")
+        raise OutputError(
+            f"-o @{outdir}@ {what}; give a folder for the outputs, e.g. -o "
+            f"{scene_resolved.parent / (scene_resolved.stem + '_styletex')}."
+        )
     if not layer_resolved.is_relative_to(out_resolved) or layer_resolved == out_resolved:
-        raise OutputError(f"output layer @{layer_path}@ is not inside the output folder @{outdir}@; "
-                          "the tool only writes inside -o OUTDIR.")
+        raise OutputError(
+            f"output layer @{layer_path}@ is not inside the output folder @{outdir}@; "
+            "the tool only writes inside -o OUTDIR."
+        )
     if layer_resolved == scene_resolved:
-        raise OutputError(f"output layer @{layer_path}@ is the input scene; the input is never "
-                          "overwritten: choose another -o OUTDIR.")
+        raise OutputError(
+            f"output layer @{layer_path}@ is the input scene; the input is never "
+            "overwritten: choose another -o OUTDIR."
+        )
 
     try:
         out_resolved.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise OutputError(f"cannot create the output folder @{outdir}@ ({exc.strerror or exc}); "
-                          "choose a writable -o OUTDIR.") from None
+        raise OutputError(
+            f"cannot create the output folder @{outdir}@ ({exc.strerror or exc}); choose a writable -o OUTDIR."
+        ) from None
     _probe_writable(out_resolved, outdir)
     _refuse_escapes(out_resolved, outdir)
 
@@ -62,8 +69,10 @@ def prepare_output_dir(outdir: Path, scene: Path, layer_path: Path, *, force: bo
         clobbered = _existing_outputs(out_resolved, layer_resolved)
         if clobbered:
             names = ", ".join(f"@{p}@" for p in clobbered)
-            raise OutputError(f"-o @{outdir}@ holds {names}, which styletex-usd did not write; "
-                              "choose an empty or new -o OUTDIR, or pass --force to overwrite them.")
+            raise OutputError(
+                f"-o @{outdir}@ holds {names}, which styletex-usd did not write; "
+                "choose an empty or new -o OUTDIR, or pass --force to overwrite them."
+            )
     if not marked:
         write_marker(out_resolved, scene_resolved)
 
@@ -106,8 +115,10 @@ def _probe_writable(out_resolved: Path, outdir: Path) -> None:
             os.close(fd)
             os.unlink(name)
     except OSError as exc:
-        raise OutputError(f"the output folder @{outdir}@ is not writable ({exc.strerror or exc}); "
-                          "fix its permissions or choose another -o OUTDIR.") from None
+        raise OutputError(
+            f"the output folder @{outdir}@ is not writable ({exc.strerror or exc}); "
+            "fix its permissions or choose another -o OUTDIR."
+        ) from None
 
 
 def _refuse_escapes(out_resolved: Path, outdir: Path) -> None:
@@ -115,8 +126,10 @@ def _refuse_escapes(out_resolved: Path, outdir: Path) -> None:
     for name in (*TOOL_OUTPUTS,):
         path = out_resolved / name
         if path.is_symlink() and not path.resolve().is_relative_to(out_resolved):
-            raise OutputError(f"@{outdir / name}@ is a link to @{path.resolve()}@, outside the output "
-                              "folder; remove the link or choose another -o OUTDIR.")
+            raise OutputError(
+                f"@{outdir / name}@ is a link to @{path.resolve()}@, outside the output "
+                "folder; remove the link or choose another -o OUTDIR."
+            )
 
 
 def _existing_outputs(out_resolved: Path, layer_resolved: Path) -> list[Path]:

@@ -87,8 +87,15 @@ class _State:
     inheritable: bool  # an authored purpose here or above decides it for prims below that author none
 
 
-def scan_stage(stage, *, include: list[str] | None = None, exclude: list[str] | None = None,  # noqa: ANN001
-               uv_name: str | None = None, time: float | None = None, geometry: bool = True) -> Scan:
+def scan_stage(
+    stage,
+    *,
+    include: list[str] | None = None,
+    exclude: list[str] | None = None,
+    uv_name: str | None = None,
+    time: float | None = None,
+    geometry: bool = True,
+) -> Scan:
     """Every texturable mesh of ``stage`` at ``time`` (None = the default time code).
 
     ``geometry=False`` (for ``inspect``) gives ``MeshSummary`` objects instead of ``MeshData``:
@@ -96,8 +103,9 @@ def scan_stage(stage, *, include: list[str] | None = None, exclude: list[str] | 
     """
     include = list(include or [])
     exclude = list(exclude or [])
-    scan = Scan(up_axis=str(UsdGeom.GetStageUpAxis(stage)),
-                meters_per_unit=float(UsdGeom.GetStageMetersPerUnit(stage)))
+    scan = Scan(
+        up_axis=str(UsdGeom.GetStageUpAxis(stage)), meters_per_unit=float(UsdGeom.GetStageMetersPerUnit(stage))
+    )
     scan.warnings.extend(stage_warnings(stage))
     time_code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
     reader = _MeshReader(time_code, UsdGeom.XformCache(time_code), uv_name, scan, geometry=geometry)
@@ -155,7 +163,7 @@ def scan_stage(stage, *, include: list[str] | None = None, exclude: list[str] | 
     return scan
 
 
-def _state_of(prim, parent: _State, time_code) -> _State:  # noqa: ANN001
+def _state_of(prim, parent: _State, time_code) -> _State:
     """Visibility and purpose of ``prim`` from its parent's, as UsdGeom computes them but
     incrementally: invisible is inherited; purpose follows ``Imageable.ComputePurposeInfo`` (the
     nearest authored purpose, the prim's own included, decides; none authored is "default")."""
@@ -170,8 +178,9 @@ def _state_of(prim, parent: _State, time_code) -> _State:  # noqa: ANN001
     return parent if invisible == parent.invisible else _State(invisible, "default", False)
 
 
-def _filter_reason(prim, path: str, state: _State, include: list[str], exclude: list[str],  # noqa: ANN001
-                   lookup: InheritedLookup) -> str | None:
+def _filter_reason(
+    prim, path: str, state: _State, include: list[str], exclude: list[str], lookup: InheritedLookup
+) -> str | None:
     if state.purpose in ("guide", "proxy"):
         return f"{state.purpose} purpose"
     if state.invisible:
@@ -187,14 +196,14 @@ def _filter_reason(prim, path: str, state: _State, include: list[str], exclude: 
     return None
 
 
-def _report_inactive(prim, scan: Scan) -> None:  # noqa: ANN001
+def _report_inactive(prim, scan: Scan) -> None:
     if prim.IsA(UsdGeom.Gprim):
         scan.skipped.append((str(prim.GetPath()), "inactive"))
     elif prim.IsA(UsdGeom.Imageable):
         scan.skipped.append((str(prim.GetPath()), "inactive (nothing under it is loaded)"))
 
 
-def _instance_root(prim):  # noqa: ANN001, ANN201
+def _instance_root(prim):
     """The nearest ancestor of an instance proxy that is an instance (the instanceable prim)."""
     current = prim.GetParent()
     while current and not current.IsInstance():
@@ -202,8 +211,9 @@ def _instance_root(prim):  # noqa: ANN001, ANN201
     return current
 
 
-def _resolve_instanced(stage, proxies: dict[str, list[_ProxyUse]], reader: "_MeshReader",  # noqa: ANN001
-                       scan: Scan) -> dict[str, MeshData | None]:
+def _resolve_instanced(
+    stage, proxies: dict[str, list[_ProxyUse]], reader: _MeshReader, scan: Scan
+) -> dict[str, MeshData | None]:
     """One MeshData per prototype mesh, read through its first instance; skip records for the rest.
 
     A prototype (the set of meshes sharing an instance root's prototype) can only be textured when
@@ -223,15 +233,22 @@ def _resolve_instanced(stage, proxies: dict[str, list[_ProxyUse]], reader: "_Mes
         root_prim = stage.GetPrimAtPath(first.instance_root)
         if root_prim.IsInstanceProxy():
             meshes[key] = None
-            _skip_all(scan, uses, "nested instancing: the instance root is itself inside a prototype "
-                      "and cannot take a material binding")
+            _skip_all(
+                scan,
+                uses,
+                "nested instancing: the instance root is itself inside a prototype and cannot take a material binding",
+            )
             continue
         mesh = reader.read(first.prim)
         if mesh is None:  # empty or invalid: already reported for the first instance
             meshes[key] = None
             for use in uses[1:]:
-                scan.skipped.append((str(use.prim.GetPath()), f"instance proxy of <{first.prim.GetPath()}>, "
-                                     "which is not textured (see its entry)"))
+                scan.skipped.append(
+                    (
+                        str(use.prim.GetPath()),
+                        f"instance proxy of <{first.prim.GetPath()}>, which is not textured (see its entry)",
+                    )
+                )
             continue
         roots = sorted({use.instance_root for use in uses})
         mesh.instanced = True
@@ -244,15 +261,19 @@ def _resolve_instanced(stage, proxies: dict[str, list[_ProxyUse]], reader: "_Mes
         prototype = str(root_prim.GetPrototype().GetPath())
         by_prototype.setdefault(prototype, []).append(key)
 
-    for prototype, keys in by_prototype.items():
+    for keys in by_prototype.values():
         first_root = first_use[keys[0]].instance_root
         if len(keys) > 1:
-            reason = (f"instanced: the prototype of <{first_root}> holds {len(keys)} texturable meshes, "
-                      "and one material bound on its instance roots cannot texture them separately; "
-                      f"make <{first_root}> and its peers not instanceable to texture them")
+            reason = (
+                f"instanced: the prototype of <{first_root}> holds {len(keys)} texturable meshes, "
+                "and one material bound on its instance roots cannot texture them separately; "
+                f"make <{first_root}> and its peers not instanceable to texture them"
+            )
         elif meshes[keys[0]].uv is None:
-            reason = (f"instanced without usable UVs: new UVs cannot be authored inside the prototype of "
-                      f"<{first_root}>; author UVs in the asset or make the instances not instanceable")
+            reason = (
+                f"instanced without usable UVs: new UVs cannot be authored inside the prototype of "
+                f"<{first_root}>; author UVs in the asset or make the instances not instanceable"
+            )
         else:
             continue
         for key in keys:
@@ -263,8 +284,9 @@ def _resolve_instanced(stage, proxies: dict[str, list[_ProxyUse]], reader: "_Mes
         if mesh is None:
             continue
         for use in proxies[key][1:]:
-            scan.skipped.append((str(use.prim.GetPath()),
-                                 f"instance proxy: textured through its prototype via <{mesh.prim_path}>"))
+            scan.skipped.append(
+                (str(use.prim.GetPath()), f"instance proxy: textured through its prototype via <{mesh.prim_path}>")
+            )
     return meshes
 
 
@@ -276,15 +298,14 @@ def _skip_all(scan: Scan, uses: list[_ProxyUse], reason: str) -> None:
 class _MeshReader:
     """Reads one mesh prim into MeshData at a time code, sharing one XformCache for the scan."""
 
-    def __init__(self, time_code, xform_cache, uv_name: str | None, scan: Scan, *,  # noqa: ANN001
-                 geometry: bool = True) -> None:
+    def __init__(self, time_code, xform_cache, uv_name: str | None, scan: Scan, *, geometry: bool = True) -> None:
         self.time_code = time_code
         self.xform_cache = xform_cache
         self.uv_name = uv_name
         self.scan = scan
         self.geometry = geometry
 
-    def read(self, prim) -> MeshData | MeshSummary | None:  # noqa: ANN001
+    def read(self, prim) -> MeshData | MeshSummary | None:
         """MeshData (MeshSummary without geometry), or None after recording the prim as skipped
         (empty) or invalid."""
         path = str(prim.GetPath())
@@ -294,7 +315,7 @@ class _MeshReader:
             self.scan.invalid.append((path, str(exc)))
             return None
 
-    def _read(self, prim, path: str) -> MeshData | None:  # noqa: ANN001
+    def _read(self, prim, path: str) -> MeshData | None:
         mesh = UsdGeom.Mesh(prim)
         t = self.time_code
         points_value = mesh.GetPointsAttr().Get(t)
@@ -305,12 +326,13 @@ class _MeshReader:
             self.scan.skipped.append((path, f"empty ({what})"))
             return None
         if not points_value:  # faces that index points which are not there: broken, not empty
-            raise MeshError(f"<{path}>: {len(indices_value)} face-vertex indices but no points; fix the "
-                            "mesh in its source asset or exclude it with --exclude.")
+            raise MeshError(
+                f"<{path}>: {len(indices_value)} face-vertex indices but no points; fix the "
+                "mesh in its source asset or exclude it with --exclude."
+            )
         points = _array(points_value, np.float64, 2, path, "points")
         counts = _array(counts_value, np.int64, 1, path, "faceVertexCounts")
-        indices = _array(indices_value if indices_value is not None else [], np.int64, 1, path,
-                         "faceVertexIndices")
+        indices = _array(indices_value if indices_value is not None else [], np.int64, 1, path, "faceVertexIndices")
 
         if not self.geometry:
             return self._summary(prim, mesh, path, points, counts, indices)
@@ -322,13 +344,16 @@ class _MeshReader:
         try:
             tri = triangulate(counts, indices, points, flip=bool(left_handed) != bool(mirrored))
         except TopologyError as exc:
-            raise MeshError(f"<{path}>: bad topology: {exc}; fix the mesh in its source asset or "
-                            "exclude it with --exclude.") from None
+            raise MeshError(
+                f"<{path}>: bad topology: {exc}; fix the mesh in its source asset or exclude it with --exclude."
+            ) from None
         _check_points_finite(points, indices, path)
         world_points = points @ linear + world[3, :3]
         if not np.isfinite(world_points).all() and not np.isfinite(world_points[np.unique(indices)]).all():
-            raise MeshError(f"<{path}>: its world transform makes points infinite or NaN; fix the "
-                            "transform or exclude the prim with --exclude.")
+            raise MeshError(
+                f"<{path}>: its world transform makes points infinite or NaN; fix the "
+                "transform or exclude the prim with --exclude."
+            )
 
         warnings: list[str] = []
         uv = None
@@ -336,10 +361,16 @@ class _MeshReader:
         warnings.extend(uv_warnings)
         if candidate is not None:
             uv, flatten_warnings = read_uv_set(
-                candidate, t, point_count=points.shape[0], face_count=counts.size,
-                face_vertex_count=indices.size, triangles=tri.triangles,
-                corner_face_vertex=tri.corner_face_vertex, triangle_face=tri.triangle_face,
-                prim_path=path)
+                candidate,
+                t,
+                point_count=points.shape[0],
+                face_count=counts.size,
+                face_vertex_count=indices.size,
+                triangles=tri.triangles,
+                corner_face_vertex=tri.corner_face_vertex,
+                triangle_face=tri.triangle_face,
+                prim_path=path,
+            )
             warnings.extend(flatten_warnings)
 
         subsets = self._subsets(prim, path, tri.triangle_face, counts.size, warnings)
@@ -361,29 +392,41 @@ class _MeshReader:
             warnings=warnings,
         )
 
-    def _summary(self, prim, mesh, path: str, points: np.ndarray, counts: np.ndarray,  # noqa: ANN001
-                 indices: np.ndarray) -> MeshSummary:
+    def _summary(
+        self, prim, mesh, path: str, points: np.ndarray, counts: np.ndarray, indices: np.ndarray
+    ) -> MeshSummary:
         """The geometry-free twin of _read: every check that can fail runs on the same values."""
         t = self.time_code
         try:
             check_topology(counts, indices, points.shape[0])
         except TopologyError as exc:
-            raise MeshError(f"<{path}>: bad topology: {exc}; fix the mesh in its source asset or "
-                            "exclude it with --exclude.") from None
+            raise MeshError(
+                f"<{path}>: bad topology: {exc}; fix the mesh in its source asset or exclude it with --exclude."
+            ) from None
         _check_points_finite(points, indices, path)
         world = np.asarray(self.xform_cache.GetLocalToWorldTransform(prim), dtype=np.float64)
         if not np.isfinite(world[:, :3]).all():  # the columns points go through
-            raise MeshError(f"<{path}>: its world transform makes points infinite or NaN; fix the "
-                            "transform or exclude the prim with --exclude.")
+            raise MeshError(
+                f"<{path}>: its world transform makes points infinite or NaN; fix the "
+                "transform or exclude the prim with --exclude."
+            )
         warnings: list[str] = []
         uv = None
         candidate, uv_warnings = choose_uv(prim, self.uv_name)
         warnings.extend(uv_warnings)
         if candidate is not None:
-            uv, problems = read_uv_set(candidate, t, point_count=points.shape[0], face_count=counts.size,
-                                       face_vertex_count=indices.size, triangles=None,
-                                       corner_face_vertex=None, triangle_face=None, prim_path=path,
-                                       face_vertex_indices=indices)
+            uv, problems = read_uv_set(
+                candidate,
+                t,
+                point_count=points.shape[0],
+                face_count=counts.size,
+                face_vertex_count=indices.size,
+                triangles=None,
+                corner_face_vertex=None,
+                triangle_face=None,
+                prim_path=path,
+                face_vertex_indices=indices,
+            )
             warnings.extend(problems)
         triangles_per_face = counts - 2
         subsets = []
@@ -392,13 +435,20 @@ class _MeshReader:
             subsets.append(SubsetSummary(subset_path, family, int(triangles_per_face[valid].sum())))
         material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
         return MeshSummary(
-            prim_path=path, name=prim.GetName(), triangle_count=int(triangles_per_face.sum()),
-            face_vertex_count=int(indices.size), uv=uv, subsets=subsets, up_axis=self.scan.up_axis,
+            prim_path=path,
+            name=prim.GetName(),
+            triangle_count=int(triangles_per_face.sum()),
+            face_vertex_count=int(indices.size),
+            uv=uv,
+            subsets=subsets,
+            up_axis=self.scan.up_axis,
             meters_per_unit=self.scan.meters_per_unit,
             bound_material=str(material.GetPath()) if material else None,
-            double_sided=bool(mesh.GetDoubleSidedAttr().Get(t)), warnings=warnings)
+            double_sided=bool(mesh.GetDoubleSidedAttr().Get(t)),
+            warnings=warnings,
+        )
 
-    def _face_subsets(self, prim, path: str, face_count: int, warnings: list[str]):  # noqa: ANN001, ANN202
+    def _face_subsets(self, prim, path: str, face_count: int, warnings: list[str]):
         """(path, family, face indices) of every face GeomSubset; warns about out-of-range faces."""
         for subset in UsdGeom.Subset.GetAllGeomSubsets(UsdGeom.Imageable(prim)):
             subset_path = str(subset.GetPath())
@@ -406,12 +456,14 @@ class _MeshReader:
                 continue  # point/edge subsets carry no material
             faces = np.asarray(subset.GetIndicesAttr().Get(self.time_code) or [], dtype=np.int64)
             if faces.size and (faces.min() < 0 or faces.max() >= face_count):
-                warnings.append(f"<{subset_path}> lists faces outside the {face_count} faces of <{path}>; "
-                                "those are ignored")
+                warnings.append(
+                    f"<{subset_path}> lists faces outside the {face_count} faces of <{path}>; those are ignored"
+                )
             yield subset_path, str(subset.GetFamilyNameAttr().Get() or ""), faces
 
-    def _subsets(self, prim, path: str, triangle_face: np.ndarray, face_count: int,  # noqa: ANN001
-                 warnings: list[str]) -> list[Subset]:
+    def _subsets(
+        self, prim, path: str, triangle_face: np.ndarray, face_count: int, warnings: list[str]
+    ) -> list[Subset]:
         subsets = []
         for subset_path, family, faces in self._face_subsets(prim, path, face_count, warnings):
             triangles = np.flatnonzero(np.isin(triangle_face, faces)).astype(np.int64)
@@ -423,20 +475,28 @@ def _check_points_finite(points: np.ndarray, indices: np.ndarray, path: str) -> 
     """MeshError when a point the faces use is NaN/inf. Only used points matter; the common
     all-finite case costs one pass."""
     if not np.isfinite(points).all() and not np.isfinite(points[np.unique(indices)]).all():
-        raise MeshError(f"<{path}>: points hold NaN or infinite values; fix the mesh in its source "
-                        "asset or exclude it with --exclude.")
+        raise MeshError(
+            f"<{path}>: points hold NaN or infinite values; fix the mesh in its source "
+            "asset or exclude it with --exclude."
+        )
 
 
-def _array(value, dtype, ndim: int, path: str, name: str) -> np.ndarray:  # noqa: ANN001
+def _array(value, dtype, ndim: int, path: str, name: str) -> np.ndarray:
     """A topology attribute as a numpy array of the expected shape, or MeshError naming its type."""
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError):
         raw = None
-    ok = raw is not None and raw.ndim == ndim and (ndim == 1 or raw.shape[1] == 3) and (
-        raw.dtype.kind in ("iu" if dtype == np.int64 else "fiu") or raw.size == 0)
+    ok = (
+        raw is not None
+        and raw.ndim == ndim
+        and (ndim == 1 or raw.shape[1] == 3)
+        and (raw.dtype.kind in ("iu" if dtype == np.int64 else "fiu") or raw.size == 0)
+    )
     if not ok:
         need = "an array of 3-vectors" if ndim == 2 else "an int array"
-        raise MeshError(f"<{path}>: {name} holds a {type(value).__name__} value where {need} is "
-                        "needed; fix the mesh in its source asset or exclude it with --exclude.")
+        raise MeshError(
+            f"<{path}>: {name} holds a {type(value).__name__} value where {need} is "
+            "needed; fix the mesh in its source asset or exclude it with --exclude."
+        )
     return raw.astype(dtype, copy=False)

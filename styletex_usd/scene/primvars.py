@@ -26,14 +26,16 @@ class UVCandidate:
     type_name: str
 
 
-TEXCOORD_TYPES = frozenset({Sdf.ValueTypeNames.TexCoord2fArray, Sdf.ValueTypeNames.TexCoord2dArray,
-                            Sdf.ValueTypeNames.TexCoord2hArray})
-FLOAT2_TYPES = frozenset({Sdf.ValueTypeNames.Float2Array, Sdf.ValueTypeNames.Double2Array,
-                          Sdf.ValueTypeNames.Half2Array})
+TEXCOORD_TYPES = frozenset(
+    {Sdf.ValueTypeNames.TexCoord2fArray, Sdf.ValueTypeNames.TexCoord2dArray, Sdf.ValueTypeNames.TexCoord2hArray}
+)
+FLOAT2_TYPES = frozenset(
+    {Sdf.ValueTypeNames.Float2Array, Sdf.ValueTypeNames.Double2Array, Sdf.ValueTypeNames.Half2Array}
+)
 UV_TYPES = TEXCOORD_TYPES | FLOAT2_TYPES
 
 
-def uv_candidates(mesh_prim) -> list[UVCandidate]:  # noqa: ANN001 - Usd.Prim
+def uv_candidates(mesh_prim) -> list[UVCandidate]:
     """Every primvar of the prim that can hold texture coordinates, in choice order (minus --uv)."""
     texcoord_types, float2_types = TEXCOORD_TYPES, FLOAT2_TYPES
     st, texcoords, named = [], [], []
@@ -52,7 +54,7 @@ def uv_candidates(mesh_prim) -> list[UVCandidate]:  # noqa: ANN001 - Usd.Prim
     return st + sorted(texcoords, key=lambda c: c.name) + sorted(named, key=lambda c: c.name)
 
 
-def choose_uv(mesh_prim, uv_name: str | None) -> tuple[UVCandidate | None, list[str]]:  # noqa: ANN001
+def choose_uv(mesh_prim, uv_name: str | None) -> tuple[UVCandidate | None, list[str]]:
     """The primvar to texture through, and warnings (a requested --uv name the mesh lacks)."""
     warnings: list[str] = []
     if not uv_name:
@@ -67,8 +69,10 @@ def choose_uv(mesh_prim, uv_name: str | None) -> tuple[UVCandidate | None, list[
             return UVCandidate(uv_name, primvar, str(primvar.GetTypeName())), warnings
         has = ", ".join(c.name for c in candidates) or "none"
         fallback = candidates[0].name if candidates else "xatlas"
-        warnings.append(f"<{mesh_prim.GetPath()}> has no primvar '{uv_name}' (--uv); its UV primvars: "
-                        f"{has}; using {fallback} instead")
+        warnings.append(
+            f"<{mesh_prim.GetPath()}> has no primvar '{uv_name}' (--uv); its UV primvars: "
+            f"{has}; using {fallback} instead"
+        )
     return (candidates[0] if candidates else None), warnings
 
 
@@ -81,11 +85,19 @@ class UVSummary:
     source: str
 
 
-def read_uv_set(candidate: UVCandidate, time, *, point_count: int, face_count: int,  # noqa: ANN001
-                face_vertex_count: int, triangles: np.ndarray | None,
-                corner_face_vertex: np.ndarray | None, triangle_face: np.ndarray | None,
-                prim_path: str, face_vertex_indices: np.ndarray | None = None,
-                ) -> tuple[UVSet | UVSummary | None, list[str]]:
+def read_uv_set(
+    candidate: UVCandidate,
+    time,
+    *,
+    point_count: int,
+    face_count: int,
+    face_vertex_count: int,
+    triangles: np.ndarray | None,
+    corner_face_vertex: np.ndarray | None,
+    triangle_face: np.ndarray | None,
+    prim_path: str,
+    face_vertex_indices: np.ndarray | None = None,
+) -> tuple[UVSet | UVSummary | None, list[str]]:
     """Flatten the primvar through the triangulation into (F, 3, 2) corners.
 
     Returns (None, [warning]) when the values cannot be used (wrong element count, bad indices,
@@ -114,14 +126,18 @@ def read_uv_set(candidate: UVCandidate, time, *, point_count: int, face_count: i
     else:
         element_values = values
 
-    expected = {"faceVarying": face_vertex_count, "vertex": point_count, "varying": point_count,
-                "uniform": face_count, "constant": 1}.get(interpolation)
+    expected = {
+        "faceVarying": face_vertex_count,
+        "vertex": point_count,
+        "varying": point_count,
+        "uniform": face_count,
+        "constant": 1,
+    }.get(interpolation)
     if expected is None:
         return None, [f"{label}: unknown interpolation; using automatic UVs"]
     count = element_values.shape[0]
     if count < expected or (interpolation != "constant" and count != expected):
-        return None, [f"{label} has {count} elements where {interpolation} needs {expected}; "
-                      "using automatic UVs"]
+        return None, [f"{label} has {count} elements where {interpolation} needs {expected}; using automatic UVs"]
 
     if triangles is None:
         if interpolation in ("vertex", "varying"):
@@ -145,8 +161,12 @@ def read_uv_set(candidate: UVCandidate, time, *, point_count: int, face_count: i
     problem = _unusable(corners.reshape(-1, 2), label)
     if problem:
         return None, [problem]
-    uv = UVSet(name=candidate.name, interpolation=interpolation,
-               corners=corners.astype(np.float32), source=f"existing:{candidate.name}")
+    uv = UVSet(
+        name=candidate.name,
+        interpolation=interpolation,
+        corners=corners.astype(np.float32),
+        source=f"existing:{candidate.name}",
+    )
     return uv, []
 
 

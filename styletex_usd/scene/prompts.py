@@ -9,7 +9,8 @@ nearest wins):
 - content prompt y_ref: ``styletex:styleContent`` > ``--style-content`` when the object uses the
   default style image > "";
 - prompt y: ``styletex:prompt`` > ``--prompt`` template with ``{name}`` (the prim name made
-  readable; a generic name such as "submesh" or "geo/shape" gives way to the nearest ancestor's) and ``{style}`` (``--style-prompt``, or the style image's stem made readable + " style").
+  readable; a generic name such as "submesh" or "geo/shape" gives way to the nearest ancestor's) and
+  ``{style}`` (``--style-prompt``, or the style image's stem made readable + " style").
 """
 
 from __future__ import annotations
@@ -38,7 +39,7 @@ TEMPLATE_FIELDS = ("name", "style")
 class ObjectSettings:
     style_path: Path
     content_prompt: str
-    prompts: "ObjectPrompts"
+    prompts: ObjectPrompts
     style_source: str = "default"  # "schema:<prim>", "override:<pattern>" or "default" (informative)
 
 
@@ -70,14 +71,18 @@ def check_template(prompt_template: str) -> None:
     try:
         fields = [f for _, f, _, _ in string.Formatter().parse(prompt_template) if f is not None]
     except ValueError as exc:
-        raise UsageError(f"--prompt {prompt_template!r} is not a valid template ({exc}); use fields "
-                         "{name} and {style}, and write literal braces as {{ and }}.") from None
+        raise UsageError(
+            f"--prompt {prompt_template!r} is not a valid template ({exc}); use fields "
+            "{name} and {style}, and write literal braces as {{ and }}."
+        ) from None
     for field_name in fields:
         base = re.split(r"[.\[]", field_name, maxsplit=1)[0]
         if base not in TEMPLATE_FIELDS:
             shown = "{" + field_name + "}" if field_name else "{}"
-            raise UsageError(f"--prompt {prompt_template!r} uses {shown}; the fields are {{name}} and "
-                             "{style} (write literal braces as {{ and }}).")
+            raise UsageError(
+                f"--prompt {prompt_template!r} uses {shown}; the fields are {{name}} and "
+                "{style} (write literal braces as {{ and }})."
+            )
 
 
 @dataclass(frozen=True)
@@ -91,27 +96,49 @@ class ObjectText:
     style_source: str
 
 
-def resolve_object_settings(stage, objects: list[MeshData], *, default_style: Path | None,  # noqa: ANN001
-                            style_overrides: list[tuple[str, Path]] | None = None,
-                            default_content: str = "", prompt_template: str = "{name}, {style}",
-                            style_prompt: str | None = None) -> dict[str, ObjectSettings]:
+def resolve_object_settings(
+    stage,
+    objects: list[MeshData],
+    *,
+    default_style: Path | None,
+    style_overrides: list[tuple[str, Path]] | None = None,
+    default_content: str = "",
+    prompt_template: str = "{name}, {style}",
+    style_prompt: str | None = None,
+) -> dict[str, ObjectSettings]:
     """The style image, content prompt and prompts of every object, keyed by prim path."""
     from ..guidance.base import ObjectPrompts
 
-    texts = resolve_object_texts(stage, objects, default_style=default_style,
-                                 style_overrides=style_overrides, default_content=default_content,
-                                 prompt_template=prompt_template, style_prompt=style_prompt)
-    return {path: ObjectSettings(style_path=t.style_path, content_prompt=t.content_prompt,
-                                 prompts=ObjectPrompts(name=t.name, prompt=t.prompt,
-                                                       content_prompt=t.content_prompt),
-                                 style_source=t.style_source)
-            for path, t in texts.items()}
+    texts = resolve_object_texts(
+        stage,
+        objects,
+        default_style=default_style,
+        style_overrides=style_overrides,
+        default_content=default_content,
+        prompt_template=prompt_template,
+        style_prompt=style_prompt,
+    )
+    return {
+        path: ObjectSettings(
+            style_path=t.style_path,
+            content_prompt=t.content_prompt,
+            prompts=ObjectPrompts(name=t.name, prompt=t.prompt, content_prompt=t.content_prompt),
+            style_source=t.style_source,
+        )
+        for path, t in texts.items()
+    }
 
 
-def resolve_object_texts(stage, objects: list[MeshData], *, default_style: Path | None,  # noqa: ANN001
-                         style_overrides: list[tuple[str, Path]] | None = None,
-                         default_content: str = "", prompt_template: str = "{name}, {style}",
-                         style_prompt: str | None = None) -> dict[str, ObjectText]:
+def resolve_object_texts(
+    stage,
+    objects: list[MeshData],
+    *,
+    default_style: Path | None,
+    style_overrides: list[tuple[str, Path]] | None = None,
+    default_content: str = "",
+    prompt_template: str = "{name}, {style}",
+    style_prompt: str | None = None,
+) -> dict[str, ObjectText]:
     """resolve_object_settings without building ObjectPrompts (``inspect`` uses it: no torch)."""
     check_template(prompt_template)
     overrides = [(pattern, Path(image)) for pattern, image in style_overrides or []]
@@ -128,8 +155,9 @@ def resolve_object_texts(stage, objects: list[MeshData], *, default_style: Path 
         attr, content = lookup.get(prim, STYLE_CONTENT)
         if attr is not None and content is not None:
             content_prompt = str(content)
-        elif default_resolved is not None and (style_path is default_style
-                                               or _absolute(style_path) == default_resolved):
+        elif default_resolved is not None and (
+            style_path is default_style or _absolute(style_path) == default_resolved
+        ):
             content_prompt = default_content or ""
         else:
             content_prompt = ""
@@ -139,10 +167,10 @@ def resolve_object_texts(stage, objects: list[MeshData], *, default_style: Path 
         if attr is not None and authored_prompt:
             prompt = str(authored_prompt)
         else:
-            prompt = fill_template(prompt_template, name,
-                                   style_prompt if style_prompt else style_words(style_path))
-        texts[mesh.prim_path] = ObjectText(name=name, prompt=prompt, content_prompt=content_prompt,
-                                           style_path=style_path, style_source=source)
+            prompt = fill_template(prompt_template, name, style_prompt if style_prompt else style_words(style_path))
+        texts[mesh.prim_path] = ObjectText(
+            name=name, prompt=prompt, content_prompt=content_prompt, style_path=style_path, style_source=source
+        )
     return texts
 
 
@@ -150,14 +178,32 @@ def fill_template(prompt_template: str, name: str, style: str) -> str:
     try:
         return prompt_template.format(name=name, style=style)
     except (KeyError, IndexError, AttributeError, ValueError) as exc:
-        raise UsageError(f"--prompt {prompt_template!r} cannot be filled ({type(exc).__name__}: "
-                         f"{exc}); use the fields {{name}} and {{style}}.") from None
+        raise UsageError(
+            f"--prompt {prompt_template!r} cannot be filled ({type(exc).__name__}: "
+            f"{exc}); use the fields {{name}} and {{style}}."
+        ) from None
 
 
 # Prim names that say nothing about the object ("submesh", "geo/shape", "Mesh_0"): the prompt
 # takes the nearest ancestor's name instead.
-GENERIC_NAMES = {"mesh", "submesh", "geo", "geom", "geometry", "shape", "model", "object", "obj",
-                 "poly", "polysurface", "default", "node", "render", "proxy", "lod"}
+GENERIC_NAMES = {
+    "mesh",
+    "submesh",
+    "geo",
+    "geom",
+    "geometry",
+    "shape",
+    "model",
+    "object",
+    "obj",
+    "poly",
+    "polysurface",
+    "default",
+    "node",
+    "render",
+    "proxy",
+    "lod",
+}
 
 
 _TRAILING_NUMBER = re.compile(r"[\s\d]+$")
@@ -174,28 +220,33 @@ def object_name(prim_path: str) -> str:
     return readable_name(parts[-1]) if parts else ""
 
 
-def _style_for(prim, prim_path: str, default_style: Path | None,  # noqa: ANN001
-               overrides: list[tuple[str, Path]], lookup: InheritedLookup) -> tuple[Path, str]:
+def _style_for(
+    prim, prim_path: str, default_style: Path | None, overrides: list[tuple[str, Path]], lookup: InheritedLookup
+) -> tuple[Path, str]:
     attr, value = lookup.get(prim, STYLE)
     if attr is not None and value is not None and getattr(value, "path", ""):
         owner = str(attr.GetPrim().GetPath())
         resolved = getattr(value, "resolvedPath", "") or ""
         if not resolved:
             layer = _authoring_layer(attr)
-            raise InputError(f"<{owner}> styletex:style @{value.path}@ does not resolve"
-                             f"{f' relative to @{layer}@' if layer else ''}; fix the path (it is "
-                             "relative to the layer that authors it) or remove the attribute.")
+            raise InputError(
+                f"<{owner}> styletex:style @{value.path}@ does not resolve"
+                f"{f' relative to @{layer}@' if layer else ''}; fix the path (it is "
+                "relative to the layer that authors it) or remove the attribute."
+            )
         return Path(resolved), f"schema:{owner}"
     for pattern, image in overrides:
         if fnmatch.fnmatchcase(prim_path, pattern):
             return image, f"override:{pattern}"
     if default_style is not None:
         return default_style, "default"
-    raise UsageError(f"<{prim_path}> has no style image: give --style IMAGE, --style 'PATTERN=IMAGE' "
-                     "matching it, or author styletex:style on it or an ancestor.")
+    raise UsageError(
+        f"<{prim_path}> has no style image: give --style IMAGE, --style 'PATTERN=IMAGE' "
+        "matching it, or author styletex:style on it or an ancestor."
+    )
 
 
-def _authoring_layer(attr) -> str:  # noqa: ANN001
+def _authoring_layer(attr) -> str:
     for spec in attr.GetPropertyStack():
         if spec.HasDefaultValue():
             return spec.layer.realPath or spec.layer.identifier

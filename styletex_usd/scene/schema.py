@@ -38,7 +38,7 @@ def register_schema() -> bool:
     return _registered
 
 
-def inherited_attribute(prim, name: str, time=None):  # noqa: ANN001, ANN201 - Usd types
+def inherited_attribute(prim, name: str, time=None):
     """The nearest authored ``name`` attribute on ``prim`` or an ancestor, as (attribute, value).
 
     Returns (None, None) when none authors a value. Fallback values of the applied schema (e.g.
@@ -64,26 +64,29 @@ class InheritedLookup:
     kept: a mesh then costs one USD call and a dictionary lookup, whatever the names asked.
     """
 
-    def __init__(self, time=None) -> None:  # noqa: ANN001
+    def __init__(self, time=None) -> None:
         from pxr import Usd
 
         self.time = Usd.TimeCode.Default() if time is None else time
         self._resolved: dict[object, dict[str, tuple[object, object]]] = {}
 
-    def get(self, prim, name: str):  # noqa: ANN001, ANN201
+    def get(self, prim, name: str):
         """(attribute, value) of the nearest authored ``name`` on ``prim`` or an ancestor, else
         (None, None)."""
         return self._resolve(prim).get(name, (None, None))
 
-    def _resolve(self, prim) -> dict[str, tuple[object, object]]:  # noqa: ANN001
+    def _resolve(self, prim) -> dict[str, tuple[object, object]]:
         path = prim.GetPath()
         resolved = self._resolved.get(path)
         if resolved is not None:
             return resolved
         parent = prim.GetParent()
         inherited = self._resolve(parent) if parent and not parent.IsPseudoRoot() else {}
-        own = [prop for prop in prim.GetAuthoredPropertiesInNamespace("styletex")
-               if getattr(prop, "HasAuthoredValue", None) and prop.HasAuthoredValue()]
+        own = [
+            prop
+            for prop in prim.GetAuthoredPropertiesInNamespace("styletex")
+            if getattr(prop, "HasAuthoredValue", None) and prop.HasAuthoredValue()
+        ]
         if own:
             resolved = dict(inherited)
             resolved.update({prop.GetName(): (prop, prop.Get(self.time)) for prop in own})

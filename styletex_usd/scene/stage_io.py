@@ -28,7 +28,7 @@ _open_warnings: dict[str, list[str]] = {}
 register_schema()
 
 
-def open_stage(path: Path) -> "Usd.Stage":  # noqa: F821 - pxr is imported lazily
+def open_stage(path: Path) -> Usd.Stage:  # noqa: F821 - pxr is imported lazily
     """Open ``path`` (.usd/.usda/.usdc/.usdz) with every payload loaded; InputError if unreadable.
 
     Unresolved sublayers and references are not fatal: they are kept as warnings that
@@ -53,8 +53,10 @@ def open_stage(path: Path) -> "Usd.Stage":  # noqa: F821 - pxr is imported lazil
             stage = None
             reason = usd_error_summary(str(exc))
     if stage is None:
-        raise InputError(f"scene @{path}@ cannot be read as USD ({reason}); check that the file is a "
-                         "complete, uncorrupted USD layer.")
+        raise InputError(
+            f"scene @{path}@ cannot be read as USD ({reason}); check that the file is a "
+            "complete, uncorrupted USD layer."
+        )
     warnings = [f"composition: {error}" for error in _composition_errors(stage)]
     # Anything else USD printed while opening (and not already covered) is kept too, one line each.
     for line in captured.lines():
@@ -63,7 +65,7 @@ def open_stage(path: Path) -> "Usd.Stage":  # noqa: F821 - pxr is imported lazil
     return stage
 
 
-def stage_warnings(stage) -> list[str]:  # noqa: ANN001
+def stage_warnings(stage) -> list[str]:
     """Warnings found when the stage was opened by :func:`open_stage` (unresolved assets...)."""
     known = _open_warnings.get(stage.GetRootLayer().identifier)
     if known is not None:
@@ -71,7 +73,7 @@ def stage_warnings(stage) -> list[str]:  # noqa: ANN001
     return [f"composition: {error}" for error in _composition_errors(stage)]
 
 
-def _composition_errors(stage) -> list[str]:  # noqa: ANN001
+def _composition_errors(stage) -> list[str]:
     getter = getattr(stage, "GetCompositionErrors", None)
     if getter is None:
         return []

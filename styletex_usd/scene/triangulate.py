@@ -39,8 +39,7 @@ def check_topology(counts: np.ndarray, indices: np.ndarray, point_count: int) ->
         raise TopologyError(f"faceVertexIndices holds {bad}, outside the {point_count} points")
 
 
-def triangulate(counts: np.ndarray, indices: np.ndarray, points: np.ndarray, *, flip: bool = False
-                ) -> Triangulation:
+def triangulate(counts: np.ndarray, indices: np.ndarray, points: np.ndarray, *, flip: bool = False) -> Triangulation:
     """Triangulate the polygons (``counts``, ``indices``) over ``points`` (V, 3).
 
     ``flip`` reverses every triangle's winding (leftHanded orientation, mirrored transforms).
@@ -80,14 +79,15 @@ def triangulate(counts: np.ndarray, indices: np.ndarray, points: np.ndarray, *, 
     # Concave faces: replace their fan triangles (same count, same slots) by ear-clipped ones.
     for face in np.flatnonzero(concave):
         o, n = int(offsets[face]), int(counts[face])
-        local = ear_clip(points[indices[o:o + n]])
+        local = ear_clip(points[indices[o : o + n]])
         s = int(tri_start[face])
-        cfv[s:s + n - 2] = local + o
+        cfv[s : s + n - 2] = local + o
 
     if flip:
         cfv = cfv[:, [0, 2, 1]]
-    return Triangulation(triangles=indices[cfv], corner_face_vertex=cfv, triangle_face=tri_face,
-                         concave_faces=int(concave.sum()))
+    return Triangulation(
+        triangles=indices[cfv], corner_face_vertex=cfv, triangle_face=tri_face, concave_faces=int(concave.sum())
+    )
 
 
 _FANS: dict[int, np.ndarray] = {}
@@ -100,8 +100,9 @@ def _fan_template(n: int) -> np.ndarray:
     return fan
 
 
-def _fan_invalid(counts: np.ndarray, indices: np.ndarray, points: np.ndarray, offsets: np.ndarray,
-                 *, uniform: int) -> np.ndarray:
+def _fan_invalid(
+    counts: np.ndarray, indices: np.ndarray, points: np.ndarray, offsets: np.ndarray, *, uniform: int
+) -> np.ndarray:
     """Boolean per face: True where the fan from the first corner would not tile the face, so it
     must be ear-clipped. Triangles never; quads by their diagonal; larger faces by their corners."""
     if uniform == 3:
@@ -134,8 +135,9 @@ def _quad_fan_invalid(corners: np.ndarray) -> np.ndarray:
     return dot < -1e-12 * uu * (xx + yy)
 
 
-def _concave_faces(counts: np.ndarray, indices: np.ndarray, points: np.ndarray,
-                   offsets: np.ndarray, minimum: int = 4) -> np.ndarray:
+def _concave_faces(
+    counts: np.ndarray, indices: np.ndarray, points: np.ndarray, offsets: np.ndarray, minimum: int = 4
+) -> np.ndarray:
     """Boolean per face: True when some corner turns against the face's Newell normal.
 
     Triangles are never concave. A corner whose turn is zero (collinear) is not concave: a fan over
@@ -223,8 +225,9 @@ def ear_clip(polygon: np.ndarray) -> np.ndarray:
             # or failing that the first one, so the output still covers every corner.
             best = 0
             if best_turn > -np.inf:
-                best = max(range(m), key=lambda j: _cross2(xy[remaining[j - 1]], xy[remaining[j]],
-                                                           xy[remaining[(j + 1) % m]]))
+                best = max(
+                    range(m), key=lambda j: _cross2(xy[remaining[j - 1]], xy[remaining[j]], xy[remaining[(j + 1) % m]])
+                )
         a, b, c = remaining[best - 1], remaining[best], remaining[(best + 1) % m]
         out.append((a, b, c))
         del remaining[best]

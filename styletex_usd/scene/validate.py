@@ -29,7 +29,7 @@ class Problem:
         return f"{self.identifier} at {where}: {self.message}"
 
 
-def validation_problems(stage, *, errors_only: bool = True) -> list[Problem]:  # noqa: ANN001
+def validation_problems(stage, *, errors_only: bool = True) -> list[Problem]:
     """Every problem the registered validators report on ``stage``, sorted."""
     from pxr import UsdValidation
 
@@ -40,23 +40,26 @@ def validation_problems(stage, *, errors_only: bool = True) -> list[Problem]:  #
         severity = str(error.GetType()).rsplit(".", 1)[-1]  # "...ValidationErrorType.Error" -> "Error"
         if errors_only and error.GetType() != UsdValidation.ValidationErrorType.Error:
             continue
-        problems.append(Problem(error.GetIdentifier(), tuple(sorted(_site(s) for s in error.GetSites())),
-                                error.GetMessage(), severity))
+        problems.append(
+            Problem(
+                error.GetIdentifier(), tuple(sorted(_site(s) for s in error.GetSites())), error.GetMessage(), severity
+            )
+        )
     return sorted(problems)
 
 
-def validate_stage(stage) -> list[str]:  # noqa: ANN001
+def validate_stage(stage) -> list[str]:
     """Error-level problems as one line each."""
     return [str(p) for p in validation_problems(stage)]
 
 
-def new_errors(input_stage, output_stage) -> list[str]:  # noqa: ANN001
+def new_errors(input_stage, output_stage) -> list[str]:
     """Errors on ``output_stage`` that ``input_stage`` does not also have."""
     before = {p.key for p in validation_problems(input_stage)}
     return [str(p) for p in validation_problems(output_stage) if p.key not in before]
 
 
-def _site(site) -> str:  # noqa: ANN001
+def _site(site) -> str:
     if site.IsPrim():
         return str(site.GetPrim().GetPath())
     if site.IsProperty():

@@ -83,13 +83,18 @@ class LayerInfo:
     preset: str = ""
 
 
-def looks_scope_path(stage) -> str:  # noqa: ANN001 - a Usd.Stage (pxr is imported lazily)
+def looks_scope_path(stage) -> str:
     """The scope the tool's materials go in (see the module docstring for the rule)."""
     from pxr import UsdGeom
 
     default = stage.GetDefaultPrim()
-    if default and default.IsValid() and not default.IsInstance() and not default.IsInstanceProxy() \
-            and not default.IsA(UsdGeom.Gprim):
+    if (
+        default
+        and default.IsValid()
+        and not default.IsInstance()
+        and not default.IsInstanceProxy()
+        and not default.IsA(UsdGeom.Gprim)
+    ):
         return str(default.GetPath().AppendChild(LOOKS_SCOPE))
     return FALLBACK_LOOKS_ROOT
 
@@ -101,7 +106,7 @@ def material_name(prim_path: str) -> str:
     return MATERIAL_PREFIX + re.sub(r"[^A-Za-z0-9_]", "_", prim_slug(prim_path))
 
 
-def material_path_for(stage, prim_path: str) -> str:  # noqa: ANN001
+def material_path_for(stage, prim_path: str) -> str:
     return f"{looks_scope_path(stage)}/{material_name(prim_path)}"
 
 
@@ -116,8 +121,9 @@ def relative_asset_path(target: str | os.PathLike[str], anchor_dir: Path) -> str
     return rel if rel.startswith("../") else f"./{rel}"
 
 
-def write_output_layer(stage, scene_path, layer_path, results: list[ObjectResult], *,  # noqa: ANN001
-                       info: LayerInfo | None = None) -> None:
+def write_output_layer(
+    stage, scene_path, layer_path, results: list[ObjectResult], *, info: LayerInfo | None = None
+) -> None:
     """Write the output layer at ``layer_path`` (atomically); see the module docstring.
 
     ``info`` overrides what is recorded in customLayerData; by default the version is this
@@ -157,7 +163,7 @@ def write_output_layer(stage, scene_path, layer_path, results: list[ObjectResult
         del out, layer
 
 
-def _copy_root_metadata(stage, layer, info: LayerInfo) -> None:  # noqa: ANN001
+def _copy_root_metadata(stage, layer, info: LayerInfo) -> None:
     from pxr import UsdGeom
 
     root = stage.GetRootLayer()
@@ -169,11 +175,10 @@ def _copy_root_metadata(stage, layer, info: LayerInfo) -> None:  # noqa: ANN001
         if root.pseudoRoot.HasInfo(key):
             layer.pseudoRoot.SetInfo(key, root.pseudoRoot.GetInfo(key))
     layer.documentation = "Written by styletex-usd over the untouched input; rerun the tool rather than edit."
-    layer.customLayerData = {"styletex": {"version": info.version, "guidance": info.guidance,
-                                          "preset": info.preset}}
+    layer.customLayerData = {"styletex": {"version": info.version, "guidance": info.guidance, "preset": info.preset}}
 
 
-def _define_looks_scope(stage, out, looks: str) -> None:  # noqa: ANN001
+def _define_looks_scope(stage, out, looks: str) -> None:
     """Over every ancestor (their types come from the input), a Scope only where none exists."""
     from pxr import Sdf, UsdGeom
 
@@ -186,7 +191,7 @@ def _define_looks_scope(stage, out, looks: str) -> None:  # noqa: ANN001
         UsdGeom.Scope.Define(out, path)
 
 
-def _restore_overs(stage, layer, looks: str) -> None:  # noqa: ANN001
+def _restore_overs(stage, layer, looks: str) -> None:
     """Defining a Material makes USD author its ancestors as ``def``; where the input already
     defines them, turn them back to ``over`` so the layer only overrides what it adds to."""
     from pxr import Sdf
@@ -204,8 +209,10 @@ def _check_material_path(material_path: str, looks: str, prim: str) -> None:
     from pxr import Sdf
 
     if not Sdf.Path.IsValidPathString(material_path) or not material_path.startswith(looks + "/"):
-        raise OutputError(f"<{prim}>: its result names the material <{material_path}>, not under <{looks}>; "
-                          "rerun with --force to recompute it for this scene.")
+        raise OutputError(
+            f"<{prim}>: its result names the material <{material_path}>, not under <{looks}>; "
+            "rerun with --force to recompute it for this scene."
+        )
 
 
 def _texture_choice(result: ObjectResult) -> tuple[str, str, str | None]:
@@ -215,11 +222,13 @@ def _texture_choice(result: ObjectResult) -> tuple[str, str, str | None]:
         return by_ext[".png"], "sRGB", by_ext.get(".exr")
     if ".exr" in by_ext:
         return by_ext[".exr"], "raw", None
-    raise OutputError(f"<{result.prim}>: its result lists no PNG or EXR texture ({result.texture}); "
-                      "rerun with --force to recompute it.")
+    raise OutputError(
+        f"<{result.prim}>: its result lists no PNG or EXR texture ({result.texture}); "
+        "rerun with --force to recompute it."
+    )
 
 
-def _author_material(out, material_path: str, result: ObjectResult, anchor: Path):  # noqa: ANN001
+def _author_material(out, material_path: str, result: ObjectResult, anchor: Path):
     from pxr import Gf, Sdf, UsdShade
 
     texture, colour_space, exr = _texture_choice(result)
@@ -258,11 +267,14 @@ def _author_material(out, material_path: str, result: ObjectResult, anchor: Path
     return material
 
 
-def _bind(stage, out, result: ObjectResult, material) -> None:  # noqa: ANN001
+def _bind(stage, out, result: ObjectResult, material) -> None:
     from pxr import UsdShade
 
-    strength = UsdShade.Tokens.strongerThanDescendants if len(result.bind_targets) and \
-        _is_instance_root(stage, result.bind_targets[0]) else UsdShade.Tokens.weakerThanDescendants
+    strength = (
+        UsdShade.Tokens.strongerThanDescendants
+        if len(result.bind_targets) and _is_instance_root(stage, result.bind_targets[0])
+        else UsdShade.Tokens.weakerThanDescendants
+    )
     for target in sorted(set(result.bind_targets)):
         _bind_one(stage, out, target, material, strength, result.prim)
     for subset in sorted(set(result.subsets)):
@@ -272,21 +284,25 @@ def _bind(stage, out, result: ObjectResult, material) -> None:  # noqa: ANN001
         _bind_one(stage, out, subset, material, UsdShade.Tokens.weakerThanDescendants, result.prim)
 
 
-def _is_instance_root(stage, path: str) -> bool:  # noqa: ANN001
+def _is_instance_root(stage, path: str) -> bool:
     prim = stage.GetPrimAtPath(path)
     return bool(prim) and prim.IsInstance()
 
 
-def _bind_one(stage, out, path: str, material, strength, owner: str) -> None:  # noqa: ANN001
+def _bind_one(stage, out, path: str, material, strength, owner: str) -> None:
     from pxr import UsdShade
 
     source = stage.GetPrimAtPath(path)
     if not source:
-        raise OutputError(f"<{owner}>: its bind target <{path}> is not in the scene; "
-                          "rerun with --force if the scene changed since it was textured.")
+        raise OutputError(
+            f"<{owner}>: its bind target <{path}> is not in the scene; "
+            "rerun with --force if the scene changed since it was textured."
+        )
     if source.IsInstanceProxy():
-        raise OutputError(f"<{owner}>: its bind target <{path}> is inside an instance and cannot be edited; "
-                          "rerun with --force to recompute its bind targets.")
+        raise OutputError(
+            f"<{owner}>: its bind target <{path}> is inside an instance and cannot be edited; "
+            "rerun with --force to recompute its bind targets."
+        )
     prim = out.OverridePrim(path)
     api = UsdShade.MaterialBindingAPI.Apply(prim)
     purposes = [UsdShade.Tokens.allPurpose]
@@ -302,7 +318,7 @@ def _bind_one(stage, out, path: str, material, strength, owner: str) -> None:  #
             api.Bind(material, bindingStrength=strength, materialPurpose=purpose)
 
 
-def _author_xatlas_st(stage, out, result: ObjectResult) -> None:  # noqa: ANN001
+def _author_xatlas_st(stage, out, result: ObjectResult) -> None:
     from pxr import Sdf, UsdGeom, Vt
 
     if not result.texture or not result.uv_values:
@@ -311,21 +327,28 @@ def _author_xatlas_st(stage, out, result: ObjectResult) -> None:  # noqa: ANN001
     try:
         values = np.load(values_path, allow_pickle=False)
     except (OSError, ValueError) as exc:
-        raise OutputError(f"cannot read the UVs of <{result.prim}> from @{values_path}@ ({exc}); "
-                          "rerun with --force to recompute them.") from None
+        raise OutputError(
+            f"cannot read the UVs of <{result.prim}> from @{values_path}@ ({exc}); "
+            "rerun with --force to recompute them."
+        ) from None
     source = stage.GetPrimAtPath(result.prim)
     if not source or source.IsInstanceProxy():
-        raise OutputError(f"<{result.prim}>: new UVs cannot be authored on an instanced or missing mesh; "
-                          "make its instances not instanceable, or author UVs in the asset.")
+        raise OutputError(
+            f"<{result.prim}>: new UVs cannot be authored on an instanced or missing mesh; "
+            "make its instances not instanceable, or author UVs in the asset."
+        )
     indices = UsdGeom.Mesh(source).GetFaceVertexIndicesAttr().Get()
     count = len(indices) if indices is not None else 0
     if values.ndim != 2 or values.shape != (count, 2) or not np.all(np.isfinite(values)):
-        raise OutputError(f"@{values_path}@ holds {values.shape} UVs, <{result.prim}> has {count} face "
-                          "corners: rerun with --force to recompute them.")
+        raise OutputError(
+            f"@{values_path}@ holds {values.shape} UVs, <{result.prim}> has {count} face "
+            "corners: rerun with --force to recompute them."
+        )
     name = result.uv_primvar or "st"
     prim = out.OverridePrim(result.prim)
-    primvar = UsdGeom.PrimvarsAPI(prim).CreatePrimvar(name, Sdf.ValueTypeNames.TexCoord2fArray,
-                                                      UsdGeom.Tokens.faceVarying)
+    primvar = UsdGeom.PrimvarsAPI(prim).CreatePrimvar(
+        name, Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
+    )
     primvar.Set(Vt.Vec2fArray.FromNumpy(np.ascontiguousarray(values, dtype=np.float32)))
     # An st the input authored (and the extractor rejected) may be indexed: block its indices,
     # or they would be applied to our flat values.

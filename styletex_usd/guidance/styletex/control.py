@@ -63,8 +63,9 @@ def depth_control(depth: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
     return value.clamp(0.0, 1.0).expand(-1, 3, -1, -1).contiguous()
 
 
-def control_images(normal_view: torch.Tensor, depth: torch.Tensor, mask: torch.Tensor,
-                   resolution: int) -> ControlImages:
+def control_images(
+    normal_view: torch.Tensor, depth: torch.Tensor, mask: torch.Tensor, resolution: int
+) -> ControlImages:
     """Both control images at ``resolution`` (the ControlNets see the render size, 512 for SD1.5)."""
     normal = normal_control(normal_view, mask)
     depth_img = depth_control(depth, mask)

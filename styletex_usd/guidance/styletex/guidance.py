@@ -15,10 +15,11 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from contextlib import nullcontext
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import torch
 import torch.nn.functional as F
@@ -53,7 +54,7 @@ class StyletexConfig:
     ism: IsmConfig = field(default_factory=IsmConfig)
 
     @classmethod
-    def from_options(cls, options: dict[str, Any]) -> "StyletexConfig":
+    def from_options(cls, options: dict[str, Any]) -> StyletexConfig:
         """Read the preset table; ``lambda_cfg``/``lambda_style``/``grad_scale``/``ism_target`` may sit
         at the top level (as the issue names them) and the schedule under ``[guidance.styletex.ism]``."""
         options = dict(options)
@@ -69,15 +70,17 @@ class StyletexConfig:
         unknown = sorted(set(options) - known)
         if unknown:
             allowed = sorted(known | set(PASSTHROUGH_KEYS) | set(ISM_TOP_KEYS) | {"ism", "ism_target"})
-            raise UsageError(f"preset field 'guidance.styletex.{unknown[0]}' is unknown; use one of "
-                             f"{', '.join(allowed)}.")
+            raise UsageError(
+                f"preset field 'guidance.styletex.{unknown[0]}' is unknown; use one of {', '.join(allowed)}."
+            )
         values = {k: tuple(v) if isinstance(v, list) else v for k, v in options.items()}
         for key in ("control_scales", "control_scales_late"):
             if key in values and len(values[key]) != 2:
                 raise UsageError(f"preset field 'guidance.styletex.{key}' needs two numbers: [normal, depth].")
         if "dtype" in values and values["dtype"] not in ("auto", "fp32", "fp16", "bf16"):
-            raise UsageError(f"preset field 'guidance.styletex.dtype' = {values['dtype']!r}: use auto, fp32, "
-                             "fp16 or bf16.")
+            raise UsageError(
+                f"preset field 'guidance.styletex.dtype' = {values['dtype']!r}: use auto, fp32, fp16 or bf16."
+            )
         return cls(ism=IsmConfig.from_dict(ism_table), **values)
 
     def to_dict(self) -> dict[str, Any]:
@@ -95,8 +98,9 @@ def resolve_models_dir(models_dir: Path | None) -> Path | None:
 class StyletexGuidance(Guidance):
     name = "styletex"
 
-    def __init__(self, components, spec, config: StyletexConfig, *, style_layers: Any = None,
-                 cache_dir: Path | None = None) -> None:
+    def __init__(
+        self, components, spec, config: StyletexConfig, *, style_layers: Any = None, cache_dir: Path | None = None
+    ) -> None:
         self.components = components
         self.spec = spec
         self.config = config
@@ -120,16 +124,16 @@ class StyletexGuidance(Guidance):
 
     # -- construction --------------------------------------------------------------------------
     @classmethod
-    def from_config(cls, config, *, models_dir: Path | None, device: str = "auto",
-                    cache_dir: Path | None = None) -> "StyletexGuidance":
+    def from_config(
+        cls, config, *, models_dir: Path | None, device: str = "auto", cache_dir: Path | None = None
+    ) -> StyletexGuidance:
         from .models import load_components
         from .spec import ModelSpec
 
         options = dict(config.guidance_options.get("styletex", {}))
         spec = ModelSpec.from_dict(options.get("models", {}))
         cfg = StyletexConfig.from_options(options)
-        components = load_components(spec, models_dir=resolve_models_dir(models_dir), device=device,
-                                     dtype=cfg.dtype)
+        components = load_components(spec, models_dir=resolve_models_dir(models_dir), device=device, dtype=cfg.dtype)
         return cls(components, spec, cfg, style_layers=options.get("style_layers"), cache_dir=cache_dir)
 
     def _modules(self):
@@ -147,9 +151,11 @@ class StyletexGuidance(Guidance):
     def describe(self) -> str:
         s = self.spec
         dtype = str(self.dtype).replace("torch.", "")
-        return (f"StyleTex ISM: {s.sd15} + ControlNets {s.controlnet_normal}, {s.controlnet_depth} + "
-                f"IP-Adapter {s.ip_adapter} ({s.ip_adapter_weight}) + ODCR {s.odcr_text}; "
-                f"{self.device.type} {dtype}, {self.render_resolution}px")
+        return (
+            f"StyleTex ISM: {s.sd15} + ControlNets {s.controlnet_normal}, {s.controlnet_depth} + "
+            f"IP-Adapter {s.ip_adapter} ({s.ip_adapter_weight}) + ODCR {s.odcr_text}; "
+            f"{self.device.type} {dtype}, {self.render_resolution}px"
+        )
 
     def identity(self) -> dict[str, Any]:
         return {
@@ -158,7 +164,8 @@ class StyletexGuidance(Guidance):
             # the loader's identity of the weights actually loaded (ids or random size + seed, dtype)
             "weights": dict(getattr(self.components, "identity", {}) or {}),
             "options": self.config.to_dict(),
-            "style_layers": self.components.style.layer_scales() if hasattr(self.components.style, "layer_scales")
+            "style_layers": self.components.style.layer_scales()
+            if hasattr(self.components.style, "layer_scales")
             else self.style_layers,
         }
 
@@ -180,8 +187,9 @@ class StyletexGuidance(Guidance):
         with torch.no_grad():
             feature = torch.as_tensor(style_feature).to(self.device).reshape(1, -1)
             tokens = self.components.style.tokens(feature).to(self.dtype)
-        self._object = _ObjectState(embeddings=embeddings, style_tokens=tokens,
-                                    generator=torch.Generator().manual_seed(int(seed)))
+        self._object = _ObjectState(
+            embeddings=embeddings, style_tokens=tokens, generator=torch.Generator().manual_seed(int(seed))
+        )
 
     def end_object(self) -> None:
         self._object = None
@@ -190,8 +198,13 @@ class StyletexGuidance(Guidance):
         """(1, 77, C) CLIP text-encoder hidden states, cached per text (objects share them)."""
         if text not in self._text_cache:
             c = self.components
-            ids = c.tokenizer(text, padding="max_length", max_length=c.tokenizer.model_max_length,
-                              truncation=True, return_tensors="pt").input_ids.to(self.device)
+            ids = c.tokenizer(
+                text,
+                padding="max_length",
+                max_length=c.tokenizer.model_max_length,
+                truncation=True,
+                return_tensors="pt",
+            ).input_ids.to(self.device)
             with torch.no_grad():
                 self._text_cache[text] = c.text_encoder(ids)[0].to(self.dtype)
         return self._text_cache[text]
@@ -209,15 +222,20 @@ class StyletexGuidance(Guidance):
         rgb = views.rgb.to(self.device)
         if rgb.shape[-1] != res or rgb.shape[-2] != res:
             rgb = F.interpolate(rgb, size=(res, res), mode="bilinear", align_corners=False, antialias=True)
-        control = control_images(views.normal_view.to(self.device), views.depth.to(self.device),
-                                 views.mask.to(self.device), res)
+        control = control_images(
+            views.normal_view.to(self.device), views.depth.to(self.device), views.mask.to(self.device), res
+        )
         x0 = self.encode_latents(rgb, state.generator)
         timesteps = schedule(step, cfg.ism, state.generator)
         noise = torch.randn(x0.shape, generator=state.generator).to(self.device) if cfg.ism.start_noise else None
         predict = self._predictor(state, control, self.control_scales(step))
         update = ism_update(x0.detach().float(), timesteps, predict, self.alphas_cumprod, cfg.ism, noise=noise)
-        stats = {"t": float(timesteps.t), "s": float(timesteps.s), "delta_t": float(timesteps.delta_t),
-                 "w": update.weight}
+        stats = {
+            "t": float(timesteps.t),
+            "s": float(timesteps.s),
+            "delta_t": float(timesteps.delta_t),
+            "w": update.weight,
+        }
         grad = update.grad
         if not bool(torch.isfinite(grad).all()):
             # Never papered over (the release's nan_to_num): the loss is NaN, so the optimiser skips
@@ -251,7 +269,7 @@ class StyletexGuidance(Guidance):
         eps = torch.randn(mean.shape, generator=generator).to(mean.device)
         return (mean + std * eps) * self.vae_scale
 
-    def _predictor(self, state: "_ObjectState", control: ControlImages, scales: Sequence[float]):
+    def _predictor(self, state: _ObjectState, control: ControlImages, scales: Sequence[float]):
         c = self.components
         control_inputs = [control.normal.to(self.dtype), control.depth.to(self.dtype)]
 
@@ -269,14 +287,27 @@ class StyletexGuidance(Guidance):
                     "style_mask": mask.repeat_interleave(batch),
                 }
                 with self.autocast():
-                    for net, image, scale in zip(c.controlnets, control_inputs, scales):
-                        d, m = net(xb, tt, encoder_hidden_states=emb, controlnet_cond=image.repeat(n, 1, 1, 1),
-                                   conditioning_scale=float(scale), return_dict=False)
-                        down = list(d) if down is None else [a + b for a, b in zip(down, d)]
+                    for net, image, scale in zip(c.controlnets, control_inputs, scales, strict=True):
+                        d, m = net(
+                            xb,
+                            tt,
+                            encoder_hidden_states=emb,
+                            controlnet_cond=image.repeat(n, 1, 1, 1),
+                            conditioning_scale=float(scale),
+                            return_dict=False,
+                        )
+                        down = list(d) if down is None else [a + b for a, b in zip(down, d, strict=True)]
                         mid = m if mid is None else mid + m
             with self.autocast():
-                out = c.unet(xb, tt, encoder_hidden_states=emb, down_block_additional_residuals=down,
-                             mid_block_additional_residual=mid, return_dict=False, **kwargs)[0]
+                out = c.unet(
+                    xb,
+                    tt,
+                    encoder_hidden_states=emb,
+                    down_block_additional_residuals=down,
+                    mid_block_additional_residual=mid,
+                    return_dict=False,
+                    **kwargs,
+                )[0]
             return out.float().view(n, batch, *x.shape[1:])
 
         return predict
@@ -289,4 +320,4 @@ class _ObjectState:
     generator: torch.Generator
 
 
-__all__ = ["StyletexConfig", "StyletexGuidance", "CONDITIONS", "resolve_models_dir"]
+__all__ = ["CONDITIONS", "StyletexConfig", "StyletexGuidance", "resolve_models_dir"]

@@ -56,8 +56,17 @@ class _SelfAttnProcessor:
 
         self._inner = AttnProcessor2_0()
 
-    def __call__(self, attn, hidden_states, encoder_hidden_states=None, attention_mask=None, temb=None,
-                 style_tokens=None, style_mask=None, **kwargs):
+    def __call__(
+        self,
+        attn,
+        hidden_states,
+        encoder_hidden_states=None,
+        attention_mask=None,
+        temb=None,
+        style_tokens=None,
+        style_mask=None,
+        **kwargs,
+    ):
         return self._inner(attn, hidden_states, encoder_hidden_states, attention_mask, temb)
 
 
@@ -70,8 +79,17 @@ class StyleAttnProcessor(nn.Module):
         self.to_v_ip = nn.Linear(cross_attention_dim, inner_dim, bias=False)
         self.scale = 0.0
 
-    def __call__(self, attn, hidden_states, encoder_hidden_states=None, attention_mask=None, temb=None,
-                 style_tokens=None, style_mask=None, **kwargs):
+    def __call__(
+        self,
+        attn,
+        hidden_states,
+        encoder_hidden_states=None,
+        attention_mask=None,
+        temb=None,
+        style_tokens=None,
+        style_mask=None,
+        **kwargs,
+    ):
         residual = hidden_states
         if attn.spatial_norm is not None:
             hidden_states = attn.spatial_norm(hidden_states, temb)
@@ -99,8 +117,9 @@ class StyleAttnProcessor(nn.Module):
             query = attn.norm_q(query)
         if attn.norm_k is not None:
             key = attn.norm_k(key)
-        out = F.scaled_dot_product_attention(query, key, value, attn_mask=attention_mask, dropout_p=0.0,
-                                             is_causal=False)
+        out = F.scaled_dot_product_attention(
+            query, key, value, attn_mask=attention_mask, dropout_p=0.0, is_causal=False
+        )
         out = out.transpose(1, 2).reshape(batch, -1, attn.heads * head_dim).to(query.dtype)
 
         out = self._add_style(out, query, style_tokens, style_mask, attn.heads, head_dim)
@@ -171,8 +190,7 @@ class StyleInjector:
 
     # -- building -------------------------------------------------------------------------------
     @classmethod
-    def attach(cls, unet, weights: Mapping[str, torch.Tensor], *, source: str = "IP-Adapter weights"
-               ) -> "StyleInjector":
+    def attach(cls, unet, weights: Mapping[str, torch.Tensor], *, source: str = "IP-Adapter weights") -> StyleInjector:
         """Install style processors on ``unet`` and load the adapter ``weights`` (file keys)."""
         from diffusers.models.embeddings import ImageProjection
 
@@ -180,18 +198,25 @@ class StyleInjector:
         proj_w = _required(weights, "image_proj.proj.weight", source)
         cross_dim = layers[0][1] if layers else 0
         if proj_w.ndim != 2 or proj_w.shape[0] % max(cross_dim, 1) != 0:
-            raise ModelError(f"@{source}@: image_proj.proj.weight has shape {tuple(proj_w.shape)}, which does "
-                             f"not fit the UNet's cross_attention_dim {cross_dim}; use the IP-Adapter made for "
-                             "this UNet.")
+            raise ModelError(
+                f"@{source}@: image_proj.proj.weight has shape {tuple(proj_w.shape)}, which does "
+                f"not fit the UNet's cross_attention_dim {cross_dim}; use the IP-Adapter made for "
+                "this UNet."
+            )
         n_tokens = proj_w.shape[0] // cross_dim
-        image_proj = ImageProjection(image_embed_dim=proj_w.shape[1], cross_attention_dim=cross_dim,
-                                     num_image_text_embeds=n_tokens)
-        _load(image_proj, {
-            "image_embeds.weight": proj_w,
-            "image_embeds.bias": _required(weights, "image_proj.proj.bias", source),
-            "norm.weight": _required(weights, "image_proj.norm.weight", source),
-            "norm.bias": _required(weights, "image_proj.norm.bias", source),
-        }, source)
+        image_proj = ImageProjection(
+            image_embed_dim=proj_w.shape[1], cross_attention_dim=cross_dim, num_image_text_embeds=n_tokens
+        )
+        _load(
+            image_proj,
+            {
+                "image_embeds.weight": proj_w,
+                "image_embeds.bias": _required(weights, "image_proj.proj.bias", source),
+                "norm.weight": _required(weights, "image_proj.norm.weight", source),
+                "norm.bias": _required(weights, "image_proj.norm.bias", source),
+            },
+            source,
+        )
         procs: dict[str, Any] = {}
         style_procs: dict[str, StyleAttnProcessor] = {}
         cross = {name: (i, c, d) for i, (name, c, d) in enumerate(layers)}
@@ -201,10 +226,15 @@ class StyleInjector:
                 continue
             index, c_dim, inner = cross[name]
             proc = StyleAttnProcessor(c_dim, inner)
-            _load(proc, {
-                "to_k_ip.weight": _required(weights, ip_weight_key(index, "to_k_ip"), source),
-                "to_v_ip.weight": _required(weights, ip_weight_key(index, "to_v_ip"), source),
-            }, source, what=name)
+            _load(
+                proc,
+                {
+                    "to_k_ip.weight": _required(weights, ip_weight_key(index, "to_k_ip"), source),
+                    "to_v_ip.weight": _required(weights, ip_weight_key(index, "to_v_ip"), source),
+                },
+                source,
+                what=name,
+            )
             procs[name] = proc
             style_procs[name] = proc
         param = next(unet.parameters())
@@ -215,8 +245,9 @@ class StyleInjector:
         return cls(unet, image_proj, style_procs)
 
     @staticmethod
-    def random_weights(unet, image_embed_dim: int, *, n_tokens: int = N_TOKENS, seed: int = 0,
-                       std: float = 0.02) -> dict[str, torch.Tensor]:
+    def random_weights(
+        unet, image_embed_dim: int, *, n_tokens: int = N_TOKENS, seed: int = 0, std: float = 0.02
+    ) -> dict[str, torch.Tensor]:
         """Seeded random adapter weights in the weight-file layout (for tiny/full random components)."""
         gen = torch.Generator().manual_seed(seed)
         layers = cross_attention_layers(unet)
@@ -229,8 +260,8 @@ class StyleInjector:
         }
         for i, (_, c_dim, inner) in enumerate(layers):
             # A larger scale than the projection so the style term is visible in tests.
-            out[ip_weight_key(i, "to_k_ip")] = torch.randn(inner, c_dim, generator=gen) / c_dim ** 0.5
-            out[ip_weight_key(i, "to_v_ip")] = torch.randn(inner, c_dim, generator=gen) / c_dim ** 0.5
+            out[ip_weight_key(i, "to_k_ip")] = torch.randn(inner, c_dim, generator=gen) / c_dim**0.5
+            out[ip_weight_key(i, "to_v_ip")] = torch.randn(inner, c_dim, generator=gen) / c_dim**0.5
         return out
 
     # -- use ------------------------------------------------------------------------------------
@@ -260,8 +291,7 @@ class StyleInjector:
         return self.image_proj.image_embeds.in_features
 
 
-def expand_layer_scales(layer_names: list[str], scales: Any, *, field: str = "style_layers"
-                        ) -> dict[str, float]:
+def expand_layer_scales(layer_names: list[str], scales: Any, *, field: str = "style_layers") -> dict[str, float]:
     """Expand the dict form (``{"down": {"block_1": [1, 0]}, "mid": 1, "up": {...}}``, or one number
     for every layer) to a scale per cross-attention processor name. ``"block_i": [a, b]`` gives
     attentions.0 scale a and attentions.1 scale b; ``"block_i": s`` gives all of that block's
@@ -280,8 +310,7 @@ def expand_layer_scales(layer_names: list[str], scales: Any, *, field: str = "st
     if _is_number(scales):
         return {name: float(scales) for name in layer_names}
     if not isinstance(scales, Mapping):
-        raise UsageError(f"preset field '{field}' must be a number or a table with down/mid/up; "
-                         f"got {scales!r}.")
+        raise UsageError(f"preset field '{field}' must be a number or a table with down/mid/up; got {scales!r}.")
     unknown = sorted(set(scales) - {"down", "mid", "up"})
     if unknown:
         raise UsageError(f"preset field '{field}.{unknown[0]}' is unknown; use down, mid and up.")
@@ -300,22 +329,24 @@ def expand_layer_scales(layer_names: list[str], scales: Any, *, field: str = "st
         for key, value in table.items():
             m = re.fullmatch(r"block_(\d+)", key)
             if m is None:
-                raise UsageError(f"preset field '{field}.{part}.{key}' is unknown; name blocks block_0, "
-                                 "block_1, ...")
+                raise UsageError(f"preset field '{field}.{part}.{key}' is unknown; name blocks block_0, block_1, ...")
             b = int(m.group(1))
             attentions = sorted(structure.get((part, b), set()))
             where = f"{field}.{part}.{key}"
             if _is_number(value):
                 if not attentions and float(value) != 0.0:
-                    raise UsageError(f"preset field '{where}': {part}_blocks.{b} has no cross-attention; "
-                                     "remove it or set 0.")
+                    raise UsageError(
+                        f"preset field '{where}': {part}_blocks.{b} has no cross-attention; remove it or set 0."
+                    )
                 for a in attentions:
                     per_attention[(part, b, a)] = float(value)
             elif isinstance(value, list) and all(_is_number(v) for v in value):
                 if len(value) != len(attentions) and not (not attentions and not any(value)):
-                    raise UsageError(f"preset field '{where}' has {len(value)} values but {part}_blocks.{b} "
-                                     f"has {len(attentions)} cross-attentions; give one per attention.")
-                for a, v in zip(attentions, value):
+                    raise UsageError(
+                        f"preset field '{where}' has {len(value)} values but {part}_blocks.{b} "
+                        f"has {len(attentions)} cross-attentions; give one per attention."
+                    )
+                for a, v in zip(attentions, value, strict=True):
                     per_attention[(part, b, a)] = float(v)
             else:
                 raise UsageError(f"preset field '{where}' must be a number or a list of numbers.")
@@ -335,8 +366,10 @@ def _is_number(value: Any) -> bool:
 
 def _required(weights: Mapping[str, torch.Tensor], key: str, source: str) -> torch.Tensor:
     if key not in weights:
-        raise ModelError(f"@{source}@ has no tensor '{key}': it is not a plain SD1.5 IP-Adapter for this "
-                         "UNet; use h94/IP-Adapter models/ip-adapter_sd15.safetensors.")
+        raise ModelError(
+            f"@{source}@ has no tensor '{key}': it is not a plain SD1.5 IP-Adapter for this "
+            "UNet; use h94/IP-Adapter models/ip-adapter_sd15.safetensors."
+        )
     return weights[key]
 
 
@@ -344,6 +377,8 @@ def _load(module: nn.Module, state: dict[str, torch.Tensor], source: str, what: 
     own = module.state_dict()
     for key, tensor in state.items():
         if tuple(own[key].shape) != tuple(tensor.shape):
-            raise ModelError(f"@{source}@: {what} {key} has shape {tuple(tensor.shape)}, expected "
-                             f"{tuple(own[key].shape)}; use the IP-Adapter made for this UNet.")
+            raise ModelError(
+                f"@{source}@: {what} {key} has shape {tuple(tensor.shape)}, expected "
+                f"{tuple(own[key].shape)}; use the IP-Adapter made for this UNet."
+            )
     module.load_state_dict({k: v.to(own[k].dtype) for k, v in state.items()})

@@ -19,8 +19,9 @@ Timesteps are integers in [0, num_train_timesteps); ``alphas_cumprod`` is the sc
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field, fields
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import torch
 
@@ -72,11 +73,13 @@ class IsmConfig:
             raise UsageError("[guidance.styletex.ism] needs 0 <= delta_t <= delta_t_start.")
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> "IsmConfig":
+    def from_dict(cls, data: dict[str, Any]) -> IsmConfig:
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(data) - known)
         if unknown:
-            raise UsageError(f"[guidance.styletex.ism] unknown key {unknown[0]!r}: use one of {', '.join(sorted(known))}.")
+            raise UsageError(
+                f"[guidance.styletex.ism] unknown key {unknown[0]!r}: use one of {', '.join(sorted(known))}."
+            )
         return cls(**data)
 
 
@@ -102,8 +105,9 @@ def schedule(step: int, cfg: IsmConfig, generator: torch.Generator) -> Timesteps
     return Timesteps(t=t, s=max(t - delta_t, 0), delta_t=delta_t, warm_up_rate=rate)
 
 
-def ddim_step(x: torch.Tensor, eps: torch.Tensor, t_from: int, t_to: int,
-              alphas_cumprod: torch.Tensor) -> torch.Tensor:
+def ddim_step(
+    x: torch.Tensor, eps: torch.Tensor, t_from: int, t_to: int, alphas_cumprod: torch.Tensor
+) -> torch.Tensor:
     """One deterministic (eta = 0) DDIM step from ``t_from`` to ``t_to`` (either direction): predict
     x0 from (x, eps), then re-noise it to ``t_to`` with the same eps (DDIM paper, Eq. 12)."""
     a_from = alphas_cumprod[t_from].to(x.dtype)
@@ -118,8 +122,16 @@ class Inversion:
     scores: list[tuple[int, torch.Tensor]] = field(default_factory=list)  # (timestep, eps) at each jump's start
 
 
-def ddim_invert(x: torch.Tensor, t_from: int, t_to: int, predict: Predict, alphas_cumprod: torch.Tensor,
-                *, jump: int, max_jumps: int) -> Inversion:
+def ddim_invert(
+    x: torch.Tensor,
+    t_from: int,
+    t_to: int,
+    predict: Predict,
+    alphas_cumprod: torch.Tensor,
+    *,
+    jump: int,
+    max_jumps: int,
+) -> Inversion:
     """DDIM inversion from ``t_from`` up to ``t_to`` in jumps of ``jump`` timesteps (the last one
     shorter), at most ``max_jumps`` of them; the model is ``predict(., ., ("invert",))``."""
     scores: list[tuple[int, torch.Tensor]] = []
@@ -141,8 +153,16 @@ def ism_weight(t: int, alphas_cumprod: torch.Tensor) -> float:
     return math.sqrt((1.0 - a) / a)
 
 
-def ism_delta(eps_uncond: torch.Tensor, eps_y: torch.Tensor, eps_yref: torch.Tensor, eps_style: torch.Tensor,
-              target: torch.Tensor, *, lambda_cfg: float, lambda_style: float) -> torch.Tensor:
+def ism_delta(
+    eps_uncond: torch.Tensor,
+    eps_y: torch.Tensor,
+    eps_yref: torch.Tensor,
+    eps_style: torch.Tensor,
+    target: torch.Tensor,
+    *,
+    lambda_cfg: float,
+    lambda_style: float,
+) -> torch.Tensor:
     """The update direction of method.md (paper Eq. 7-8):
 
         delta = (eps(x_t; t) - target) + lambda_cfg (eps(x_t; t, y) - eps(x_t; t, y_ref))
@@ -172,8 +192,15 @@ class IsmUpdate:
 
 
 @torch.no_grad()
-def ism_update(x0: torch.Tensor, timesteps: Timesteps, predict: Predict, alphas_cumprod: torch.Tensor,
-               cfg: IsmConfig, *, noise: torch.Tensor | None = None) -> IsmUpdate:
+def ism_update(
+    x0: torch.Tensor,
+    timesteps: Timesteps,
+    predict: Predict,
+    alphas_cumprod: torch.Tensor,
+    cfg: IsmConfig,
+    *,
+    noise: torch.Tensor | None = None,
+) -> IsmUpdate:
     """One ISM update for latents ``x0`` (B, C, h, w). ``noise`` is the seeded start noise (used
     when ``cfg.start_noise``). No gradient flows here: the caller turns ``grad`` into a loss."""
     x0 = x0.detach()
@@ -187,24 +214,30 @@ def ism_update(x0: torch.Tensor, timesteps: Timesteps, predict: Predict, alphas_
     # x0 -> x_s: LucidDreamer starts at max(s - jump * max_jumps, 0), which is 0 for every s the
     # schedule makes (s < 1000 = 200 * 5); kept general for other presets.
     t_start = max(s - cfg.inversion_jump * cfg.inversion_max_jumps, 0)
-    to_s = ddim_invert(start, t_start, s, predict, alphas_cumprod,
-                       jump=cfg.inversion_jump, max_jumps=cfg.inversion_max_jumps)
+    to_s = ddim_invert(
+        start, t_start, s, predict, alphas_cumprod, jump=cfg.inversion_jump, max_jumps=cfg.inversion_max_jumps
+    )
     x_s = to_s.x
     # x_s -> x_t in one step; its score eps(x_s, s) is LucidDreamer's target.
     eps_s = predict(x_s, s, ("invert",))[0]
     x_t = ddim_step(x_s, eps_s, s, t, alphas_cumprod)
-    if cfg.target == "release" and to_s.scores:
-        target = to_s.scores[-1][1]
-    else:
-        target = eps_s
+    target = to_s.scores[-1][1] if cfg.target == "release" and to_s.scores else eps_s
     preds = predict(x_t, t, CONDITIONS)  # ONE batched call for the four conditions
-    eps = dict(zip(CONDITIONS, preds.unbind(0)))
-    delta = ism_delta(eps["uncond"], eps["y"], eps["y_ref"], eps["style"], target,
-                      lambda_cfg=cfg.lambda_cfg, lambda_style=cfg.lambda_style)
+    eps = dict(zip(CONDITIONS, preds.unbind(0), strict=True))
+    delta = ism_delta(
+        eps["uncond"],
+        eps["y"],
+        eps["y_ref"],
+        eps["style"],
+        target,
+        lambda_cfg=cfg.lambda_cfg,
+        lambda_style=cfg.lambda_style,
+    )
     weight = ism_weight(t, alphas_cumprod)
     grad = cfg.grad_scale * weight * delta
-    return IsmUpdate(grad=grad, delta=delta, weight=weight, x_s=x_s, x_t=x_t, target=target, eps=eps,
-                     timesteps=timesteps)
+    return IsmUpdate(
+        grad=grad, delta=delta, weight=weight, x_s=x_s, x_t=x_t, target=target, eps=eps, timesteps=timesteps
+    )
 
 
 def ism_loss(x0: torch.Tensor, grad: torch.Tensor) -> torch.Tensor:

@@ -32,8 +32,10 @@ PICKLE_SUFFIXES = (".bin", ".ckpt", ".pt", ".pth", ".pkl")
 
 Kind = Literal["diffusers", "transformers", "tokenizer", "scheduler", "file"]
 
-HOW_TO_GET = ("get it with `styletex-usd models fetch` (where a network exists), or pass --models DIR "
-              "laid out as DIR/<org>/<repo>/ with that hub repo's files")
+HOW_TO_GET = (
+    "get it with `styletex-usd models fetch` (where a network exists), or pass --models DIR "
+    "laid out as DIR/<org>/<repo>/ with that hub repo's files"
+)
 
 
 @dataclass
@@ -54,10 +56,17 @@ class StyletexComponents:
     # What identifies these weights for caches (model ids, or random-size + seed), plus the dtype.
     identity: dict[str, str] = field(default_factory=dict)
 
-    def eval_(self) -> "StyletexComponents":
+    def eval_(self) -> StyletexComponents:
         """Inference mode for every module: no dropout, no parameter gradients."""
-        modules = [self.unet, self.vae, self.text_encoder, self.image_encoder, self.odcr_text_encoder,
-                   *self.controlnets, self.style.image_proj]
+        modules = [
+            self.unet,
+            self.vae,
+            self.text_encoder,
+            self.image_encoder,
+            self.odcr_text_encoder,
+            *self.controlnets,
+            self.style.image_proj,
+        ]
         for module in modules:
             module.eval()
             module.requires_grad_(False)
@@ -92,8 +101,14 @@ class ComponentCheck:
         return self.component.repo
 
     def to_dict(self) -> dict[str, Any]:
-        return {"component": self.name, "repo": self.repo, "path": str(self.path), "found": self.found,
-                "detail": self.detail, "error": self.error}
+        return {
+            "component": self.name,
+            "repo": self.repo,
+            "path": str(self.path),
+            "found": self.found,
+            "detail": self.detail,
+            "error": self.error,
+        }
 
 
 def component_specs(spec: ModelSpec) -> list[ComponentSpec]:
@@ -103,13 +118,21 @@ def component_specs(spec: ModelSpec) -> list[ComponentSpec]:
         ComponentSpec("sd15/text_encoder", "sd15", spec.sd15, "text_encoder", "transformers", "model"),
         ComponentSpec("sd15/tokenizer", "sd15", spec.sd15, "tokenizer", "tokenizer"),
         ComponentSpec("sd15/scheduler", "sd15", spec.sd15, "scheduler", "scheduler"),
-        ComponentSpec("controlnet_normal", "controlnet_normal", spec.controlnet_normal, "", "diffusers",
-                      "diffusion_pytorch_model"),
-        ComponentSpec("controlnet_depth", "controlnet_depth", spec.controlnet_depth, "", "diffusers",
-                      "diffusion_pytorch_model"),
+        ComponentSpec(
+            "controlnet_normal",
+            "controlnet_normal",
+            spec.controlnet_normal,
+            "",
+            "diffusers",
+            "diffusion_pytorch_model",
+        ),
+        ComponentSpec(
+            "controlnet_depth", "controlnet_depth", spec.controlnet_depth, "", "diffusers", "diffusion_pytorch_model"
+        ),
         ComponentSpec("ip_adapter", "ip_adapter", spec.ip_adapter, spec.ip_adapter_weight, "file"),
-        ComponentSpec("image_encoder", "ip_adapter", spec.ip_adapter, spec.image_encoder_subfolder,
-                      "transformers", "model"),
+        ComponentSpec(
+            "image_encoder", "ip_adapter", spec.ip_adapter, spec.image_encoder_subfolder, "transformers", "model"
+        ),
         ComponentSpec("odcr_text", "odcr_text", spec.odcr_text, "", "transformers", "model"),
         ComponentSpec("odcr_tokenizer", "odcr_text", spec.odcr_text, "", "tokenizer"),
     ]
@@ -196,14 +219,18 @@ def _check_one(comp: ComponentSpec, target: Path) -> ComponentCheck:
         if twins:
             return _refused(comp, twins[0])
         if target.is_file():
-            return _refused(comp, target) if target.suffix in PICKLE_SUFFIXES else \
-                _missing(comp, target, "not a .safetensors file")
+            return (
+                _refused(comp, target)
+                if target.suffix in PICKLE_SUFFIXES
+                else _missing(comp, target, "not a .safetensors file")
+            )
         return _missing(comp, target, "file not found")
     if not target.is_dir():
         return _missing(comp, target, "folder not found")
     if comp.kind == "tokenizer":
-        if (target / "tokenizer.json").is_file() or \
-                ((target / "vocab.json").is_file() and (target / "merges.txt").is_file()):
+        if (target / "tokenizer.json").is_file() or (
+            (target / "vocab.json").is_file() and (target / "merges.txt").is_file()
+        ):
             return ComponentCheck(comp, target, True, "tokenizer")
         return _missing(comp, target, "no vocab.json + merges.txt or tokenizer.json")
     if comp.kind == "scheduler":
@@ -215,8 +242,9 @@ def _check_one(comp: ComponentSpec, target: Path) -> ComponentCheck:
     for variant in (None, "fp16"):
         for name in _safetensors_names(comp.weights, variant):
             if (target / name).is_file():
-                return ComponentCheck(comp, target, True, "safetensors" if variant is None else
-                                      "fp16 safetensors", variant=variant)
+                return ComponentCheck(
+                    comp, target, True, "safetensors" if variant is None else "fp16 safetensors", variant=variant
+                )
     pickles = sorted(p for p in target.iterdir() if p.is_file() and p.suffix in PICKLE_SUFFIXES)
     if pickles:
         return _refused(comp, pickles[0])
@@ -230,15 +258,16 @@ def _safetensors_names(stem: str, variant: str | None) -> list[str]:
 
 
 def _missing(comp: ComponentSpec, path: Path, why: str) -> ComponentCheck:
-    msg = (f"model component {comp.name} ({comp.repo}) is missing: looked for @{path}@ ({why}); "
-           f"{HOW_TO_GET}.")
+    msg = f"model component {comp.name} ({comp.repo}) is missing: looked for @{path}@ ({why}); {HOW_TO_GET}."
     return ComponentCheck(comp, path, False, why, error=msg)
 
 
 def _refused(comp: ComponentSpec, pickle_file: Path) -> ComponentCheck:
-    msg = (f"refusing to load pickle checkpoint @{pickle_file}@ for {comp.name} ({comp.repo}): unpickling "
-           "can run arbitrary code; convert it to safetensors (or fetch the repo's .safetensors files "
-           "with `styletex-usd models fetch`).")
+    msg = (
+        f"refusing to load pickle checkpoint @{pickle_file}@ for {comp.name} ({comp.repo}): unpickling "
+        "can run arbitrary code; convert it to safetensors (or fetch the repo's .safetensors files "
+        "with `styletex-usd models fetch`)."
+    )
     return ComponentCheck(comp, pickle_file, False, "pickle only (refused)", error=msg)
 
 
@@ -268,8 +297,14 @@ def resolve_device(device: str | torch.device = "auto") -> torch.device:
     raise UsageError(f"--device {device}: unknown device; use auto, cpu or cuda[:N].")
 
 
-_DTYPES = {"fp32": torch.float32, "float32": torch.float32, "fp16": torch.float16, "float16": torch.float16,
-           "bf16": torch.bfloat16, "bfloat16": torch.bfloat16}
+_DTYPES = {
+    "fp32": torch.float32,
+    "float32": torch.float32,
+    "fp16": torch.float16,
+    "float16": torch.float16,
+    "bf16": torch.bfloat16,
+    "bfloat16": torch.bfloat16,
+}
 
 
 def resolve_dtype(dtype: str | torch.dtype = "auto", device: torch.device | None = None) -> torch.dtype:
@@ -290,8 +325,9 @@ def resolve_dtype(dtype: str | torch.dtype = "auto", device: torch.device | None
 def default_image_processor(image_size: int):
     """CLIP's preprocessing (resize shortest edge, centre crop, CLIP mean/std) at the encoder's size;
     the IP-Adapter's image_encoder folder ships no preprocessor_config.json of its own."""
-    return image_processor_class()(size={"shortest_edge": image_size},
-                                   crop_size={"height": image_size, "width": image_size})
+    return image_processor_class()(
+        size={"shortest_edge": image_size}, crop_size={"height": image_size, "width": image_size}
+    )
 
 
 def image_processor_class():
@@ -307,8 +343,9 @@ def image_processor_class():
 
 
 # -- load -------------------------------------------------------------------------------------------
-def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, device: str = "auto",
-                    dtype: str = "auto") -> StyletexComponents:
+def load_components(
+    spec: ModelSpec, *, models_dir: Path | str | None = None, device: str = "auto", dtype: str = "auto"
+) -> StyletexComponents:
     """Check every component, then load them all from safetensors onto ``device``."""
     checks = {c.name: c for c in require_components(spec, models_dir=models_dir)}
     dev = resolve_device(device)
@@ -316,8 +353,7 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
 
     from diffusers import AutoencoderKL, ControlNetModel, DDIMScheduler, UNet2DConditionModel
     from safetensors.torch import load_file
-    from transformers import (CLIPTextModel, CLIPTextModelWithProjection, CLIPTokenizer,
-                              CLIPVisionModelWithProjection)
+    from transformers import CLIPTextModel, CLIPTextModelWithProjection, CLIPTokenizer, CLIPVisionModelWithProjection
 
     from .ip_adapter import StyleInjector
 
@@ -325,14 +361,28 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
 
     def diffusers_model(cls, name):
         c = checks[name]
-        return _guarded(name, c.path, lambda: cls.from_pretrained(
-            str(c.path), use_safetensors=True, local_files_only=True, variant=c.variant, torch_dtype=dt,
-            low_cpu_mem_usage=False))  # True needs `accelerate`, which is optional
+        return _guarded(
+            name,
+            c.path,
+            lambda: cls.from_pretrained(
+                str(c.path),
+                use_safetensors=True,
+                local_files_only=True,
+                variant=c.variant,
+                torch_dtype=dt,
+                low_cpu_mem_usage=False,
+            ),
+        )  # True needs `accelerate`, which is optional
 
     def transformers_model(cls, name):
         c = checks[name]
-        return _guarded(name, c.path, lambda: cls.from_pretrained(
-            str(c.path), use_safetensors=True, local_files_only=True, variant=c.variant, **{dtype_kw: dt}))
+        return _guarded(
+            name,
+            c.path,
+            lambda: cls.from_pretrained(
+                str(c.path), use_safetensors=True, local_files_only=True, variant=c.variant, **{dtype_kw: dt}
+            ),
+        )
 
     with quiet_hf_libraries():  # the ViT-H repo is a whole CLIPModel: its unused tower's warning is expected
         unet = diffusers_model(UNet2DConditionModel, "sd15/unet").to(dev)
@@ -341,11 +391,16 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
         text_encoder = transformers_model(CLIPTextModel, "sd15/text_encoder").to(dev)
         image_encoder = transformers_model(CLIPVisionModelWithProjection, "image_encoder").to(dev)
         odcr_text = transformers_model(CLIPTextModelWithProjection, "odcr_text").to(dev)
-        tokenizer = _guarded("sd15/tokenizer", checks["sd15/tokenizer"].path, lambda: CLIPTokenizer.from_pretrained(
-            str(checks["sd15/tokenizer"].path), local_files_only=True))
-        odcr_tokenizer = _guarded("odcr_tokenizer", checks["odcr_tokenizer"].path,
-                                  lambda: CLIPTokenizer.from_pretrained(str(checks["odcr_tokenizer"].path),
-                                                                        local_files_only=True))
+        tokenizer = _guarded(
+            "sd15/tokenizer",
+            checks["sd15/tokenizer"].path,
+            lambda: CLIPTokenizer.from_pretrained(str(checks["sd15/tokenizer"].path), local_files_only=True),
+        )
+        odcr_tokenizer = _guarded(
+            "odcr_tokenizer",
+            checks["odcr_tokenizer"].path,
+            lambda: CLIPTokenizer.from_pretrained(str(checks["odcr_tokenizer"].path), local_files_only=True),
+        )
     sched_path = checks["sd15/scheduler"].path
     scheduler = _guarded("sd15/scheduler", sched_path, lambda: DDIMScheduler.from_pretrained(str(sched_path)))
     enc_path = checks["image_encoder"].path
@@ -356,18 +411,34 @@ def load_components(spec: ModelSpec, *, models_dir: Path | str | None = None, de
     ip_path = checks["ip_adapter"].path
     weights = _guarded("ip_adapter", ip_path, lambda: load_file(str(ip_path)))
     style = StyleInjector.attach(unet, weights, source=str(ip_path))
-    if style.image_embed_dim != image_encoder.config.projection_dim or \
-            odcr_text.config.projection_dim != image_encoder.config.projection_dim:
+    if (
+        style.image_embed_dim != image_encoder.config.projection_dim
+        or odcr_text.config.projection_dim != image_encoder.config.projection_dim
+    ):
         raise ModelError(
             f"@{ip_path}@ expects {style.image_embed_dim}-d image features, the image encoder gives "
             f"{image_encoder.config.projection_dim}-d and the ODCR text tower {odcr_text.config.projection_dim}-d; "
-            "use the IP-Adapter, image encoder and text tower of one CLIP (ViT-H/14 for SD1.5).")
-    identity = {**spec.to_dict(), "dtype": str(dt).replace("torch.", ""),
-                **{f"files:{name}": _fingerprint(checks[name]) for name in ("image_encoder", "odcr_text", "ip_adapter")}}
+            "use the IP-Adapter, image encoder and text tower of one CLIP (ViT-H/14 for SD1.5)."
+        )
+    identity = {
+        **spec.to_dict(),
+        "dtype": str(dt).replace("torch.", ""),
+        **{f"files:{name}": _fingerprint(checks[name]) for name in ("image_encoder", "odcr_text", "ip_adapter")},
+    }
     comps = StyletexComponents(
-        unet=unet, vae=vae, text_encoder=text_encoder, tokenizer=tokenizer, scheduler=scheduler,
-        controlnets=controlnets, image_encoder=image_encoder, image_processor=image_processor,
-        odcr_text_encoder=odcr_text, odcr_tokenizer=odcr_tokenizer, style=style, device=dev, dtype=dt,
+        unet=unet,
+        vae=vae,
+        text_encoder=text_encoder,
+        tokenizer=tokenizer,
+        scheduler=scheduler,
+        controlnets=controlnets,
+        image_encoder=image_encoder,
+        image_processor=image_processor,
+        odcr_text_encoder=odcr_text,
+        odcr_tokenizer=odcr_tokenizer,
+        style=style,
+        device=dev,
+        dtype=dt,
         identity=identity,
     )
     return comps.eval_()
@@ -380,8 +451,12 @@ def quiet_hf_libraries():
     from diffusers.utils import logging as dlog
     from transformers.utils import logging as tlog
 
-    saved = (tlog.get_verbosity(), tlog.is_progress_bar_enabled(), dlog.get_verbosity(),
-             dlog.is_progress_bar_enabled())
+    saved = (
+        tlog.get_verbosity(),
+        tlog.is_progress_bar_enabled(),
+        dlog.get_verbosity(),
+        dlog.is_progress_bar_enabled(),
+    )
     tlog.set_verbosity_error()
     tlog.disable_progress_bar()
     dlog.set_verbosity_error()
@@ -420,19 +495,20 @@ def _guarded(name: str, path: Path, load):
         return load()
     except ModelError:
         raise
-    except Exception as exc:  # noqa: BLE001 - any library failure becomes one actionable line
+    except Exception as exc:
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise ModelError(f"cannot load {name} from @{path}@: {first[:300]}; re-fetch it with "
-                         "`styletex-usd models fetch`.") from exc
+        raise ModelError(
+            f"cannot load {name} from @{path}@: {first[:300]}; re-fetch it with `styletex-usd models fetch`."
+        ) from exc
 
 
 # -- fetch ------------------------------------------------------------------------------------------
-TOKENIZER_FILES = ("vocab.json", "merges.txt", "tokenizer.json", "tokenizer_config.json",
-                   "special_tokens_map.json")
+TOKENIZER_FILES = ("vocab.json", "merges.txt", "tokenizer.json", "tokenizer_config.json", "special_tokens_map.json")
 
 
-def fetch_patterns(spec: ModelSpec, *, variant: str | None = None,
-                   only: set[str] | None = None) -> dict[str, list[str]]:
+def fetch_patterns(
+    spec: ModelSpec, *, variant: str | None = None, only: set[str] | None = None
+) -> dict[str, list[str]]:
     """Per hub repo, the ``allow_patterns`` that fetch exactly the files the loader reads (configs,
     tokenizers, safetensors weights; never pickles). ``variant="fp16"`` asks for the half-size
     ``*.fp16.safetensors`` weights. ``only``: these component names. Local-folder values are skipped."""
@@ -463,14 +539,17 @@ def _index_name(stem: str, variant: str | None) -> str:
     return f"{stem}.safetensors.index.json" if variant is None else f"{stem}.safetensors.index.{variant}.json"
 
 
-def fetch_components(spec: ModelSpec, *, models_dir: Path | str | None = None, variant: str | None = None,
-                     on_repo=None) -> list[Path]:
+def fetch_components(
+    spec: ModelSpec, *, models_dir: Path | str | None = None, variant: str | None = None, on_repo=None
+) -> list[Path]:
     """Download every repo's needed files with ``huggingface_hub.snapshot_download``: into
     ``models_dir/<org>/<repo>`` when given, else the Hugging Face cache. One ModelError line on failure."""
     offline = os.environ.get("HF_HUB_OFFLINE", "").strip().lower() in {"1", "true", "yes", "on"}
     if offline:
-        raise ModelError("models fetch: HF_HUB_OFFLINE is set, so nothing may be downloaded; unset it on a "
-                         "machine with network access, or copy the repos into --models DIR/<org>/<repo>/.")
+        raise ModelError(
+            "models fetch: HF_HUB_OFFLINE is set, so nothing may be downloaded; unset it on a "
+            "machine with network access, or copy the repos into --models DIR/<org>/<repo>/."
+        )
     root = models_root(models_dir)
     done = _download(fetch_patterns(spec, variant=variant), root, on_repo)
     if variant is not None:
@@ -498,7 +577,9 @@ def _download(patterns: dict[str, list[str]], root: Path | None, on_repo) -> lis
         except Exception as exc:  # noqa: BLE001 - network / auth / disk errors become one line
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             where = f"@{root / repo}@" if root is not None else f"the Hugging Face cache @{hf_cache_dir()}@"
-            raise ModelError(f"models fetch: cannot download {repo} into {where}: {first[:240]}; check the "
-                             "network (and `huggingface-cli login` for gated repos) or lay out --models DIR "
-                             "by hand.") from None
+            raise ModelError(
+                f"models fetch: cannot download {repo} into {where}: {first[:240]}; check the "
+                "network (and `huggingface-cli login` for gated repos) or lay out --models DIR "
+                "by hand."
+            ) from None
     return done

@@ -34,8 +34,9 @@ def odcr(f_g: torch.Tensor, f_c: torch.Tensor) -> torch.Tensor:
     work = torch.promote_types(torch.promote_types(f_g.dtype, f_c.dtype), torch.float32)
     g, c = f_g.to(work), f_c.to(work)
     norm2 = (c * c).sum(dim=-1, keepdim=True)
-    coeff = torch.where(norm2 > 0, (g * c).sum(dim=-1, keepdim=True) / norm2.clamp_min(torch.finfo(work).tiny),
-                        torch.zeros_like(norm2))
+    coeff = torch.where(
+        norm2 > 0, (g * c).sum(dim=-1, keepdim=True) / norm2.clamp_min(torch.finfo(work).tiny), torch.zeros_like(norm2)
+    )
     return g - coeff * c
 
 
@@ -58,8 +59,9 @@ def image_embedding(components, image: np.ndarray) -> torch.Tensor:
 def content_embedding(components, text: str) -> torch.Tensor:
     """(1, D) float32 ``text_embeds`` of the content prompt, from the ODCR text tower."""
     tok = components.odcr_tokenizer
-    ids = tok([text], padding="max_length", max_length=tok.model_max_length, truncation=True,
-              return_tensors="pt").input_ids
+    ids = tok(
+        [text], padding="max_length", max_length=tok.model_max_length, truncation=True, return_tensors="pt"
+    ).input_ids
     out = components.odcr_text_encoder(input_ids=ids.to(components.device))
     return out.text_embeds.float().cpu()
 
@@ -73,8 +75,12 @@ def style_feature(components, image: np.ndarray, content_prompt: str) -> torch.T
 
 
 def cache_key(components, style) -> str:
-    payload = {"version": CACHE_VERSION, "image_sha256": style.sha256, "content": style.content_prompt,
-               "models": dict(sorted(getattr(components, "identity", {}).items()))}
+    payload = {
+        "version": CACHE_VERSION,
+        "image_sha256": style.sha256,
+        "content": style.content_prompt,
+        "models": dict(sorted(getattr(components, "identity", {}).items())),
+    }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 
 
@@ -101,8 +107,11 @@ def write_cached_feature(path: Path, key: str, feature: torch.Tensor) -> None:
     from safetensors.torch import save_file
 
     with atomic_path(path) as tmp:
-        save_file({TENSOR_NAME: feature.detach().float().cpu().contiguous()}, str(tmp),
-                  metadata={"key": key, "version": CACHE_VERSION})
+        save_file(
+            {TENSOR_NAME: feature.detach().float().cpu().contiguous()},
+            str(tmp),
+            metadata={"key": key, "version": CACHE_VERSION},
+        )
 
 
 def read_cached_feature(path: Path, key: str, dim: int) -> torch.Tensor | None:

@@ -34,8 +34,14 @@ from .spec import ModelSpec
 Size = Literal["tiny", "full"]
 
 SD15_SCHEDULER = dict(  # SD1.5's scheduler_config.json (a PNDMScheduler config; DDIM loads it as is)
-    beta_start=0.00085, beta_end=0.012, beta_schedule="scaled_linear", num_train_timesteps=1000,
-    set_alpha_to_one=False, skip_prk_steps=True, steps_offset=1, clip_sample=False,
+    beta_start=0.00085,
+    beta_end=0.012,
+    beta_schedule="scaled_linear",
+    num_train_timesteps=1000,
+    set_alpha_to_one=False,
+    skip_prk_steps=True,
+    steps_offset=1,
+    clip_sample=False,
 )
 
 _SPECIALS = ("<|startoftext|>", "<|endoftext|>")
@@ -61,22 +67,66 @@ _SD15_BLOCKS = dict(
 )
 
 TINY = _Dims(
-    unet=dict(sample_size=8, in_channels=4, out_channels=4, block_out_channels=(16, 32, 32, 32),
-              norm_num_groups=8, cross_attention_dim=32, attention_head_dim=2, **_SD15_BLOCKS),
-    controlnet=dict(in_channels=4, block_out_channels=(16, 32, 32, 32), norm_num_groups=8,
-                    cross_attention_dim=32, attention_head_dim=2, layers_per_block=2,
-                    down_block_types=_SD15_BLOCKS["down_block_types"],
-                    conditioning_embedding_out_channels=(4, 8, 8, 16)),
-    vae=dict(in_channels=3, out_channels=3, down_block_types=("DownEncoderBlock2D",) * 4,
-             up_block_types=("UpDecoderBlock2D",) * 4, block_out_channels=(8, 8, 16, 16),
-             layers_per_block=1, norm_num_groups=4, latent_channels=4, sample_size=64,
-             scaling_factor=0.18215),
-    sd_text=dict(hidden_size=32, intermediate_size=37, num_hidden_layers=2, num_attention_heads=4,
-                 max_position_embeddings=77, hidden_act="quick_gelu", projection_dim=32),
-    clip_text=dict(hidden_size=24, intermediate_size=40, num_hidden_layers=2, num_attention_heads=4,
-                   max_position_embeddings=77, hidden_act="gelu", projection_dim=16),
-    clip_vision=dict(hidden_size=24, intermediate_size=40, num_hidden_layers=2, num_attention_heads=4,
-                     image_size=32, patch_size=8, hidden_act="gelu", projection_dim=16),
+    unet=dict(
+        sample_size=8,
+        in_channels=4,
+        out_channels=4,
+        block_out_channels=(16, 32, 32, 32),
+        norm_num_groups=8,
+        cross_attention_dim=32,
+        attention_head_dim=2,
+        **_SD15_BLOCKS,
+    ),
+    controlnet=dict(
+        in_channels=4,
+        block_out_channels=(16, 32, 32, 32),
+        norm_num_groups=8,
+        cross_attention_dim=32,
+        attention_head_dim=2,
+        layers_per_block=2,
+        down_block_types=_SD15_BLOCKS["down_block_types"],
+        conditioning_embedding_out_channels=(4, 8, 8, 16),
+    ),
+    vae=dict(
+        in_channels=3,
+        out_channels=3,
+        down_block_types=("DownEncoderBlock2D",) * 4,
+        up_block_types=("UpDecoderBlock2D",) * 4,
+        block_out_channels=(8, 8, 16, 16),
+        layers_per_block=1,
+        norm_num_groups=4,
+        latent_channels=4,
+        sample_size=64,
+        scaling_factor=0.18215,
+    ),
+    sd_text=dict(
+        hidden_size=32,
+        intermediate_size=37,
+        num_hidden_layers=2,
+        num_attention_heads=4,
+        max_position_embeddings=77,
+        hidden_act="quick_gelu",
+        projection_dim=32,
+    ),
+    clip_text=dict(
+        hidden_size=24,
+        intermediate_size=40,
+        num_hidden_layers=2,
+        num_attention_heads=4,
+        max_position_embeddings=77,
+        hidden_act="gelu",
+        projection_dim=16,
+    ),
+    clip_vision=dict(
+        hidden_size=24,
+        intermediate_size=40,
+        num_hidden_layers=2,
+        num_attention_heads=4,
+        image_size=32,
+        patch_size=8,
+        hidden_act="gelu",
+        projection_dim=16,
+    ),
     projection_dim=16,
     image_size=32,
 )
@@ -84,23 +134,68 @@ TINY = _Dims(
 # From the published config.json files of SD1.5 (unet/vae/text_encoder), ControlNet v1.1, and
 # laion/CLIP-ViT-H-14-laion2B-s32B-b79K (= h94/IP-Adapter models/image_encoder's vision tower).
 FULL = _Dims(
-    unet=dict(sample_size=64, in_channels=4, out_channels=4, block_out_channels=(320, 640, 1280, 1280),
-              norm_num_groups=32, cross_attention_dim=768, attention_head_dim=8, **_SD15_BLOCKS),
-    controlnet=dict(in_channels=4, block_out_channels=(320, 640, 1280, 1280), norm_num_groups=32,
-                    cross_attention_dim=768, attention_head_dim=8, layers_per_block=2,
-                    down_block_types=_SD15_BLOCKS["down_block_types"],
-                    conditioning_embedding_out_channels=(16, 32, 96, 256)),
-    vae=dict(in_channels=3, out_channels=3, down_block_types=("DownEncoderBlock2D",) * 4,
-             up_block_types=("UpDecoderBlock2D",) * 4, block_out_channels=(128, 256, 512, 512),
-             layers_per_block=2, norm_num_groups=32, latent_channels=4, sample_size=512,
-             scaling_factor=0.18215),
-    sd_text=dict(hidden_size=768, intermediate_size=3072, num_hidden_layers=12, num_attention_heads=12,
-                 max_position_embeddings=77, hidden_act="quick_gelu", projection_dim=768,
-                 vocab_size=49408),
-    clip_text=dict(hidden_size=1024, intermediate_size=4096, num_hidden_layers=24, num_attention_heads=16,
-                   max_position_embeddings=77, hidden_act="gelu", projection_dim=1024, vocab_size=49408),
-    clip_vision=dict(hidden_size=1280, intermediate_size=5120, num_hidden_layers=32, num_attention_heads=16,
-                     image_size=224, patch_size=14, hidden_act="gelu", projection_dim=1024),
+    unet=dict(
+        sample_size=64,
+        in_channels=4,
+        out_channels=4,
+        block_out_channels=(320, 640, 1280, 1280),
+        norm_num_groups=32,
+        cross_attention_dim=768,
+        attention_head_dim=8,
+        **_SD15_BLOCKS,
+    ),
+    controlnet=dict(
+        in_channels=4,
+        block_out_channels=(320, 640, 1280, 1280),
+        norm_num_groups=32,
+        cross_attention_dim=768,
+        attention_head_dim=8,
+        layers_per_block=2,
+        down_block_types=_SD15_BLOCKS["down_block_types"],
+        conditioning_embedding_out_channels=(16, 32, 96, 256),
+    ),
+    vae=dict(
+        in_channels=3,
+        out_channels=3,
+        down_block_types=("DownEncoderBlock2D",) * 4,
+        up_block_types=("UpDecoderBlock2D",) * 4,
+        block_out_channels=(128, 256, 512, 512),
+        layers_per_block=2,
+        norm_num_groups=32,
+        latent_channels=4,
+        sample_size=512,
+        scaling_factor=0.18215,
+    ),
+    sd_text=dict(
+        hidden_size=768,
+        intermediate_size=3072,
+        num_hidden_layers=12,
+        num_attention_heads=12,
+        max_position_embeddings=77,
+        hidden_act="quick_gelu",
+        projection_dim=768,
+        vocab_size=49408,
+    ),
+    clip_text=dict(
+        hidden_size=1024,
+        intermediate_size=4096,
+        num_hidden_layers=24,
+        num_attention_heads=16,
+        max_position_embeddings=77,
+        hidden_act="gelu",
+        projection_dim=1024,
+        vocab_size=49408,
+    ),
+    clip_vision=dict(
+        hidden_size=1280,
+        intermediate_size=5120,
+        num_hidden_layers=32,
+        num_attention_heads=16,
+        image_size=224,
+        patch_size=14,
+        hidden_act="gelu",
+        projection_dim=1024,
+    ),
     projection_dim=1024,
     image_size=224,
 )
@@ -130,12 +225,19 @@ def write_tokenizer(folder: Path) -> None:
     vocab, merges = tokenizer_vocab()
     write_text_atomic(folder / "vocab.json", json.dumps(vocab, ensure_ascii=False))
     write_text_atomic(folder / "merges.txt", "#version: 0.2\n" + "\n".join(merges) + "\n")
-    specials = {"bos_token": _SPECIALS[0], "eos_token": _SPECIALS[1], "pad_token": _SPECIALS[1],
-                "unk_token": _SPECIALS[1]}
+    specials = {
+        "bos_token": _SPECIALS[0],
+        "eos_token": _SPECIALS[1],
+        "pad_token": _SPECIALS[1],
+        "unk_token": _SPECIALS[1],
+    }
     write_text_atomic(folder / "special_tokens_map.json", json.dumps(specials, indent=2))
-    write_text_atomic(folder / "tokenizer_config.json", json.dumps(
-        {"tokenizer_class": "CLIPTokenizer", "model_max_length": 77, "do_lower_case": True, **specials},
-        indent=2))
+    write_text_atomic(
+        folder / "tokenizer_config.json",
+        json.dumps(
+            {"tokenizer_class": "CLIPTokenizer", "model_max_length": 77, "do_lower_case": True, **specials}, indent=2
+        ),
+    )
 
 
 def build_tokenizer():
@@ -155,8 +257,14 @@ class RandomModules:
 
     def __init__(self, size: Size, *, seed: int = 0, device: str | torch.device = "cpu") -> None:
         from diffusers import AutoencoderKL, ControlNetModel, DDIMScheduler, UNet2DConditionModel
-        from transformers import (CLIPConfig, CLIPModel, CLIPTextConfig, CLIPTextModel,
-                                  CLIPTextModelWithProjection, CLIPVisionModelWithProjection)
+        from transformers import (
+            CLIPConfig,
+            CLIPModel,
+            CLIPTextConfig,
+            CLIPTextModel,
+            CLIPTextModelWithProjection,
+            CLIPVisionModelWithProjection,
+        )
 
         if size not in DIMS:
             raise ValueError(f"size must be 'tiny' or 'full', not {size!r}")
@@ -164,8 +272,9 @@ class RandomModules:
         self.size = size
         device = torch.device(device)
         vocab, _ = tokenizer_vocab()
-        token_ids = dict(bos_token_id=vocab[_SPECIALS[0]], eos_token_id=vocab[_SPECIALS[1]],
-                         pad_token_id=vocab[_SPECIALS[1]])
+        token_ids = dict(
+            bos_token_id=vocab[_SPECIALS[0]], eos_token_id=vocab[_SPECIALS[1]], pad_token_id=vocab[_SPECIALS[1]]
+        )
         devices = [device.index or 0] if device.type == "cuda" else []
         with torch.random.fork_rng(devices=devices), torch.device(device):
             torch.manual_seed(seed)
@@ -179,13 +288,14 @@ class RandomModules:
                 self.controlnets.append(net)
             self.vae = AutoencoderKL(**dims.vae)
             text_vocab = dims.sd_text.get("vocab_size", len(vocab))
-            self.text_encoder = CLIPTextModel(CLIPTextConfig(**{**dims.sd_text, "vocab_size": text_vocab},
-                                                             **token_ids))
+            self.text_encoder = CLIPTextModel(
+                CLIPTextConfig(**{**dims.sd_text, "vocab_size": text_vocab}, **token_ids)
+            )
             # One CLIP model gives both ODCR towers, so they share a joint space as ViT-H/14's do.
-            clip_text = {**dims.clip_text, "vocab_size": dims.clip_text.get("vocab_size", len(vocab)),
-                         **token_ids}
-            self.clip = CLIPModel(CLIPConfig(text_config=clip_text, vision_config=dims.clip_vision,
-                                             projection_dim=dims.projection_dim))
+            clip_text = {**dims.clip_text, "vocab_size": dims.clip_text.get("vocab_size", len(vocab)), **token_ids}
+            self.clip = CLIPModel(
+                CLIPConfig(text_config=clip_text, vision_config=dims.clip_vision, projection_dim=dims.projection_dim)
+            )
             # The towers SHARE the CLIP model's modules (built empty on "meta", then given them): no
             # second copy of ~1B parameters at full size.
             with torch.device("meta"):
@@ -196,18 +306,18 @@ class RandomModules:
             self.image_encoder.vision_model = self.clip.vision_model
             self.image_encoder.visual_projection = self.clip.visual_projection
         self.scheduler = DDIMScheduler(**{k: v for k, v in SD15_SCHEDULER.items() if k != "skip_prk_steps"})
-        self.ip_weights = StyleInjector.random_weights(self.unet, dims.projection_dim, n_tokens=N_TOKENS,
-                                                       seed=seed + 1)
+        self.ip_weights = StyleInjector.random_weights(
+            self.unet, dims.projection_dim, n_tokens=N_TOKENS, seed=seed + 1
+        )
         self.image_size = dims.image_size
 
 
-def save_random_components(root: Path, size: Size = "tiny", spec: ModelSpec = ModelSpec(), seed: int = 0
-                           ) -> None:
+def save_random_components(root: Path, size: Size = "tiny", spec: ModelSpec | None = None, seed: int = 0) -> None:
     """Write every component under ``root/<org>/<repo>/...`` in the hub repos' own layouts."""
     from .models import quiet_hf_libraries
 
     with quiet_hf_libraries():
-        _save(Path(root), size, spec, seed)
+        _save(Path(root), size, spec or ModelSpec(), seed)
 
 
 def _save(root: Path, size: Size, spec: ModelSpec, seed: int) -> None:
@@ -219,15 +329,28 @@ def _save(root: Path, size: Size, spec: ModelSpec, seed: int) -> None:
     mods.vae.save_pretrained(sd / "vae", safe_serialization=True)
     mods.text_encoder.save_pretrained(sd / "text_encoder", safe_serialization=True)
     write_tokenizer(sd / "tokenizer")
-    write_text_atomic(sd / "scheduler" / "scheduler_config.json", json.dumps(
-        {"_class_name": "PNDMScheduler", "_diffusers_version": "0.6.0", "trained_betas": None,
-         **SD15_SCHEDULER}, indent=2))
-    write_text_atomic(sd / "model_index.json", json.dumps({
-        "_class_name": "StableDiffusionPipeline", "_diffusers_version": "0.6.0",
-        "scheduler": ["diffusers", "PNDMScheduler"], "text_encoder": ["transformers", "CLIPTextModel"],
-        "tokenizer": ["transformers", "CLIPTokenizer"], "unet": ["diffusers", "UNet2DConditionModel"],
-        "vae": ["diffusers", "AutoencoderKL"],
-    }, indent=2))
+    write_text_atomic(
+        sd / "scheduler" / "scheduler_config.json",
+        json.dumps(
+            {"_class_name": "PNDMScheduler", "_diffusers_version": "0.6.0", "trained_betas": None, **SD15_SCHEDULER},
+            indent=2,
+        ),
+    )
+    write_text_atomic(
+        sd / "model_index.json",
+        json.dumps(
+            {
+                "_class_name": "StableDiffusionPipeline",
+                "_diffusers_version": "0.6.0",
+                "scheduler": ["diffusers", "PNDMScheduler"],
+                "text_encoder": ["transformers", "CLIPTextModel"],
+                "tokenizer": ["transformers", "CLIPTokenizer"],
+                "unet": ["diffusers", "UNet2DConditionModel"],
+                "vae": ["diffusers", "AutoencoderKL"],
+            },
+            indent=2,
+        ),
+    )
     for repo, net in ((spec.controlnet_normal, mods.controlnets[0]), (spec.controlnet_depth, mods.controlnets[1])):
         net.save_pretrained(root / repo, safe_serialization=True)
     ip_root = root / spec.ip_adapter
@@ -255,12 +378,19 @@ def build_random_components(size: Size = "full", device: str = "auto", dtype: st
     style = StyleInjector.attach(unet, mods.ip_weights, source=f"random {size} IP-Adapter")
     tokenizer = build_tokenizer()
     comps = StyletexComponents(
-        unet=unet, vae=cast(mods.vae), text_encoder=cast(mods.text_encoder),
-        tokenizer=tokenizer, scheduler=mods.scheduler,
+        unet=unet,
+        vae=cast(mods.vae),
+        text_encoder=cast(mods.text_encoder),
+        tokenizer=tokenizer,
+        scheduler=mods.scheduler,
         controlnets=[cast(net) for net in mods.controlnets],
-        image_encoder=cast(mods.image_encoder), image_processor=default_image_processor(mods.image_size),
-        odcr_text_encoder=cast(mods.odcr_text_encoder), odcr_tokenizer=tokenizer,
-        style=style, device=dev, dtype=dt,
+        image_encoder=cast(mods.image_encoder),
+        image_processor=default_image_processor(mods.image_size),
+        odcr_text_encoder=cast(mods.odcr_text_encoder),
+        odcr_tokenizer=tokenizer,
+        style=style,
+        device=dev,
+        dtype=dt,
         identity={"models": f"random-{size}", "seed": str(seed), "dtype": str(dt).replace("torch.", "")},
     )
     comps.eval_()
@@ -278,8 +408,9 @@ def _unzero(net: torch.nn.Module, std: float = 0.02) -> None:
 
 def _bytes_to_unicode() -> list[str]:
     """GPT-2/CLIP's reversible map from the 256 byte values to printable characters."""
-    printable = (list(range(ord("!"), ord("~") + 1)) + list(range(ord("¡"), ord("¬") + 1))
-                 + list(range(ord("®"), ord("ÿ") + 1)))
+    printable = (
+        list(range(ord("!"), ord("~") + 1)) + list(range(ord("¡"), ord("¬") + 1)) + list(range(ord("®"), ord("ÿ") + 1))
+    )
     codes = printable[:]
     extra = 0
     for b in range(256):

@@ -37,7 +37,7 @@ class ModelSpec:
     odcr_text: str = "laion/CLIP-ViT-H-14-laion2B-s32B-b79K"
 
     @classmethod
-    def from_dict(cls, d: dict[str, Any] | None) -> "ModelSpec":
+    def from_dict(cls, d: dict[str, Any] | None) -> ModelSpec:
         d = dict(d or {})
         known = {f.name for f in fields(cls)}
         unknown = sorted(set(d) - known)
@@ -61,8 +61,7 @@ class ModelSpec:
     def repo_ids(self) -> list[str]:
         """The distinct repos (or folders) this spec needs, in a stable order."""
         seen: list[str] = []
-        for value in (self.sd15, self.controlnet_normal, self.controlnet_depth, self.ip_adapter,
-                      self.odcr_text):
+        for value in (self.sd15, self.controlnet_normal, self.controlnet_depth, self.ip_adapter, self.odcr_text):
             if value not in seen:
                 seen.append(value)
         return seen
@@ -79,10 +78,8 @@ def validate_tables(tables: dict[str, Any]) -> None:
 
     schema = json.loads((SCHEMAS_DIR / "models.schema.json").read_text(encoding="utf-8"))
     wanted = {k: tables[k] for k in ("models", "style_layers") if k in tables}
-    errors = sorted(jsonschema.Draft202012Validator(schema).iter_errors(wanted),
-                    key=lambda e: list(e.absolute_path))
+    errors = sorted(jsonschema.Draft202012Validator(schema).iter_errors(wanted), key=lambda e: list(e.absolute_path))
     if errors:
         err = errors[0]
         where = ".".join(str(p) for p in err.absolute_path)
-        raise UsageError(f"preset field 'guidance.styletex.{where}': {err.message}; see "
-                         "schemas/models.schema.json.")
+        raise UsageError(f"preset field 'guidance.styletex.{where}': {err.message}; see schemas/models.schema.json.")
