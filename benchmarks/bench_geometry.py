@@ -29,7 +29,7 @@ from styletex_usd.geometry.raycast import RayCaster
 from styletex_usd.geometry.uv_unwrap import ensure_uvs
 
 
-class PositionColour(TextureField):
+class PositionColor(TextureField):
     def forward(self, positions, uv):
         return (positions + 1.0) / 2.0
 
@@ -63,7 +63,7 @@ def main() -> None:
             caster.gbuffer(cam)
         t_cast = (time.perf_counter() - t0) / len(cameras)
         t0 = time.perf_counter()
-        bake_texture(PositionColour(), mesh, args.bake, 8)
+        bake_texture(PositionColor(), mesh, args.bake, 8)
         t_bake = time.perf_counter() - t0
         print(
             f"{mesh.triangle_count:>10} {t_uv:>9.2f} {args.render**2:>10} {t_cast:>11.3f} "

@@ -30,7 +30,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from styletex_usd.guidance.base import ObjectPrompts, RenderedViews
-from styletex_usd.guidance.styletex.guidance import StyletexConfig, StyletexGuidance
+from styletex_usd.guidance.styletex.guidance import StyleTexConfig, StyleTexGuidance
 from styletex_usd.guidance.styletex.spec import ModelSpec
 
 
@@ -41,7 +41,7 @@ def lean_components(device: torch.device, dtype: torch.dtype, size: str = "full"
     from transformers import CLIPTextConfig, CLIPTextModel
 
     from styletex_usd.guidance.styletex.ip_adapter import N_TOKENS, StyleInjector
-    from styletex_usd.guidance.styletex.models import StyletexComponents
+    from styletex_usd.guidance.styletex.models import StyleTexComponents
     from styletex_usd.guidance.styletex.random_init import DIMS, SD15_SCHEDULER, build_tokenizer
 
     dims = DIMS[size]
@@ -64,7 +64,7 @@ def lean_components(device: torch.device, dtype: torch.dtype, size: str = "full"
         source=f"random {size} IP-Adapter",
     )
     scheduler = DDIMScheduler(**{k: v for k, v in SD15_SCHEDULER.items() if k != "skip_prk_steps"})
-    comps = StyletexComponents(
+    comps = StyleTexComponents(
         unet=unet,
         vae=vae.to(dtype=dtype),
         text_encoder=text_encoder.to(dtype=dtype),
@@ -181,8 +181,8 @@ def main() -> None:
         comps.unet = torch.compile(comps.unet)
         comps.controlnets = [torch.compile(n) for n in comps.controlnets]
 
-    cfg = StyletexConfig(render_resolution=args.resolution)
-    guidance = StyletexGuidance(comps, ModelSpec(), cfg)
+    cfg = StyleTexConfig(render_resolution=args.resolution)
+    guidance = StyleTexGuidance(comps, ModelSpec(), cfg)
     feature = torch.randn(1, comps.style.image_embed_dim, generator=torch.Generator().manual_seed(0))
     guidance.start_object(ObjectPrompts("sphere", "a sphere, ink wash painting", "a woman"), feature, seed=0)
 

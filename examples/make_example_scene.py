@@ -290,12 +290,12 @@ def author_uvs(mesh: UsdGeom.Mesh, name: str, corners: list[np.ndarray], *, inde
 
 
 def author_material(
-    stage: Usd.Stage, path: str, colour: tuple[float, float, float], roughness: float = 0.7
+    stage: Usd.Stage, path: str, color: tuple[float, float, float], roughness: float = 0.7
 ) -> UsdShade.Material:
     material = UsdShade.Material.Define(stage, path)
     shader = UsdShade.Shader.Define(stage, f"{path}/Surface")
     shader.CreateIdAttr("UsdPreviewSurface")
-    shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*colour))
+    shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*color))
     shader.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(roughness)
     shader.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
     material.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")

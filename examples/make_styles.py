@@ -9,8 +9,8 @@ ODCR removes from the style embedding).
 
 - ``ink.png``: ink wash: dark, elongated, tapering brush strokes with dry-brush streaks and a few
   diluted grey washes, on warm off-white paper;
-- ``mosaic.png``: colourful irregular (Voronoi) tiles with light grout lines;
-- ``impasto.png``: short dabs of saturated colour following a flow field, with a relief highlight
+- ``mosaic.png``: colorful irregular (Voronoi) tiles with light grout lines;
+- ``impasto.png``: short dabs of saturated color following a flow field, with a relief highlight
   (impressionist impasto).
 """
 
@@ -137,10 +137,10 @@ def make_ink(seed: int = 11, size: int = SIZE) -> np.ndarray:
             dryness=rng.uniform(0.2, 0.85),
         )
     ink = ndimage.gaussian_filter(ink, 0.7)  # a little bleed into the paper fibres
-    ink_colour = np.array([0.07, 0.065, 0.07])
-    for layer, colour in ((wash, np.array([0.35, 0.34, 0.36])), (ink, ink_colour)):
+    ink_color = np.array([0.07, 0.065, 0.07])
+    for layer, color in ((wash, np.array([0.35, 0.34, 0.36])), (ink, ink_color)):
         alpha = 1.0 - np.exp(-2.2 * layer)  # overlapping ink darkens, never past the ink's tone
-        img = img * (1.0 - alpha[..., None]) + colour * alpha[..., None]
+        img = img * (1.0 - alpha[..., None]) + color * alpha[..., None]
     return np.clip(img, 0.0, 1.0)
 
 
@@ -170,24 +170,24 @@ def make_mosaic(seed: int = 23, size: int = SIZE, cells: int = 26) -> np.ndarray
     pix = np.stack([xs.ravel(), ys.ravel()], 1) + 0.5
     dist, index = cKDTree(centres).query(pix, k=2)
     d1, d2, i1 = dist[:, 0], dist[:, 1], index[:, 0]
-    # Colours come in drifting zones (a mosaic is laid out by hand, not at random).
+    # Colors come in drifting zones (a mosaic is laid out by hand, not at random).
     zone = smooth_noise(rng, size, 50.0, channels=2)
     cx = np.clip(centres[:, 0].astype(int), 0, size - 1)
     cy = np.clip(centres[:, 1].astype(int), 0, size - 1)
     zone_at = zone[cy, cx]
     pick = (np.floor((zone_at[:, 0] + 1.0) * 2.0) * 2 + (zone_at[:, 1] > 0)).astype(int)
     pick = np.where(rng.uniform(size=len(centres)) < 0.35, rng.integers(0, len(PALETTE), len(centres)), pick)
-    tile_colour = PALETTE[pick % len(PALETTE)] * rng.uniform(0.85, 1.1, (len(centres), 1))
-    colour = tile_colour[i1]
+    tile_color = PALETTE[pick % len(PALETTE)] * rng.uniform(0.85, 1.1, (len(centres), 1))
+    color = tile_color[i1]
     # Glaze: each tile is a little lighter towards one corner, with a fine crackle.
     tilt = rng.normal(0, 1, (len(centres), 2))
     tilt /= np.linalg.norm(tilt, axis=1, keepdims=True)
     shade = 1.0 + 0.08 * np.einsum("ij,ij->i", (pix - centres[i1]) / pitch, tilt[i1])
-    colour = colour * shade[:, None]
+    color = color * shade[:, None]
     grout_width = 2.2 + 0.8 * smooth_noise(rng, size, 6.0).ravel()
     tile_mask = smoothstep(grout_width - 0.6, grout_width + 0.6, d2 - d1)
     grout = np.array([0.74, 0.72, 0.68]) + 0.05 * smooth_noise(rng, size, 1.0).ravel()[:, None]
-    img = colour * tile_mask[:, None] + grout * (1.0 - tile_mask[:, None])
+    img = color * tile_mask[:, None] + grout * (1.0 - tile_mask[:, None])
     img = img.reshape(size, size, 3) + 0.015 * smooth_noise(rng, size, 0.7)[..., None]
     return np.clip(img, 0.0, 1.0)
 
@@ -221,7 +221,7 @@ def make_impasto(seed: int = 37, size: int = SIZE, dabs: int = 4200) -> np.ndarr
     rng = np.random.default_rng(seed)
     half = 22  # a dab's window; the canvas is padded by it so dabs can overhang the picture's edge
     full = size + 2 * half
-    # A loose colour field (cool water/sky zones, warm light zones) and a flow field to follow.
+    # A loose color field (cool water/sky zones, warm light zones) and a flow field to follow.
     hue_field = 0.56 + 0.14 * smooth_noise(rng, full, 55.0)
     warm = smooth_noise(rng, full, 40.0) > 0.25
     hue_field = np.where(warm, 0.12 + 0.06 * smooth_noise(rng, full, 30.0), hue_field)
@@ -241,7 +241,7 @@ def make_impasto(seed: int = 37, size: int = SIZE, dabs: int = 4200) -> np.ndarr
         wobble = 1.0 + 0.15 * np.sin(u * 5.0 + rng.uniform(0, 6.3))
         mask = smoothstep(1.0, 0.8, u * u + (v * wobble) ** 2)
         hue = hue_field[iy, ix] + rng.normal(0, 0.035)
-        if rng.uniform() < 0.12:  # complementary accents: impressionists break colour
+        if rng.uniform() < 0.12:  # complementary accents: impressionists break color
             hue += 0.5
         rgb = np.array(colorsys.hsv_to_rgb(hue % 1.0, rng.uniform(0.55, 0.88), rng.uniform(0.68, 0.98)))
         # Bristle streaks along the dab carry a little lighter and darker paint.

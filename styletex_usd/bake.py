@@ -6,7 +6,7 @@ Shared helpers (one definition, so training, rendering and baking agree):
 
 Baking: every texel that a bilinear lookup at any surface point can read is written with the field's
 value at the nearest surface point (conservative rasterisation, ``uv_raster``); the gutters around
-the islands are then padded with the nearest written colour (``padding`` texels), and whatever lies
+the islands are then padded with the nearest written color (``padding`` texels), and whatever lies
 further away is filled smoothly by push-pull, so mipmaps do not pull in black.
 """
 
@@ -119,7 +119,7 @@ def _query_field(field: TextureField, mesh: MeshData, raster: UVRaster) -> np.nd
 
 
 def pad_gutters(rgb: np.ndarray, covered: np.ndarray, padding: int) -> np.ndarray:
-    """Fill uncovered texels: nearest covered colour within ``padding`` texels, push-pull beyond."""
+    """Fill uncovered texels: nearest covered color within ``padding`` texels, push-pull beyond."""
     from scipy.ndimage import distance_transform_edt
 
     out = rgb.copy()

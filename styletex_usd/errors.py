@@ -12,29 +12,29 @@ EXIT_SOME_FAILED = 1
 EXIT_USAGE = 2
 
 
-class StyletexError(Exception):
+class StyleTexError(Exception):
     """Base class: a problem the user can act on, reported as one line."""
 
     exit_code = EXIT_USAGE
 
 
-class UsageError(StyletexError):
+class UsageError(StyleTexError):
     """A bad option or option value (names the option and the fix)."""
 
 
-class InputError(StyletexError):
+class InputError(StyleTexError):
     """Unreadable or unusable input: scene, style image, preset, manifest (names the file)."""
 
 
-class OutputError(StyletexError):
+class OutputError(StyleTexError):
     """The output folder cannot be written, or writing would clobber a file we did not write."""
 
 
-class ModelError(StyletexError):
+class ModelError(StyleTexError):
     """A diffusion model component is missing or unsafe to load (names the repo id and the fix)."""
 
 
-class MeshError(StyletexError):
+class MeshError(StyleTexError):
     """One object cannot be textured (names the prim). Fails that object, not the run."""
 
     exit_code = 1

@@ -70,11 +70,11 @@ def optimize(
     started = time.perf_counter()
     device = guidance_device(guidance)
     field.to(device)
-    # Optional hooks: a guidance that knows its style's dominant colour starts the field there, so
+    # Optional hooks: a guidance that knows its style's dominant color starts the field there, so
     # the surfaces no view sees are not left at the init grey.
-    base = guidance.base_colour() if hasattr(guidance, "base_colour") else None
-    if base is not None and hasattr(field, "set_base_colour"):
-        field.set_base_colour(base)
+    base = guidance.base_color() if hasattr(guidance, "base_color") else None
+    if base is not None and hasattr(field, "set_base_color"):
+        field.set_base_color(base)
     bank = ViewBank.from_gbuffers(gbuffers, mesh).to(device)
     total = int(config.optimize.iterations)
     params = [p for p in field.parameters() if p.requires_grad]
@@ -83,7 +83,7 @@ def optimize(
     opt = torch.optim.Adam(groups, lr=config.optimize.lr, betas=tuple(config.optimize.betas), eps=config.optimize.eps)
     schedule = ViewSchedule(bank.count, config.render.batch, torch.Generator().manual_seed(int(seed)))
     field.train()
-    # Saturated colours (sigmoid of a very negative logit) drag denormal floats through the loss and
+    # Saturated colors (sigmoid of a very negative logit) drag denormal floats through the loss and
     # its backward pass, which made one example object's steps 10x slower on a CPU. Flushing them
     # to zero changes nothing visible; the default (off) is restored afterwards.
     flushing = torch.set_flush_denormal(True)

@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import StyletexError
+from .errors import StyleTexError
 from .geometry.cameras import orbit_direction, up_vector
 from .geometry.gbuffer import Camera
 from .io.images import linear_to_srgb, read_image_rgb, srgb_to_linear, write_texture
@@ -158,14 +158,14 @@ def _shade(gbuffer, drawables: list[_Shaded], owner: np.ndarray, config: Preview
     hit = gbuffer.mask
     tri = gbuffer.triangle[hit]
     uv = gbuffer.uv[hit]
-    colours = np.full((tri.size, 3), GREY)
+    colors = np.full((tri.size, 3), GREY)
     for index, drawable in enumerate(drawables):
         if drawable.texture is None:
             continue
         mine = owner[tri] == index
         if mine.any():
-            colours[mine] = sample_texture(drawable.texture, uv[mine].astype(np.float32))
-    albedo[hit] = colours
+            colors[mine] = sample_texture(drawable.texture, uv[mine].astype(np.float32))
+    albedo[hit] = colors
     to_eye = gbuffer.camera.eye[None, :] - gbuffer.position[hit]
     to_eye /= np.linalg.norm(to_eye, axis=1, keepdims=True) + 1e-12
     lambert = np.clip(np.einsum("ij,ij->i", gbuffer.normal_world[hit], to_eye), 0.0, 1.0)
@@ -230,7 +230,7 @@ def _drawable(stage, mesh: MeshData, textured: bool) -> _Shaded:
             if uv is not None:
                 try:
                     texture = read_image_rgb(Path(file_path))
-                except (StyletexError, OSError):  # unreadable: previewed grey, as a renderer would
+                except (StyleTexError, OSError):  # unreadable: previewed grey, as a renderer would
                     texture = None
     extra = []
     if mesh.instanced and prim:

@@ -3,7 +3,7 @@
 Geometry is fixed during optimisation, so a ``ViewBank`` keeps, for every view, only its foreground
 pixels (normalised positions, uvs, flat pixel indices) as torch tensors, plus the per-view mask,
 depth and camera-space normals. Rendering a batch of views queries the field once, at those
-foreground pixels only, and scatters the colours into background-coloured images; the scatter is
+foreground pixels only, and scatters the colors into background-colored images; the scatter is
 differentiable, so gradients flow from the images back into the field.
 """
 
@@ -91,14 +91,14 @@ class ViewBank:
 def render_views(
     field: TextureField, bank: ViewBank, indices: Sequence[int], background: float | Sequence[float] = 1.0
 ) -> RenderedViews:
-    """Render views ``indices`` of ``bank``: (B, 3, H, W) colours over ``background``."""
+    """Render views ``indices`` of ``bank``: (B, 3, H, W) colors over ``background``."""
     indices = [int(i) for i in indices]
     h, w = bank.resolution
     device = bank.positions.device
     rows = torch.cat([torch.arange(bank.offsets[i], bank.offsets[i + 1], device=device) for i in indices])
     if field.needs_uv and bank.uv is None:
         raise ValueError("this texture field needs UVs but the views were cast without them")
-    colours = field(bank.positions[rows], None if bank.uv is None else bank.uv[rows])  # (n, 3)
+    colors = field(bank.positions[rows], None if bank.uv is None else bank.uv[rows])  # (n, 3)
     # Target slot of each sample in the flat (B*H*W) image.
     view_of_row = torch.cat(
         [
@@ -107,9 +107,9 @@ def render_views(
         ]
     )
     slot = view_of_row * (h * w) + bank.pixel[rows]
-    bg = torch.as_tensor(background, dtype=colours.dtype, device=device).reshape(-1)
+    bg = torch.as_tensor(background, dtype=colors.dtype, device=device).reshape(-1)
     flat = bg.expand(3).repeat(len(indices) * h * w, 1)  # (B*H*W, 3) background
-    flat = flat.index_put((slot,), colours)  # out-of-place: differentiable w.r.t. colours
+    flat = flat.index_put((slot,), colors)  # out-of-place: differentiable w.r.t. colors
     rgb = flat.view(len(indices), h, w, 3).permute(0, 3, 1, 2)
     idx = torch.tensor(indices, device=device)
     return RenderedViews(rgb=rgb, mask=bank.mask[idx], depth=bank.depth[idx], normal_view=bank.normal_view[idx])

@@ -23,7 +23,7 @@ from typing import Protocol
 
 from . import __version__
 from .config import PipelineConfig, load_preset
-from .errors import InputError, MeshError, StyletexError, UsageError
+from .errors import InputError, MeshError, StyleTexError, UsageError
 from .naming import prim_slug
 from .results import ObjectResult, RunSummary, SkipRecord
 
@@ -206,7 +206,7 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
             )
             result.style = str(setting.style_path)
             result.material = material_path_for(stage, mesh.prim_path)
-        except StyletexError as exc:
+        except StyleTexError as exc:
             # One object failing does not stop the scene: record it and go on.
             result = ObjectResult(
                 prim=mesh.prim_path,

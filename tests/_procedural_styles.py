@@ -28,7 +28,7 @@ def ink_strokes(size: int = 256, seed: int = 0) -> np.ndarray:
 
 
 def mosaic(size: int = 256, tile: int = 16, seed: int = 0) -> np.ndarray:
-    """Colourful square tiles with dark grout."""
+    """Colorful square tiles with dark grout."""
     rng = np.random.default_rng(seed)
     palette = np.array([[0.85, 0.2, 0.15], [0.1, 0.45, 0.8], [0.95, 0.75, 0.1], [0.15, 0.6, 0.3]], np.float32)
     cells = palette[rng.integers(0, len(palette), (size // tile + 1, size // tile + 1))]

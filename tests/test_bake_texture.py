@@ -13,7 +13,7 @@ from styletex_usd.uv_raster import rasterize_uv, to_texel_space
 
 
 class PositionField(TextureField):
-    """colour = (p + 1) / 2 of the normalised position: an analytic surface field."""
+    """color = (p + 1) / 2 of the normalised position: an analytic surface field."""
 
     def forward(self, positions, uv):
         return (positions + 1.0) / 2.0
@@ -111,7 +111,7 @@ def test_bilinear_lookups_on_the_surface_match_the_field(sphere):
     assert np.percentile(err, 99) < 0.03 and err.max() < 0.08
 
 
-def test_padding_fills_gutters_with_the_nearest_island_colour(sphere):
+def test_padding_fills_gutters_with_the_nearest_island_color(sphere):
     res, padding = 64, 3
     tex = bake_texture(
         ImageField(torch.rand(res, res, 3, generator=torch.Generator().manual_seed(0))), sphere, res, padding

@@ -34,8 +34,8 @@ def to_views(image: np.ndarray, mask: np.ndarray | None = None) -> RenderedViews
     return RenderedViews(rgb=rgb, mask=m, depth=m.clone(), normal_view=torch.zeros_like(rgb))
 
 
-def colour_histogram_distance(a: np.ndarray, b: np.ndarray, bins: int = 4) -> float:
-    """Independent palette measures: L1 distance of coarse 3-D colour histograms plus the per-channel
+def color_histogram_distance(a: np.ndarray, b: np.ndarray, bins: int = 4) -> float:
+    """Independent palette measures: L1 distance of coarse 3-D color histograms plus the per-channel
     1-D Wasserstein distances (scipy), which see the histogram's shape, not only its mean."""
     from scipy.stats import wasserstein_distance
 
@@ -135,7 +135,7 @@ def optimised_mosaic():
 def test_optimising_a_uv_pyramid_lowers_the_loss_and_moves_the_palette_to_the_style(optimised_mosaic):
     style, init, final, before, after = optimised_mosaic
     assert after < 0.3 * before
-    assert colour_histogram_distance(final, style) < 0.7 * colour_histogram_distance(init, style)
+    assert color_histogram_distance(final, style) < 0.7 * color_histogram_distance(init, style)
 
 
 def test_the_style_is_not_pasted(optimised_mosaic):
@@ -197,7 +197,7 @@ def test_oriented_directions_are_unit_and_elongated_along_their_angle():
     dirs = oriented_directions(7, 1, torch.eye(3), 64, gen, torch.device("cpu"))
     assert dirs.shape == (3 * 49, 64)
     assert torch.allclose(dirs.norm(dim=0), torch.ones(64), atol=1e-5)
-    # The spatial part (summed over colour) must be anisotropic: its energy's second-moment matrix
+    # The spatial part (summed over color) must be anisotropic: its energy's second-moment matrix
     # over tap offsets has clearly unequal eigenvalues (a round blob filter would not).
     r = torch.arange(7, dtype=torch.float32) - 3
     y, x = torch.meshgrid(r, r, indexing="ij")

@@ -63,7 +63,7 @@ def test_ink_is_dark_elongated_strokes_on_warm_paper():
     assert r > g > b and r - b > 0.05  # warm, off-white
     dark = luma < 0.3
     assert 0.03 < dark.mean() < 0.4
-    assert saturation(rgb[dark]).mean() < 0.2  # ink is neutral, not coloured
+    assert saturation(rgb[dark]).mean() < 0.2  # ink is neutral, not colored
     labels, count = ndimage.label(dark)
     assert count >= 5
     # Strokes, not blobs: each dark shape is long compared with its thickness (twice the largest
@@ -79,7 +79,7 @@ def test_ink_is_dark_elongated_strokes_on_warm_paper():
     assert np.median(ratios) > 4.0
 
 
-def test_mosaic_is_many_colourful_tiles_with_light_grout():
+def test_mosaic_is_many_colorful_tiles_with_light_grout():
     rgb = read_rgb(STYLES_DIR / "mosaic.png")
     grout = (saturation(rgb) < 0.12) & (rgb.mean(axis=-1) > 0.6) & (rgb.mean(axis=-1) < 0.85)
     assert 0.08 < grout.mean() < 0.45
@@ -89,8 +89,8 @@ def test_mosaic_is_many_colourful_tiles_with_light_grout():
     hues = np.round(
         np.arctan2(np.sqrt(3) * (rgb[..., 1] - rgb[..., 2]), 2 * rgb[..., 0] - rgb[..., 1] - rgb[..., 2]) / (np.pi / 3)
     )
-    colourful = saturation(rgb) > 0.4
-    assert len(np.unique(hues[colourful])) >= 4  # several distinct hues
+    colorful = saturation(rgb) > 0.4
+    assert len(np.unique(hues[colorful])) >= 4  # several distinct hues
 
 
 def test_impasto_is_saturated_short_dabs_with_relief():

@@ -66,7 +66,7 @@ def test_levels_both_dense_and_hashed_in_the_test_config():
     assert kinds == {True, False}
 
 
-def test_gradients_reach_table_and_mlp_and_output_is_a_colour():
+def test_gradients_reach_table_and_mlp_and_output_is_a_color():
     field = HashGridField(SMALL, seed=0)
     pos = torch.rand((64, 3), generator=torch.Generator().manual_seed(1)) * 2 - 1
     rgb = field(pos, None)

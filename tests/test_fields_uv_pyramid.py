@@ -32,7 +32,7 @@ def test_texture_equals_upsampled_sum_of_levels():
         torch.nn.functional.interpolate(level.detach(), size=(32, 32), mode="bilinear", align_corners=False)
         for level in field.levels
     )
-    ref = torch.sigmoid(ref[0].permute(1, 2, 0) @ field.to_rgb.t())  # parameter colour basis -> RGB
+    ref = torch.sigmoid(ref[0].permute(1, 2, 0) @ field.to_rgb.t())  # parameter color basis -> RGB
     torch.testing.assert_close(field.texture(32), ref, atol=1e-5, rtol=1e-5)
 
 
@@ -48,7 +48,7 @@ def test_st_origin_is_the_bottom_left_texel():
     assert at_origin[0] > 0.99 and at_origin[1] < 0.01
 
 
-def test_levels_and_init_colour():
+def test_levels_and_init_color():
     cfg = UVPyramidConfig(base_resolution=8, max_resolution=100, init_noise=0.0, init_color=(0.2, 0.5, 0.7))
     assert cfg.level_resolutions() == [8, 16, 32, 64, 100]
     tex = UVPyramidField(cfg, seed=0).texture(16)
@@ -72,7 +72,7 @@ def test_build_field_types_and_errors():
         build_field("uv_pyramid", {"interpolation": "nearest"}, seed=0)
 
 
-def test_volume_levels_make_colour_depend_on_position_and_defer_to_the_baker():
+def test_volume_levels_make_color_depend_on_position_and_defer_to_the_baker():
     cfg = UVPyramidConfig(base_resolution=4, max_resolution=8, init_noise=0.5, volume_max_resolution=8)
     field = UVPyramidField(cfg, seed=0)
     assert [v.shape[-1] for v in field.volumes] == [4, 8] and field.texture(8) is None
@@ -93,7 +93,7 @@ def test_volume_levels_make_colour_depend_on_position_and_defer_to_the_baker():
     assert field.volumes[0].grad is not None
 
 
-def test_chroma_scale_keeps_the_init_colour_and_damps_hue_steps():
+def test_chroma_scale_keeps_the_init_color_and_damps_hue_steps():
     cfg = UVPyramidConfig(
         base_resolution=4, max_resolution=4, init_noise=0.0, init_color=(0.3, 0.6, 0.2), chroma_scale=0.25
     )

@@ -128,9 +128,9 @@ def test_texture_orientation_top_left_texel_lands_top_left():
     top_left = pixel_nearest(-0.8, 0.8)  # world top-left seen from +Z with +Y up
     bottom_right = pixel_nearest(0.8, -0.8)
     assert top_left[0] < size // 2 and top_left[1] < size // 2  # and it is the image's top-left
-    colours = sample_texture(torch.from_numpy(texture), torch.from_numpy(g.uv)).numpy()
-    np.testing.assert_allclose(colours[top_left], [1.0, 0.0, 0.0], atol=1e-6)
-    np.testing.assert_allclose(colours[bottom_right], [0.5, 0.5, 0.5], atol=1e-6)
+    colors = sample_texture(torch.from_numpy(texture), torch.from_numpy(g.uv)).numpy()
+    np.testing.assert_allclose(colors[top_left], [1.0, 0.0, 0.0], atol=1e-6)
+    np.testing.assert_allclose(colors[bottom_right], [0.5, 0.5, 0.5], atol=1e-6)
     # The same lookup through grid_sample (what a UV-space field may use) agrees.
     grid = torch.from_numpy(np.stack([2 * g.uv[..., 0] - 1, 1 - 2 * g.uv[..., 1]], axis=-1))[None]
     img = torch.from_numpy(texture).permute(2, 0, 1)[None]
@@ -142,4 +142,4 @@ def test_texture_orientation_top_left_texel_lands_top_left():
     # (Away from the image border, where "repeat" and grid_sample's "border" differ by design.)
     interior = g.mask & (np.abs(g.uv - 0.5) < 0.5 - 0.5 / res).all(axis=-1)
     assert interior.sum() > 1000
-    np.testing.assert_allclose(colours[interior], ref[interior], atol=1e-5)
+    np.testing.assert_allclose(colors[interior], ref[interior], atol=1e-5)

@@ -55,7 +55,7 @@ def test_sixteen_bit_scales_to_unit_range(tmp_path):
 @pytest.mark.parametrize("suffix", ["png", "tif"])
 def test_alpha_is_composited_over_white(tmp_path, suffix):
     px = np.zeros((10, 10, 4), dtype=np.uint8)
-    px[..., 0] = 200  # red-ish colour...
+    px[..., 0] = 200  # red-ish color...
     px[:, :5, 3] = 255  # ...opaque on the left
     px[:, 5:, 3] = 0  # transparent on the right -> white
     px[0, 9, 3] = 128  # half: 200/255 * a + (1 - a)
@@ -83,7 +83,7 @@ def test_linear_exr_is_encoded_to_srgb(tmp_path):
     np.testing.assert_allclose(ref.image, linear_to_srgb(lin), atol=1e-5)
 
 
-def test_one_pixel_image_is_a_flat_colour(tmp_path):
+def test_one_pixel_image_is_a_flat_color(tmp_path):
     ref = load_style_image(write_fixture(tmp_path / "one.png", np.array([[[10, 20, 30]]], np.uint8), "uint8"), "")
     assert min(ref.image.shape[:2]) >= images.MIN_STYLE_SIDE
     np.testing.assert_allclose(ref.image, np.broadcast_to([10 / 255, 20 / 255, 30 / 255], ref.image.shape), atol=1e-6)

@@ -92,5 +92,5 @@ def test_exit_2_for_unreadable_input(tmp_path: Path) -> None:
 
 
 def test_bad_prompt_template_is_exit_2(tmp_path: Path) -> None:
-    result = invoke(str(tmp_path / "any.usda"), "--prompt", "{name} {colour}")
+    result = invoke(str(tmp_path / "any.usda"), "--prompt", "{name} {color}")
     assert result.exit_code == 2 and "--prompt" in result.stderr

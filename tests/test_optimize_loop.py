@@ -14,8 +14,8 @@ from styletex_usd.guidance.base import Guidance, GuidanceStep
 TARGET = torch.tensor([0.8, 0.3, 0.1])
 
 
-class ConstantColourGuidance(Guidance):
-    """MSE of the foreground pixels to one colour; optionally NaN on chosen steps."""
+class ConstantColorGuidance(Guidance):
+    """MSE of the foreground pixels to one color; optionally NaN on chosen steps."""
 
     name = "test-constant"
     render_resolution = 24
@@ -72,19 +72,19 @@ def run(field, guidance, iterations, seed=0, **kw):
     return stats, steps
 
 
-def test_rendered_colour_converges_to_the_guidance_target():
+def test_rendered_color_converges_to_the_guidance_target():
     field = small_field()
-    stats, steps = run(field, ConstantColourGuidance(), 120)
+    stats, steps = run(field, ConstantColorGuidance(), 120)
     assert stats.steps == 120 and stats.nonfinite_steps == 0 and stats.final_loss < 1e-3
     assert [s for s, _, _ in steps] == list(range(1, 121)) and steps[-1][1] == 120
     assert steps[-1][2]["extra"] == 1.0 and "loss" in steps[-1][2]
     _mesh, gbs = sphere_views(count=1, resolution=24)
-    colours = field(None, torch.from_numpy(gbs[0].uv[gbs[0].mask])).detach()
-    torch.testing.assert_close(colours.mean(0), TARGET, atol=0.03, rtol=0)
+    colors = field(None, torch.from_numpy(gbs[0].uv[gbs[0].mask])).detach()
+    torch.testing.assert_close(colors.mean(0), TARGET, atol=0.03, rtol=0)
 
 
 def test_batch_comes_from_the_render_config():
-    guidance = ConstantColourGuidance()
+    guidance = ConstantColorGuidance()
     run(small_field(), guidance, 3, batch=3)
     assert guidance.seen_batches == [3, 3, 3]
 
@@ -92,50 +92,50 @@ def test_batch_comes_from_the_render_config():
 def test_nan_step_is_counted_and_leaves_the_field_unchanged():
     field = small_field()
     before = [p.detach().clone() for p in field.parameters()]
-    stats, steps = run(field, ConstantColourGuidance(nan_steps={0}), 1)
+    stats, steps = run(field, ConstantColorGuidance(nan_steps={0}), 1)
     assert stats.nonfinite_steps == 1 and math.isnan(stats.final_loss)
     assert math.isnan(steps[0][2]["loss"]) and steps[0][2]["nonfinite"] == 1.0
     assert all(torch.equal(a, b) for a, b in zip(before, field.parameters(), strict=True))
 
 
 def test_nan_in_the_middle_skips_only_that_update():
-    stats, _ = run(small_field(), ConstantColourGuidance(nan_steps={2, 5}), 10)
+    stats, _ = run(small_field(), ConstantColorGuidance(nan_steps={2, 5}), 10)
     assert stats.nonfinite_steps == 2 and math.isfinite(stats.final_loss)
 
 
 def test_zero_iterations_leave_the_field_at_its_init():
     field = small_field(seed=3)
     before = [p.detach().clone() for p in field.parameters()]
-    stats, steps = run(field, ConstantColourGuidance(), 0)
+    stats, steps = run(field, ConstantColorGuidance(), 0)
     assert stats.steps == 0 and stats.nonfinite_steps == 0 and steps == []
     assert all(torch.equal(a, b) for a, b in zip(before, field.parameters(), strict=True))
 
 
 def test_same_seed_gives_bit_identical_parameters():
     a, b, c = small_field(), small_field(), small_field()
-    run(a, ConstantColourGuidance(), 15, seed=7, batch=1)
-    run(b, ConstantColourGuidance(), 15, seed=7, batch=1)
-    run(c, ConstantColourGuidance(), 15, seed=8, batch=1)
+    run(a, ConstantColorGuidance(), 15, seed=7, batch=1)
+    run(b, ConstantColorGuidance(), 15, seed=7, batch=1)
+    run(c, ConstantColorGuidance(), 15, seed=8, batch=1)
     assert all(torch.equal(x, y) for x, y in zip(a.parameters(), b.parameters(), strict=True))
     assert not all(torch.equal(x, y) for x, y in zip(a.parameters(), c.parameters(), strict=True))
 
 
-class BaseColourGuidance(ConstantColourGuidance):
-    def base_colour(self):
+class BaseColorGuidance(ConstantColorGuidance):
+    def base_color(self):
         return torch.tensor([0.2, 0.7, 0.4])
 
 
-def test_a_guidance_base_colour_sets_the_field_start_colour():
+def test_a_guidance_base_color_sets_the_field_start_color():
     field = UVPyramidField(UVPyramidConfig(base_resolution=4, max_resolution=16, init_noise=0.0), seed=0)
-    run(field, BaseColourGuidance(), 0)
+    run(field, BaseColorGuidance(), 0)
     torch.testing.assert_close(field.texture(8).mean((0, 1)), torch.tensor([0.2, 0.7, 0.4]), atol=1e-4, rtol=0)
 
 
-def test_hash_grid_base_colour():
+def test_hash_grid_base_color():
     from styletex_usd.fields.hash_grid import HashGridConfig, HashGridField
 
     field = HashGridField(HashGridConfig(levels=2, log2_table_size=8, hidden_width=8), seed=0)
-    field.set_base_colour(torch.tensor([0.2, 0.7, 0.4]))
+    field.set_base_color(torch.tensor([0.2, 0.7, 0.4]))
     with torch.no_grad():
         field.mlp[-1].weight.zero_()  # output layer ignores features: the output is its bias alone
     rgb = field(torch.zeros((2, 3)), None)

@@ -17,7 +17,7 @@ from styletex_usd.results import ObjectResult
 from styletex_usd.scene.mesh_data import MeshData, UVSet
 from styletex_usd.scene.write_layer import material_path_for, write_output_layer
 
-QUADRANTS = {  # texture quadrant -> colour; st (0, 0) is the image's bottom-left
+QUADRANTS = {  # texture quadrant -> color; st (0, 0) is the image's bottom-left
     "bottom_left": (0.9, 0.1, 0.1),
     "bottom_right": (0.1, 0.1, 0.9),
     "top_left": (0.1, 0.8, 0.1),
@@ -97,13 +97,13 @@ def view(sheet: np.ndarray, index: int, size: int, gap: int = 4) -> np.ndarray:
     return sheet[y : y + size, x : x + size]
 
 
-def centroid_of(image: np.ndarray, colour) -> np.ndarray:
-    """Mean (row, col) of pixels whose chromaticity matches ``colour`` (shading scales brightness)."""
+def centroid_of(image: np.ndarray, color) -> np.ndarray:
+    """Mean (row, col) of pixels whose chromaticity matches ``color`` (shading scales brightness)."""
     chroma = image / np.maximum(image.max(axis=-1, keepdims=True), 1e-6)
-    target = np.asarray(colour) / max(colour)
+    target = np.asarray(color) / max(color)
     match = np.linalg.norm(chroma - target, axis=-1) < 0.12
     match &= image.max(axis=-1) > 0.15
-    assert match.sum() > 50, f"colour {colour} not found"
+    assert match.sum() > 50, f"color {color} not found"
     rows, cols = np.nonzero(match)
     return np.array([rows.mean(), cols.mean()])
 
@@ -118,14 +118,14 @@ def test_textured_quad_sheet_shows_each_quadrant_where_expected(tmp_path):
     assert np.allclose(sheet[0, 0], CONFIG.background, atol=1 / 255)
 
     front = view(sheet, 0, 128)  # azimuth 30: the quad's front (+Z), its left on the image's left
-    c = {name: centroid_of(front, colour) for name, colour in QUADRANTS.items()}
+    c = {name: centroid_of(front, color) for name, color in QUADRANTS.items()}
     assert c["bottom_left"][1] < c["bottom_right"][1] and c["top_left"][1] < c["top_right"][1]
     assert c["top_left"][0] < c["bottom_left"][0] and c["top_right"][0] < c["bottom_right"][0]
     back = view(sheet, 1, 128)  # azimuth 120: seen from behind, left and right swap
-    c = {name: centroid_of(back, colour) for name, colour in QUADRANTS.items()}
+    c = {name: centroid_of(back, color) for name, color in QUADRANTS.items()}
     assert c["bottom_left"][1] > c["bottom_right"][1] and c["top_left"][0] < c["bottom_left"][0]
 
-    # Shading: the colour is the albedo's, darkened by light but never brightened or tinted.
+    # Shading: the color is the albedo's, darkened by light but never brightened or tinted.
     chroma = front / np.maximum(front.max(axis=-1, keepdims=True), 1e-6)
     reds = front[np.linalg.norm(chroma - np.array([1.0, 0.111, 0.111]), axis=-1) < 0.05]
     assert len(reds) > 50

@@ -1,4 +1,4 @@
-"""Control-image conventions: BAE normal colours and near-bright depth, on analytically ray-cast shapes."""
+"""Control-image conventions: BAE normal colors and near-bright depth, on analytically ray-cast shapes."""
 
 from __future__ import annotations
 
@@ -64,7 +64,7 @@ def test_plane_facing_the_camera_is_uniform_blue_and_flat():
     assert torch.allclose(values, values[0]) and values[0] > 0  # constant, and not the background
 
 
-def test_sphere_left_right_top_bottom_colours_follow_bae():
+def test_sphere_left_right_top_bottom_colors_follow_bae():
     res = 65
     n, _d, m = cast_sphere(camera(res))
     img = normal_control(n, m)[0]
@@ -81,7 +81,7 @@ def test_sphere_left_right_top_bottom_colours_follow_bae():
     assert top[1] > 0.85 and bottom[1] < 0.15
     # centre faces the camera: blue ("blue is front").
     torch.testing.assert_close(centre, torch.tensor([0.5, 0.5, 1.0]), atol=0.02, rtol=0)
-    # background colour
+    # background color
     torch.testing.assert_close(img[:, 0, 0], torch.tensor([0.5, 0.5, 1.0]))
 
 

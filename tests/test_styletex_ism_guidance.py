@@ -1,4 +1,4 @@
-"""StyletexGuidance on tiny random components: one batched UNet call, style routing by mask, ControlNet
+"""StyleTexGuidance on tiny random components: one batched UNet call, style routing by mask, ControlNet
 scales, text-embedding sharing, NaN reporting, and gradients reaching a texture field."""
 
 from __future__ import annotations
@@ -14,7 +14,7 @@ from _analytic_views import sphere_views
 
 from styletex_usd.guidance.base import ObjectPrompts
 from styletex_usd.guidance.styletex.control import control_images
-from styletex_usd.guidance.styletex.guidance import StyletexConfig, StyletexGuidance
+from styletex_usd.guidance.styletex.guidance import StyleTexConfig, StyleTexGuidance
 from styletex_usd.guidance.styletex.ism import IsmConfig
 from styletex_usd.guidance.styletex.spec import ModelSpec
 
@@ -48,9 +48,9 @@ def bank():
     return ViewBank.from_gbuffers(gbuffers, mesh)
 
 
-def make_guidance(components, **options) -> StyletexGuidance:
-    cfg = StyletexConfig.from_options({"render_resolution": 64, **options})
-    return StyletexGuidance(components, ModelSpec(), cfg)
+def make_guidance(components, **options) -> StyleTexGuidance:
+    cfg = StyleTexConfig.from_options({"render_resolution": 64, **options})
+    return StyleTexGuidance(components, ModelSpec(), cfg)
 
 
 def style_feature(components, seed=0):
@@ -186,7 +186,7 @@ def test_nonfinite_prediction_is_reported_not_hidden(components, bank, monkeypat
 
 
 def test_config_reads_the_preset_table():
-    cfg = StyletexConfig.from_options(
+    cfg = StyleTexConfig.from_options(
         {
             "lambda_cfg": 5.0,
             "ism_target": "release",
@@ -202,14 +202,14 @@ def test_config_reads_the_preset_table():
     from styletex_usd.errors import UsageError
 
     with pytest.raises(UsageError, match=r"guidance\.styletex\.lamda"):
-        StyletexConfig.from_options({"lamda": 1})
+        StyleTexConfig.from_options({"lamda": 1})
 
 
 def test_from_config_reads_the_tiny_preset_and_models_root(tiny_models_root, tmp_path, monkeypatch):
     from styletex_usd.config import load_preset
 
     monkeypatch.setenv("STYLETEX_MODELS", str(tiny_models_root))  # the fallback when --models is absent
-    guidance = StyletexGuidance.from_config(
+    guidance = StyleTexGuidance.from_config(
         load_preset("styletex-tiny"), models_dir=None, device="cpu", cache_dir=tmp_path
     )
     assert guidance.name == "styletex"
@@ -229,7 +229,7 @@ def test_paper_preset_numbers():
 
     config = load_preset("styletex-sd15")
     options = config.guidance_options["styletex"]
-    cfg = StyletexConfig.from_options(options)
+    cfg = StyleTexConfig.from_options(options)
     assert config.guidance == "styletex" and cfg.render_resolution == 512
     assert (config.optimize.iterations, config.optimize.lr, config.optimize.betas, config.optimize.eps) == (
         2500,

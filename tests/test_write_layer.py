@@ -28,11 +28,11 @@ from styletex_usd.scene.write_layer import (
 MARKET = EXAMPLES_DIR / "scenes" / "market"
 
 
-def write_tiny_texture(path: Path, colour=(0.8, 0.2, 0.1)) -> None:
+def write_tiny_texture(path: Path, color=(0.8, 0.2, 0.1)) -> None:
     import OpenImageIO as oiio
 
     path.parent.mkdir(parents=True, exist_ok=True)
-    pixels = np.tile(np.round(np.array(colour) * 255).astype(np.uint8), (4, 4, 1))
+    pixels = np.tile(np.round(np.array(color) * 255).astype(np.uint8), (4, 4, 1))
     buf = oiio.ImageBuf(oiio.ImageSpec(4, 4, 3, oiio.UINT8))
     buf.set_pixels(oiio.ROI(0, 4, 0, 4, 0, 1, 0, 3), pixels)
     assert buf.write(str(path)), oiio.geterror()

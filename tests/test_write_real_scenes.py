@@ -28,10 +28,10 @@ SCENES = [
 
 def results_for(stage: Usd.Stage, objects, outdir) -> list[ObjectResult]:
     results = []
-    colour = np.full((4, 4, 3), 0.6, dtype=np.float32)
+    color = np.full((4, 4, 3), 0.6, dtype=np.float32)
     for mesh in objects:
         folder = outdir / "objects" / prim_slug(mesh.prim_path)
-        write_texture(folder / "basecolor.png", colour, "png")
+        write_texture(folder / "basecolor.png", color, "png")
         uv_values = None
         if mesh.uv is None:
             st = np.random.default_rng(1).uniform(0, 1, (mesh.face_vertex_count, 2)).astype(np.float32)

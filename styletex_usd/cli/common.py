@@ -8,16 +8,16 @@ from collections.abc import Iterator
 import typer
 
 from ..console import Output
-from ..errors import EXIT_USAGE, StyletexError
+from ..errors import EXIT_USAGE, StyleTexError
 
 
 @contextlib.contextmanager
 def handle_errors(out: Output, debug: bool) -> Iterator[None]:
-    """Print a StyletexError as one line and exit with its code; anything else is a bug: one line
+    """Print a StyleTexError as one line and exit with its code; anything else is a bug: one line
     too, with the traceback only under --debug."""
     try:
         yield
-    except StyletexError as exc:
+    except StyleTexError as exc:
         if debug:
             out.console.print_exception()
         out.error(str(exc))

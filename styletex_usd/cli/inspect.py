@@ -71,7 +71,7 @@ def object_settings(
     Without any style image the scan is still worth showing: the prompt is then filled with the
     --style-prompt words, or a "<style>" placeholder, and the missing style is said per object.
     """
-    from ..errors import StyletexError
+    from ..errors import StyleTexError
     from ..scene.prompts import fill_template, object_name, resolve_object_texts
 
     def row(text) -> dict[str, Any]:
@@ -92,13 +92,13 @@ def object_settings(
     }
     try:  # the usual case, in one pass (ancestor lookups are shared)
         return {path: row(text) for path, text in resolve_object_texts(stage, objects, **options).items()}
-    except StyletexError:
+    except StyleTexError:
         pass
     rows: dict[str, dict[str, Any]] = {}
     for mesh in objects:  # some object has no style (or a bad one): say so per object
         try:
             rows[mesh.prim_path] = row(resolve_object_texts(stage, [mesh], **options)[mesh.prim_path])
-        except StyletexError as exc:
+        except StyleTexError as exc:
             rows[mesh.prim_path] = {
                 "style": None,
                 "style_source": None,

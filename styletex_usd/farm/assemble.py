@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ..errors import EXIT_SOME_FAILED, InputError, StyletexError
+from ..errors import EXIT_SOME_FAILED, InputError, StyleTexError
 from ..naming import prim_slug
 from ..results import ObjectResult, RunSummary, SkipRecord
 from .manifest import load_manifest, manifest_digest, task_record_path
@@ -24,7 +24,7 @@ from .manifest import load_manifest, manifest_digest, task_record_path
 _LISTED = 5
 
 
-class IncompleteRunError(StyletexError):
+class IncompleteRunError(StyleTexError):
     """Some tasks of the plan have not finished; the run is not lost, it is not done yet."""
 
     exit_code = EXIT_SOME_FAILED

@@ -13,7 +13,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from ..errors import StyletexError, UsageError
+from ..errors import StyleTexError, UsageError
 from ..io.atomic import sweep_temporaries, write_text_atomic
 from ..naming import prim_slug
 from ..results import RunSummary
@@ -199,13 +199,13 @@ class RayExecutor:
                 ray.get(ready[0])
             except ray.exceptions.RayTaskError as exc:
                 cause = getattr(exc, "cause", None)
-                errors.append(cause if isinstance(cause, StyletexError) else exc)
+                errors.append(cause if isinstance(cause, StyleTexError) else exc)
                 continue
             if reporter is not None:
                 reporter.info(f"task {tid} finished")
         if errors:
             first = errors[0]
-            if isinstance(first, StyletexError):
+            if isinstance(first, StyleTexError):
                 raise first
             raise RuntimeError(f"a Ray task failed: {first}")
 

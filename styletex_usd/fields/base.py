@@ -1,10 +1,10 @@
 """The texture field interface.
 
-A field maps surface samples to colour. Each sample carries both its object-normalised 3-D position
+A field maps surface samples to color. Each sample carries both its object-normalised 3-D position
 and its UV, so a field may be defined over the surface (the paper's hash grid, queried by position)
 or directly in texture space (a UV pyramid, queried by st); the renderer and the baker do not care.
 
-Colours are display-referred (sRGB-encoded) in [0, 1]: that is what style images and diffusion models
+Colors are display-referred (sRGB-encoded) in [0, 1]: that is what style images and diffusion models
 see. Conversion to linear happens only when an EXR is written.
 """
 
@@ -24,7 +24,7 @@ class TextureField(nn.Module, ABC):
     def forward(self, positions: torch.Tensor, uv: torch.Tensor | None) -> torch.Tensor:
         """positions: (N, 3) in [-1, 1] (object bounding sphere); uv: (N, 2) USD st or None.
 
-        Returns (N, 3) colours in [0, 1].
+        Returns (N, 3) colors in [0, 1].
         """
 
     def texture(self, resolution: int) -> torch.Tensor | None:

@@ -140,9 +140,9 @@ class HashGridField(TextureField):
         layers.append(_seeded_linear(width_in, 3, gen))
         self.mlp = nn.Sequential(*layers)
 
-    def set_base_colour(self, rgb: torch.Tensor) -> None:
+    def set_base_color(self, rgb: torch.Tensor) -> None:
         """Make the output bias the logit of ``rgb``: at init (tiny table entries) the whole surface
-        is then the style's dominant colour, and so are surfaces no view sees."""
+        is then the style's dominant color, and so are surfaces no view sees."""
         with torch.no_grad():
             rgb = torch.as_tensor(rgb, dtype=torch.float32).clamp(0.02, 0.98)
             last = self.mlp[-1]

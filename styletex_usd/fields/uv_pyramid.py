@@ -31,7 +31,7 @@ class UVPyramidConfig:
     # Std of the seeded initial noise per level (logit units). A little noise breaks the symmetry a
     # distribution loss cannot break on a perfectly flat image (all patches would move alike).
     init_noise: float = 0.05
-    init_color: tuple[float, float, float] = (0.5, 0.5, 0.5)  # colour of the field at init
+    init_color: tuple[float, float, float] = (0.5, 0.5, 0.5)  # color of the field at init
     # "bilinear" is fast; "bicubic" hides the faint level grid a bilinear pyramid can show.
     interpolation: str = "bilinear"
     # Learning-rate factor per level, finer levels by this much less than the next coarser one.
@@ -40,11 +40,11 @@ class UVPyramidConfig:
     fine_lr_decay: float = 1.0
     # Optional coarse 3-D levels (a dense multi-resolution voxel pyramid over the bounding sphere,
     # 4^3 ... volume_max_resolution^3, queried by position) added to the UV levels' logits. UV
-    # charts are cut apart by seams; large colour masses laid out in 3-D continue across them, and
+    # charts are cut apart by seams; large color masses laid out in 3-D continue across them, and
     # only the fine UV detail can still break at a seam. 0 = off (a pure UV field). With it on,
     # texture() returns None and the baker samples the field at surface points instead.
     volume_max_resolution: int = 0
-    # Parameters are stored in an opponent colour basis (grey axis + two chroma axes) and the chroma
+    # Parameters are stored in an opponent color basis (grey axis + two chroma axes) and the chroma
     # axes are scaled by this factor. Adam moves every coordinate by about lr whatever its gradient,
     # which in RGB turns small, noisy per-channel gradients into hue speckle; here a step moves
     # luminance freely and hue only by chroma_scale of it. 1.0 = a plain rotation of RGB.
@@ -52,7 +52,7 @@ class UVPyramidConfig:
     # Levels finer than this carry luminance only (one channel, on the grey axis), like a JPEG's
     # chroma subsampling: hue is laid out at up to this resolution, brush grain is tonal. Fine
     # levels are where noisy gradients live, and there they can then no longer invent hues.
-    # 0 = every level carries full colour.
+    # 0 = every level carries full color.
     chroma_max_resolution: int = 0
 
     def __post_init__(self) -> None:
@@ -85,7 +85,7 @@ class UVPyramidConfig:
         return sizes
 
 
-# Orthonormal opponent colour basis, columns: grey (luminance), red-green, yellow-blue.
+# Orthonormal opponent color basis, columns: grey (luminance), red-green, yellow-blue.
 OPPONENT = torch.tensor(
     [
         [1 / 3**0.5, 1 / 2**0.5, 1 / 6**0.5],
@@ -107,8 +107,8 @@ class UVPyramidField(TextureField):
         # Plain RGB parameters unless hue is to be damped or subsampled (see chroma_scale).
         plain = self.config.chroma_scale == 1.0 and self.config.chroma_max_resolution == 0
         self.register_buffer("to_rgb", torch.eye(3) if plain else OPPONENT @ torch.diag(scale), persistent=False)
-        colour = torch.tensor(self.config.init_color, dtype=torch.float32)
-        bias = torch.linalg.solve(self.to_rgb, torch.log(colour / (1.0 - colour))).view(1, 3, 1, 1)
+        color = torch.tensor(self.config.init_color, dtype=torch.float32)
+        bias = torch.linalg.solve(self.to_rgb, torch.log(color / (1.0 - color))).view(1, 3, 1, 1)
         grey = (torch.ones(3) if plain else torch.tensor([1.0, 0.0, 0.0])).view(1, 3, 1, 1)
         levels = []
         for i, r in enumerate(sizes):
@@ -117,7 +117,7 @@ class UVPyramidField(TextureField):
             if not self.luminance_only(r):
                 level = level * grey
             if i == 0:
-                level = level + bias  # the init colour lives in the coarsest level
+                level = level + bias  # the init color lives in the coarsest level
             levels.append(nn.Parameter(level))
         self.levels = nn.ParameterList(levels)
         self.volumes = nn.ParameterList(
@@ -128,9 +128,9 @@ class UVPyramidField(TextureField):
         )
         self.needs_positions = len(self.volumes) > 0
 
-    def set_base_colour(self, rgb: torch.Tensor) -> None:
-        """Shift the coarsest level so the field's mean colour becomes ``rgb`` (3,) in (0, 1):
-        surfaces no view sees then end up in the style's dominant colour, not the init grey."""
+    def set_base_color(self, rgb: torch.Tensor) -> None:
+        """Shift the coarsest level so the field's mean color becomes ``rgb`` (3,) in (0, 1):
+        surfaces no view sees then end up in the style's dominant color, not the init grey."""
         with torch.no_grad():
             rgb = torch.as_tensor(rgb, dtype=torch.float32).clamp(0.02, 0.98).to(self.levels[0].device)
             target = torch.linalg.solve(self.to_rgb, torch.log(rgb / (1 - rgb)))
@@ -194,7 +194,7 @@ class UVPyramidField(TextureField):
 
     def texture(self, resolution: int) -> torch.Tensor | None:
         """(R, R, 3) image, row 0 = top (t = 1): the field sampled at the R x R texel centres.
-        None with volume levels (the colour then depends on the surface point, not only on st)."""
+        None with volume levels (the color then depends on the surface point, not only on st)."""
         if self.needs_positions:
             return None
         centres = (torch.arange(resolution, dtype=torch.float32) + 0.5) / resolution

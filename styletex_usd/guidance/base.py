@@ -35,7 +35,7 @@ class ObjectPrompts:
 class RenderedViews:
     """A batch of rendered views. Only ``rgb`` carries gradients (geometry is fixed)."""
 
-    rgb: torch.Tensor  # (B, 3, H, W) in [0, 1], composited over the background colour
+    rgb: torch.Tensor  # (B, 3, H, W) in [0, 1], composited over the background color
     mask: torch.Tensor  # (B, 1, H, W) float in {0, 1}
     depth: torch.Tensor  # (B, 1, H, W) distance along the view axis, 0 on background
     normal_view: torch.Tensor  # (B, 3, H, W) camera-space unit normals (OpenGL axes), 0 on background

@@ -1,10 +1,10 @@
 """The embedded guidance: a weights-free style loss that runs anywhere, on a CPU in seconds.
 
 Each step compares the rendered views with the style image through distributions, never pixel to
-pixel: at every level of a blurred pyramid, random colour patches taken from the foreground of the
+pixel: at every level of a blurred pyramid, random color patches taken from the foreground of the
 views are matched to the style's patches of the same level by a sliced Wasserstein distance (random
-unit directions, redrawn every step), and a 1x1 term matches the colour histogram (the palette's
-proportions). Coarse levels carry the layout of colour masses, fine levels the brush and grain;
+unit directions, redrawn every step), and a 1x1 term matches the color histogram (the palette's
+proportions). Coarse levels carry the layout of color masses, fine levels the brush and grain;
 the finest level uses dilated patches so a 5x5 patch sees a 9x9 neighbourhood, enough to tell an
 elongated stroke from a dot. A share of the projection directions (``oriented_share``) are
 elongated oriented ridge/edge filters rather than random ones: matching the distribution of
@@ -24,7 +24,7 @@ import torch.nn.functional as F
 
 from .base import Guidance, GuidanceStep, ObjectPrompts, RenderedViews, StyleReference
 from .patch_stats import (
-    colour_basis,
+    color_basis,
     oriented_directions,
     pyramid,
     random_directions,
@@ -56,9 +56,9 @@ class EmbeddedConfig:
     color_weight: float = 4.0  # the 1x1 (palette) sliced Wasserstein term
     color_samples: int = 4096  # foreground pixels it sees per step (all of them when fewer)
     tv_weight: float = 0.0  # optional smoothness prior over foreground pixels
-    # Patch directions take their colour part along the style's principal colour axes; this share
+    # Patch directions take their color part along the style's principal color axes; this share
     # of the largest axis is added to every axis so off-palette hues are still pushed back.
-    colour_floor: float = 0.1
+    color_floor: float = 0.1
     # The style image's shorter side is resized to style_scale * render_resolution before its
     # patches are taken: it sets how large the style's strokes appear in the views.
     style_scale: float = 1.0
@@ -87,8 +87,8 @@ class StylePatchSets:
 
     sha256: str
     levels: list[torch.Tensor]  # (S_l, 3 * k * k) per level
-    colours: torch.Tensor  # (S, 3)
-    basis: torch.Tensor  # (3, 3) colour directions shaped like the style's colour spread
+    colors: torch.Tensor  # (S, 3)
+    basis: torch.Tensor  # (3, 3) color directions shaped like the style's color spread
     size: tuple[int, int] = (0, 0)  # (H, W) the style was resized to
 
 
@@ -142,9 +142,9 @@ class EmbeddedGuidance(Guidance):
             sample_patches(img, None, cfg.patch_size, cfg.dilation(i), cfg.style_patches, gen)
             for i, img in enumerate(imgs)
         ]
-        colours = sample_patches(image, None, 1, 1, cfg.color_samples * 2, gen)
-        basis = colour_basis(colours, cfg.colour_floor)
-        return StylePatchSets(sha256=style.sha256, levels=levels, colours=colours, basis=basis, size=size)
+        colors = sample_patches(image, None, 1, 1, cfg.color_samples * 2, gen)
+        basis = color_basis(colors, cfg.color_floor)
+        return StylePatchSets(sha256=style.sha256, levels=levels, colors=colors, basis=basis, size=size)
 
     def start_object(self, prompts: ObjectPrompts, style_feature: StylePatchSets, seed: int) -> None:
         self._object = _ObjectState(style=style_feature, gen=torch.Generator().manual_seed(int(seed)), prompts=prompts)
@@ -154,11 +154,11 @@ class EmbeddedGuidance(Guidance):
             raise RuntimeError("EmbeddedGuidance.step called before start_object")
         return GuidanceStep(*self.loss(views.rgb, views.mask, self._object.style, self._object.gen))
 
-    def base_colour(self) -> torch.Tensor | None:
-        """The current style's mean colour: the optimiser starts fields there (optional hook)."""
+    def base_color(self) -> torch.Tensor | None:
+        """The current style's mean color: the optimiser starts fields there (optional hook)."""
         if self._object is None:
             return None
-        return self._object.style.colours.mean(dim=0).cpu()
+        return self._object.style.colors.mean(dim=0).cpu()
 
     def end_object(self) -> None:
         self._object = None
@@ -200,7 +200,7 @@ class EmbeddedGuidance(Guidance):
             ours = sample_patches(rgb, mask, 1, 1, cfg.color_samples, gen)
             if ours.shape[0] >= 16:
                 dirs = torch.cat([torch.eye(3, device=rgb.device), random_directions(3, 13, gen, rgb.device)], dim=1)
-                sw = sliced_wasserstein(ours, style.colours, dirs, gen)
+                sw = sliced_wasserstein(ours, style.colors, dirs, gen)
                 stats["color"] = float(sw.detach())
                 total = total + cfg.color_weight * sw
         if cfg.tv_weight > 0:

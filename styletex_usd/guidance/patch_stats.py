@@ -48,7 +48,7 @@ def pyramid(
 ) -> tuple[list[torch.Tensor], list[torch.Tensor] | None]:
     """Level 0 is the image; level k+1 = avgpool2(blur(level k)).
 
-    With a mask the blur is a normalised convolution, blur(img * m) / blur(m): background colour
+    With a mask the blur is a normalised convolution, blur(img * m) / blur(m): background color
     never leaks into the foreground, so edge pixels stay usable and coarse levels keep their
     patches on small or thin objects. A pooled pixel is foreground when most of it was."""
     imgs, masks = [images], None if mask is None else [mask]
@@ -119,9 +119,9 @@ def random_directions(dim: int, count: int, gen: torch.Generator, device: torch.
     return d / d.norm(dim=0, keepdim=True).clamp_min(1e-12)
 
 
-def colour_basis(pixels: torch.Tensor, floor: float = 0.1) -> torch.Tensor:
-    """(S, 3) style pixels -> (3, 3) matrix mapping white noise to colour directions shaped like the
-    style's colour spread (principal axes scaled by their std, plus ``floor`` of the largest std so
+def color_basis(pixels: torch.Tensor, floor: float = 0.1) -> torch.Tensor:
+    """(S, 3) style pixels -> (3, 3) matrix mapping white noise to color directions shaped like the
+    style's color spread (principal axes scaled by their std, plus ``floor`` of the largest std so
     no axis is ignored entirely). Largest column norm is 1."""
     centred = pixels - pixels.mean(0, keepdim=True)
     cov = centred.t() @ centred / max(1, pixels.shape[0] - 1)
@@ -136,12 +136,12 @@ def separable_directions(
     size: int, basis: torch.Tensor, count: int, gen: torch.Generator, device: torch.device
 ) -> torch.Tensor:
     """(3 * size * size, count) unit directions, each a random spatial filter times one random
-    colour direction drawn through ``basis``: patch statistics then move colours mostly along the
-    style's own colour axes (an ink style's grey axis), instead of inventing hues."""
+    color direction drawn through ``basis``: patch statistics then move colors mostly along the
+    style's own color axes (an ink style's grey axis), instead of inventing hues."""
     k = size * size
     spatial = torch.randn((count, k), generator=gen)
-    colour = torch.randn((count, 3), generator=gen) @ basis.t().cpu()
-    d = (colour[:, :, None] * spatial[:, None, :]).reshape(count, 3 * k).t()
+    color = torch.randn((count, 3), generator=gen) @ basis.t().cpu()
+    d = (color[:, :, None] * spatial[:, None, :]).reshape(count, 3 * k).t()
     return (d / d.norm(dim=0, keepdim=True).clamp_min(1e-12)).to(device)
 
 
@@ -186,7 +186,7 @@ def oriented_directions(
 ) -> torch.Tensor:
     """(3 * size * size, count) unit directions whose spatial part is an elongated oriented filter
     (a ridge or an edge detector at a random angle, long along the stroke and thin across it),
-    times a colour direction drawn through ``basis``. Random Gaussian filters are mostly isotropic
+    times a color direction drawn through ``basis``. Random Gaussian filters are mostly isotropic
     noise; matching the distribution of oriented line responses is what tells a long brush stroke
     from a round blotch (as steerable-filter histogram matching does in classic texture synthesis).
     ``dilation`` is only used to keep the filter's width about one pixel of the level."""
@@ -204,6 +204,6 @@ def oriented_directions(
     is_edge = (torch.rand((count, 1), generator=gen) < 0.5).float()
     spatial = is_edge * edge + (1.0 - is_edge) * ridge
     spatial = spatial - spatial.mean(dim=1, keepdim=True) * (1.0 - is_edge)
-    colour = torch.randn((count, 3), generator=gen) @ basis.t().cpu()
-    d = (colour[:, :, None] * spatial[:, None, :]).reshape(count, 3 * size * size).t()
+    color = torch.randn((count, 3), generator=gen) @ basis.t().cpu()
+    d = (color[:, :, None] * spatial[:, None, :]).reshape(count, 3 * size * size).t()
     return (d / d.norm(dim=0, keepdim=True).clamp_min(1e-12)).to(device)

@@ -23,7 +23,7 @@ def build_guidance(
         return EmbeddedGuidance(cfg, device=device)
     if config.guidance == "styletex":
         # Imported lazily: diffusers and friends are an optional extra.
-        from .styletex.guidance import StyletexGuidance
+        from .styletex.guidance import StyleTexGuidance
 
-        return StyletexGuidance.from_config(config, models_dir=models_dir, device=device, cache_dir=cache_dir)
+        return StyleTexGuidance.from_config(config, models_dir=models_dir, device=device, cache_dir=cache_dir)
     raise UsageError(f"--guidance {config.guidance}: unknown guidance; choose one of {', '.join(GUIDANCE_NAMES)}.")

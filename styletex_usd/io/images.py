@@ -1,6 +1,6 @@
 """Style images in, textures out, through OpenImageIO.
 
-Inside the pipeline colours are sRGB-encoded floats in [0, 1] with row 0 at the top. Reading turns
+Inside the pipeline colors are sRGB-encoded floats in [0, 1] with row 0 at the top. Reading turns
 anything OIIO can open (8/16-bit, float, grey, alpha, linear EXR/HDR) into that; writing makes an
 8-bit sRGB PNG (rounded) or a half-float *linear* EXR (exact piecewise sRGB EOTF), atomically.
 """
@@ -49,7 +49,7 @@ def load_style_image(path: Path, content_prompt: str, *, max_side: int = MAX_STY
     Grey becomes RGB; alpha is composited over white; 16-bit and float inputs are scaled to [0, 1];
     linear inputs (EXR/HDR, or any file tagged linear) are encoded to sRGB; an image whose longest side
     exceeds ``max_side`` is shrunk with an area (box) filter keeping its aspect; one smaller than
-    8 px on a side is enlarged (nearest: a 1x1 image is a flat colour). InputError names the file.
+    8 px on a side is enlarged (nearest: a 1x1 image is a flat color). InputError names the file.
     """
     path = Path(path)
     if not path.exists():
@@ -176,9 +176,9 @@ def _split_channels(pixels: np.ndarray, spec) -> tuple[np.ndarray, np.ndarray | 
     if alpha_index < 0 and n in (2, 4):
         alpha_index = n - 1
     alpha = pixels[..., alpha_index] if 0 <= alpha_index < n else None
-    colour = [i for i in range(n) if i != alpha_index]
+    color = [i for i in range(n) if i != alpha_index]
     # Grey (possibly with alpha) is repeated into three channels.
-    rgb = pixels[..., colour[:3]] if len(colour) >= 3 else np.repeat(pixels[..., colour[:1]], 3, axis=2)
+    rgb = pixels[..., color[:3]] if len(color) >= 3 else np.repeat(pixels[..., color[:1]], 3, axis=2)
     return rgb, alpha
 
 
@@ -206,7 +206,7 @@ def write_texture(path: Path, rgb: np.ndarray, fmt: str) -> None:
     path = Path(path)
     rgb = np.asarray(rgb, dtype=np.float32)
     if rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise ValueError(f"write_texture wants (H, W, 3) colours, got {rgb.shape}")
+        raise ValueError(f"write_texture wants (H, W, 3) colors, got {rgb.shape}")
     if fmt == "png":
         pixels = np.round(np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)
         pixel_type, colorspace, extra = "uint8", SRGB_COLORSPACE, {}

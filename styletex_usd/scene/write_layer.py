@@ -24,7 +24,7 @@ Why these choices:
 - **Wrap "repeat".** The baker pads every island's gutter, so at island borders both modes sample
   written texels; authored UVs that tile outside [0, 1] (a common pipeline habit) then wrap the way
   the texture was sampled rather than smearing its border, as "clamp" would.
-- **Unlit albedo.** The texture is the stylised base colour, so roughness is 1 and metallic 0; the
+- **Unlit albedo.** The texture is the stylised base color, so roughness is 1 and metallic 0; the
   texture's fallback (and the surface's own diffuseColor) is mid grey, shown if the file is missing.
 - **Instances.** Prototypes are read-only, so an instanced mesh is bound through its instance roots
   with ``bindingStrength = strongerThanDescendants``: that wins over the bindings inside the
@@ -231,7 +231,7 @@ def _texture_choice(result: ObjectResult) -> tuple[str, str, str | None]:
 def _author_material(out, material_path: str, result: ObjectResult, anchor: Path):
     from pxr import Gf, Sdf, UsdShade
 
-    texture, colour_space, exr = _texture_choice(result)
+    texture, color_space, exr = _texture_choice(result)
     if not result.uv_primvar:
         raise OutputError(f"<{result.prim}>: its result names no UV primvar; rerun with --force to recompute it.")
     material = UsdShade.Material.Define(out, material_path)
@@ -249,7 +249,7 @@ def _author_material(out, material_path: str, result: ObjectResult, anchor: Path
     tex = UsdShade.Shader.Define(out, f"{material_path}/BaseColorTexture")
     tex.CreateIdAttr("UsdUVTexture")
     tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(relative_asset_path(texture, anchor)))
-    tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(colour_space)
+    tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(color_space)
     tex.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set(WRAP)
     tex.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set(WRAP)
     tex.CreateInput("fallback", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(*FALLBACK_GREY, 1.0))

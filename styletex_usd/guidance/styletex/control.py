@@ -7,7 +7,7 @@ positive distance along the view axis, 0 on background.
 Normal map, BAE convention (control_v11p_sd15_normalbae). Pinned by two sources read for this:
 - the ControlNet-v1-1-nightly README on Normal 1.1: "colors are correct (blue is front, red is left,
   green is top)", and its annotator (annotator/normalbae) encodes the estimator's unit normal n as
-  colour = (n + 1) / 2 with no channel reorder;
+  color = (n + 1) / 2 with no channel reorder;
 - the StyleTex release (renderers/texture_rasterizer.py) maps OpenGL view-space normals to
   0.5 * (n + 1) and then flips the x channel "to match bae system".
 So, with n in OpenGL camera space:
@@ -40,12 +40,12 @@ class ControlImages:
 
 
 def normal_control(normal_view: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:
-    """(B, 3, H, W) camera-space unit normals + (B, 1, H, W) mask -> BAE-coloured (B, 3, H, W)."""
+    """(B, 3, H, W) camera-space unit normals + (B, 1, H, W) mask -> BAE-colored (B, 3, H, W)."""
     n = normal_view.detach().float()
-    colour = torch.stack([(1.0 - n[:, 0]) * 0.5, (1.0 + n[:, 1]) * 0.5, (1.0 + n[:, 2]) * 0.5], dim=1)
-    background = torch.tensor(NORMAL_BACKGROUND, dtype=colour.dtype, device=colour.device).view(1, 3, 1, 1)
-    m = (mask.detach() > 0.5).to(colour.dtype)
-    return (colour * m + background * (1.0 - m)).clamp(0.0, 1.0)
+    color = torch.stack([(1.0 - n[:, 0]) * 0.5, (1.0 + n[:, 1]) * 0.5, (1.0 + n[:, 2]) * 0.5], dim=1)
+    background = torch.tensor(NORMAL_BACKGROUND, dtype=color.dtype, device=color.device).view(1, 3, 1, 1)
+    m = (mask.detach() > 0.5).to(color.dtype)
+    return (color * m + background * (1.0 - m)).clamp(0.0, 1.0)
 
 
 def depth_control(depth: torch.Tensor, mask: torch.Tensor) -> torch.Tensor:

@@ -1,4 +1,4 @@
-"""``StyletexGuidance``: the paper's guidance (ODCR style + depth/normal ControlNets + ISM) behind the
+"""``StyleTexGuidance``: the paper's guidance (ODCR style + depth/normal ControlNets + ISM) behind the
 ``Guidance`` interface.
 
 Per iteration (``step``): VAE-encode the rendered views (with grad), DDIM-invert them to x_s and x_t
@@ -36,7 +36,7 @@ ISM_TOP_KEYS = ("lambda_cfg", "lambda_style", "grad_scale")
 
 
 @dataclass(frozen=True)
-class StyletexConfig:
+class StyleTexConfig:
     """``[guidance.styletex]`` of the preset (all numbers are data; defaults = the paper / release)."""
 
     render_resolution: int = 512  # SD1.5's native size -> 64x64x4 latents (release: 512x512)
@@ -54,7 +54,7 @@ class StyletexConfig:
     ism: IsmConfig = field(default_factory=IsmConfig)
 
     @classmethod
-    def from_options(cls, options: dict[str, Any]) -> StyletexConfig:
+    def from_options(cls, options: dict[str, Any]) -> StyleTexConfig:
         """Read the preset table; ``lambda_cfg``/``lambda_style``/``grad_scale``/``ism_target`` may sit
         at the top level (as the issue names them) and the schedule under ``[guidance.styletex.ism]``."""
         options = dict(options)
@@ -95,11 +95,11 @@ def resolve_models_dir(models_dir: Path | None) -> Path | None:
     return Path(env) if env else None
 
 
-class StyletexGuidance(Guidance):
+class StyleTexGuidance(Guidance):
     name = "styletex"
 
     def __init__(
-        self, components, spec, config: StyletexConfig, *, style_layers: Any = None, cache_dir: Path | None = None
+        self, components, spec, config: StyleTexConfig, *, style_layers: Any = None, cache_dir: Path | None = None
     ) -> None:
         self.components = components
         self.spec = spec
@@ -126,13 +126,13 @@ class StyletexGuidance(Guidance):
     @classmethod
     def from_config(
         cls, config, *, models_dir: Path | None, device: str = "auto", cache_dir: Path | None = None
-    ) -> StyletexGuidance:
+    ) -> StyleTexGuidance:
         from .models import load_components
         from .spec import ModelSpec
 
         options = dict(config.guidance_options.get("styletex", {}))
         spec = ModelSpec.from_dict(options.get("models", {}))
-        cfg = StyletexConfig.from_options(options)
+        cfg = StyleTexConfig.from_options(options)
         components = load_components(spec, models_dir=resolve_models_dir(models_dir), device=device, dtype=cfg.dtype)
         return cls(components, spec, cfg, style_layers=options.get("style_layers"), cache_dir=cache_dir)
 
@@ -216,7 +216,7 @@ class StyletexGuidance(Guidance):
     def step(self, views: RenderedViews, step: int, total_steps: int) -> GuidanceStep:
         state = self._object
         if state is None:
-            raise RuntimeError("StyletexGuidance.step called before start_object")
+            raise RuntimeError("StyleTexGuidance.step called before start_object")
         cfg = self.config
         res = self.render_resolution
         rgb = views.rgb.to(self.device)
@@ -320,4 +320,4 @@ class _ObjectState:
     generator: torch.Generator
 
 
-__all__ = ["CONDITIONS", "StyletexConfig", "StyletexGuidance", "resolve_models_dir"]
+__all__ = ["CONDITIONS", "StyleTexConfig", "StyleTexGuidance", "resolve_models_dir"]

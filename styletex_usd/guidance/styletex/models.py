@@ -39,7 +39,7 @@ HOW_TO_GET = (
 
 
 @dataclass
-class StyletexComponents:
+class StyleTexComponents:
     unet: Any
     vae: Any
     text_encoder: Any
@@ -56,7 +56,7 @@ class StyletexComponents:
     # What identifies these weights for caches (model ids, or random-size + seed), plus the dtype.
     identity: dict[str, str] = field(default_factory=dict)
 
-    def eval_(self) -> StyletexComponents:
+    def eval_(self) -> StyleTexComponents:
         """Inference mode for every module: no dropout, no parameter gradients."""
         modules = [
             self.unet,
@@ -345,7 +345,7 @@ def image_processor_class():
 # -- load -------------------------------------------------------------------------------------------
 def load_components(
     spec: ModelSpec, *, models_dir: Path | str | None = None, device: str = "auto", dtype: str = "auto"
-) -> StyletexComponents:
+) -> StyleTexComponents:
     """Check every component, then load them all from safetensors onto ``device``."""
     checks = {c.name: c for c in require_components(spec, models_dir=models_dir)}
     dev = resolve_device(device)
@@ -425,7 +425,7 @@ def load_components(
         "dtype": str(dt).replace("torch.", ""),
         **{f"files:{name}": _fingerprint(checks[name]) for name in ("image_encoder", "odcr_text", "ip_adapter")},
     }
-    comps = StyletexComponents(
+    comps = StyleTexComponents(
         unet=unet,
         vae=vae,
         text_encoder=text_encoder,

@@ -365,7 +365,7 @@ def _save(root: Path, size: Size, spec: ModelSpec, seed: int) -> None:
 
 def build_random_components(size: Size = "full", device: str = "auto", dtype: str = "auto", *, seed: int = 0):
     """Random components of ``size`` built in memory (no files): the benchmark's full-size models."""
-    from .models import StyletexComponents, default_image_processor, resolve_device, resolve_dtype
+    from .models import StyleTexComponents, default_image_processor, resolve_device, resolve_dtype
 
     dev = resolve_device(device)
     dt = resolve_dtype(dtype, dev)
@@ -377,7 +377,7 @@ def build_random_components(size: Size = "full", device: str = "auto", dtype: st
     unet = cast(mods.unet)
     style = StyleInjector.attach(unet, mods.ip_weights, source=f"random {size} IP-Adapter")
     tokenizer = build_tokenizer()
-    comps = StyletexComponents(
+    comps = StyleTexComponents(
         unet=unet,
         vae=cast(mods.vae),
         text_encoder=cast(mods.text_encoder),
