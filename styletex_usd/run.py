@@ -184,6 +184,7 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
             and (previous.uv_values is None or (folder / previous.uv_values).is_file())
         ):
             previous.cached = True
+            previous.material = material_path_for(stage, mesh.prim_path)  # where this version's layer puts it
             reporter.object_started(index, len(objects), mesh.prim_path, 0)
             reporter.object_finished(previous)
             results.append(previous)

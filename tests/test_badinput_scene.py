@@ -125,7 +125,15 @@ def test_only_instance_proxies_are_textured_once_through_their_prototype(tmp_pat
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     assert len(summary["objects"]) == 1 and summary["objects"][0]["status"] == "ok"
+    from pxr import UsdShade
+
     layer = Usd.Stage.Open(summary["output_layer"])
+    material = summary["objects"][0]["material"]
+    assert material.startswith("/World/Crate_0/")  # under the first instance, in the prototype
     for index in range(3):
-        bound = layer.GetPrimAtPath(f"/World/Crate_{index}").GetRelationship("material:binding").GetTargets()
-        assert [str(t) for t in bound] == [summary["objects"][0]["material"]]
+        mesh = layer.GetPrimAtPath(f"/World/Crate_{index}/Crate")
+        assert mesh.IsInstanceProxy()  # still instanced
+        # The binding a renderer resolves is the mesh's own (an instance proxy of the prototype's mesh).
+        targets = UsdShade.MaterialBindingAPI(mesh).GetDirectBindingRel().GetTargets()
+        assert [str(t) for t in targets] == [material.replace("/Crate_0/", f"/Crate_{index}/")]
+    assert len(layer.GetPrototypes()) == 1

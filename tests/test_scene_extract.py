@@ -259,19 +259,35 @@ def test_hidden_or_excluded_instances_are_not_bind_targets() -> None:
     assert skipped["/World/I_a/Body"] == "invisible" and skipped["/World/I_c/Body"] == "excluded by --exclude"
 
 
-@pytest.mark.parametrize(
-    "meshes, uv, words",
-    [
-        (("Body", "Wheel"), True, "holds 2 texturable meshes"),
-        (("Body",), False, "without usable UVs"),
-    ],
-)
-def test_prototypes_that_cannot_be_bound_per_mesh_are_skipped_with_the_reason(meshes, uv, words) -> None:
+@pytest.mark.parametrize("meshes, uv", [(("Body", "Wheel"), True), (("Body",), False), (("Body", "Wheel"), False)])
+def test_every_prototype_mesh_is_offered_with_or_without_uvs_however_many(meshes, uv) -> None:
     scan = scan_stage(instanced_stage(meshes, uv=uv))
-    assert scan.objects == []
+    assert sorted(m.prim_path for m in scan.objects) == [f"/World/I_a/{m}" for m in sorted(meshes)]
+    for mesh in scan.objects:
+        assert mesh.instanced and mesh.instance_roots == ["/World/I_a", "/World/I_b", "/World/I_c"]
+        assert (mesh.uv is not None) == uv  # no UVs: xatlas makes them, the output authors them per prototype
     skipped = dict(scan.skipped)
-    assert set(skipped) == {f"/World/{i}/{m}" for i in ("I_a", "I_b", "I_c") for m in meshes}
-    assert all(words in reason and "</World/I_a>" in reason for reason in skipped.values())
+    assert set(skipped) == {f"/World/{i}/{m}" for i in ("I_b", "I_c") for m in meshes}
+    assert all(reason.startswith("instance proxy: textured through its prototype") for reason in skipped.values())
+
+
+def test_nested_instances_are_offered_once_with_every_instance_that_shows_them() -> None:
+    stage = instanced_stage()
+    outer = stage.CreateClassPrim("/Outer")
+    for name in ("In_a", "In_b"):
+        inner = stage.DefinePrim(f"/Outer/{name}")
+        inner.GetReferences().AddInternalReference("/Proto")
+        inner.SetInstanceable(True)
+    for name in ("O_1", "O_2"):
+        prim = UsdGeom.Xform.Define(stage, f"/World/{name}").GetPrim()
+        prim.GetReferences().AddInternalReference(outer.GetPath())
+        prim.SetInstanceable(True)
+    scan = scan_stage(stage)
+    (mesh,) = scan.objects
+    nested = [f"/World/{o}/{i}" for o in ("O_1", "O_2") for i in ("In_a", "In_b")]
+    assert mesh.instance_roots == sorted(["/World/I_a", "/World/I_b", "/World/I_c", *nested])
+    assert all(stage.GetPrimAtPath(root).IsInstance() for root in mesh.instance_roots)
+    assert len(scan.skipped) == len(mesh.instance_roots) - 1
 
 
 def test_only_instance_proxies_and_no_meshes() -> None:

@@ -146,7 +146,8 @@ def test_layer_sublayers_the_input_relatively_and_carries_root_metadata(market):
     assert out.GetDefaultPrim().GetPath() == Sdf.Path("/Market")
     data = out.GetRootLayer().customLayerData["styletex"]
     assert data["guidance"] == "embedded" and data["version"]
-    # Nothing but the new layer and the input's own layers took part.
+    # Nothing but the new layer and the input's own layers took part (instances included: their look
+    # is a class in the new layer).
     used = sorted(Path(lyr.realPath).name for lyr in out.GetUsedLayers() if lyr.realPath)
     assert used == ["apple.usda", "lantern.usda", "market.styletex.usda", "market.usda"]
 
@@ -159,11 +160,19 @@ def test_every_ok_object_renders_with_its_new_material(market):
         assert bound(out.GetPrimAtPath(result.prim)) == result.material, result.prim
         for subset in result.subsets:
             assert bound(out.GetPrimAtPath(subset)) == result.material, subset
-    # Every instance's mesh (an instance proxy), not only the first, gets the apple material.
+    # Every instance's mesh (an instance proxy), not only the first, gets the apple material: one
+    # material in the prototype, seen under each instance.
     apple = next(r for r in market["results"] if "Apple" in r.prim)
+    assert apple.material == f"/Market/Apples/Apple_01/StyleTexLooks/{material_name(apple.prim)}"
     for n in range(1, 5):
-        assert bound(out.GetPrimAtPath(f"/Market/Apples/Apple_{n:02d}/Apple")) == apple.material
-    # The prototype's own binding is overridden by strength, not removed.
+        mesh = out.GetPrimAtPath(f"/Market/Apples/Apple_{n:02d}/Apple")
+        assert mesh.IsInstanceProxy()
+        expected = apple.material.replace("/Apple_01/", f"/Apple_{n:02d}/")
+        assert bound(mesh) == expected
+        # On the mesh itself, not through an ancestor's strength: what Blender's importer reads.
+        assert str(UsdShade.MaterialBindingAPI(mesh).GetDirectBinding().GetMaterialPath()) == expected
+    assert len(out.GetPrototypes()) == len(market["stage"].GetPrototypes()) == 1
+    # The input's own binding is overridden by a stronger arc, not removed.
     assert bound(market["stage"].GetPrimAtPath(apple.prim)).endswith("/Looks/AppleRed")
 
 
@@ -354,8 +363,10 @@ def test_mini_scene_metadata_time_and_fallback_looks_scope(mini):
     assert UsdGeom.GetStageMetersPerUnit(out) == 1.0
     assert out.GetTimeCodesPerSecond() == 30 and out.GetFramesPerSecond() == 30
     assert not out.GetRootLayer().HasDefaultPrim()
-    for result in mini["results"]:
-        assert result.material.startswith(FALLBACK_LOOKS_ROOT + "/")
+    plain = next(r for r in mini["results"] if r.prim == "/Plain")
+    assert plain.material.startswith(FALLBACK_LOOKS_ROOT + "/")
+    inst = next(r for r in mini["results"] if r.prim == "/Inst1/Geo")
+    assert inst.material.startswith("/Inst1/StyleTexLooks/")  # instanced: under the instance
     assert out.GetPrimAtPath("/Looks").GetTypeName() == "Xform"  # the input's prim kept its type
     assert tree_hashes(mini["scene"].parent) == mini["before"]
 
@@ -374,16 +385,18 @@ def test_mini_scene_purpose_binding_and_rejected_indexed_st(mini):
     )
 
 
-def test_instance_roots_win_over_subset_bindings_inside_the_prototype(mini):
+def test_instance_layer_binds_the_mesh_and_its_subsets_inside_the_prototype(mini):
     out = Usd.Stage.Open(str(mini["layer"]))
     inst = next(r for r in mini["results"] if r.prim == "/Inst1/Geo")
     for root in ("/Inst1", "/Inst2"):
         assert out.GetPrimAtPath(root).IsInstance()  # still instanced: nothing de-instanced
-        assert bound(out.GetPrimAtPath(f"{root}/Geo")) == inst.material
+        expected = inst.material.replace("/Inst1/", f"{root}/")
+        assert bound(out.GetPrimAtPath(f"{root}/Geo")) == expected
         for name in ("Left", "Right"):
             subset = out.GetPrimAtPath(f"{root}/Geo/{name}")
             assert subset.IsInstanceProxy()
-            assert bound(subset) == inst.material
+            assert bound(subset) == expected  # the subsets' own red binding is overridden
+    assert len(out.GetPrototypes()) == 1
     assert new_errors(mini["stage"], out) == []
 
 

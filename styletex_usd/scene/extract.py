@@ -7,10 +7,10 @@ mesh"; meshes whose topology cannot be a mesh are listed in ``Scan.invalid`` so 
 fail those objects alone.
 
 Instancing: meshes inside a prototype are read once, through the first instance (sorted by path);
-the other instance proxies are skipped as "textured through its prototype". Because prototypes
-cannot be edited, the material is bound on the instance roots, which only works for a prototype
-holding a single texturable mesh that already has UVs; other prototypes are skipped with the reason
-(see :func:`_resolve_instanced`).
+the other instance proxies are skipped as "textured through its prototype". Every prototype mesh
+is offered, with or without UVs, however many share a prototype and however deeply instances nest:
+the output reaches them through a per-prototype layer that every instance references
+(``scene/instancing.py``).
 """
 
 from __future__ import annotations
@@ -216,29 +216,13 @@ def _resolve_instanced(
 ) -> dict[str, MeshData | None]:
     """One MeshData per prototype mesh, read through its first instance; skip records for the rest.
 
-    A prototype (the set of meshes sharing an instance root's prototype) can only be textured when
-    it holds one texturable mesh with authored UVs: the material is bound on the instance roots
-    (prototypes are read-only), so two meshes would get one texture, and new UVs could not be
-    authored inside the prototype. Such prototypes are skipped, every mesh with the reason.
-    Nested instancing (an instance inside a prototype) is skipped too: its instance roots are
-    themselves inside a prototype and cannot take a binding.
+    ``instance_roots`` lists every instance (its nearest instanceable ancestor, an instance proxy
+    itself when instances nest) that showed the mesh and passed the filters: those get the look.
     """
     meshes: dict[str, MeshData | None] = {}
-    first_use: dict[str, _ProxyUse] = {}
-    by_prototype: dict[str, list[str]] = {}
     for key, uses in proxies.items():
         uses.sort(key=lambda use: use.instance_root)
         first = uses[0]
-        first_use[key] = first
-        root_prim = stage.GetPrimAtPath(first.instance_root)
-        if root_prim.IsInstanceProxy():
-            meshes[key] = None
-            _skip_all(
-                scan,
-                uses,
-                "nested instancing: the instance root is itself inside a prototype and cannot take a material binding",
-            )
-            continue
         mesh = reader.read(first.prim)
         if mesh is None:  # empty or invalid: already reported for the first instance
             meshes[key] = None
@@ -250,49 +234,19 @@ def _resolve_instanced(
                     )
                 )
             continue
-        roots = sorted({use.instance_root for use in uses})
+        root_prim = stage.GetPrimAtPath(first.instance_root)
         mesh.instanced = True
-        mesh.instance_roots = roots
+        mesh.instance_roots = sorted({use.instance_root for use in uses})
         # USD numbers prototypes (/__Prototype_N) differently from one opening to the next, so the
         # key names the prototype by its first instance root and the mesh's path inside it.
         relative = str(first.prim.GetPath().MakeRelativePath(root_prim.GetPath()))
         mesh.prototype_key = f"{first.instance_root}:{relative}"
         meshes[key] = mesh
-        prototype = str(root_prim.GetPrototype().GetPath())
-        by_prototype.setdefault(prototype, []).append(key)
-
-    for keys in by_prototype.values():
-        first_root = first_use[keys[0]].instance_root
-        if len(keys) > 1:
-            reason = (
-                f"instanced: the prototype of <{first_root}> holds {len(keys)} texturable meshes, "
-                "and one material bound on its instance roots cannot texture them separately; "
-                f"make <{first_root}> and its peers not instanceable to texture them"
-            )
-        elif meshes[keys[0]].uv is None:
-            reason = (
-                f"instanced without usable UVs: new UVs cannot be authored inside the prototype of "
-                f"<{first_root}>; author UVs in the asset or make the instances not instanceable"
-            )
-        else:
-            continue
-        for key in keys:
-            meshes[key] = None
-            _skip_all(scan, proxies[key], reason)
-
-    for key, mesh in meshes.items():
-        if mesh is None:
-            continue
-        for use in proxies[key][1:]:
+        for use in uses[1:]:
             scan.skipped.append(
                 (str(use.prim.GetPath()), f"instance proxy: textured through its prototype via <{mesh.prim_path}>")
             )
     return meshes
-
-
-def _skip_all(scan: Scan, uses: list[_ProxyUse], reason: str) -> None:
-    for use in uses:
-        scan.skipped.append((str(use.prim.GetPath()), reason))
 
 
 class _MeshReader:

@@ -4,9 +4,10 @@ The layer sublayers the input scene by a relative path and adds, per successfull
 
 - a Material ``StyleTex_<slug>`` (UsdPreviewSurface <- UsdUVTexture <- UsdPrimvarReader_float2) in
   the default prim's ``Looks`` scope;
-- a direct binding of that Material on every bind target (the mesh, or the instance roots of an
-  instanced prototype) and on every ``materialBind`` GeomSubset of the mesh;
-- for xatlas UVs, a new faceVarying ``primvars:st`` on the mesh.
+- a direct binding of that Material on the mesh and on every ``materialBind`` GeomSubset of it;
+- for xatlas UVs, a new faceVarying ``primvars:st`` on the mesh;
+- for instanced meshes, the same three in a class per prototype that every instance of it inherits
+  (``scene/instancing.py``: prototypes cannot be edited, and the instances stay instanced).
 
 Why these choices:
 
@@ -26,11 +27,10 @@ Why these choices:
   the texture was sampled rather than smearing its border, as "clamp" would.
 - **Unlit albedo.** The texture is the stylised base color, so roughness is 1 and metallic 0; the
   texture's fallback (and the surface's own diffuseColor) is mid grey, shown if the file is missing.
-- **Instances.** Prototypes are read-only, so an instanced mesh is bound through its instance roots
-  with ``bindingStrength = strongerThanDescendants``: that wins over the bindings inside the
-  prototype, including those on its ``materialBind`` subsets (``ComputeBoundMaterial`` on a subset
-  proxy walks up to the instance root and takes the stronger binding; a test pins this). Subsets
-  inside prototypes are therefore not edited (opinions there would be ignored anyway).
+- **Bindings on the meshes.** Every binding is on the mesh (and its subsets) itself, never on an
+  ancestor with ``strongerThanDescendants``: some importers (Blender's) read only the mesh's own
+  binding, and must show what Hydra shows. For instanced meshes that binding reaches the mesh in
+  the prototype through a class the instances inherit (see ``scene/instancing.py``).
 - **Purposes.** The binding is authored for all purposes; where the input itself binds a target for
   the "preview" or "full" purpose, ours is authored for that purpose too, or a renderer asking for
   that purpose would still pick the old material.
@@ -107,7 +107,13 @@ def material_name(prim_path: str) -> str:
 
 
 def material_path_for(stage, prim_path: str) -> str:
-    return f"{looks_scope_path(stage)}/{material_name(prim_path)}"
+    """The material the output binds on ``prim_path``. For a mesh inside an instance it lives
+    under the instance (in its prototype); this is its path through the instance of ``prim_path``."""
+    from .instancing import instance_material_path
+
+    return instance_material_path(stage, prim_path, material_name(prim_path)) or (
+        f"{looks_scope_path(stage)}/{material_name(prim_path)}"
+    )
 
 
 def relative_asset_path(target: str | os.PathLike[str], anchor_dir: Path) -> str:
@@ -138,6 +144,21 @@ def write_output_layer(
     info = info or LayerInfo(guidance=",".join(sorted({r.guidance for r in results if r.guidance})))
     looks = looks_scope_path(stage)
 
+    from .instancing import is_instanced
+
+    instanced = [r for r in ok if is_instanced(stage, r.prim)]
+    plain = [r for r in ok if not is_instanced(stage, r.prim)]
+    plan = None
+    if instanced:
+        from .instancing import classes_scope_path, plan_instancing
+
+        def author_look(composed, mesh_path, material_path, source, result):
+            _author_look(composed, mesh_path, material_path, source, result, anchor)
+
+        plan = plan_instancing(
+            stage, instanced, scope=classes_scope_path(looks), author_look=author_look, class_name=material_name
+        )
+
     with atomic_path(layer_path) as tmp:
         tmp.unlink()  # Sdf creates the file itself, in the format its suffix names
         layer = Sdf.Layer.CreateNew(str(tmp))
@@ -147,15 +168,22 @@ def write_output_layer(
         # Authored without the input composed underneath (fast, and nothing of the input can be
         # touched); the sublayer is added last.
         out = Usd.Stage.Open(layer, Usd.Stage.LoadNone)
-        if ok:
+        if plain:
             _define_looks_scope(stage, out, looks)
-        for result in ok:
+        for result in plain:
             material_path = result.material or material_path_for(stage, result.prim)
             _check_material_path(material_path, looks, result.prim)
             material = _author_material(out, material_path, result, anchor)
-            _bind(stage, out, result, material)
+            for target in sorted(set(result.bind_targets)):
+                _bind_one(stage, out, target, material, result.prim)
+            for subset in sorted(set(result.subsets)):
+                _bind_one(stage, out, subset, material, result.prim)
             if result.uv == "xatlas":
-                _author_xatlas_st(stage, out, result)
+                _author_xatlas_st(out, result.prim, stage.GetPrimAtPath(result.prim), result)
+        if plan is not None:
+            from .instancing import copy_into
+
+            copy_into(plan, layer)
         _restore_overs(stage, layer, looks)
         layer.subLayerPaths.append(relative_asset_path(scene_path, anchor))
         if not layer.Save():
@@ -267,31 +295,31 @@ def _author_material(out, material_path: str, result: ObjectResult, anchor: Path
     return material
 
 
-def _bind(stage, out, result: ObjectResult, material) -> None:
-    from pxr import UsdShade
+def _author_look(out, mesh_path: str, material_path: str, source, result: ObjectResult, anchor: Path) -> None:
+    """One instanced mesh's look in its class (``scene/instancing.py``; ``out`` is a stage whose
+    edit target is the layer being planned): the material in the class, its binding on the mesh
+    and subsets, new UVs. ``source`` is the mesh as seen through the first instance on the input
+    stage (read only)."""
+    from pxr import Sdf, UsdGeom
 
-    strength = (
-        UsdShade.Tokens.strongerThanDescendants
-        if len(result.bind_targets) and _is_instance_root(stage, result.bind_targets[0])
-        else UsdShade.Tokens.weakerThanDescendants
-    )
-    for target in sorted(set(result.bind_targets)):
-        _bind_one(stage, out, target, material, strength, result.prim)
+    UsdGeom.Scope.Define(out, Sdf.Path(material_path).GetParentPath())
+    material = _author_material(out, material_path, result, anchor)
+    _bind_prim(out, mesh_path, source, material)
+    stage = source.GetStage()
     for subset in sorted(set(result.subsets)):
-        source = stage.GetPrimAtPath(subset)
-        if source and source.IsInstanceProxy():
-            continue  # inside a prototype: the instance roots' stronger binding covers it
-        _bind_one(stage, out, subset, material, UsdShade.Tokens.weakerThanDescendants, result.prim)
+        subset_source = stage.GetPrimAtPath(subset)
+        if not subset_source or not Sdf.Path(subset).HasPrefix(source.GetPath()):
+            raise OutputError(
+                f"<{result.prim}>: its subset <{subset}> is not in the scene; "
+                "rerun with --force if the scene changed since it was textured."
+            )
+        relative = Sdf.Path(subset).MakeRelativePath(source.GetPath())
+        _bind_prim(out, Sdf.Path(mesh_path).AppendPath(relative), subset_source, material)
+    if result.uv == "xatlas":
+        _author_xatlas_st(out, mesh_path, source, result)
 
 
-def _is_instance_root(stage, path: str) -> bool:
-    prim = stage.GetPrimAtPath(path)
-    return bool(prim) and prim.IsInstance()
-
-
-def _bind_one(stage, out, path: str, material, strength, owner: str) -> None:
-    from pxr import UsdShade
-
+def _bind_one(stage, out, path: str, material, owner: str) -> None:
     source = stage.GetPrimAtPath(path)
     if not source:
         raise OutputError(
@@ -303,6 +331,15 @@ def _bind_one(stage, out, path: str, material, strength, owner: str) -> None:
             f"<{owner}>: its bind target <{path}> is inside an instance and cannot be edited; "
             "rerun with --force to recompute its bind targets."
         )
+    _bind_prim(out, path, source, material)
+
+
+def _bind_prim(out, path, source, material) -> None:
+    """Bind ``material`` on ``path`` of ``out`` for all purposes, and for each purpose ``source``
+    (the prim on the input stage) is already bound for, or a renderer asking for that purpose
+    would still pick the old material."""
+    from pxr import UsdShade
+
     prim = out.OverridePrim(path)
     api = UsdShade.MaterialBindingAPI.Apply(prim)
     purposes = [UsdShade.Tokens.allPurpose]
@@ -312,13 +349,12 @@ def _bind_one(stage, out, path: str, material, strength, owner: str) -> None:
         if rel and rel.GetTargets():
             purposes.append(purpose)
     for purpose in purposes:
-        if strength == UsdShade.Tokens.weakerThanDescendants:  # the fallback: no metadata needed
-            api.Bind(material, materialPurpose=purpose)
-        else:
-            api.Bind(material, bindingStrength=strength, materialPurpose=purpose)
+        api.Bind(material, materialPurpose=purpose)
 
 
-def _author_xatlas_st(stage, out, result: ObjectResult) -> None:
+def _author_xatlas_st(out, path, source, result: ObjectResult) -> None:
+    """The xatlas UVs of ``result`` as a faceVarying primvar on ``path`` of ``out``; ``source`` is
+    the mesh on the input stage (read only: its face-vertex count and existing primvar)."""
     from pxr import Sdf, UsdGeom, Vt
 
     if not result.texture or not result.uv_values:
@@ -331,11 +367,10 @@ def _author_xatlas_st(stage, out, result: ObjectResult) -> None:
             f"cannot read the UVs of <{result.prim}> from @{values_path}@ ({exc}); "
             "rerun with --force to recompute them."
         ) from None
-    source = stage.GetPrimAtPath(result.prim)
-    if not source or source.IsInstanceProxy():
+    if not source:
         raise OutputError(
-            f"<{result.prim}>: new UVs cannot be authored on an instanced or missing mesh; "
-            "make its instances not instanceable, or author UVs in the asset."
+            f"<{result.prim}>: the mesh is not in the scene; rerun with --force if the scene "
+            "changed since it was textured."
         )
     indices = UsdGeom.Mesh(source).GetFaceVertexIndicesAttr().Get()
     count = len(indices) if indices is not None else 0
@@ -345,7 +380,7 @@ def _author_xatlas_st(stage, out, result: ObjectResult) -> None:
             "corners: rerun with --force to recompute them."
         )
     name = result.uv_primvar or "st"
-    prim = out.OverridePrim(result.prim)
+    prim = out.OverridePrim(path)
     primvar = UsdGeom.PrimvarsAPI(prim).CreatePrimvar(
         name, Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
     )
