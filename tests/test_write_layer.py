@@ -264,7 +264,7 @@ def test_material_names_are_valid_unique_and_stable():
     names = [material_name(p) for p in paths]
     assert len(set(names)) == len(names)
     for path, name in zip(paths, names, strict=True):
-        assert Sdf.Path.IsValidIdentifier(name), name
+        assert Sdf.Path.IsValidIdentifier(name) and len(name) <= 63, name  # Blender keeps 63 bytes
         assert material_path_for(stage, path) == f"/World/Looks/{name}"
         assert material_name(path) == name
     bare = Usd.Stage.CreateInMemory()

@@ -62,6 +62,7 @@ from ..naming import prim_slug
 from ..results import ObjectResult
 
 MATERIAL_PREFIX = "StyleTex_"
+MAX_NAME = 63  # what Blender keeps of an imported name (its IDs hold 63 bytes)
 LOOKS_SCOPE = "Looks"
 FALLBACK_LOOKS_ROOT = "/StyleTexLooks"
 EXR_ATTRIBUTE = "styletex:basecolorExr"
@@ -102,8 +103,12 @@ def looks_scope_path(stage) -> str:
 def material_name(prim_path: str) -> str:
     """A valid USD prim name, unique and stable per prim: prim names cannot hold '-' nor start
     with a digit, so the slug's '-' becomes '_' and the name starts with ``StyleTex_``. Uniqueness
-    comes from the slug's hash of the full path, which the substitution does not touch."""
-    return MATERIAL_PREFIX + re.sub(r"[^A-Za-z0-9_]", "_", prim_slug(prim_path))
+    comes from the slug's hash of the full path, which the substitution does not touch. At most
+    63 characters: Blender cuts longer names, hash and all, when it imports the materials."""
+    readable, digest = prim_slug(prim_path).rsplit("-", 1)
+    room = MAX_NAME - len(MATERIAL_PREFIX) - len(digest) - 1
+    readable = readable[-room:].lstrip("_.-") or "prim"
+    return MATERIAL_PREFIX + re.sub(r"[^A-Za-z0-9_]", "_", f"{readable}_{digest}")
 
 
 def material_path_for(stage, prim_path: str) -> str:

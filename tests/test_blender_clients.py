@@ -1,0 +1,235 @@
+"""A real client opens the output: Blender 4.5 (the ``bpy`` module) imports the layer with its own
+USD importer and renders it with Cycles on the CPU.
+
+Blender runs in a subprocess with its own Python environment (``.venv-blender`` beside the
+checkout, or ``$STYLETEX_BLENDER_PYTHON``): bpy bundles its own USD and needs numpy < 2, which the
+project's OpenImageIO cannot share. The tests skip, saying how to install it, where it is missing.
+
+For the example market and the shared third-party scenes, after a ``stylize`` run:
+
+- imported both ways Blender offers (USD instances as collection instances, its default, and
+  expanded), every mesh object, every instance included, has only the run's materials, each
+  with the image texture file the JSON summary names for it and a UV map the mesh has; there are
+  as many such objects as USD has visible textured meshes (instance proxies included);
+- each texture is repainted in a flat colour of its own, far from every colour the scene's old
+  materials have, and a small Cycles render shows, in every object's pixels of the Diffuse Color
+  pass, that colour: the texture, not the old material.
+"""
+
+from __future__ import annotations
+
+import colorsys
+import functools
+import json
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+from _farm_scene import FAST, STYLE_IMAGE, invoke
+from _paths import EXAMPLES_DIR, REPO_ROOT, SCENES_DIR
+from pxr import Gf, Usd, UsdGeom, UsdShade
+
+PROBE = Path(__file__).with_name("_blender_probe.py")
+INSTALL = "python3.11 -m venv .venv-blender && .venv-blender/bin/pip install 'bpy==4.5.*'"
+SHARED_SCENES = [
+    "full_assets/Vehicles/USD_Mini_Car_Kit/assets/vehicles/vehicleVariants.usda",
+    "test_assets/TextureCoordinateTest/TextureCoordinateTest.usda",
+    "full_assets/SubdivisionSurfaces/Creases_SpinningPyramids.usda",
+]
+MIN_PIXELS = 6  # objects smaller than this in the render are not judged by colour
+TOLERANCE = 0.03  # linear RGB: 8-bit quantisation and anti-aliased edges, measured as a median
+
+
+@functools.cache
+def blender_python() -> tuple[Path | None, str]:
+    """The Python that has bpy 4.5, or None and why not."""
+    candidate = Path(os.environ.get("STYLETEX_BLENDER_PYTHON") or REPO_ROOT / ".venv-blender" / "bin" / "python")
+    if not candidate.exists():
+        return None, f"no Blender Python at {candidate}: install it with `{INSTALL}` or set STYLETEX_BLENDER_PYTHON"
+    probe = subprocess.run(
+        [str(candidate), "-c", "import bpy; print(bpy.app.version_string)"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    version = probe.stdout.strip()
+    if probe.returncode != 0 or not version.startswith("4.5"):
+        return None, f"{candidate} has no bpy 4.5 ({version or probe.stderr.strip()[-200:]}): `{INSTALL}`"
+    return candidate, version
+
+
+pytestmark = [
+    pytest.mark.slow,
+    pytest.mark.skipif(blender_python()[0] is None, reason=blender_python()[1]),
+]
+
+
+def probe(layer: Path, folder: Path, *, instancing: bool, render: bool = False) -> dict:
+    name = "instancing" if instancing else "expanded"
+    report = folder / f"blender-{name}.json"
+    args = [str(blender_python()[0]), str(PROBE), str(layer), str(report)]
+    if instancing:
+        args.append("--instancing")
+    if render:
+        args += ["--render", str(folder / f"blender-{name}.exr")]
+    result = subprocess.run(args, cwd=folder, capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
+    return json.loads(report.read_text())
+
+
+def linear(srgb: np.ndarray) -> np.ndarray:
+    return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
+
+
+def old_colours(stage: Usd.Stage) -> list[np.ndarray]:
+    """The diffuse colours the input's own materials show (constants and the displayColor default)."""
+    colours = [np.array([0.18, 0.18, 0.18])]
+    for prim in Usd.PrimRange.Stage(stage, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)):
+        shader = UsdShade.Shader(prim)
+        if shader and shader.GetIdAttr().Get() == "UsdPreviewSurface":
+            value = shader.GetInput("diffuseColor").Get() if shader.GetInput("diffuseColor") else None
+            if isinstance(value, Gf.Vec3f):
+                colours.append(np.array(value, dtype=np.float64))
+    return colours
+
+
+def flat_palette(count: int, avoid: list[np.ndarray]) -> list[np.ndarray]:
+    """``count`` distinct saturated sRGB colours whose linear values are far from every ``avoid``."""
+    palette = []
+    for step in range(count * 40):
+        hue = (step * 0.618034) % 1.0
+        srgb = np.round(np.array(colorsys.hsv_to_rgb(hue, 0.85, 0.95)) * 255) / 255
+        lin = linear(srgb)
+        if all(np.abs(lin - a).max() > 0.35 for a in avoid) and all(
+            np.abs(lin - linear(p)).max() > 0.08 for p in palette
+        ):
+            palette.append(srgb)
+        if len(palette) == count:
+            return palette
+    raise AssertionError("no palette far enough from the scene's own colours")
+
+
+def repaint(path: Path, srgb: np.ndarray) -> None:
+    import OpenImageIO as oiio
+
+    buf = oiio.ImageBuf(str(path))
+    spec = buf.spec()
+    pixels = np.tile(np.round(srgb * 255).astype(np.uint8), (spec.height, spec.width, 1))
+    out = oiio.ImageBuf(oiio.ImageSpec(spec.width, spec.height, 3, oiio.UINT8))
+    out.set_pixels(oiio.ROI(0, spec.width, 0, spec.height, 0, 1, 0, 3), pixels)
+    assert out.write(str(path)), oiio.geterror()
+
+
+def textured_meshes(stage: Usd.Stage) -> int:
+    """Visible meshes (instance proxies included) bound to a material the tool wrote."""
+    count = 0
+    for prim in Usd.PrimRange.Stage(stage, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)):
+        if prim.IsA(UsdGeom.Mesh) and UsdGeom.Imageable(prim).ComputeVisibility() != UsdGeom.Tokens.invisible:
+            material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+            count += bool(material) and material.GetPath().name.startswith("StyleTex_")
+    return count
+
+
+def base(name: str) -> str:
+    return re.sub(r"\.\d{3}$", "", name)
+
+
+@pytest.fixture(scope="module", params=["market", *SHARED_SCENES], ids=lambda p: Path(p).stem)
+def styled(request, tmp_path_factory):
+    root = tmp_path_factory.mktemp(Path(request.param).stem)
+    if request.param == "market":
+        shutil.copytree(EXAMPLES_DIR / "scenes" / "market", root / "scene")
+        scene = root / "scene" / "market.usda"
+    else:
+        scene = SCENES_DIR / request.param
+        if not scene.is_file():
+            pytest.skip(f"shared scene missing: {scene} (the third-party scenes live in ../shared)")
+    result = invoke(["stylize", scene, "--style", STYLE_IMAGE, *FAST, "-o", root / "out", "--json", "--quiet"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["failed"] == []
+    textures = {Path(o["material"]).name: Path(o["texture"][0]).resolve() for o in summary["objects"]}
+    palette = flat_palette(len(textures), old_colours(Usd.Stage.Open(str(scene))))
+    colours = {}
+    for (material, texture), srgb in zip(sorted(textures.items()), palette, strict=True):
+        repaint(texture, srgb)
+        colours[material] = linear(srgb)
+    layer = Path(summary["output_layer"])
+    return {
+        "name": request.param,
+        "folder": root,
+        "layer": layer,
+        "textures": textures,
+        "colours": colours,
+        "textured": textured_meshes(Usd.Stage.Open(str(layer))),
+    }
+
+
+def check_materials(styled, report: dict) -> dict[str, dict]:
+    """Every mesh object's slots hold only the run's materials with their own texture; returns
+    the objects by name."""
+    meshes = {m["name"]: m for m in report["meshes"]}
+    for mesh in report["meshes"]:
+        names = [base(s["material"] or "") for s in mesh["slots"]]
+        ours = [n for n in names if n in styled["textures"]]
+        if not ours:
+            continue  # a mesh the run did not texture (skipped with a reason): counted below
+        assert ours == names, f"{mesh['name']} mixes old and new materials: {names}"
+        for slot in mesh["slots"]:
+            expected = styled["textures"][base(slot["material"])]
+            assert [Path(p).resolve() for p in slot["images"]] == [expected], (mesh["name"], slot)
+            assert slot["uv_maps"] and all(uv in mesh["uv_layers"] for uv in slot["uv_maps"]), (mesh["name"], slot)
+    return meshes
+
+
+def ours(mesh: dict, styled) -> bool:
+    return any(base(s["material"] or "") in styled["textures"] for s in mesh["slots"])
+
+
+def test_blender_expanded_import_shows_the_new_look_on_every_mesh(styled):
+    report = probe(styled["layer"], styled["folder"], instancing=False)
+    meshes = check_materials(styled, report)
+    assert sum(ours(m, styled) for m in meshes.values()) == styled["textured"]
+
+
+def test_blender_instancing_import_and_cycles_render_show_the_textures(styled):
+    report = probe(styled["layer"], styled["folder"], instancing=True, render=True)
+    meshes = check_materials(styled, report)
+    standalone = [
+        m for m in meshes.values() if m["name"] not in {p for i in report["instances"] for p in i["prototype_meshes"]}
+    ]
+    shown = sum(ours(m, styled) for m in standalone) + sum(
+        ours(meshes[p], styled) for i in report["instances"] for p in i["prototype_meshes"]
+    )
+    assert shown == styled["textured"]  # every instance shows its prototype's new look
+    if styled["name"] == "market":
+        apple = meshes["Apple"]  # the prototype's mesh, shown by the four instances
+        assert sum("Apple" in p for i in report["instances"] for p in i["prototype_meshes"]) == 4
+        assert ours(apple, styled), apple
+
+    import OpenImageIO as oiio
+
+    buf = oiio.ImageBuf(report["render"]["path"])
+    channels = buf.spec().channelnames
+    pixels = buf.get_pixels(oiio.FLOAT)
+    layer = report["render"]["layer"]
+    albedo = pixels[..., [channels.index(f"{layer}.DiffCol.{c}") for c in "RGB"]]
+    index = np.round(pixels[..., channels.index(f"{layer}.IndexOB.X")]).astype(int)
+    judged = []
+    for mesh in meshes.values():
+        if not ours(mesh, styled):
+            continue
+        mask = index == mesh["pass_index"]
+        if mask.sum() < MIN_PIXELS:
+            continue
+        expected = styled["colours"][base(mesh["slots"][0]["material"])]
+        shown = np.median(albedo[mask], axis=0)
+        assert np.abs(shown - expected).max() < TOLERANCE, (mesh["name"], shown, expected)
+        judged.append(mesh["name"])
+    assert judged, "no textured object was big enough in the render to judge"
+    if styled["name"] == "market":
+        assert "Apple" in judged and len(judged) >= 7
