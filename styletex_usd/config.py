@@ -43,7 +43,9 @@ class OptimizeConfig:
 class BakeConfig:
     resolution: int = 1024
     padding: int = 8  # texels of gutter dilation around every UV island
-    formats: tuple[str, ...] = ("png",)
+    formats: tuple[str, ...] = ("png",)  # of "png", "exr", "tx" (tiled, MIP-mapped: io/images.py)
+    # The file the material reads: "auto" is the PNG when written, else the EXR, else the .tx.
+    material_texture: str = "auto"
 
 
 @dataclass(frozen=True)
@@ -80,6 +82,12 @@ class PipelineConfig:
             cfg = replace(cfg, bake=replace(cfg.bake, formats=formats))
         if guidance is not None:
             cfg = replace(cfg, guidance=guidance)
+        wanted = cfg.bake.material_texture
+        if wanted != "auto" and wanted not in cfg.bake.formats:
+            raise UsageError(
+                f"preset {cfg.name}: bake.material_texture = {wanted!r} but only {', '.join(cfg.bake.formats)} "
+                f"textures are written; add {wanted!r} to bake.formats (--format tx writes png and tx)."
+            )
         return cfg
 
     def to_dict(self) -> dict[str, Any]:

@@ -25,6 +25,8 @@ class ObjectResult:
     key: str  # content hash of everything that determines the result
     status: str  # "ok" | "failed"
     texture: list[str] = field(default_factory=list)  # absolute paths, one per written format
+    # Which of them the material reads ("png", "exr", "tx"); "auto" or None: the PNG, else the EXR.
+    material_texture: str | None = None
     material: str | None = None  # the Material prim path the output layer binds
     uv: str | None = None  # "existing:<name>" or "xatlas"
     uv_primvar: str | None = None  # the primvar the material's reader reads
@@ -83,6 +85,7 @@ class RunSummary:
     skipped: list[SkipRecord]
     seconds: float = 0.0
     preview: list[str] = field(default_factory=list)
+    usdz: str | None = None  # the packaged scene, with --usdz
 
     @property
     def failed(self) -> list[str]:
@@ -116,4 +119,5 @@ class RunSummary:
             "failed": sorted(self.failed),
             "skipped": [asdict(s) for s in sorted(self.skipped, key=lambda s: s.prim)],
             "preview": self.preview,
+            "usdz": self.usdz,
         }

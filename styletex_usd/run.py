@@ -315,6 +315,7 @@ def texture_object(
         key=key,
         status="ok",
         texture=textures,
+        material_texture=config.bake.material_texture,
         uv=mesh.uv.source,
         uv_primvar=mesh.uv.name,
         uv_values=uv_values,

@@ -64,14 +64,17 @@ def describe(ob) -> dict:
     slots = []
     for slot in ob.material_slots:
         material = slot.material
-        images, uv_maps = [], []
+        images, sizes, uv_maps = [], [], []
         if material is not None and material.node_tree is not None:
             for node in material.node_tree.nodes:
                 if node.type == "TEX_IMAGE" and node.image is not None:
                     images.append(bpy.path.abspath(node.image.filepath, library=node.image.library))
+                    sizes.append(list(node.image.size))  # [0, 0] when Blender could not load it
                 if node.type == "UVMAP":
                     uv_maps.append(node.uv_map)
-        slots.append({"material": material.name if material else None, "images": images, "uv_maps": uv_maps})
+        slots.append(
+            {"material": material.name if material else None, "images": images, "sizes": sizes, "uv_maps": uv_maps}
+        )
     return {
         "name": ob.name,
         "pass_index": ob.pass_index,

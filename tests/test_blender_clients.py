@@ -233,3 +233,25 @@ def test_blender_instancing_import_and_cycles_render_show_the_textures(styled):
     assert judged, "no textured object was big enough in the render to judge"
     if styled["name"] == "market":
         assert "Apple" in judged and len(judged) >= 7
+
+
+def test_blender_opens_the_usdz_package_alone(tmp_path):
+    """``--usdz``: the package, copied alone into an empty folder, imports with every mesh showing
+    a new material whose image Blender loads from inside the package."""
+    shutil.copytree(EXAMPLES_DIR / "scenes" / "market", tmp_path / "scene")
+    result = invoke(
+        ["stylize", tmp_path / "scene" / "market.usda", "--style", STYLE_IMAGE, *FAST, "-o", tmp_path / "out"]
+        + ["--usdz", "--json", "--quiet"]
+    )
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    alone = tmp_path / "alone"
+    alone.mkdir()
+    package = Path(shutil.copy2(summary["usdz"], alone))
+    report = probe(package, alone, instancing=True)
+    materials = {Path(o["material"]).name for o in summary["objects"]}
+    assert {m["name"] for m in report["meshes"]} >= {"Apple", "Counter", "Crate"}
+    for mesh in report["meshes"]:
+        for slot in mesh["slots"]:
+            assert base(slot["material"]) in materials, (mesh["name"], slot)
+            assert slot["sizes"] and all(w > 0 and h > 0 for w, h in slot["sizes"]), (mesh["name"], slot)

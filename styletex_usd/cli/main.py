@@ -16,7 +16,7 @@ app = typer.Typer(
 
 # Each module defines ``register(app)``; heavy imports live inside the command functions, so
 # ``styletex-usd --help`` stays fast.
-COMMAND_MODULES = ("stylize", "inspect", "plan", "assemble", "models")
+COMMAND_MODULES = ("stylize", "inspect", "plan", "assemble", "package", "models")
 
 
 def _register_commands() -> None:

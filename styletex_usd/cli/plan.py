@@ -25,7 +25,7 @@ def plan_command(
     guidance: str | None = typer.Option(None, "--guidance", "-g", help="embedded or styletex."),
     resolution: int | None = typer.Option(None, "--resolution", "-r", help="Texture size in texels."),
     iterations: int | None = typer.Option(None, "--iterations", "-n", help="Optimisation steps per object."),
-    fmt: str | None = typer.Option(None, "--format", help="png, exr or both."),
+    fmt: str | None = typer.Option(None, "--format", help="png, exr, both or tx."),
     prompt: str = typer.Option("{name}, {style}", "--prompt", help="Prompt template: {name} and {style}."),
     style_prompt: str | None = typer.Option(None, "--style-prompt", help="The {style} words."),
     style_content: str = typer.Option("", "--style-content", help="What the default style image shows."),

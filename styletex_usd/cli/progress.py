@@ -162,4 +162,6 @@ def finish(out: Output, summary: RunSummary, *, json_out: bool) -> int:
     elif not out.quiet:
         out.console.print(summary_table(summary))
         out.info(f"output layer: {summary.output_layer}")
+        if summary.usdz:
+            out.info(f"usdz package: {summary.usdz}")
     return EXIT_SOME_FAILED if summary.failed else EXIT_OK

@@ -6,7 +6,7 @@ from pathlib import Path
 
 import typer
 
-FORMATS = {"png": ("png",), "exr": ("exr",), "both": ("png", "exr")}
+FORMATS = {"png": ("png",), "exr": ("exr",), "both": ("png", "exr"), "tx": ("png", "tx")}
 
 
 def parse_style_options(values: list[str]) -> tuple[Path | None, list[tuple[str, Path]]]:
@@ -38,7 +38,7 @@ def stylize_options(*, style: list[str], fmt: str | None, **fields):
     from ..run import StylizeOptions
 
     if fmt is not None and fmt not in FORMATS:
-        raise UsageError(f"--format {fmt}: choose png, exr or both.")
+        raise UsageError(f"--format {fmt}: choose png, exr, both or tx.")
     default_style, overrides = parse_style_options(style)
     return StylizeOptions(
         style=default_style, style_overrides=overrides, formats=FORMATS[fmt] if fmt else None, **fields
@@ -62,7 +62,9 @@ def stylize_command(
     ),
     resolution: int | None = typer.Option(None, "--resolution", "-r", help="Texture size in texels."),
     iterations: int | None = typer.Option(None, "--iterations", "-n", help="Optimisation steps per object."),
-    fmt: str | None = typer.Option(None, "--format", help="png (8-bit sRGB), exr (half, linear) or both."),
+    fmt: str | None = typer.Option(
+        None, "--format", help="png (8-bit sRGB), exr (half, linear), both, or tx (png + tiled MIP-mapped .tx)."
+    ),
     prompt: str = typer.Option("{name}, {style}", "--prompt", help="Prompt template: {name} and {style}."),
     style_prompt: str | None = typer.Option(
         None, "--style-prompt", help="The {style} words [default: from the image name, 'ink style']."
@@ -81,6 +83,9 @@ def stylize_command(
     seed: int = typer.Option(0, "--seed", help="Random seed; same seed, same textures."),
     force: bool = typer.Option(False, "--force", help="Redo finished objects and overwrite outputs."),
     preview: bool = typer.Option(False, "--preview", help="Also write PNG contact sheets of the result."),
+    usdz: bool = typer.Option(
+        False, "--usdz", help="Also package the styled scene into OUTDIR/<scene>.styletex.usdz (self-contained, PNG)."
+    ),
     models: Path | None = typer.Option(
         None, "--models", envvar="STYLETEX_MODELS", help="Model root laid out DIR/<org>/<repo> (styletex guidance)."
     ),
@@ -133,8 +138,37 @@ def stylize_command(
             models_dir=models,
             device=device,
         )
+        if usdz:
+            check_usdz(options, fmt, task)
         summary = run_with_progress(options, out, farm_runner(executor, address, tasks, task))
+        if usdz:
+            from ..scene.usdz import default_usdz_path, write_usdz
+
+            layer = Path(summary.output_layer)
+            summary.usdz = str(write_usdz(layer, default_usdz_path(layer)))
         raise typer.Exit(finish(out, summary, json_out=json_out))
+
+
+def check_usdz(options, fmt: str | None, task: str | None) -> None:
+    """--usdz needs PNG textures and the final layer, and clobbers no file the tool did not write."""
+    from ..errors import OutputError, UsageError
+    from ..io.outdir import read_marker
+    from ..run import output_layer_path
+    from ..scene.usdz import default_usdz_path
+
+    if task is not None:
+        raise UsageError(
+            "--usdz packages the final layer, which one task does not write: run "
+            "`styletex-usd package OUTDIR/<scene>.styletex.usda` after `assemble`."
+        )
+    if fmt == "exr":
+        raise UsageError("--usdz packages PNG textures: use --format png, both or tx with it.")
+    target = default_usdz_path(output_layer_path(options))
+    if target.exists() and read_marker(options.output_dir) is None and not options.force:
+        raise OutputError(
+            f"-o @{options.output_dir}@ holds @{target}@, which styletex-usd did not write; "
+            "choose an empty or new -o OUTDIR, or pass --force to overwrite it."
+        )
 
 
 def farm_runner(executor, address, tasks, task):

@@ -87,7 +87,9 @@ def cli_options(options) -> dict[str, Any]:
     styles += [f"{pattern}={Path(image).absolute()}" for pattern, image in options.style_overrides]
     formats = tuple(options.formats) if options.formats else None
     fmt = (
-        {("png",): "png", ("exr",): "exr", ("png", "exr"): "both", ("exr", "png"): "both"}.get(formats)
+        {("png",): "png", ("exr",): "exr", ("png", "exr"): "both", ("exr", "png"): "both", ("png", "tx"): "tx"}.get(
+            formats
+        )
         if formats
         else None
     )

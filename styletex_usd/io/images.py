@@ -2,7 +2,8 @@
 
 Inside the pipeline colors are sRGB-encoded floats in [0, 1] with row 0 at the top. Reading turns
 anything OIIO can open (8/16-bit, float, grey, alpha, linear EXR/HDR) into that; writing makes an
-8-bit sRGB PNG (rounded) or a half-float *linear* EXR (exact piecewise sRGB EOTF), atomically.
+8-bit sRGB PNG (rounded), a half-float *linear* EXR (exact piecewise sRGB EOTF), or a tiled,
+MIP-mapped ``.tx`` (OIIO's ``make_texture``, the PNG's 8-bit sRGB pixels), atomically.
 """
 
 from __future__ import annotations
@@ -200,14 +201,18 @@ def _oiio_error(oiio) -> str:
 
 
 def write_texture(path: Path, rgb: np.ndarray, fmt: str) -> None:
-    """Write (H, W, 3) sRGB floats (row 0 = top): ``"png"`` 8-bit sRGB, ``"exr"`` half linear.
+    """Write (H, W, 3) sRGB floats (row 0 = top): ``"png"`` 8-bit sRGB, ``"exr"`` half linear,
+    ``"tx"`` 8-bit sRGB tiled (64x64) with every MIP level down to 1x1 and periodic wrap modes (the
+    material wraps "repeat"), the texture format OpenImageIO-based renderers (Arnold...) read
+    without converting. PNG and EXR bytes depend only on the pixels; a ``.tx`` also carries the
+    time it was written (OpenImageIO stamps it in each MIP level).
 
     Atomic: a reader sees no file or the whole file. OutputError names the file on any failure."""
     path = Path(path)
     rgb = np.asarray(rgb, dtype=np.float32)
     if rgb.ndim != 3 or rgb.shape[2] != 3:
         raise ValueError(f"write_texture wants (H, W, 3) colors, got {rgb.shape}")
-    if fmt == "png":
+    if fmt in ("png", "tx"):
         pixels = np.round(np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)
         pixel_type, colorspace, extra = "uint8", SRGB_COLORSPACE, {}
     elif fmt == "exr":
@@ -216,10 +221,13 @@ def write_texture(path: Path, rgb: np.ndarray, fmt: str) -> None:
         # same texture is the same bytes (determinism, resume and farm checks compare bytes).
         pixel_type, colorspace, extra = "half", LINEAR_COLORSPACE, {"compression": "zip", "DateTime": ""}
     else:
-        raise ValueError(f"unknown texture format {fmt!r}; use 'png' or 'exr'")
+        raise ValueError(f"unknown texture format {fmt!r}; use 'png', 'exr' or 'tx'")
     try:
         with atomic_path(path) as tmp:
-            _write_oiio(tmp, pixels, pixel_type, colorspace, extra)
+            if fmt == "tx":
+                _make_tx(tmp, pixels, colorspace)
+            else:
+                _write_oiio(tmp, pixels, pixel_type, colorspace, extra)
     except OSError as exc:
         raise OutputError(
             f"@{path}@: cannot write texture ({exc.strerror or exc}); free disk space or choose a writable -o folder."
@@ -246,3 +254,21 @@ def _write_oiio(tmp: Path, pixels: np.ndarray, pixel_type: str, colorspace: str,
     finally:
         if not out.close():
             raise OSError(out.geterror() or "close failed")
+
+
+def _make_tx(tmp: Path, pixels: np.ndarray, colorspace: str) -> None:
+    """A texture file through ``ImageBufAlgo.make_texture`` (what ``maketx`` does); any failure is
+    raised as OSError."""
+    import OpenImageIO as oiio
+
+    h, w, c = pixels.shape
+    spec = oiio.ImageSpec(w, h, c, "uint8")
+    spec.attribute("oiio:ColorSpace", colorspace)
+    buf = oiio.ImageBuf(spec)
+    if not buf.set_pixels(oiio.ROI(0, w, 0, h, 0, 1, 0, c), np.ascontiguousarray(pixels)):
+        raise OSError(buf.geterror() or "cannot set pixels")
+    config = oiio.ImageSpec()
+    config.attribute("wrapmodes", "periodic")
+    config.attribute("maketx:filtername", "box")
+    if not oiio.ImageBufAlgo.make_texture(oiio.MakeTxTexture, buf, str(tmp), config):
+        raise OSError(oiio.geterror() or "make_texture failed")

@@ -22,6 +22,8 @@ Why these choices:
   ``"raw"``) is recorded on the Material as the asset-valued attribute ``styletex:basecolorExr``:
   asset-typed, so packaging tools (usdzip, ``UsdUtils.ComputeAllDependencies``) carry it, and not a
   dangling unconnected shader a renderer would have to ignore. When only EXR exists, it is read.
+  A preset's ``bake.material_texture`` ("png", "exr", "tx") picks the file instead, e.g. the
+  tiled, MIP-mapped ``.tx`` a farm renderer reads directly (8-bit sRGB, like the PNG).
 - **Wrap "repeat".** The baker pads every island's gutter, so at island borders both modes sample
   written texels; authored UVs that tile outside [0, 1] (a common pipeline habit) then wrap the way
   the texture was sampled rather than smearing its border, as "clamp" would.
@@ -249,16 +251,19 @@ def _check_material_path(material_path: str, looks: str, prim: str) -> None:
 
 
 def _texture_choice(result: ObjectResult) -> tuple[str, str, str | None]:
-    """(texture the shader reads, its sourceColorSpace, the EXR to record or None)."""
+    """(texture the shader reads, its sourceColorSpace, the EXR to record or None). The result's
+    ``material_texture`` picks the file; else the PNG, else the EXR, else the .tx."""
     by_ext = {Path(t).suffix.lower(): t for t in result.texture}
-    if ".png" in by_ext:
-        return by_ext[".png"], "sRGB", by_ext.get(".exr")
-    if ".exr" in by_ext:
-        return by_ext[".exr"], "raw", None
-    raise OutputError(
-        f"<{result.prim}>: its result lists no PNG or EXR texture ({result.texture}); "
-        "rerun with --force to recompute it."
-    )
+    wanted = f".{result.material_texture}" if result.material_texture not in (None, "auto") else None
+    order = ([wanted] if wanted in by_ext else []) + [".png", ".exr", ".tx"]
+    chosen = next((ext for ext in order if ext in by_ext), None)
+    if chosen is None:
+        raise OutputError(
+            f"<{result.prim}>: its result lists no PNG, EXR or .tx texture ({result.texture}); "
+            "rerun with --force to recompute it."
+        )
+    exr = by_ext.get(".exr") if chosen != ".exr" else None
+    return by_ext[chosen], "raw" if chosen == ".exr" else "sRGB", exr
 
 
 def _author_material(out, material_path: str, result: ObjectResult, anchor: Path):
