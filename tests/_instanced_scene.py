@@ -1,7 +1,7 @@
-"""A generated scene with every kind of instancing the output must handle, built like the geometry
-subset test scenes of USD's imaging tests (class mesh prototypes referenced internally, materialBind
-subsets with their own bindings, a PointInstancer whose prototypes are instanceable prims that
-inherit invisible sources, and an instance of that whole instancer: nested instancing), plus:
+"""A generated scene with every kind of instancing the output must handle, in the structures real
+geometry-subset scenes use (class mesh prototypes referenced internally, materialBind subsets with
+their own bindings, a PointInstancer whose prototypes are instanceable prims that inherit invisible
+sources, and an instance that inherits that whole instancer: nested instancing), plus:
 
 - a prop asset file of two meshes (one with UVs and subsets, one without UVs), instanced three times:
   several meshes per prototype, no usable UVs;

@@ -114,11 +114,10 @@ def texture_of(material: UsdShade.Material) -> tuple[Path, str]:
     return Path(texture.GetInput("file").Get().resolvedPath), reader.GetInput("varname").Get()
 
 
+@pytest.mark.parametrize("run", ["generated"], indirect=True)  # the market's apple has UVs
 def test_instanced_prototypes_without_uvs_get_facevarying_uvs_in_the_prototype(run):
     output = Usd.Stage.Open(run["summary"]["output_layer"])
     xatlas = [o for o in run["summary"]["objects"] if o["uv"] == "xatlas" and "Props" in o["prim"]]
-    if run["name"] == "market":
-        pytest.skip("the market's apple has UVs")
     assert [o["prim"] for o in xatlas] == ["/Geom/Props/Prop_0/Lid"]
     for path in ("/Geom/Props/Prop_2/Lid", "/Geom/Shelves/Shelf_1/Slot0/Lid"):
         mesh = output.GetPrimAtPath(path)
@@ -127,9 +126,8 @@ def test_instanced_prototypes_without_uvs_get_facevarying_uvs_in_the_prototype(r
         assert len(primvar.ComputeFlattened()) == len(UsdGeom.Mesh(mesh).GetFaceVertexIndicesAttr().Get())
 
 
+@pytest.mark.parametrize("run", ["generated"], indirect=True)  # the market has no nested instances
 def test_nested_instances_are_reached_through_the_class_around_them(run):
-    if run["name"] == "market":
-        pytest.skip("the market has no nested instances")
     layer = Sdf.Layer.OpenAsAnonymous(run["summary"]["output_layer"])
     scope = Sdf.Path("/Geom").AppendChild(CLASSES_NAME)
     prop, shelf = (scope.AppendChild(material_name(p)) for p in ("/Geom/Props/Prop_0", "/Geom/Shelves/Shelf_0"))

@@ -16,10 +16,11 @@ Every instance of the prototype gets the same ``prepend inherits = </.../StyleTe
 keep sharing one prototype (the instance count and the prototype count of the composed stage are
 unchanged; a class in the root layer stack is USD's own way to edit all instances at once). Why an
 inherit and not a reference to a separate layer: an arc's strength follows LIVRPS, and a reference
-is weaker than the inherits and variants an asset may already carry (USD's own imaging test scene
-binds its instances' subsets through an inherit); an inherit prepended in the strongest layer is
-the strongest arc of the instance after its local opinions, which never reach inside an instance.
-It also keeps the output one layer.
+is weaker than the inherits and variants an asset may already carry (a PointInstancer's prototypes
+that inherit their source prims bind those prims' subsets through the inherit, as in
+``tests/_instanced_scene.py``); an inherit prepended in the strongest layer is the strongest arc of
+the instance after its local opinions, which never reach inside an instance. It also keeps the
+output one layer.
 
 Nested instancing (an instance inside a prototype) is reached one level at a time: the inner
 instance's inherit is authored inside the class of the prototype around it, which the outer

@@ -62,6 +62,7 @@ from ..errors import OutputError
 from ..io.atomic import atomic_path
 from ..naming import prim_slug
 from ..results import ObjectResult
+from .instancing import classes_scope_path, copy_into, instance_material_path, is_instanced, plan_instancing
 
 MATERIAL_PREFIX = "StyleTex_"
 MAX_NAME = 63  # what Blender keeps of an imported name (its IDs hold 63 bytes)
@@ -116,8 +117,6 @@ def material_name(prim_path: str) -> str:
 def material_path_for(stage, prim_path: str) -> str:
     """The material the output binds on ``prim_path``. For a mesh inside an instance it lives
     under the instance (in its prototype); this is its path through the instance of ``prim_path``."""
-    from .instancing import instance_material_path
-
     return instance_material_path(stage, prim_path, material_name(prim_path)) or (
         f"{looks_scope_path(stage)}/{material_name(prim_path)}"
     )
@@ -151,13 +150,10 @@ def write_output_layer(
     info = info or LayerInfo(guidance=",".join(sorted({r.guidance for r in results if r.guidance})))
     looks = looks_scope_path(stage)
 
-    from .instancing import is_instanced
-
     instanced = [r for r in ok if is_instanced(stage, r.prim)]
     plain = [r for r in ok if not is_instanced(stage, r.prim)]
     plan = None
     if instanced:
-        from .instancing import classes_scope_path, plan_instancing
 
         def author_look(composed, mesh_path, material_path, source, result):
             _author_look(composed, mesh_path, material_path, source, result, anchor)
@@ -188,8 +184,6 @@ def write_output_layer(
             if result.uv == "xatlas":
                 _author_xatlas_st(out, result.prim, stage.GetPrimAtPath(result.prim), result)
         if plan is not None:
-            from .instancing import copy_into
-
             copy_into(plan, layer)
         _restore_overs(stage, layer, looks)
         layer.subLayerPaths.append(relative_asset_path(scene_path, anchor))
