@@ -15,9 +15,9 @@ from __future__ import annotations
 import numpy as np
 import torch
 
+from .datatypes import MeshData
 from .errors import MeshError
 from .fields.base import TextureField
-from .scene.mesh_data import MeshData
 from .uv_raster import UVRaster, rasterize_uv
 
 # Surface samples sent to the field at once (bounds memory for large textures).

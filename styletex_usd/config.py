@@ -12,10 +12,12 @@ import json
 import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from .errors import InputError, UsageError
 from .paths import PIPELINES_DIR, SCHEMAS_DIR
+
+C = TypeVar("C")
 
 
 @dataclass(frozen=True)
@@ -142,3 +144,18 @@ def validate_with_schema(data: Any, schema_name: str, what: str) -> None:
         err = errors[0]
         where = "/".join(str(p) for p in err.absolute_path) or "(top level)"
         raise InputError(f"{what}: field '{where}': {err.message}")
+
+
+def config_from_options(cls: type[C], options: dict[str, Any], *, where: str) -> C:
+    """A plug-in's Config dataclass from its preset table (``[field]``, ``[guidance.embedded]``):
+    ``cls(**options)`` with TOML lists turned into tuples. An unknown key or a value the dataclass
+    refuses is a UsageError that names ``where`` (e.g. 'preset [field] (type = "uv_pyramid")')."""
+    known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise UsageError(f"{where}: unknown option '{unknown[0]}'; known options are {', '.join(sorted(known))}.")
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in options.items()}
+    try:
+        return cls(**values)
+    except (TypeError, ValueError) as exc:
+        raise UsageError(f"{where}: {exc}") from None

@@ -20,8 +20,7 @@ from typing import Any
 import numpy as np
 
 from .config import PipelineConfig
-from .guidance.base import ObjectPrompts, StyleReference
-from .scene.mesh_data import MeshData
+from .datatypes import MeshData, ObjectPrompts, StyleReference
 
 #: Bump when the encoding below changes, so old results are recomputed rather than misread.
 KEY_FORMAT = 1

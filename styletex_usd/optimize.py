@@ -16,11 +16,11 @@ from dataclasses import dataclass
 import torch
 
 from .config import PipelineConfig
+from .datatypes import MeshData
 from .fields.base import TextureField
 from .geometry.gbuffer import GBuffer
 from .guidance.base import Guidance
 from .render import ViewBank, render_views
-from .scene.mesh_data import MeshData
 
 StepCallback = Callable[[int, int, dict[str, float]], None]
 

@@ -20,13 +20,13 @@ from pathlib import Path
 
 import numpy as np
 
+from .datatypes import MeshData, UVSet
 from .errors import StyleTexError
 from .geometry.cameras import orbit_direction, up_vector
 from .geometry.gbuffer import Camera
 from .io.images import linear_to_srgb, read_image_rgb, srgb_to_linear, write_texture
 from .naming import prim_slug
 from .results import ObjectResult
-from .scene.mesh_data import MeshData, UVSet
 
 SCENE_SHEET = "scene.png"
 GREY = 0.5  # albedo of what has no (resolvable) texture: UsdUVTexture's fallback in the layer

@@ -15,10 +15,10 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from .datatypes import MeshData
 from .fields.base import TextureField
 from .geometry.gbuffer import GBuffer
 from .guidance.base import RenderedViews
-from .scene.mesh_data import MeshData
 
 
 def normalized_positions(points: np.ndarray, mesh: MeshData) -> np.ndarray:

@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from styletex_usd.datatypes import MeshData, UVSet
 from styletex_usd.geometry.gbuffer import Camera, GBuffer
-from styletex_usd.scene.mesh_data import MeshData, UVSet
 
 
 def sphere_mesh(rings: int = 12, segments: int = 24) -> MeshData:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from styletex_usd.scene.mesh_data import MeshData, UVSet
+from styletex_usd.datatypes import MeshData, UVSet
 
 
 def mesh_from(

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 from _meshes import mesh_from, unit_quad, uv_sphere
 
+from styletex_usd.datatypes import Subset
 from styletex_usd.errors import MeshError
 from styletex_usd.geometry.clean import clean_mesh, count_nonmanifold_edges, validate_mesh
-from styletex_usd.scene.mesh_data import Subset
 
 
 def test_valid_meshes_pass():

@@ -15,9 +15,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from styletex_usd.config import OptimizeConfig, PipelineConfig
+from styletex_usd.datatypes import MeshData, Subset, UVSet
 from styletex_usd.guidance.base import ObjectPrompts, StyleReference
 from styletex_usd.object_key import canonical_json, object_key
-from styletex_usd.scene.mesh_data import MeshData, Subset, UVSet
 
 
 def make_mesh(**changes) -> MeshData:

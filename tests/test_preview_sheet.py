@@ -10,11 +10,11 @@ import numpy as np
 from _paths import EXAMPLES_DIR
 from pxr import Sdf, Usd, UsdGeom, Vt
 
+from styletex_usd.datatypes import MeshData, UVSet
 from styletex_usd.io.images import read_image_rgb, write_texture
 from styletex_usd.naming import prim_slug
 from styletex_usd.preview import GREY, PreviewConfig, _instance_placements, write_previews
 from styletex_usd.results import ObjectResult
-from styletex_usd.scene.mesh_data import MeshData, UVSet
 from styletex_usd.scene.write_layer import material_path_for, write_output_layer
 
 QUADRANTS = {  # texture quadrant -> color; st (0, 0) is the image's bottom-left

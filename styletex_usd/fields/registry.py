@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from typing import Any
 
+from ..config import config_from_options
 from ..errors import UsageError
 from .base import TextureField
-from .options import config_from_options
 
 FIELD_TYPES = ("uv_pyramid", "hash_grid")
 

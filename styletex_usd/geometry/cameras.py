@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..config import RenderConfig
-from ..scene.mesh_data import MeshData
+from ..datatypes import MeshData
 from .gbuffer import Camera
 
 

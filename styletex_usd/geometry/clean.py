@@ -12,8 +12,8 @@ import dataclasses
 
 import numpy as np
 
+from ..datatypes import MeshData, Subset
 from ..errors import MeshError
-from ..scene.mesh_data import MeshData, Subset
 
 # A triangle whose area is below this fraction of the squared bounding-box diagonal is "zero area":
 # float64 cross products of real, tiny triangles stay far above it.

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..scene.mesh_data import MeshData
+from ..datatypes import MeshData
 from .gbuffer import Camera, GBuffer
 
 

@@ -13,8 +13,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..datatypes import MeshData, UVSet
 from ..errors import MeshError
-from ..scene.mesh_data import MeshData, UVSet
 
 log = logging.getLogger(__name__)
 

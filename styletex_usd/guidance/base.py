@@ -10,25 +10,9 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
-import numpy as np
 import torch
 
-
-@dataclass(frozen=True)
-class StyleReference:
-    """One reference style image, as loaded once per run."""
-
-    path: str
-    sha256: str  # of the file's bytes: the identity used by caches
-    image: np.ndarray  # (H, W, 3) float32 sRGB in [0, 1], row 0 = top
-    content_prompt: str  # y_ref: what the image shows ("a woman with an umbrella"); may be ""
-
-
-@dataclass(frozen=True)
-class ObjectPrompts:
-    name: str  # readable object name
-    prompt: str  # y: "a barrel, ink wash painting style"
-    content_prompt: str  # y_ref of the style this object uses (the negative prompt)
+from ..datatypes import ObjectPrompts, StyleReference
 
 
 @dataclass

@@ -4,9 +4,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from ..config import PipelineConfig
+from ..config import PipelineConfig, config_from_options
 from ..errors import UsageError
-from ..fields.options import config_from_options
 from .base import Guidance
 
 GUIDANCE_NAMES = ("embedded", "styletex")

@@ -13,8 +13,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ..datatypes import StyleReference
 from ..errors import InputError, OutputError
-from ..guidance.base import StyleReference
 from .atomic import atomic_path
 
 log = logging.getLogger(__name__)

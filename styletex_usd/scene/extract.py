@@ -21,8 +21,8 @@ from dataclasses import dataclass, field
 import numpy as np
 from pxr import Usd, UsdGeom, UsdShade  # this module is only imported by commands that read USD
 
+from ..datatypes import MeshData, Subset
 from ..errors import MeshError
-from .mesh_data import MeshData, Subset
 from .primvars import UVSummary, choose_uv, read_uv_set
 from .schema import SKIP, InheritedLookup, register_schema
 from .stage_io import add_usd_warning, captured_usd_diagnostics, stage_warnings, usd_error_summary

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from pxr import Sdf, UsdGeom
 
-from .mesh_data import UVSet
+from ..datatypes import UVSet
 
 UV_LIKE_NAMES = ("st*", "uv*", "map*", "UV*", "Map*")
 

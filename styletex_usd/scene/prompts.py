@@ -21,14 +21,10 @@ import re
 import string
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
+from ..datatypes import MeshData, ObjectPrompts
 from ..errors import InputError, UsageError
-from ..scene.mesh_data import MeshData
 from .schema import PROMPT, STYLE, STYLE_CONTENT, InheritedLookup, register_schema
-
-if TYPE_CHECKING:  # guidance.base imports torch: seconds that `inspect` should not pay
-    from ..guidance.base import ObjectPrompts
 
 register_schema()
 
@@ -107,8 +103,6 @@ def resolve_object_settings(
     style_prompt: str | None = None,
 ) -> dict[str, ObjectSettings]:
     """The style image, content prompt and prompts of every object, keyed by prim path."""
-    from ..guidance.base import ObjectPrompts
-
     texts = resolve_object_texts(
         stage,
         objects,
@@ -139,7 +133,8 @@ def resolve_object_texts(
     prompt_template: str = "{name}, {style}",
     style_prompt: str | None = None,
 ) -> dict[str, ObjectText]:
-    """resolve_object_settings without building ObjectPrompts (``inspect`` uses it: no torch)."""
+    """The texts :func:`resolve_object_settings` groups into ObjectPrompts, with where each style came
+    from (``inspect`` shows them)."""
     check_template(prompt_template)
     overrides = [(pattern, Path(image)) for pattern, image in style_overrides or []]
     default_style = Path(default_style) if default_style is not None else None

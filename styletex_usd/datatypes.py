@@ -1,7 +1,8 @@
-"""MeshData: one texturable object, extracted from USD, with no USD types left in it.
+"""The data every layer passes around, with no USD, torch or file types in it.
 
-Everything downstream (UVs, cameras, ray casting, optimisation, baking) consumes this and never
-imports ``pxr``. Arrays are numpy; triangles index ``points``.
+``scene`` produces meshes and prompts, ``io`` produces style images, ``geometry``, the guidances and
+the run consume them: defining them here, below all of those, lets each import them without
+importing the others. Arrays are numpy. Nothing here may import a module of this package.
 """
 
 from __future__ import annotations
@@ -36,10 +37,11 @@ class Subset:
 
 @dataclass
 class MeshData:
-    """A mesh prim ready for texturing.
+    """A mesh prim ready for texturing: everything downstream of the scan reads this, never ``pxr``.
 
     ``prim_path`` is where the texture is bound: the mesh itself, or for instanced geometry the
-    prototype mesh's path as seen through its first instance (see ``instance_roots``).
+    prototype mesh's path as seen through its first instance (see ``instance_roots``). Triangles
+    index ``points``.
     """
 
     prim_path: str
@@ -76,3 +78,20 @@ class MeshData:
         centre = (lo + hi) / 2.0
         radius = float(np.linalg.norm(used - centre, axis=1).max())
         return centre, radius
+
+
+@dataclass(frozen=True)
+class StyleReference:
+    """One reference style image, as loaded once per run."""
+
+    path: str
+    sha256: str  # of the file's bytes: the identity used by caches
+    image: np.ndarray  # (H, W, 3) float32 sRGB in [0, 1], row 0 = top
+    content_prompt: str  # y_ref: what the image shows ("a woman with an umbrella"); may be ""
+
+
+@dataclass(frozen=True)
+class ObjectPrompts:
+    name: str  # readable object name
+    prompt: str  # y: "a barrel, ink wash painting style"
+    content_prompt: str  # y_ref of the style this object uses (the negative prompt)

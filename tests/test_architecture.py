@@ -1,0 +1,151 @@
+"""The package's structure: layers that import one way.
+
+The layer order is defined here, lowest first. A module may import its own unit (a top-level
+module or subpackage of ``styletex_usd``) and the units of lower layers; units of one layer are
+peers and import none of each other. Every import counts, the ones inside functions included.
+``docs/design.md`` describes the same order.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+PACKAGE = Path(__file__).resolve().parents[1] / "styletex_usd"
+
+LAYERS: list[set[str]] = [
+    # shared data and names: nothing of ours below them ("__init__" holds __version__)
+    {"__init__", "errors", "naming", "paths", "datatypes"},
+    # files in and out, presets, the console
+    {"io", "config", "uv_raster", "console"},
+    # records built from those
+    {"results", "object_key"},
+    # the method's independent parts
+    {"scene", "geometry", "fields", "guidance"},
+    {"bake"},
+    {"render", "preview"},
+    {"optimize"},
+    # one scene, top to bottom
+    {"run"},
+    {"farm"},
+    {"cli"},
+]
+
+# Modules that must not need USD: they work on MeshData and tensors only.
+NO_USD = {"datatypes", "geometry", "fields", "guidance", "bake", "render", "optimize"}
+
+
+def unit_of(path: Path) -> str:
+    return path.relative_to(PACKAGE).with_suffix("").parts[0]
+
+
+def imported_units(path: Path, source: str | None = None) -> set[tuple[str, int]]:
+    """(unit, line) of every import of our package in the module at ``path`` (read unless its
+    ``source`` is given); ``from .. import __version__`` is the package's ``__init__``."""
+    parts = path.relative_to(PACKAGE).with_suffix("").parts
+    package = list(parts[:-1])  # the package the module is in (an __init__ is in its own package)
+    found = set()
+    source = path.read_text(encoding="utf-8") if source is None else source
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package[: len(package) - (node.level - 1)]
+                target = base + (node.module.split(".") if node.module else [])
+            elif node.module and node.module.split(".")[0] == "styletex_usd":
+                target = node.module.split(".")[1:]
+            else:
+                continue
+            if target:
+                found.add((target[0], node.lineno))
+            else:  # from .. import name: a module of the package, or a name of its __init__
+                for alias in node.names:
+                    is_module = (PACKAGE / f"{alias.name}.py").is_file() or (PACKAGE / alias.name).is_dir()
+                    found.add((alias.name if is_module else "__init__", node.lineno))
+        elif isinstance(node, ast.Import):
+            for alias in node.names:
+                names = alias.name.split(".")
+                if names[0] == "styletex_usd" and len(names) > 1:
+                    found.add((names[1], node.lineno))
+    return found
+
+
+def imports_pxr(path: Path) -> list[int]:
+    lines = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom):
+            modules = [node.module or ""]
+        elif isinstance(node, ast.Import):
+            modules = [alias.name for alias in node.names]
+        else:
+            continue
+        if any(module.split(".")[0] == "pxr" for module in modules):
+            lines.append(node.lineno)
+    return lines
+
+
+def layer_index() -> dict[str, int]:
+    return {unit: i for i, layer in enumerate(LAYERS) for unit in layer}
+
+
+def test_every_unit_of_the_package_has_a_layer():
+    units = {unit_of(p) for p in PACKAGE.rglob("*.py")}
+    missing = sorted(units - set(layer_index()))
+    assert not missing, f"give these a layer in LAYERS (and docs/design.md): {missing}"
+    assert not set(layer_index()) - units - {"__init__"}, "LAYERS names a unit that does not exist"
+
+
+def violations(path: Path, source: str | None = None) -> list[str]:
+    index = layer_index()
+    unit = unit_of(path)
+    wrong = []
+    for target, line in sorted(imported_units(path, source)):
+        if target != unit and index[target] >= index[unit]:
+            where = "a peer" if index[target] == index[unit] else "a higher layer"
+            wrong.append(f"{path.relative_to(PACKAGE.parent)}:{line} imports {target} ({where})")
+    return wrong
+
+
+def test_layers_import_only_downwards():
+    wrong = [line for path in sorted(PACKAGE.rglob("*.py")) for line in violations(path)]
+    assert not wrong, "\n".join(wrong)
+
+
+def test_an_upward_or_sideways_import_is_a_violation():
+    assert violations(PACKAGE / "io" / "images.py", "from ..guidance.base import StyleReference\n") == [
+        "styletex_usd/io/images.py:1 imports guidance (a higher layer)"
+    ]
+    assert violations(PACKAGE / "geometry" / "clean.py", "def f():\n    from ..scene import extract\n") == [
+        "styletex_usd/geometry/clean.py:2 imports scene (a peer)"
+    ]
+    assert violations(PACKAGE / "run.py", "from .scene.extract import scan_stage\nfrom . import errors\n") == []
+
+
+def test_the_walk_sees_every_form_of_import():
+    module = PACKAGE / "scene" / "example.py"
+    source = (
+        "from .. import __version__\n"
+        "from ..io import atomic\n"
+        "import styletex_usd.naming\n"
+        "def f():\n"
+        "    from ..guidance.base import Guidance\n"
+        "    from .prompts import x\n"
+    )
+    assert imported_units(module, source) == {
+        ("__init__", 1),
+        ("io", 2),
+        ("naming", 3),
+        ("guidance", 5),
+        ("scene", 6),
+    }
+    # In a package's __init__, "." is that package.
+    assert imported_units(PACKAGE / "farm" / "__init__.py", "from .manifest import plan\n") == {("farm", 1)}
+
+
+def test_the_mesh_and_tensor_layers_do_not_import_usd():
+    wrong = [
+        f"{path.relative_to(PACKAGE.parent)}:{line}"
+        for path in sorted(PACKAGE.rglob("*.py"))
+        if unit_of(path) in NO_USD
+        for line in imports_pxr(path)
+    ]
+    assert not wrong, "these import pxr: " + ", ".join(wrong)
