@@ -148,7 +148,8 @@ def main() -> None:
     parser.add_argument("--compile", action="store_true", help="torch.compile the UNet and ControlNets (CUDA)")
     args = parser.parse_args()
 
-    from styletex_usd.guidance.styletex.models import resolve_device, resolve_dtype
+    from styletex_usd.devices import resolve_device
+    from styletex_usd.guidance.styletex.models import resolve_dtype
 
     if args.threads:
         torch.set_num_threads(args.threads)

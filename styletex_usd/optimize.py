@@ -47,16 +47,6 @@ class ViewSchedule:
         return picked
 
 
-def guidance_device(guidance: Guidance) -> torch.device:
-    """Where the guidance computes (its ``device`` attribute when it has one; "auto" resolved)."""
-    device = getattr(guidance, "device", None)
-    if device is None:
-        return torch.device("cpu")
-    if str(device) == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(device)
-
-
 def optimize(
     field: TextureField,
     guidance: Guidance,
@@ -68,19 +58,21 @@ def optimize(
     on_step: StepCallback | None = None,
 ) -> OptimizeStats:
     started = time.perf_counter()
-    device = guidance_device(guidance)
+    device = guidance.device
     field.to(device)
-    # Optional hooks: a guidance that knows its style's dominant color starts the field there, so
-    # the surfaces no view sees are not left at the init grey.
-    base = guidance.base_color() if hasattr(guidance, "base_color") else None
-    if base is not None and hasattr(field, "set_base_color"):
+    base = guidance.base_color()  # the style's dominant color, for surfaces no view sees
+    if base is not None:
         field.set_base_color(base)
     bank = ViewBank.from_gbuffers(gbuffers, mesh).to(device)
     total = int(config.optimize.iterations)
     params = [p for p in field.parameters() if p.requires_grad]
-    # A field may ask for per-parameter learning rates (the UV pyramid damps its fine levels).
-    groups = field.param_groups(config.optimize.lr) if hasattr(field, "param_groups") else params
-    opt = torch.optim.Adam(groups, lr=config.optimize.lr, betas=tuple(config.optimize.betas), eps=config.optimize.eps)
+    # Per-part learning rates where the field asks for them (the UV pyramid damps its fine levels).
+    opt = torch.optim.Adam(
+        field.param_groups(config.optimize.lr),
+        lr=config.optimize.lr,
+        betas=tuple(config.optimize.betas),
+        eps=config.optimize.eps,
+    )
     schedule = ViewSchedule(bank.count, config.render.batch, torch.Generator().manual_seed(int(seed)))
     field.train()
     # Saturated colors (sigmoid of a very negative logit) drag denormal floats through the loss and
@@ -93,7 +85,7 @@ def optimize(
         if flushing:
             torch.set_flush_denormal(False)
     field.eval()
-    if device.type != "cpu" and getattr(field, "tcnn_encoding", None) is None:
+    if device.type != "cpu" and field.runs_on_cpu:
         field.to("cpu")  # the baker samples on the CPU
     return OptimizeStats(
         steps=total, nonfinite_steps=nonfinite, final_loss=final_loss, seconds=time.perf_counter() - started

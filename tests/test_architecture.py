@@ -1,4 +1,5 @@
-"""The package's structure: layers that import one way.
+"""The package's structure: layers that import one way, plug-ins the preset schema knows, one
+device resolver.
 
 The layer order is defined here, lowest first. A module may import its own unit (a top-level
 module or subpackage of ``styletex_usd``) and the units of lower layers; units of one layer are
@@ -9,15 +10,18 @@ peers and import none of each other. Every import counts, the ones inside functi
 from __future__ import annotations
 
 import ast
+import json
 from pathlib import Path
+
+import pytest
 
 PACKAGE = Path(__file__).resolve().parents[1] / "styletex_usd"
 
 LAYERS: list[set[str]] = [
     # shared data and names: nothing of ours below them ("__init__" holds __version__)
     {"__init__", "errors", "naming", "paths", "datatypes"},
-    # files in and out, presets, the console
-    {"io", "config", "uv_raster", "console"},
+    # files in and out, presets, the plug-in and device machinery, the console
+    {"io", "config", "plugins", "devices", "uv_raster", "console"},
     # records built from those
     {"results", "object_key"},
     # the method's independent parts
@@ -149,3 +153,78 @@ def test_the_mesh_and_tensor_layers_do_not_import_usd():
         for line in imports_pxr(path)
     ]
     assert not wrong, "these import pxr: " + ", ".join(wrong)
+
+
+def _schema_enum(*keys: str) -> list[str]:
+    from styletex_usd.paths import SCHEMAS_DIR
+
+    node = json.loads((SCHEMAS_DIR / "preset.schema.json").read_text(encoding="utf-8"))
+    for key in keys:
+        node = node[key]
+    return node["enum"]
+
+
+@pytest.mark.parametrize(
+    "registry, keys",
+    [
+        ("styletex_usd.guidance.registry:GUIDANCES", ("properties", "guidance", "properties", "name")),
+        ("styletex_usd.fields.registry:FIELDS", ("properties", "field", "properties", "type")),
+    ],
+)
+def test_the_preset_schema_offers_exactly_the_registered_plugins(registry, keys):
+    import importlib
+
+    module, name = registry.split(":")
+    names = getattr(importlib.import_module(module), name).names()
+    assert _schema_enum(*keys) == names, (
+        f"schemas/preset.schema.json {'/'.join(keys)} must list {names}, in that order (the registry's)"
+    )
+
+
+def test_plugins_register_themselves_by_name():
+    from styletex_usd.errors import UsageError
+    from styletex_usd.fields.hash_grid import HashGridField
+    from styletex_usd.fields.registry import FIELDS
+    from styletex_usd.guidance.embedded import EmbeddedGuidance
+    from styletex_usd.guidance.registry import GUIDANCES
+    from styletex_usd.plugins import Registry
+
+    assert FIELDS.find("hash_grid") is HashGridField and HashGridField.name == "hash_grid"
+    assert GUIDANCES.find("embedded") is EmbeddedGuidance and EmbeddedGuidance.name == "embedded"
+
+    # A registry of its own: registering is all a new plug-in does to be found.
+    local = Registry("widget", option="--widget {name}", modules=())
+
+    @local.register("round")
+    class Round:
+        pass
+
+    assert local.find("round") is Round and Round.name == "round" and local.names() == ["round"]
+    with pytest.raises(UsageError, match=r"^--widget square: unknown widget; choose one of round\.$"):
+        local.find("square")
+    with pytest.raises(RuntimeError, match="two widgets"):
+
+        @local.register("round")
+        class Other:
+            pass
+
+
+def test_one_device_resolver_for_every_peer():
+    import torch
+
+    from styletex_usd.devices import check_device, resolve_device
+    from styletex_usd.errors import UsageError
+    from styletex_usd.guidance.embedded import EmbeddedGuidance
+    from styletex_usd.guidance.styletex import models
+
+    assert check_device("CUDA:1") == "cuda:1" and check_device("auto") == "auto"
+    with pytest.raises(UsageError, match=r"^--device tpu: unknown device; use auto, cpu or cuda\[:N\]\.$"):
+        check_device("tpu")
+    expected = torch.device("cuda" if torch.cuda.is_available() else "cpu")
+    assert resolve_device("auto") == expected == EmbeddedGuidance(device="auto").device
+    assert models.resolve_device is resolve_device  # the diffusion loader resolves through it too
+    with pytest.raises(UsageError, match="--device tpu"):
+        EmbeddedGuidance(device="tpu")
+    if not torch.cuda.is_available():
+        with pytest.raises(UsageError, match="no CUDA GPU"):
+            EmbeddedGuidance(device="cuda")

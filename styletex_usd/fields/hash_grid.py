@@ -20,6 +20,7 @@ import torch
 from torch import nn
 
 from .base import TextureField
+from .registry import FIELDS
 
 PRIMES = (1, 2654435761, 805459861)
 
@@ -105,7 +106,9 @@ def _seeded_linear(fan_in: int, fan_out: int, gen: torch.Generator) -> nn.Linear
     return layer
 
 
+@FIELDS.register("hash_grid")
 class HashGridField(TextureField):
+    config_class = HashGridConfig
     needs_uv = False
 
     def __init__(self, config: HashGridConfig | None = None, *, seed: int = 0):
@@ -147,6 +150,10 @@ class HashGridField(TextureField):
             rgb = torch.as_tensor(rgb, dtype=torch.float32).clamp(0.02, 0.98)
             last = self.mlp[-1]
             last.bias.copy_(torch.log(rgb / (1 - rgb)).to(last.bias))
+
+    @property
+    def runs_on_cpu(self) -> bool:
+        return self.tcnn_encoding is None  # tiny-cuda-nn's encoding has no CPU implementation
 
     def forward(self, positions: torch.Tensor, uv: torch.Tensor | None = None) -> torch.Tensor:
         unit = ((positions + 1.0) * 0.5).clamp(0.0, 1.0)

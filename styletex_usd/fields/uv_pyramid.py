@@ -3,7 +3,7 @@
 The image is ``sigmoid(sum of bilinearly upsampled levels)`` with levels of 8^2, 16^2, ... up to
 ``max_resolution``. Coarse levels move large areas at once, so a few dozen Adam steps already set
 the palette's layout, while the fine levels carry strokes; a plain pixel grid optimised by the same
-loss came out noisy and blocky (docs in ``/work/shared/docs/embedded-guidance-notes.md``).
+loss came out noisy and blocky.
 
 Sampling follows USD st: st (0, 0) is the bottom-left of the image, and arrays keep row 0 at the top,
 so a ``grid_sample`` grid is x = 2s - 1, y = 1 - 2t (align_corners=False, border clamping; st outside
@@ -22,6 +22,7 @@ import torch.nn.functional as F
 from torch import nn
 
 from .base import TextureField
+from .registry import FIELDS
 
 
 @dataclass(frozen=True)
@@ -95,7 +96,9 @@ OPPONENT = torch.tensor(
 )
 
 
+@FIELDS.register("uv_pyramid")
 class UVPyramidField(TextureField):
+    config_class = UVPyramidConfig
     needs_uv = True
 
     def __init__(self, config: UVPyramidConfig | None = None, *, seed: int = 0):

@@ -8,11 +8,15 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import torch
 
 from ..datatypes import ObjectPrompts, StyleReference
+
+if TYPE_CHECKING:
+    from ..config import PipelineConfig
 
 
 @dataclass
@@ -32,11 +36,26 @@ class GuidanceStep:
 
 
 class Guidance(ABC):
-    #: Registry name, used by ``--guidance`` and recorded in summaries.
+    """A guidance peer. Registered with ``@GUIDANCES.register(name)`` (``guidance/registry.py``),
+    built from a preset with :meth:`from_config`; the optimiser uses nothing but what is declared
+    here, so every optional behaviour has a default."""
+
+    #: Registry name, used by ``--guidance`` and recorded in summaries (set by the registry).
     name: ClassVar[str]
 
     #: Square render resolution this guidance wants the views in.
     render_resolution: int = 256
+
+    #: Where the guidance computes; the optimiser trains the field there. Set from ``--device``.
+    device: torch.device = torch.device("cpu")
+
+    @classmethod
+    def from_config(
+        cls, config: PipelineConfig, *, models_dir: Path | None, device: str, cache_dir: Path | None
+    ) -> Guidance:
+        """Build from the preset (``config.guidance_options[name]``), loading any models it needs
+        from ``models_dir`` onto ``device``; ``cache_dir`` is where it may keep per-style caches."""
+        raise NotImplementedError(f"the {cls.__name__} guidance is not built from a preset")
 
     @abstractmethod
     def describe(self) -> str:
@@ -58,6 +77,11 @@ class Guidance(ABC):
     @abstractmethod
     def step(self, views: RenderedViews, step: int, total_steps: int) -> GuidanceStep:
         """The loss for one iteration."""
+
+    def base_color(self) -> torch.Tensor | None:
+        """The (3,) sRGB color the field should start from (the current style's dominant one), so
+        that surfaces no view sees do not keep the initial grey; None leaves the field as built."""
+        return None
 
     def end_object(self) -> None:  # noqa: B027 - optional hook: most guidances hold no per-object state
         """Free per-object state (called after the last step)."""

@@ -17,11 +17,14 @@ Text prompts are recorded but not used: there is no language or diffusion model 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, field
+from pathlib import Path
 from typing import Any
 
 import torch
 import torch.nn.functional as F
 
+from ..config import PipelineConfig, config_from_options
+from ..devices import resolve_device
 from .base import Guidance, GuidanceStep, ObjectPrompts, RenderedViews, StyleReference
 from .patch_stats import (
     color_basis,
@@ -32,6 +35,7 @@ from .patch_stats import (
     separable_directions,
     sliced_wasserstein,
 )
+from .registry import GUIDANCES
 
 VERSION = 1  # bump when the loss changes in a way that changes results (cache keys use it)
 
@@ -100,21 +104,21 @@ class _ObjectState:
     log: dict[str, float] = field(default_factory=dict)
 
 
-def resolve_device(device: str | torch.device | None) -> torch.device:
-    if device is None or str(device) == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    return torch.device(device)
-
-
+@GUIDANCES.register("embedded")
 class EmbeddedGuidance(Guidance):
-    name = "embedded"
-
     def __init__(self, config: EmbeddedConfig | None = None, *, device: str | torch.device | None = "cpu"):
         self.config = config or EmbeddedConfig()
         # What the optimiser renders; the loss box-filters it back to config.render_resolution.
         self.render_resolution = self.config.render_resolution * self.config.supersample
         self.device = resolve_device(device)
         self._object: _ObjectState | None = None
+
+    @classmethod
+    def from_config(
+        cls, config: PipelineConfig, *, models_dir: Path | None, device: str, cache_dir: Path | None
+    ) -> EmbeddedGuidance:
+        options = config.guidance_options.get(cls.name, {})
+        return cls(config_from_options(EmbeddedConfig, options, where="preset [guidance.embedded]"), device=device)
 
     # -- Guidance interface -------------------------------------------------------------------
     def describe(self) -> str:

@@ -1,28 +1,26 @@
-"""``build_guidance``: ``--guidance`` name -> a Guidance peer."""
+"""The guidance registry: ``--guidance`` / the preset's ``[guidance] name`` -> a Guidance peer.
+
+A guidance registers itself with ``@GUIDANCES.register("name")`` on its class and builds itself
+from the preset in ``from_config``. Its module is listed here so that the first lookup imports it.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from ..config import PipelineConfig, config_from_options
-from ..errors import UsageError
+from ..config import PipelineConfig
+from ..plugins import Registry
 from .base import Guidance
 
-GUIDANCE_NAMES = ("embedded", "styletex")
+GUIDANCES: Registry[type[Guidance]] = Registry(
+    "guidance",
+    option="--guidance {name}",
+    modules=("styletex_usd.guidance.embedded", "styletex_usd.guidance.styletex.guidance"),
+)
 
 
 def build_guidance(
     config: PipelineConfig, *, models_dir: Path | None, device: str, cache_dir: Path | None
 ) -> Guidance:
-    if config.guidance == "embedded":
-        from .embedded import EmbeddedConfig, EmbeddedGuidance
-
-        options = config.guidance_options.get("embedded", {})
-        cfg = config_from_options(EmbeddedConfig, options, where="preset [guidance.embedded]")
-        return EmbeddedGuidance(cfg, device=device)
-    if config.guidance == "styletex":
-        # Imported lazily: diffusers and friends are an optional extra.
-        from .styletex.guidance import StyleTexGuidance
-
-        return StyleTexGuidance.from_config(config, models_dir=models_dir, device=device, cache_dir=cache_dir)
-    raise UsageError(f"--guidance {config.guidance}: unknown guidance; choose one of {', '.join(GUIDANCE_NAMES)}.")
+    guidance = GUIDANCES.find(config.guidance)
+    return guidance.from_config(config, models_dir=models_dir, device=device, cache_dir=cache_dir)

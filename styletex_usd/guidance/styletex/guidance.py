@@ -8,7 +8,7 @@ gradient flows through the VAE encoder and the renderer into the texture field.
 
 The maths is in ``ism.py`` (pure, tested with a toy predictor); this class only binds the
 ``predict(x, t, conds)`` callable to the models and keeps the per-object state (text embeddings,
-style tokens, the seeded generator). Model loading is the models helper's ``models.load_components``.
+style tokens, the seeded generator). Models are loaded by ``models.load_components``.
 """
 
 from __future__ import annotations
@@ -24,8 +24,10 @@ from typing import Any
 import torch
 import torch.nn.functional as F
 
+from ...config import PipelineConfig
 from ...errors import UsageError
 from ..base import Guidance, GuidanceStep, ObjectPrompts, RenderedViews, StyleReference
+from ..registry import GUIDANCES
 from .control import ControlImages, control_images
 from .ism import CONDITIONS, IsmConfig, ism_loss, ism_update, schedule
 
@@ -56,7 +58,8 @@ class StyleTexConfig:
     @classmethod
     def from_options(cls, options: dict[str, Any]) -> StyleTexConfig:
         """Read the preset table; ``lambda_cfg``/``lambda_style``/``grad_scale``/``ism_target`` may sit
-        at the top level (as the issue names them) and the schedule under ``[guidance.styletex.ism]``."""
+        at the top level (where the method's weights read naturally) and the schedule under
+        ``[guidance.styletex.ism]``."""
         options = dict(options)
         for key in PASSTHROUGH_KEYS:
             options.pop(key, None)
@@ -95,9 +98,8 @@ def resolve_models_dir(models_dir: Path | None) -> Path | None:
     return Path(env) if env else None
 
 
+@GUIDANCES.register("styletex")
 class StyleTexGuidance(Guidance):
-    name = "styletex"
-
     def __init__(
         self, components, spec, config: StyleTexConfig, *, style_layers: Any = None, cache_dir: Path | None = None
     ) -> None:
@@ -125,12 +127,12 @@ class StyleTexGuidance(Guidance):
     # -- construction --------------------------------------------------------------------------
     @classmethod
     def from_config(
-        cls, config, *, models_dir: Path | None, device: str = "auto", cache_dir: Path | None = None
+        cls, config: PipelineConfig, *, models_dir: Path | None, device: str = "auto", cache_dir: Path | None = None
     ) -> StyleTexGuidance:
         from .models import load_components
         from .spec import ModelSpec
 
-        options = dict(config.guidance_options.get("styletex", {}))
+        options = dict(config.guidance_options.get(cls.name, {}))
         spec = ModelSpec.from_dict(options.get("models", {}))
         cfg = StyleTexConfig.from_options(options)
         components = load_components(spec, models_dir=resolve_models_dir(models_dir), device=device, dtype=cfg.dtype)
@@ -138,14 +140,15 @@ class StyleTexGuidance(Guidance):
 
     def _modules(self):
         c = self.components
-        mods = [c.unet, c.vae, c.text_encoder, *c.controlnets]
-        for extra in ("image_encoder", "odcr_text_encoder"):
-            if getattr(c, extra, None) is not None:
-                mods.append(getattr(c, extra))
-        proj = getattr(c.style, "image_proj", None)
-        if proj is not None:
-            mods.append(proj)
-        return mods
+        return [
+            c.unet,
+            c.vae,
+            c.text_encoder,
+            *c.controlnets,
+            c.image_encoder,
+            c.odcr_text_encoder,
+            c.style.image_proj,
+        ]
 
     # -- Guidance interface --------------------------------------------------------------------
     def describe(self) -> str:
@@ -162,16 +165,14 @@ class StyleTexGuidance(Guidance):
             "guidance": self.name,
             "models": self.spec.to_dict(),
             # the loader's identity of the weights actually loaded (ids or random size + seed, dtype)
-            "weights": dict(getattr(self.components, "identity", {}) or {}),
+            "weights": dict(self.components.identity),
             "options": self.config.to_dict(),
-            "style_layers": self.components.style.layer_scales()
-            if hasattr(self.components.style, "layer_scales")
-            else self.style_layers,
+            "style_layers": self.components.style.layer_scales(),
         }
 
     def encode_style(self, style: StyleReference) -> torch.Tensor:
         """The ODCR style feature f_s (1, D), computed once per (image, content prompt) and cached on
-        disk by content hash by the models helper's ``odcr.style_feature_cached``."""
+        disk by content hash (``odcr.style_feature_cached``)."""
         from .odcr import style_feature_cached
 
         return style_feature_cached(self.components, style, cache_dir=self.cache_dir)

@@ -24,6 +24,7 @@ from typing import Any, Literal
 
 import torch
 
+from ...devices import resolve_device
 from ...errors import ModelError, UsageError
 from .spec import REPO_ALIASES, ModelSpec
 
@@ -281,22 +282,7 @@ def require_components(spec: ModelSpec, *, models_dir: Path | str | None = None)
     return checks
 
 
-# -- device and dtype ---------------------------------------------------------------------------------
-def resolve_device(device: str | torch.device = "auto") -> torch.device:
-    if isinstance(device, torch.device):
-        return device
-    name = (device or "auto").strip().lower()
-    if name == "auto":
-        return torch.device("cuda" if torch.cuda.is_available() else "cpu")
-    if name == "cpu":
-        return torch.device("cpu")
-    if re.fullmatch(r"cuda(:\d+)?", name):
-        if not torch.cuda.is_available():
-            raise UsageError(f"--device {device}: no CUDA GPU is available here; use --device cpu or auto.")
-        return torch.device(name)
-    raise UsageError(f"--device {device}: unknown device; use auto, cpu or cuda[:N].")
-
-
+# -- dtype ------------------------------------------------------------------------------------------------
 _DTYPES = {
     "fp32": torch.float32,
     "float32": torch.float32,

@@ -79,7 +79,7 @@ def cache_key(components, style) -> str:
         "version": CACHE_VERSION,
         "image_sha256": style.sha256,
         "content": style.content_prompt,
-        "models": dict(sorted(getattr(components, "identity", {}).items())),
+        "models": dict(sorted(components.identity.items())),
     }
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
 

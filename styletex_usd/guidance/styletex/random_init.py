@@ -365,7 +365,8 @@ def _save(root: Path, size: Size, spec: ModelSpec, seed: int) -> None:
 
 def build_random_components(size: Size = "full", device: str = "auto", dtype: str = "auto", *, seed: int = 0):
     """Random components of ``size`` built in memory (no files): the benchmark's full-size models."""
-    from .models import StyleTexComponents, default_image_processor, resolve_device, resolve_dtype
+    from ...devices import resolve_device
+    from .models import StyleTexComponents, default_image_processor, resolve_dtype
 
     dev = resolve_device(device)
     dt = resolve_dtype(dtype, dev)
