@@ -81,6 +81,7 @@ class PipelineConfig:
         if formats is not None:
             cfg = replace(cfg, bake=replace(cfg.bake, formats=formats))
         if guidance is not None:
+            check_guidance_name(guidance)
             cfg = replace(cfg, guidance=guidance)
         return cfg
 
@@ -133,11 +134,27 @@ def _from_dict(data: dict[str, Any], source: str) -> PipelineConfig:
     )
 
 
+def load_schema(schema_name: str) -> dict[str, Any]:
+    return json.loads((SCHEMAS_DIR / schema_name).read_text(encoding="utf-8"))
+
+
+def guidance_choices() -> list[str]:
+    """The guidance names a preset (and so ``--guidance``) may give: the preset schema's, which a
+    test keeps equal to the guidance registry's. Read without importing any guidance."""
+    return list(load_schema("preset.schema.json")["properties"]["guidance"]["properties"]["name"]["enum"])
+
+
+def check_guidance_name(name: str) -> None:
+    choices = guidance_choices()
+    if name not in choices:
+        raise UsageError(f"--guidance {name}: unknown guidance; choose one of {', '.join(choices)}.")
+
+
 def validate_with_schema(data: Any, schema_name: str, what: str) -> None:
     """Validate ``data`` against ``schemas/<schema_name>``; the error names the failing field."""
     import jsonschema
 
-    schema = json.loads((SCHEMAS_DIR / schema_name).read_text(encoding="utf-8"))
+    schema = load_schema(schema_name)
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(data), key=lambda e: list(e.absolute_path))
     if errors:

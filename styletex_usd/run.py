@@ -1,31 +1,47 @@
-"""Stylize one scene: the library call behind ``styletex-usd stylize``.
+"""Stylize one scene: the library call behind ``styletex-usd stylize``, and the set-up every other
+front end (``plan``, a farm task, the executors) shares.
 
 Reads top to bottom as the steps of the method:
 
+``prepare_run`` (what every front end shares):
+
 1. load the preset and check the options;
 2. open the stage (read-only) and find every mesh to texture;
-3. load each distinct style image once and resolve every object's prompts;
-4. build the guidance and encode each style once (ODCR for StyleTex), shared by all its objects;
-5. per object: UVs -> cameras -> G-buffers -> optimise a texture field -> bake -> write textures,
-   skipping objects whose result already exists (resume);
+3. resolve each object's style and prompts, and load each distinct style image once;
+4. build the guidance (its models are checked before anything is written), prepare the output
+   folder, and encode each style once (ODCR for StyleTex), shared by all its objects;
+
+then ``stylize_object`` per object and ``finish_run``:
+
+5. UVs -> cameras -> G-buffers -> optimise a texture field -> bake -> write textures
+   (``texture_object``), skipping objects whose result already exists (resume);
 6. write the output layer over the untouched input, and the preview sheets when asked.
 
-Nothing here parses arguments or prints: the CLI does that, through ``Reporter``.
+The stage is scanned once per command. Nothing here parses arguments or prints: the CLI does that,
+through ``Reporter``.
 """
 
 from __future__ import annotations
 
-import fnmatch
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from . import __version__
 from .config import PipelineConfig, load_preset
+from .datatypes import MeshData, StyleReference
+from .devices import check_device
 from .errors import InputError, MeshError, StyleTexError, UsageError
 from .naming import prim_slug
 from .results import ObjectResult, RunSummary, SkipRecord
+
+if TYPE_CHECKING:
+    from .guidance.base import Guidance
+    from .scene.prompts import ObjectSettings
+
+#: A distinct style: the image and the content prompt ODCR removes from it.
+StyleKey = tuple[Path, str]
 
 OBJECTS_DIR = "objects"
 
@@ -85,35 +101,146 @@ class StylizeOptions:
     layer_path: Path | None = None
 
 
+def absolute_options(options: StylizeOptions) -> StylizeOptions:
+    """Paths made absolute: a task, a worker process or a farm machine does not share the working
+    directory of the process that planned the run."""
+    return replace(
+        options,
+        scene=Path(options.scene).absolute(),
+        output_dir=Path(options.output_dir).absolute(),
+        style=Path(options.style).absolute() if options.style is not None else None,
+        style_overrides=[(p, Path(i).absolute()) for p, i in options.style_overrides],
+        models_dir=Path(options.models_dir).absolute() if options.models_dir else None,
+    )
+
+
 def output_layer_path(options: StylizeOptions) -> Path:
     if options.layer_path is not None:
         return options.layer_path
     return options.output_dir / f"{options.scene.stem}.styletex.usda"
 
 
-def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSummary:
-    from .geometry.clean import clean_mesh, validate_mesh
-    from .guidance.registry import build_guidance
-    from .io.images import load_style_image
-    from .io.outdir import prepare_output_dir
-    from .object_key import object_key
-    from .scene.extract import scan_stage
-    from .scene.prompts import resolve_object_settings
-    from .scene.stage_io import open_stage
-    from .scene.write_layer import LayerInfo, material_path_for, write_output_layer
+class _ProcessState:
+    """What a prepared run holds that belongs to one process: the open stage, the built guidance and
+    the encoded styles. Shared by a run and the task runs cut from it; never pickled."""
 
-    reporter = reporter or SilentReporter()
-    started = time.perf_counter()
+    def __init__(self, stage: Any = None) -> None:
+        self.stage = stage
+        self.guidance: Guidance | None = None
+        self.features: dict[StyleKey, Any] = {}
 
-    # 1. Preset and options.
+
+@dataclass
+class PreparedRun:
+    """Everything a run settles before its first object. All of it is plain data, so a worker
+    process can take a prepared run and texture objects with ``stylize_object``; the stage, the
+    guidance and the style features stay in the process that made them (a worker builds its own)."""
+
+    options: StylizeOptions
+    config: PipelineConfig
+    layer_path: Path
+    objects: list[MeshData]  # what this run textures, in scan order
+    invalid: list[tuple[str, str]]  # meshes the scan could not read: (prim, one-line error)
+    skipped: list[tuple[str, str]]  # prims not textured: (prim, reason)
+    settings: dict[str, ObjectSettings]  # per prim: style image, content prompt, prompts
+    styles: dict[StyleKey, StyleReference]  # each distinct style, loaded once
+    materials: dict[str, str]  # per prim: the Material path the output layer binds
+    local: _ProcessState = field(default_factory=_ProcessState, repr=False, compare=False)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["local"] = _ProcessState()
+        return state
+
+    @property
+    def output_dir(self) -> Path:
+        return self.options.output_dir
+
+    def object_folder(self, prim_path: str) -> Path:
+        return self.output_dir / OBJECTS_DIR / prim_slug(prim_path)
+
+    def load_guidance(self) -> Guidance:
+        """The guidance of this run, built (models located and loaded) on the first call here."""
+        if self.local.guidance is None:
+            from .guidance.registry import build_guidance
+
+            self.local.guidance = build_guidance(
+                self.config,
+                models_dir=self.options.models_dir,
+                device=self.options.device,
+                cache_dir=self.output_dir / ".styletex" / "cache",
+            )
+        return self.local.guidance
+
+    def style_feature(self, key: StyleKey) -> Any:
+        """The guidance's feature of one style, encoded once per process."""
+        if key not in self.local.features:
+            self.local.features[key] = self.load_guidance().encode_style(self.styles[key])
+        return self.local.features[key]
+
+    def stage(self):
+        """The input stage, opened read-only (once per process)."""
+        if self.local.stage is None:
+            from .scene.stage_io import open_stage
+
+            self.local.stage = open_stage(self.options.scene)
+        return self.local.stage
+
+    def for_task(self, prims: list[str], layer_path: Path) -> PreparedRun:
+        """The part of this run that one farm task textures, writing its own ``layer_path``.
+        It shares this run's process state, so tasks run here share one guidance."""
+        wanted = set(prims)
+        objects = [m for m in self.objects if m.prim_path in wanted]
+        settings = {m.prim_path: self.settings[m.prim_path] for m in objects}
+        used = {(s.style_path, s.content_prompt) for s in settings.values()}
+        return replace(
+            self,
+            options=replace(self.options, only_prims=list(prims), layer_path=layer_path, preview=False),
+            layer_path=layer_path,
+            objects=objects,
+            invalid=[(p, e) for p, e in self.invalid if p in wanted],
+            settings=settings,
+            styles={k: v for k, v in self.styles.items() if k in used},
+            materials={p: m for p, m in self.materials.items() if p in wanted},
+        )
+
+
+def check_options(options: StylizeOptions) -> PipelineConfig:
+    """Step 1: the preset with the command line's overrides, and the options checked, before the
+    scene is even opened."""
     config = load_preset(options.preset).with_overrides(
         resolution=options.resolution,
         iterations=options.iterations,
         formats=options.formats,
         guidance=options.guidance,
     )
+    check_device(options.device)
     if options.style is None and not options.style_overrides:
         raise UsageError("--style is required: give the reference style image, e.g. --style ink.png.")
+    return config
+
+
+def prepare_run(
+    options: StylizeOptions, reporter: Reporter | None = None, *, load_guidance: bool = True
+) -> PreparedRun:
+    """Steps 1-4 of a run, shared by ``stylize``, ``plan``, a farm task and the executors: options ->
+    preset -> scan -> per-object settings -> styles -> (guidance) -> output folder.
+
+    ``load_guidance=False`` (a planner, an executor's driver) checks everything but the models: the
+    guidance is then built where the objects are textured. Nothing is written before every input and
+    the models are known good.
+    """
+    from .io.images import load_style_image
+    from .io.outdir import prepare_output_dir
+    from .scene.extract import scan_stage
+    from .scene.prompts import resolve_object_settings
+    from .scene.stage_io import open_stage
+    from .scene.write_layer import material_path_for
+
+    reporter = reporter or SilentReporter()
+
+    # 1. Preset and options.
+    config = check_options(options)
 
     # 2. Stage and objects. The input is opened read-only and never saved.
     stage = open_stage(options.scene)
@@ -122,11 +249,12 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
     )
     for warning in scan.warnings:
         reporter.warn(warning)
-    objects = scan.objects
+    objects, invalid = scan.objects, scan.invalid
     if options.only_prims is not None:
         wanted = set(options.only_prims)
         objects = [m for m in objects if m.prim_path in wanted]
-    if not objects and not getattr(scan, "invalid", []):
+        invalid = [(p, e) for p, e in invalid if p in wanted]
+    if not objects and not scan.invalid:
         reasons = sorted({reason.split(":")[0] for _, reason in scan.skipped})
         raise InputError(
             f"@{options.scene}@: no mesh to texture"
@@ -145,116 +273,159 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
         style_prompt=options.style_prompt,
     )
     style_keys = sorted({(s.style_path, s.content_prompt) for s in settings.values()})
-    styles = {key: load_style_image(key[0], key[1]) for key in style_keys}
-
-    # 4. Guidance, and one style feature per distinct style.
-    guidance = build_guidance(
-        config,
-        models_dir=options.models_dir,
-        device=options.device,
-        cache_dir=options.output_dir / ".styletex" / "cache",
+    run = PreparedRun(
+        options=options,
+        config=config,
+        layer_path=output_layer_path(options),
+        objects=objects,
+        invalid=invalid,
+        skipped=scan.skipped,
+        settings=settings,
+        styles={key: load_style_image(key[0], key[1]) for key in style_keys},
+        materials={m.prim_path: material_path_for(stage, m.prim_path) for m in objects},
+        local=_ProcessState(stage),
     )
-    reporter.info(f"guidance: {guidance.describe()}")
-    # Only now, with the inputs and models known good, is anything written.
-    layer_path = output_layer_path(options)
-    prepare_output_dir(options.output_dir, options.scene, layer_path, force=options.force)
-    features = {key: guidance.encode_style(style) for key, style in styles.items()}
 
-    # 5. One texture per object, resumable.
-    results: list[ObjectResult] = []
-    for index, mesh in enumerate(objects):
-        setting = settings[mesh.prim_path]
-        style_key = (setting.style_path, setting.content_prompt)
-        folder = options.output_dir / OBJECTS_DIR / prim_slug(mesh.prim_path)
-        key = object_key(
-            mesh,
-            styles[style_key],
-            setting.prompts,
-            config,
-            guidance.identity(),
-            seed=options.seed,
-            version=__version__,
-        )
-        previous = None if options.force else ObjectResult.load(folder)
-        if (
-            previous is not None
-            and previous.key == key
-            and previous.status == "ok"
-            and all(Path(t).is_file() for t in previous.texture)
-            and (previous.uv_values is None or (folder / previous.uv_values).is_file())
-        ):
-            previous.cached = True
-            reporter.object_started(index, len(objects), mesh.prim_path, 0)
-            reporter.object_finished(previous)
-            results.append(previous)
-            continue
-        reporter.object_started(index, len(objects), mesh.prim_path, config.optimize.iterations)
-        t0 = time.perf_counter()
-        try:
-            validate_mesh(mesh)
-            mesh = clean_mesh(mesh)  # drops zero-area / duplicate triangles, warns about non-manifold edges
-            result = texture_object(
-                mesh,
-                features[style_key],
-                setting.prompts,
-                config,
-                guidance,
-                folder=folder,
-                key=key,
-                seed=object_seed(options.seed, mesh.prim_path),
-                reporter=reporter,
-            )
-            result.style = str(setting.style_path)
-            result.material = material_path_for(stage, mesh.prim_path)
-        except StyleTexError as exc:
-            # One object failing does not stop the scene: record it and go on.
-            result = ObjectResult(
-                prim=mesh.prim_path,
-                name=mesh.name,
-                key=key,
-                status="failed",
-                error=str(exc),
-                guidance=guidance.name,
-                style=str(setting.style_path),
-                prompt=setting.prompts.prompt,
-            )
-        result.seconds = time.perf_counter() - t0
-        result.save(folder)
-        reporter.object_finished(result)
-        results.append(result)
+    # 4. The guidance (its models are checked before anything is written), the output folder, and
+    # one style feature per distinct style.
+    if load_guidance:
+        reporter.info(f"guidance: {run.load_guidance().describe()}")
+    prepare_output_dir(options.output_dir, options.scene, run.layer_path, force=options.force)
+    if load_guidance:
+        for key in run.styles:
+            run.style_feature(key)
+    return run
 
-    # Meshes the scan could not read (bad topology, NaN points) fail on their own; the rest go on.
-    for prim_path, error in getattr(scan, "invalid", []):
-        if options.only_prims is None or prim_path in options.only_prims:
-            failed = ObjectResult(
-                prim=prim_path,
-                name=prim_path.rsplit("/", 1)[-1],
-                key="",
-                status="failed",
-                error=error,
-                guidance=guidance.name,
-            )
-            reporter.object_finished(failed)
-            results.append(failed)
 
-    # 6. The output layer over the untouched input, then previews.
-    write_output_layer(
-        stage, options.scene, layer_path, results, info=LayerInfo(guidance=guidance.name, preset=config.name)
-    )
-    summary = RunSummary(
-        output_layer=str(layer_path.resolve()),
-        guidance=guidance.name,
-        guidance_description=guidance.describe(),
-        preset=config.name,
-        objects=results,
-        skipped=[SkipRecord(p, r) for p, r in scan.skipped],
-    )
-    if options.preview:
-        from .preview import write_previews
-
-        summary.preview = write_previews(layer_path, objects, results, options.output_dir / "preview")
+def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSummary:
+    """Texture every mesh of ``options.scene`` and write the output layer; returns the summary."""
+    started = time.perf_counter()
+    run = prepare_run(options, reporter)
+    summary = finish_run(run, texture_objects(run, reporter))
     summary.seconds = time.perf_counter() - started
     return summary
+
+
+def texture_objects(run: PreparedRun, reporter: Reporter | None = None) -> list[ObjectResult]:
+    """Step 5 for every object of the run, then a failed result for each mesh the scan could not read
+    (those fail alone; the rest of the scene goes on)."""
+    results = [stylize_object(run, mesh, reporter, index=i) for i, mesh in enumerate(run.objects)]
+    return results + unreadable_results(run, reporter)
+
+
+def stylize_object(
+    run: PreparedRun, mesh: MeshData, reporter: Reporter | None = None, *, index: int = 0
+) -> ObjectResult:
+    """Step 5 for one object, resumable: its earlier result when that is still valid (same key,
+    textures present), else textured now. The result is saved in the object's folder and returned.
+    Takes only the prepared run and the object, so a worker process can call it."""
+    from .geometry.clean import clean_mesh, validate_mesh
+    from .object_key import object_key
+
+    reporter = reporter or SilentReporter()
+    guidance = run.load_guidance()
+    setting = run.settings[mesh.prim_path]
+    style_key = (setting.style_path, setting.content_prompt)
+    folder = run.object_folder(mesh.prim_path)
+    seed = run.options.seed
+    key = object_key(
+        mesh, run.styles[style_key], setting.prompts, run.config, guidance.identity(), seed=seed, version=__version__
+    )
+    previous = None if run.options.force else ObjectResult.load(folder)
+    if (
+        previous is not None
+        and previous.key == key
+        and previous.status == "ok"
+        and all(Path(t).is_file() for t in previous.texture)
+        and (previous.uv_values is None or (folder / previous.uv_values).is_file())
+    ):
+        previous.cached = True
+        reporter.object_started(index, len(run.objects), mesh.prim_path, 0)
+        reporter.object_finished(previous)
+        return previous
+    reporter.object_started(index, len(run.objects), mesh.prim_path, run.config.optimize.iterations)
+    t0 = time.perf_counter()
+    try:
+        validate_mesh(mesh)
+        mesh = clean_mesh(mesh)  # drops zero-area / duplicate triangles, warns about non-manifold edges
+        result = texture_object(
+            mesh,
+            run.style_feature(style_key),
+            setting.prompts,
+            run.config,
+            guidance,
+            folder=folder,
+            key=key,
+            seed=object_seed(seed, mesh.prim_path),
+            reporter=reporter,
+        )
+        result.style = str(setting.style_path)
+        result.material = run.materials[mesh.prim_path]
+    except StyleTexError as exc:
+        # One object failing does not stop the scene: record it and go on.
+        result = ObjectResult(
+            prim=mesh.prim_path,
+            name=mesh.name,
+            key=key,
+            status="failed",
+            error=str(exc),
+            guidance=guidance.name,
+            style=str(setting.style_path),
+            prompt=setting.prompts.prompt,
+        )
+    result.seconds = time.perf_counter() - t0
+    result.save(folder)
+    reporter.object_finished(result)
+    return result
+
+
+def unreadable_results(run: PreparedRun, reporter: Reporter | None = None) -> list[ObjectResult]:
+    """A failed result (with no object folder: nothing was computed) per mesh the scan refused."""
+    reporter = reporter or SilentReporter()
+    results = []
+    for prim_path, error in run.invalid:
+        failed = ObjectResult(
+            prim=prim_path,
+            name=prim_path.rsplit("/", 1)[-1],
+            key="",
+            status="failed",
+            error=error,
+            guidance=run.config.guidance,
+        )
+        reporter.object_finished(failed)
+        results.append(failed)
+    return results
+
+
+def finish_run(run: PreparedRun, results: list[ObjectResult]) -> RunSummary:
+    """Step 6: the output layer over the untouched input, the summary, and the previews if asked."""
+    from .scene.write_layer import LayerInfo, write_output_layer
+
+    guidance = run.load_guidance()
+    write_output_layer(
+        run.stage(),
+        run.options.scene,
+        run.layer_path,
+        results,
+        info=LayerInfo(guidance=guidance.name, preset=run.config.name),
+    )
+    summary = RunSummary(
+        output_layer=str(run.layer_path.resolve()),
+        guidance=guidance.name,
+        guidance_description=guidance.describe(),
+        preset=run.config.name,
+        objects=results,
+        skipped=[SkipRecord(p, r) for p, r in run.skipped],
+    )
+    if run.options.preview:
+        summary.preview = write_run_previews(run, Path(summary.output_layer), results)
+    return summary
+
+
+def write_run_previews(run: PreparedRun, layer_path: Path, results: list[ObjectResult]) -> list[str]:
+    from .preview import write_previews
+
+    return write_previews(layer_path, run.objects, results, run.output_dir / "preview")
 
 
 def texture_object(
@@ -333,7 +504,3 @@ def object_seed(seed: int, prim_path: str) -> int:
 
     digest = hashlib.sha256(f"{seed}:{prim_path}".encode()).digest()
     return int.from_bytes(digest[:4], "little")
-
-
-def matches_any(path: str, patterns: list[str]) -> bool:
-    return any(fnmatch.fnmatchcase(path, p) for p in patterns)

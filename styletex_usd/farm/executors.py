@@ -1,9 +1,11 @@
 """Run a plan's tasks: one at a time in this process (``local``) or as Ray remote functions (``ray``).
 
-Either way a task is the library call ``run_task`` (``run.stylize`` restricted to the task's objects,
-writing the task's own layer and completion record), and the driver assembles the results into the
-same output a single-machine run writes. A farm scheduler runs the same tasks through each task's
-``argv`` instead (``styletex-usd stylize ... --task MANIFEST:ID``), which ends in ``run_task`` too.
+The driver prepares the run once (``run.prepare_run``: one scan of the scene), writes the plan, and
+hands every task its part of the prepared run (``PreparedRun.for_task``, plain data); a task textures
+its objects with ``run.stylize_object``, writes its own layer and its completion record, and the
+driver assembles the results into the same output a single-machine run writes. A farm scheduler runs
+the same tasks through each task's ``argv`` instead (``styletex-usd stylize ... --task MANIFEST:ID``,
+``run_task``), which prepares the task's part of the run on the farm machine.
 """
 
 from __future__ import annotations
@@ -13,10 +15,12 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from ..errors import StyleTexError, UsageError
+from ..errors import InputError, StyleTexError, UsageError
 from ..io.atomic import sweep_temporaries, write_text_atomic
 from ..naming import prim_slug
 from ..results import RunSummary
+from ..run import PreparedRun, absolute_options
+from . import EXECUTORS
 from .manifest import (
     MACHINE_LOCAL_OPTIONS,
     MANIFEST_FILE,
@@ -24,29 +28,16 @@ from .manifest import (
     find_task,
     load_manifest,
     manifest_digest,
-    plan,
     task_layer_path,
     task_record_path,
+    write_plan,
 )
-
-EXECUTORS = ("local", "ray")
-
-
-def absolute_options(options):
-    """Paths made absolute: a worker process does not share the driver's working directory."""
-    return replace(
-        options,
-        scene=Path(options.scene).absolute(),
-        output_dir=Path(options.output_dir).absolute(),
-        style=Path(options.style).absolute() if options.style is not None else None,
-        style_overrides=[(p, Path(i).absolute()) for p, i in options.style_overrides],
-        models_dir=Path(options.models_dir).absolute() if options.models_dir else None,
-    )
 
 
 def run_task(options, manifest_path: Path, tid: str, reporter=None) -> RunSummary:
-    """Run one task of a plan: ``options`` must be the plan's (the task's argv gives exactly those)."""
-    from ..run import stylize
+    """Run one task of a plan from its argv: ``options`` must be the plan's (the argv gives exactly
+    those). The task's part of the run is prepared here, on the machine that runs it."""
+    from ..run import prepare_run
 
     manifest_path = Path(manifest_path).absolute()
     manifest = load_manifest(manifest_path)
@@ -59,7 +50,7 @@ def run_task(options, manifest_path: Path, tid: str, reporter=None) -> RunSummar
         folder = output_dir / "objects" / prim_slug(prim)
         if folder.is_dir():
             sweep_temporaries(folder)
-    summary = stylize(
+    run = prepare_run(
         replace(
             options,
             output_dir=output_dir,
@@ -69,11 +60,19 @@ def run_task(options, manifest_path: Path, tid: str, reporter=None) -> RunSummar
         ),
         reporter,
     )
+    return run_prepared_task(run, manifest, tid, reporter)
+
+
+def run_prepared_task(run: PreparedRun, manifest: dict[str, Any], tid: str, reporter=None) -> RunSummary:
+    """Texture the objects of task ``tid`` (``run`` is the task's part of the plan's run), write the
+    task's layer, then its completion record."""
+    from ..run import finish_run, texture_objects
+
+    task = find_task(manifest, tid, Path(manifest["output_dir"]) / MANIFEST_FILE)
+    summary = finish_run(run, texture_objects(run, reporter))
     done = {o.prim: o.key for o in summary.objects}
     absent = [p for p in task["objects"] if p not in done]
     if absent:
-        from ..errors import InputError
-
         raise InputError(
             f"@{manifest['scene']}@ has changed since the plan: <{absent[0]}> is no "
             f"longer a mesh to texture; plan again with `styletex-usd plan`."
@@ -91,8 +90,15 @@ def run_task(options, manifest_path: Path, tid: str, reporter=None) -> RunSummar
         "unreadable": {o.prim: o.to_json() for o in summary.objects if not o.key},
     }
     # Written last: its presence says every object of the task has its final result.json.
-    write_text_atomic(task_record_path(output_dir, tid), json.dumps(record, indent=2, sort_keys=True))
+    write_text_atomic(
+        task_record_path(Path(manifest["output_dir"]), tid), json.dumps(record, indent=2, sort_keys=True)
+    )
     return summary
+
+
+def task_runs(run: PreparedRun, manifest: dict[str, Any]) -> list[tuple[str, PreparedRun]]:
+    """(task id, the task's part of ``run``) for every task of the plan."""
+    return [(t["id"], run.for_task(t["objects"], task_layer_path(run.output_dir, t["id"]))) for t in manifest["tasks"]]
 
 
 def _check_same_plan(options, manifest: dict[str, Any], manifest_path: Path) -> None:
@@ -123,9 +129,12 @@ class LocalExecutor:
     def slots(self) -> int:
         return 1
 
-    def run_tasks(self, options, manifest_path: Path, task_ids: list[str], reporter=None) -> None:
-        for tid in task_ids:
-            run_task(options, manifest_path, tid, reporter)
+    def run_tasks(self, run: PreparedRun, manifest: dict[str, Any], reporter=None) -> None:
+        guidance = run.load_guidance()  # one guidance (and one encoding per style) for every task
+        if reporter is not None:
+            reporter.info(f"guidance: {guidance.describe()}")
+        for tid, task_run in task_runs(run, manifest):
+            run_prepared_task(task_run, manifest, tid, reporter)
             if reporter is not None:
                 reporter.info(f"task {tid} finished")
 
@@ -182,7 +191,7 @@ class RayExecutor:
 
         return max(1, int(ray.cluster_resources().get("CPU", 1)))
 
-    def run_tasks(self, options, manifest_path: Path, task_ids: list[str], reporter=None) -> None:
+    def run_tasks(self, run: PreparedRun, manifest: dict[str, Any], reporter=None) -> None:
         import ray
         import torch
 
@@ -190,7 +199,7 @@ class RayExecutor:
         # Same intra-op thread count as the driver: CPU reductions are split by thread count, so
         # this is what keeps a Ray run bit-identical to a single-process one.
         threads = torch.get_num_threads()
-        pending = {remote.remote(options, str(manifest_path), tid, threads): tid for tid in task_ids}
+        pending = {remote.remote(task_run, manifest, tid, threads): tid for tid, task_run in task_runs(run, manifest)}
         errors = []
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
@@ -210,11 +219,11 @@ class RayExecutor:
             raise RuntimeError(f"a Ray task failed: {first}")
 
 
-def _ray_task(options, manifest_path: str, tid: str, threads: int) -> str:
+def _ray_task(run: PreparedRun, manifest: dict[str, Any], tid: str, threads: int) -> str:
     import torch
 
     torch.set_num_threads(threads)
-    run_task(options, Path(manifest_path), tid, None)
+    run_prepared_task(run, manifest, tid, None)
     return tid
 
 
@@ -231,27 +240,18 @@ def make_executor(name: str, *, address: str | None = None) -> LocalExecutor | R
 def run_planned(
     options, *, executor: str, address: str | None = None, tasks: int | None = None, reporter=None
 ) -> RunSummary:
-    """Plan ``options`` into tasks, run them on ``executor`` and assemble: the same output (layer
-    bytes, textures, summary) as ``run.stylize(options)``."""
+    """Prepare ``options`` once, plan it into tasks, run them on ``executor`` and assemble: the same
+    output (layer bytes, textures, summary) as ``run.stylize(options)``."""
+    from ..run import prepare_run, write_run_previews
     from .assemble import assemble
 
     options = absolute_options(options)
     with make_executor(executor, address=address) as engine:
         count = tasks if tasks is not None else engine.slots()
-        manifest = plan(options, count, reporter=reporter)
-        manifest_path = Path(manifest["output_dir"]) / MANIFEST_FILE
-        engine.run_tasks(options, manifest_path, [t["id"] for t in manifest["tasks"]], reporter)
-    summary = assemble(manifest_path)
+        run = prepare_run(options, reporter, load_guidance=False)
+        manifest = write_plan(run, count)
+        engine.run_tasks(run, manifest, reporter)
+    summary = assemble(Path(manifest["output_dir"]) / MANIFEST_FILE)
     if options.preview:
-        from ..preview import write_previews
-        from ..scene.extract import scan_stage
-        from ..scene.stage_io import open_stage
-
-        stage = open_stage(options.scene)
-        scan = scan_stage(
-            stage, include=options.include, exclude=options.exclude, uv_name=options.uv_name, time=options.time
-        )
-        summary.preview = write_previews(
-            Path(summary.output_layer), scan.objects, summary.objects, options.output_dir / "preview"
-        )
+        summary.preview = write_run_previews(run, Path(summary.output_layer), summary.objects)
     return summary

@@ -15,13 +15,16 @@ import heapq
 import json
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .. import __version__
-from ..config import load_preset, validate_with_schema
+from ..config import validate_with_schema
 from ..errors import InputError, UsageError
 from ..io.atomic import write_text_atomic
 from ..object_key import canonical_json
+
+if TYPE_CHECKING:
+    from ..run import PreparedRun
 
 MANIFEST_FILE = "manifest.json"
 MANIFEST_FORMAT = 1
@@ -156,59 +159,24 @@ def task_argv(scene: Path, output_dir: Path, options: dict[str, Any], manifest_p
 def plan(options, tasks: int, *, cost_model: CostModel = CostModel(), reporter=None) -> dict[str, Any]:
     """Scan the scene and write ``OUTDIR/manifest.json``; returns the manifest.
 
-    Checks what a task would fail on anyway (scene, preset, style images, the output folder) so a
-    farm submission does not start hundreds of jobs that all fail the same way.
+    The run is prepared as ``stylize`` prepares it, short of loading models, so a farm submission
+    fails now, once, on what every task would fail on (the scene, the preset, a style image, the
+    output folder) rather than in hundreds of jobs.
     """
-    from ..io.images import load_style_image
-    from ..io.outdir import prepare_output_dir
-    from ..run import output_layer_path
-    from ..scene.extract import scan_stage
-    from ..scene.prompts import resolve_object_settings
-    from ..scene.stage_io import open_stage
+    from ..run import absolute_options, prepare_run
 
-    config = load_preset(options.preset).with_overrides(
-        resolution=options.resolution,
-        iterations=options.iterations,
-        formats=options.formats,
-        guidance=options.guidance,
-    )
-    if options.style is None and not options.style_overrides:
-        raise UsageError("--style is required: give the reference style image, e.g. --style ink.png.")
-    scene = Path(options.scene).absolute()
-    output_dir = Path(options.output_dir).absolute()
-    stage = open_stage(scene)
-    scan = scan_stage(
-        stage, include=options.include, exclude=options.exclude, uv_name=options.uv_name, time=options.time
-    )
-    if reporter is not None:
-        for warning in scan.warnings:
-            reporter.warn(warning)
-    invalid = list(getattr(scan, "invalid", []))
-    if not scan.objects and not invalid:
-        raise InputError(
-            f"@{options.scene}@: no mesh to texture; check --prim/--exclude, or run "
-            "`styletex-usd inspect` on the scene."
-        )
-    settings = resolve_object_settings(
-        stage,
-        scan.objects,
-        default_style=options.style,
-        style_overrides=options.style_overrides,
-        default_content=options.style_content,
-        prompt_template=options.prompt_template,
-        style_prompt=options.style_prompt,
-    )
-    for style_path, content in sorted({(s.style_path, s.content_prompt) for s in settings.values()}):
-        load_style_image(style_path, content)  # fails now, with the image's name, if unreadable
+    run = prepare_run(absolute_options(options), reporter, load_guidance=False)
+    return write_plan(run, tasks, cost_model=cost_model)
 
-    final_layer = output_layer_path(_with(options, output_dir=output_dir, layer_path=None))
-    prepare_output_dir(output_dir, scene, final_layer, force=options.force)
 
-    iterations = config.optimize.iterations
-    costs = [(m.prim_path, estimate_cost(m.triangle_count, iterations, cost_model)) for m in scan.objects]
-    costs += [(prim, estimate_cost(0, 0, cost_model)) for prim, _ in invalid]
+def write_plan(run: PreparedRun, tasks: int, *, cost_model: CostModel = CostModel()) -> dict[str, Any]:
+    """Split a prepared run into ``tasks`` balanced tasks and write its manifest; returns it."""
+    options = run.options
+    iterations = run.config.optimize.iterations
+    costs = [(m.prim_path, estimate_cost(m.triangle_count, iterations, cost_model)) for m in run.objects]
+    costs += [(prim, estimate_cost(0, 0, cost_model)) for prim, _ in run.invalid]
     cost_of = dict(costs)
-    manifest_path = output_dir / MANIFEST_FILE
+    manifest_path = options.output_dir / MANIFEST_FILE
     cli = cli_options(options)
     task_list = []
     for index, group in enumerate(balance(costs, tasks)):
@@ -217,7 +185,7 @@ def plan(options, tasks: int, *, cost_model: CostModel = CostModel(), reporter=N
             {
                 "id": tid,
                 "objects": group,
-                "argv": task_argv(scene, output_dir, cli, manifest_path, tid),
+                "argv": task_argv(options.scene, options.output_dir, cli, manifest_path, tid),
                 "cost": round(sum(cost_of[p] for p in group), 3),
                 "layer": f"{TASKS_DIR}/{tid}.usda",
             }
@@ -225,12 +193,12 @@ def plan(options, tasks: int, *, cost_model: CostModel = CostModel(), reporter=N
     manifest = {
         "format": MANIFEST_FORMAT,
         "version": __version__,
-        "scene": str(scene),
-        "output_dir": str(output_dir),
-        "output_layer": str(final_layer),
+        "scene": str(options.scene),
+        "output_dir": str(options.output_dir),
+        "output_layer": str(run.layer_path),
         "options": cli,
         "objects": [prim for prim, _ in costs],
-        "skipped": [{"prim": p, "reason": r} for p, r in scan.skipped],
+        "skipped": [{"prim": p, "reason": r} for p, r in run.skipped],
         "cost_model": {
             "unit": "triangle-iterations",
             "per_iteration": cost_model.per_iteration,
@@ -242,12 +210,6 @@ def plan(options, tasks: int, *, cost_model: CostModel = CostModel(), reporter=N
     validate_manifest(manifest, manifest_path)
     write_text_atomic(manifest_path, json.dumps(manifest, indent=2, ensure_ascii=False) + "\n")
     return manifest
-
-
-def _with(options, **changes):
-    from dataclasses import replace
-
-    return replace(options, **changes)
 
 
 def validate_manifest(manifest: Any, path: Path) -> None:
