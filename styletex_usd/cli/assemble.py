@@ -2,16 +2,16 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import typer
+
+from . import options as opt
 
 
 def assemble_command(
-    manifest: Path = typer.Argument(..., help="OUTDIR/manifest.json, as written by `styletex-usd plan`."),
-    json_out: bool = typer.Option(False, "--json", help="Print the same JSON summary as `stylize --json`."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="Only warnings and errors."),
-    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+    manifest: opt.Manifest,
+    json_out: opt.Json = False,
+    quiet: opt.Quiet = False,
+    debug: opt.Debug = False,
 ) -> None:
     """Check every task of MANIFEST finished and write the final root layer (exit 1 if not)."""
     from ..console import make_output

@@ -7,28 +7,25 @@ The table goes to stderr; ``--json`` prints one object on stdout instead.
 from __future__ import annotations
 
 import json
-from pathlib import Path
 from typing import Any
 
 import typer
 
+from . import options as opt
+
 
 def inspect_command(
-    scene: Path = typer.Argument(..., help="The USD scene (.usd, .usda, .usdc, .usdz). Read only."),
-    prim: list[str] = typer.Option([], "--prim", help="Only prims matching this glob (repeatable)."),
-    exclude: list[str] = typer.Option([], "--exclude", help="Skip prims matching this glob (repeatable)."),
-    uv: str | None = typer.Option(None, "--uv", help="UV primvar to use [default: st, then any texCoord2f]."),
-    time: float | None = typer.Option(
-        None, "--time", help="Time code for points and transforms [default: default time]."
-    ),
-    style: list[str] = typer.Option(
-        [], "--style", "-s", help="Default style image; repeat as PATTERN=IMAGE for per-prim images."
-    ),
-    prompt: str = typer.Option("{name}, {style}", "--prompt", help="Prompt template: {name} and {style}."),
-    style_prompt: str | None = typer.Option(None, "--style-prompt", help="The {style} words of the prompt."),
-    style_content: str = typer.Option("", "--style-content", help="What the default style image shows."),
-    json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
-    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+    scene: opt.Scene,
+    prim: opt.Prim = (),
+    exclude: opt.Exclude = (),
+    uv: opt.UV = None,
+    time: opt.Time = None,
+    style: opt.Style = (),
+    prompt: opt.Prompt = "{name}, {style}",
+    style_prompt: opt.StylePrompt = None,
+    style_content: opt.StyleContent = "",
+    json_out: opt.Json = False,
+    debug: opt.Debug = False,
 ) -> None:
     """List every mesh of SCENE the tool would texture (triangles, UVs, instancing, subsets, material,
     prompt) and every prim it would skip, with the reason."""
@@ -43,10 +40,10 @@ def inspect_command(
         from .stylize import parse_style_options
 
         check_template(prompt)
-        default_style, overrides = parse_style_options(style)
+        default_style, overrides = parse_style_options(list(style))
         stage = open_stage(scene)
         # Inspect shows no geometry, so it skips triangulating and transforming (same verdicts).
-        scan = scan_stage(stage, include=prim, exclude=exclude, uv_name=uv, time=time, geometry=False)
+        scan = scan_stage(stage, include=list(prim), exclude=list(exclude), uv_name=uv, time=time, geometry=False)
         settings = object_settings(
             stage,
             scan.objects,

@@ -11,16 +11,17 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Annotated
 
 import typer
+
+from . import options as opt
 
 models_app = typer.Typer(
     name="models",
     help="Check or fetch the StyleTex model components (SD1.5, ControlNets, IP-Adapter, CLIP ViT-H/14).",
     no_args_is_help=True,
 )
-
-MODELS_HELP = "Models root laid out DIR/<org>/<repo>/... [default: $STYLETEX_MODELS, else the Hugging Face cache]."
 
 
 def _spec_from_preset(preset: str):
@@ -40,12 +41,13 @@ def _where(models_dir: Path | None) -> str:
 
 @models_app.command("check")
 def check_command(
-    models: Path | None = typer.Option(None, "--models", help=MODELS_HELP),
-    preset: str = typer.Option("styletex-sd15", "--preset", help="Preset whose [guidance.styletex.models] to check."),
-    json_out: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
-    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+    models: opt.Models = None,
+    preset: opt.Preset = "styletex-sd15",
+    json_out: opt.Json = False,
+    debug: opt.Debug = False,
 ) -> None:
-    """List every component as found / missing with the path looked at (loads nothing)."""
+    """List every component the preset's [guidance.styletex.models] names as found / missing, with
+    the path looked at (loads nothing)."""
     from ..console import make_output
     from ..errors import EXIT_OK, EXIT_USAGE
     from .common import handle_errors
@@ -94,12 +96,13 @@ def _print_table(out, checks, where: str) -> None:
 
 @models_app.command("fetch")
 def fetch_command(
-    models: Path | None = typer.Option(None, "--models", help=MODELS_HELP),
-    preset: str = typer.Option("styletex-sd15", "--preset", help="Preset whose [guidance.styletex.models] to fetch."),
-    fp16: bool = typer.Option(False, "--fp16", help="Fetch the half-size *.fp16.safetensors weights."),
-    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+    models: opt.Models = None,
+    preset: opt.Preset = "styletex-sd15",
+    fp16: Annotated[bool, typer.Option("--fp16", help="Fetch the half-size *.fp16.safetensors weights.")] = False,
+    debug: opt.Debug = False,
 ) -> None:
-    """Download the components (needs a network; safetensors, configs and tokenizers only)."""
+    """Download the components the preset's [guidance.styletex.models] names (needs a network;
+    safetensors, configs and tokenizers only)."""
     from ..console import make_output
     from .common import handle_errors
 
@@ -122,18 +125,22 @@ def fetch_command(
 
 @models_app.command("random")
 def random_command(
-    models: Path = typer.Option(..., "--models", help="New models root to write DIR/<org>/<repo>/... into."),
-    size: str = typer.Option(
-        "tiny",
-        "--size",
-        help="tiny (toy widths, SD1.5 block structure) or full (the published architectures: several GB).",
-    ),
-    seed: int = typer.Option(0, "--seed", help="Seed of the random weights."),
-    preset: str = typer.Option("styletex-sd15", "--preset", help="Preset whose repo ids name the folders."),
-    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+    models: opt.NewModels,
+    size: Annotated[
+        str,
+        typer.Option(
+            "--size",
+            help="tiny (toy widths, SD1.5 block structure) or full (the published architectures: several GB).",
+            metavar=opt.choices(opt.RANDOM_SIZES),
+        ),
+    ] = "tiny",
+    seed: opt.Seed = 0,
+    preset: opt.Preset = "styletex-sd15",
+    debug: opt.Debug = False,
 ) -> None:
-    """Write RANDOM-weight components in the hub layouts, for smoke runs and tests without downloads.
-    Textures made with them are noise, not styles. Refuses to write over any existing repo folder."""
+    """Write RANDOM-weight components in the hub layouts, for smoke runs and tests without downloads;
+    the preset's repo ids name the folders. Textures made with them are noise, not styles. Refuses to
+    write over any existing repo folder."""
     from ..console import make_output
     from ..errors import OutputError, UsageError
     from .common import handle_errors
@@ -143,7 +150,7 @@ def random_command(
         from ..guidance.styletex.models import is_local_folder
         from ..guidance.styletex.random_init import save_random_components
 
-        if size not in ("tiny", "full"):
+        if size not in opt.RANDOM_SIZES:
             raise UsageError(f"--size {size}: use tiny or full.")
         spec = _spec_from_preset(preset)
         for repo in spec.repo_ids():

@@ -10,49 +10,48 @@ from pathlib import Path
 
 import typer
 
+from . import options as opt
+
 
 def plan_command(
-    scene: Path = typer.Argument(..., help="The USD scene (.usd, .usda, .usdc, .usdz). Never modified."),
-    style: list[str] = typer.Option(
-        ...,
-        "--style",
-        "-s",
-        help="Reference style image; repeat as PATTERN=IMAGE to give prims matching a glob their own.",
-    ),
-    tasks: int = typer.Option(..., "--tasks", "-t", help="How many tasks to split the scene into."),
-    output: Path = typer.Option(..., "--output", "-o", help="Output folder shared by every task."),
-    preset: str = typer.Option("default", "--preset", "-p", help="A preset under pipelines/ or a .toml path."),
-    guidance: str | None = typer.Option(None, "--guidance", "-g", help="embedded or styletex."),
-    resolution: int | None = typer.Option(None, "--resolution", "-r", help="Texture size in texels."),
-    iterations: int | None = typer.Option(None, "--iterations", "-n", help="Optimisation steps per object."),
-    fmt: str | None = typer.Option(None, "--format", help="png, exr or both."),
-    prompt: str = typer.Option("{name}, {style}", "--prompt", help="Prompt template: {name} and {style}."),
-    style_prompt: str | None = typer.Option(None, "--style-prompt", help="The {style} words."),
-    style_content: str = typer.Option("", "--style-content", help="What the default style image shows."),
-    prim: list[str] = typer.Option([], "--prim", help="Only prims matching this glob (repeatable)."),
-    exclude: list[str] = typer.Option([], "--exclude", help="Skip prims matching this glob (repeatable)."),
-    uv: str | None = typer.Option(None, "--uv", help="UV primvar to use."),
-    time: float | None = typer.Option(None, "--time", help="Time code for points and transforms."),
-    seed: int = typer.Option(0, "--seed", help="Random seed; same seed, same textures."),
-    force: bool = typer.Option(False, "--force", help="Tasks redo finished objects and overwrite outputs."),
-    models: Path | None = typer.Option(None, "--models", envvar="STYLETEX_MODELS", help="Model root."),
-    device: str = typer.Option("auto", "--device", help="auto, cpu or cuda."),
-    json_out: bool = typer.Option(False, "--json", help="Print the manifest as JSON on stdout."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="Only warnings and errors."),
-    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+    scene: opt.Scene,
+    style: opt.Style,
+    tasks: opt.Tasks,
+    output: opt.Output = None,
+    preset: opt.Preset = "default",
+    guidance: opt.Guidance = None,
+    resolution: opt.Resolution = None,
+    iterations: opt.Iterations = None,
+    fmt: opt.Format = None,
+    prompt: opt.Prompt = "{name}, {style}",
+    style_prompt: opt.StylePrompt = None,
+    style_content: opt.StyleContent = "",
+    prim: opt.Prim = (),
+    exclude: opt.Exclude = (),
+    uv: opt.UV = None,
+    time: opt.Time = None,
+    seed: opt.Seed = 0,
+    force: opt.Force = False,
+    models: opt.Models = None,
+    device: opt.Device = "auto",
+    json_out: opt.Json = False,
+    quiet: opt.Quiet = False,
+    debug: opt.Debug = False,
 ) -> None:
-    """Plan SCENE into --tasks N farm tasks; each task's 'argv' in OUTDIR/manifest.json runs it."""
+    """Plan SCENE into --tasks N farm tasks; each task's 'argv' in OUTDIR/manifest.json runs it
+    (with the options given here), and `styletex-usd assemble` composes their results."""
     from ..console import make_output
     from .common import handle_errors
 
     out = make_output(quiet=quiet, json_mode=json_out)
     with handle_errors(out, debug):
         from ..farm.manifest import MANIFEST_FILE, plan
-        from .stylize import stylize_options
+        from .progress import reporter_for
+        from .stylize import default_output, stylize_options
 
         options = stylize_options(
             scene=scene.absolute(),
-            output_dir=output.absolute(),
+            output_dir=(output or default_output(scene)).absolute(),
             style=style,
             fmt=fmt,
             style_content=style_content,
@@ -62,8 +61,8 @@ def plan_command(
             resolution=resolution,
             iterations=iterations,
             guidance=guidance,
-            include=prim,
-            exclude=exclude,
+            include=list(prim),
+            exclude=list(exclude),
             uv_name=uv,
             time=time,
             seed=seed,
@@ -71,7 +70,7 @@ def plan_command(
             models_dir=models,
             device=device,
         )
-        manifest = plan(options, tasks, reporter=out)
+        manifest = plan(options, tasks, reporter=reporter_for(out))
         if json_out:
             out.print_json(json.dumps(manifest, indent=2, ensure_ascii=False))
         elif not quiet:

@@ -109,6 +109,11 @@ class QuietReporter(SilentReporter):
             self.out.warn(_failure_line(result))
 
 
+def reporter_for(out: Output) -> PlainReporter | QuietReporter:
+    """The line-based reporter for ``out``: plain lines, or only warnings and failures with --quiet."""
+    return QuietReporter(out) if out.quiet else PlainReporter(out)
+
+
 def _failure_line(result: ObjectResult) -> str:
     """Errors usually name their prim already; do not say it twice."""
     error = result.error or "failed"

@@ -6,7 +6,8 @@ from pathlib import Path
 
 import typer
 
-FORMATS = {"png": ("png",), "exr": ("exr",), "both": ("png", "exr")}
+from . import options as opt
+from .options import FORMATS
 
 
 def parse_style_options(values: list[str]) -> tuple[Path | None, list[tuple[str, Path]]]:
@@ -45,66 +46,44 @@ def stylize_options(*, style: list[str], fmt: str | None, **fields):
     )
 
 
+def default_output(scene: Path) -> Path:
+    return (Path("styletex-out") / scene.stem).absolute()
+
+
 def stylize_command(
-    scene: Path = typer.Argument(..., help="The USD scene (.usd, .usda, .usdc, .usdz). Never modified."),
-    style: list[str] = typer.Option(
-        ...,
-        "--style",
-        "-s",
-        help="Reference style image; repeat as PATTERN=IMAGE to give prims matching a glob their own.",
-    ),
-    output: Path | None = typer.Option(
-        None, "--output", "-o", help="Output folder [default: ./styletex-out/<scene name>]."
-    ),
-    preset: str = typer.Option("default", "--preset", "-p", help="A preset under pipelines/ or a .toml path."),
-    guidance: str | None = typer.Option(
-        None, "--guidance", "-g", help="embedded (weights-free, default) or styletex (SD1.5 diffusion)."
-    ),
-    resolution: int | None = typer.Option(None, "--resolution", "-r", help="Texture size in texels."),
-    iterations: int | None = typer.Option(None, "--iterations", "-n", help="Optimisation steps per object."),
-    fmt: str | None = typer.Option(None, "--format", help="png (8-bit sRGB), exr (half, linear) or both."),
-    prompt: str = typer.Option("{name}, {style}", "--prompt", help="Prompt template: {name} and {style}."),
-    style_prompt: str | None = typer.Option(
-        None, "--style-prompt", help="The {style} words [default: from the image name, 'ink style']."
-    ),
-    style_content: str = typer.Option(
-        "",
-        "--style-content",
-        help="What the default style image shows (ODCR removes it), e.g. 'a woman with an umbrella'.",
-    ),
-    prim: list[str] = typer.Option([], "--prim", help="Only prims matching this glob (repeatable)."),
-    exclude: list[str] = typer.Option([], "--exclude", help="Skip prims matching this glob (repeatable)."),
-    uv: str | None = typer.Option(None, "--uv", help="UV primvar to use [default: st, then any texCoord2f]."),
-    time: float | None = typer.Option(
-        None, "--time", help="Time code for points and transforms [default: default time]."
-    ),
-    seed: int = typer.Option(0, "--seed", help="Random seed; same seed, same textures."),
-    force: bool = typer.Option(False, "--force", help="Redo finished objects and overwrite outputs."),
-    preview: bool = typer.Option(False, "--preview", help="Also write PNG contact sheets of the result."),
-    models: Path | None = typer.Option(
-        None, "--models", envvar="STYLETEX_MODELS", help="Model root laid out DIR/<org>/<repo> (styletex guidance)."
-    ),
-    device: str = typer.Option("auto", "--device", help="auto, cpu or cuda."),
-    json_out: bool = typer.Option(False, "--json", help="Print one JSON summary object on stdout."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="Only warnings and errors."),
-    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
-    # Farm options (library side in styletex_usd/farm/).
-    executor: str = typer.Option(
-        "local", "--executor", help="local (this process) or ray (tasks on a Ray cluster, then assembled)."
-    ),
-    address: str | None = typer.Option(
-        None, "--address", help="Ray cluster address for --executor ray [default: a private local one on 127.0.0.1]."
-    ),
-    tasks: int | None = typer.Option(
-        None,
-        "--tasks",
-        help="Split into N planned tasks, run on --executor and assembled [default: one run; ray: one per CPU].",
-    ),
-    task: str | None = typer.Option(
-        None, "--task", help="Run one task of a plan, MANIFEST:ID (what each 'argv' of `styletex-usd plan` does)."
-    ),
+    scene: opt.Scene,
+    style: opt.Style,
+    output: opt.Output = None,
+    preset: opt.Preset = "default",
+    guidance: opt.Guidance = None,
+    resolution: opt.Resolution = None,
+    iterations: opt.Iterations = None,
+    fmt: opt.Format = None,
+    prompt: opt.Prompt = "{name}, {style}",
+    style_prompt: opt.StylePrompt = None,
+    style_content: opt.StyleContent = "",
+    prim: opt.Prim = (),
+    exclude: opt.Exclude = (),
+    uv: opt.UV = None,
+    time: opt.Time = None,
+    seed: opt.Seed = 0,
+    force: opt.Force = False,
+    preview: opt.Preview = False,
+    models: opt.Models = None,
+    device: opt.Device = "auto",
+    json_out: opt.Json = False,
+    quiet: opt.Quiet = False,
+    debug: opt.Debug = False,
+    executor: opt.Executor = "local",
+    address: opt.Address = None,
+    tasks: opt.Tasks = None,
+    task: opt.Task = None,
 ) -> None:
-    """Stylize every mesh of SCENE from one reference image; writes textures and a USD layer over it."""
+    """Stylize every mesh of SCENE from one reference image; writes textures and a USD layer over it.
+
+    With --tasks N (or --executor ray, one task per CPU) the scene is planned into tasks, run, and
+    assembled into the same output; --task MANIFEST:ID runs one task of a `styletex-usd plan`.
+    """
     from ..console import make_output
     from .common import handle_errors
     from .progress import finish
@@ -113,7 +92,7 @@ def stylize_command(
     with handle_errors(out, debug):
         options = stylize_options(
             scene=scene,
-            output_dir=(output or Path("styletex-out") / scene.stem).absolute(),
+            output_dir=(output or default_output(scene)).absolute(),
             style=style,
             fmt=fmt,
             style_content=style_content,
@@ -123,8 +102,8 @@ def stylize_command(
             resolution=resolution,
             iterations=iterations,
             guidance=guidance,
-            include=prim,
-            exclude=exclude,
+            include=list(prim),
+            exclude=list(exclude),
             uv_name=uv,
             time=time,
             seed=seed,
@@ -159,16 +138,13 @@ def farm_runner(executor, address, tasks, task):
 
 def run_with_progress(options, out, runner=None):
     from ..run import stylize as run_stylize
+    from .progress import RichReporter, reporter_for
 
     stylize = runner or run_stylize
-    from .progress import PlainReporter, QuietReporter, RichReporter
-
-    if out.quiet:
-        return stylize(options, QuietReporter(out))
     if out.interactive:
         with RichReporter(out) as reporter:
             return stylize(options, reporter)
-    return stylize(options, PlainReporter(out))
+    return stylize(options, reporter_for(out))
 
 
 def register(app: typer.Typer) -> None:

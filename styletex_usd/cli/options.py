@@ -1,0 +1,153 @@
+"""Every command-line option, declared once: the commands share these ``Annotated`` aliases, so the
+same option reads the same in every ``--help`` (a test compares them) and parses the same.
+
+A command gives an option its default in its own signature (no default: required). Options whose
+values are a closed set show the choices; a value outside them is refused by the library in one
+line naming the option and the choices (``--format jpg: choose png, exr or both.``), like every
+other usage error. Nothing heavy is imported here: the CLI starts fast.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from ..config import guidance_choices
+from ..devices import DEVICE_CHOICES
+from ..farm import EXECUTORS
+
+#: ``--format`` -> the texture formats written.
+FORMATS = {"png": ("png",), "exr": ("exr",), "both": ("png", "exr")}
+#: ``styletex-usd models random --size``.
+RANDOM_SIZES = ("tiny", "full")
+
+
+def choices(names) -> str:
+    return "[" + "|".join(names) + "]"
+
+
+PRESET_DEFAULT = "the preset's"
+
+# -- what to read -----------------------------------------------------------------------------------
+Scene = Annotated[
+    Path, typer.Argument(help="The USD scene (.usd, .usda, .usdc, .usdz); it is only read, never modified.")
+]
+Style = Annotated[
+    list[str],
+    typer.Option(
+        "--style",
+        "-s",
+        help="Reference style image; repeat as PATTERN=IMAGE to give prims matching a glob their own.",
+    ),
+]
+StyleContent = Annotated[
+    str,
+    typer.Option(
+        "--style-content",
+        help="What the default style image shows (ODCR removes it), e.g. 'a woman with an umbrella'.",
+    ),
+]
+StylePrompt = Annotated[
+    str | None,
+    typer.Option(
+        "--style-prompt",
+        help="The {style} words of the prompt.",
+        show_default="from the image name, e.g. 'ink style'",
+    ),
+]
+Prompt = Annotated[str, typer.Option("--prompt", help="Prompt template per object: {name} and {style}.")]
+Prim = Annotated[list[str], typer.Option("--prim", help="Only prims matching this glob (repeatable).")]
+Exclude = Annotated[list[str], typer.Option("--exclude", help="Skip prims matching this glob (repeatable).")]
+UV = Annotated[
+    str | None,
+    typer.Option("--uv", help="UV primvar to use.", show_default="st, then any texCoord2f primvar"),
+]
+Time = Annotated[
+    float | None,
+    typer.Option("--time", help="Time code for points and transforms.", show_default="the default time"),
+]
+
+# -- how to run ------------------------------------------------------------------------------------
+Preset = Annotated[
+    str, typer.Option("--preset", "-p", help="A preset: a name under pipelines/ or the path of a .toml file.")
+]
+Guidance = Annotated[
+    str | None,
+    typer.Option(
+        "--guidance",
+        "-g",
+        help="Which guidance styles the textures (the README compares them).",
+        metavar=choices(guidance_choices()),
+        show_default=PRESET_DEFAULT,
+    ),
+]
+Resolution = Annotated[
+    int | None,
+    typer.Option("--resolution", "-r", help="Texture size in texels.", show_default=PRESET_DEFAULT),
+]
+Iterations = Annotated[
+    int | None,
+    typer.Option("--iterations", "-n", help="Optimisation steps per object.", show_default=PRESET_DEFAULT),
+]
+Format = Annotated[
+    str | None,
+    typer.Option(
+        "--format",
+        help="png (8-bit sRGB), exr (half float, linear) or both.",
+        metavar=choices(FORMATS),
+        show_default=PRESET_DEFAULT,
+    ),
+]
+Seed = Annotated[int, typer.Option("--seed", help="Random seed: the same seed gives the same result.")]
+Force = Annotated[bool, typer.Option("--force", help="Redo finished objects and overwrite earlier outputs.")]
+Preview = Annotated[bool, typer.Option("--preview", help="Also write PNG contact sheets of the result.")]
+Device = Annotated[
+    str,
+    typer.Option(
+        "--device", help="Where the guidance computes (auto: CUDA if present).", metavar=choices(DEVICE_CHOICES)
+    ),
+]
+MODELS_HELP = "Models root, laid out DIR/<org>/<repo>/... as on the Hugging Face hub."
+Models = Annotated[
+    Path | None,
+    typer.Option("--models", envvar="STYLETEX_MODELS", help=MODELS_HELP, show_default="the Hugging Face cache"),
+]
+# `models random` writes into its root, so it is never taken from the environment.
+NewModels = Annotated[Path, typer.Option("--models", help=MODELS_HELP)]
+
+# -- where to write, what to print ------------------------------------------------------------------
+Output = Annotated[
+    Path | None,
+    typer.Option("--output", "-o", help="Output folder.", show_default="./styletex-out/<scene name>"),
+]
+Json = Annotated[
+    bool, typer.Option("--json", help="Print the result as one JSON object on stdout (messages stay on stderr).")
+]
+Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="Only warnings and errors.")]
+Debug = Annotated[bool, typer.Option("--debug", help="Show tracebacks.")]
+
+# -- farms ------------------------------------------------------------------------------------------
+Tasks = Annotated[
+    int | None, typer.Option("--tasks", "-t", help="Split the scene into N tasks balanced by estimated cost.")
+]
+Executor = Annotated[
+    str,
+    typer.Option(
+        "--executor",
+        help="Where --tasks run: local (this process) or ray (a Ray cluster), then assembled.",
+        metavar=choices(EXECUTORS),
+    ),
+]
+Address = Annotated[
+    str | None,
+    typer.Option(
+        "--address", help="Ray cluster address for --executor ray.", show_default="a private local one on 127.0.0.1"
+    ),
+]
+Task = Annotated[
+    str | None,
+    typer.Option("--task", help="Run one task of a plan, MANIFEST:ID (what each 'argv' of a plan does)."),
+]
+Manifest = Annotated[Path, typer.Argument(help="OUTDIR/manifest.json, as written by `styletex-usd plan`.")]
