@@ -7,9 +7,10 @@ tracebacks are only shown with ``--debug``.
 
 from __future__ import annotations
 
-EXIT_OK = 0
-EXIT_SOME_FAILED = 1
-EXIT_USAGE = 2
+EXIT_OK = 0  # every object done
+EXIT_SOME_FAILED = 1  # some objects failed (the others are written and bound), or a plan is unfinished
+EXIT_USAGE = 2  # bad usage or unreadable input: nothing was done
+EXIT_INTERNAL = 3  # a bug: one line, and the traceback with --debug
 
 
 class StyleTexError(Exception):

@@ -8,13 +8,13 @@ from collections.abc import Iterator
 import typer
 
 from ..console import Output
-from ..errors import EXIT_USAGE, StyleTexError
+from ..errors import EXIT_INTERNAL, StyleTexError
 
 
 @contextlib.contextmanager
 def handle_errors(out: Output, debug: bool) -> Iterator[None]:
     """Print a StyleTexError as one line and exit with its code; anything else is a bug: one line
-    too, with the traceback only under --debug."""
+    too, exit 3, with the traceback only under --debug."""
     try:
         yield
     except StyleTexError as exc:
@@ -30,5 +30,7 @@ def handle_errors(out: Output, debug: bool) -> Iterator[None]:
     except Exception as exc:  # noqa: BLE001 - the last line of defence for the user
         if debug:
             out.console.print_exception()
-        out.error(f"internal error: {type(exc).__name__}: {exc} (rerun with --debug for the traceback and report it)")
-        raise typer.Exit(EXIT_USAGE) from None
+        hint = "the traceback is above" if debug else "rerun with --debug for the traceback"
+        what = " ".join(str(exc).split())  # one line, whatever the exception says
+        out.error(f"internal error: {type(exc).__name__}: {what} ({hint} and report it)")
+        raise typer.Exit(EXIT_INTERNAL) from None
