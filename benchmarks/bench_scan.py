@@ -1,22 +1,23 @@
 """Scene reading speed: ``inspect`` (open + scan + prompts) against a bare ``Usd.Stage.Open`` plus
-traversal of the same file, on generated scenes of N small meshes (the farm issue asks for at most
-3x on 1,000 meshes). Prints a table; each timing is the best of a few repeats, each in a fresh
-subprocess so USD's layer registry holds nothing from the previous one. "inspect" is the library
-path (open_stage + scan_stage(geometry=False) + prompts, imports included); "CLI" is the real
-command, which also pays typer's start-up.
+traversal of the same file, on generated scenes of N small meshes (the target: at most 3x through
+the library and 3.5x through the CLI on 1,000 meshes). Every run is a fresh subprocess, so USD's
+layer registry holds nothing from the previous one, and the three measures are interleaved and
+repeated; the table gives medians with their range. "inspect" is the library path (open_stage +
+scan_stage(geometry=False) + prompts, imports included); "CLI" is the real command, which also
+pays Python's and typer's start-up.
 
     python benchmarks/bench_scan.py                # 100, 1000 and 3000 meshes
-    python benchmarks/bench_scan.py --meshes 1000 --repeats 5
+    python benchmarks/bench_scan.py --meshes 1000 --repeats 15
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import statistics
 import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 BARE = """
@@ -31,19 +32,19 @@ print(time.perf_counter() - t, time.process_time() - c)
 INSPECT = """
 import sys, time
 t, c = time.perf_counter(), time.process_time()
+import json
 from pathlib import Path
 from styletex_usd.scene.stage_io import open_stage
 from styletex_usd.scene.extract import scan_stage
-from styletex_usd.scene.prompts import resolve_object_texts
-from styletex_usd.cli.inspect import scan_report
+from styletex_usd.cli.inspect import object_settings, scan_report
 stage = open_stage(Path(sys.argv[1]))
-t_open = time.perf_counter()
-scan = scan_stage(stage)
-t_scan = time.perf_counter()
-texts = resolve_object_texts(stage, scan.objects, default_style=Path("ink.png"))
-report = scan_report(scan, {p: {"prompt": x.prompt} for p, x in texts.items()})
-end = time.perf_counter()
-print(end - t, t_open - t, t_scan - t_open, end - t_scan, len(scan.objects), time.process_time() - c)
+scan = scan_stage(stage, geometry=False)
+settings = object_settings(
+    stage, scan.objects, default_style=Path("ink.png"), overrides=[], default_content="",
+    prompt_template="{name}, {style}", style_prompt=None,
+)
+text = json.dumps(scan_report(scan, settings), indent=2)
+print(time.perf_counter() - t, len(scan.objects), time.process_time() - c)
 """
 
 
@@ -83,41 +84,56 @@ def make_scene(path: Path, meshes: int) -> None:
     stage.GetRootLayer().Save()
 
 
-def cli_best_of(scene: Path, repeats: int) -> tuple[float, float]:
-    """`styletex-usd inspect SCENE --json` as a user runs it: (wall, CPU of the child), best of N."""
-    import resource
-
-    best = None
-    for _ in range(repeats):
-        before = resource.getrusage(resource.RUSAGE_CHILDREN)
-        start = time.perf_counter()
-        subprocess.run(
-            [sys.executable, "-m", "styletex_usd.cli.main", "inspect", str(scene), "--style", "ink.png", "--json"],
-            capture_output=True,
-            check=True,
-        )
-        wall = time.perf_counter() - start
-        after = resource.getrusage(resource.RUSAGE_CHILDREN)
-        cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
-        if best is None or cpu < best[1]:
-            best = (wall, cpu)
-    return best
+CLI = """
+import subprocess, sys, time, resource
+argv = [sys.executable, "-m", "styletex_usd.cli.main", "inspect", sys.argv[1], "--style", "ink.png", "--json"]
+t = time.perf_counter()
+subprocess.run(argv, capture_output=True, check=True)
+wall = time.perf_counter() - t
+usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+print(wall, usage.ru_utime + usage.ru_stime)
+"""
 
 
-def best_of(code: str, scene: Path, repeats: int) -> list[float]:
-    runs = []
-    for _ in range(repeats):
-        out = subprocess.run(
-            [sys.executable, "-c", code, str(scene)], capture_output=True, text=True, check=True
-        ).stdout.split()
-        runs.append([float(x) for x in out])
-    return min(runs, key=lambda r: r[-1])  # the least disturbed run, by CPU time
+def run_once(code: str, scene: Path) -> tuple[float, float]:
+    """(wall seconds, CPU seconds) of one fresh process running ``code``: the first and last numbers
+    it prints."""
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(scene)], capture_output=True, text=True, check=True
+    ).stdout.split()
+    return float(out[0]), float(out[-1])
+
+
+def spread(values: list[float]) -> str:
+    return f"{statistics.median(values):.3f} ({min(values):.3f}-{max(values):.3f})"
+
+
+def measure(scene: Path, repeats: int) -> dict:
+    """Every measure ``repeats`` times, interleaved (bare, library, CLI, then the next round in a
+    rotated order) so that a load change on a shared machine hits all of them alike. Ratios are taken
+    per round (library / bare of the same round), then their median."""
+    codes = {"bare": BARE, "inspect": INSPECT, "cli": CLI}
+    runs: dict[str, list[tuple[float, float]]] = {name: [] for name in codes}
+    order = list(codes)
+    for round_ in range(repeats):
+        for name in order[round_ % 3 :] + order[: round_ % 3]:
+            runs[name].append(run_once(codes[name], scene))
+    wall = {name: [w for w, _ in values] for name, values in runs.items()}
+    cpu = {name: [c for _, c in values] for name, values in runs.items()}
+    return {
+        "wall": wall,
+        "cpu": cpu,
+        "ratio": [i / b for i, b in zip(wall["inspect"], wall["bare"], strict=True)],
+        "cli_ratio": [c / b for c, b in zip(wall["cli"], wall["bare"], strict=True)],
+        "cpu_ratio": [i / b for i, b in zip(cpu["inspect"], cpu["bare"], strict=True)],
+        "cli_cpu_ratio": [c / b for c, b in zip(cpu["cli"], cpu["bare"], strict=True)],
+    }
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--meshes", type=int, nargs="*", default=[100, 1000, 3000])
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=9)
     parser.add_argument("--format", default="usda", choices=["usda", "usdc"])
     args = parser.parse_args()
     rows = []
@@ -125,39 +141,22 @@ def main() -> None:
         for count in args.meshes:
             scene = Path(tmp) / f"props_{count}.{args.format}"
             make_scene(scene, count)
-            bare, bare_cpu = best_of(BARE, scene, args.repeats)
-            total, t_open, t_scan, t_prompts, found, cpu = best_of(INSPECT, scene, args.repeats)
-            cli_wall, cli_cpu = cli_best_of(scene, args.repeats)
-            rows.append(
-                {
-                    "meshes": count,
-                    "found": int(found),
-                    "bare_open_traverse_s": bare,
-                    "inspect_s": total,
-                    "open_s": t_open,
-                    "scan_s": t_scan,
-                    "prompts_s": t_prompts,
-                    "ratio": total / bare,
-                    "bare_cpu_s": bare_cpu,
-                    "inspect_cpu_s": cpu,
-                    "cpu_ratio": cpu / bare_cpu,
-                    "cli_wall_s": cli_wall,
-                    "cli_cpu_s": cli_cpu,
-                    "cli_cpu_ratio": cli_cpu / bare_cpu,
-                }
-            )
-    # Wall time is what the issue asks about; on a shared machine CPU time is the steadier of the two.
-    print(
-        f"{'meshes':>7} {'bare open+traverse':>19} {'inspect':>9} {'(open':>7} {'scan':>7} "
-        f"{'prompts)':>9} {'ratio':>6} {'bare cpu':>9} {'inspect cpu':>12} {'cpu ratio':>10} "
-        f"{'CLI wall':>9} {'CLI cpu':>8} {'CLI cpu ratio':>14}"
-    )
+            rows.append({"meshes": count, **measure(scene, args.repeats)})
+    # Medians of interleaved runs, (min-max) beside them: the spread says how loaded the machine was.
+    print(f"{args.repeats} interleaved runs each; median (min-max)")
     for r in rows:
+        print(f"{r['meshes']} meshes")
         print(
-            f"{r['meshes']:>7} {r['bare_open_traverse_s']:>18.3f}s {r['inspect_s']:>8.3f}s "
-            f"{r['open_s']:>6.3f}s {r['scan_s']:>6.3f}s {r['prompts_s']:>8.3f}s {r['ratio']:>6.2f} "
-            f"{r['bare_cpu_s']:>8.3f}s {r['inspect_cpu_s']:>11.3f}s {r['cpu_ratio']:>10.2f} "
-            f"{r['cli_wall_s']:>8.3f}s {r['cli_cpu_s']:>7.3f}s {r['cli_cpu_ratio']:>14.2f}"
+            f"  wall s   bare open+traverse {spread(r['wall']['bare'])}   inspect (library) "
+            f"{spread(r['wall']['inspect'])}   CLI {spread(r['wall']['cli'])}"
+        )
+        print(
+            f"  cpu s    bare open+traverse {spread(r['cpu']['bare'])}   inspect (library) "
+            f"{spread(r['cpu']['inspect'])}   CLI {spread(r['cpu']['cli'])}"
+        )
+        print(
+            f"  ratio    library {spread(r['ratio'])} (cpu {spread(r['cpu_ratio'])})   "
+            f"CLI {spread(r['cli_ratio'])} (cpu {spread(r['cli_cpu_ratio'])})"
         )
     print(json.dumps(rows))
 

@@ -8,8 +8,10 @@ importing the others. Arrays are numpy. Nothing here may import a module of this
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:  # the types carry numpy arrays, but defining them needs no numpy (inspect uses none)
+    import numpy as np
 
 
 @dataclass
@@ -73,6 +75,8 @@ class MeshData:
 
     def bounding_sphere(self) -> tuple[np.ndarray, float]:
         """Centre and radius of a sphere holding every referenced vertex."""
+        import numpy as np
+
         used = self.points[np.unique(self.triangles)] if self.triangles.size else self.points
         lo, hi = used.min(axis=0), used.max(axis=0)
         centre = (lo + hi) / 2.0

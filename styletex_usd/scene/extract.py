@@ -6,6 +6,10 @@ either extracted or skipped with a reason; other gprims (Cube, Sphere...) are re
 mesh"; meshes whose topology cannot be a mesh are listed in ``Scan.invalid`` so that the run can
 fail those objects alone.
 
+``inspect`` reads summaries (``geometry=False``): a sound mesh is checked straight on USD's arrays
+(:func:`_quick_summary`), so a sound scene is inspected without numpy ever being imported; a mesh
+that check flags is read again the full way, which says exactly what is wrong.
+
 Instancing: meshes inside a prototype are read once, through the first instance (sorted by path);
 the other instance proxies are skipped as "textured through its prototype". Because prototypes
 cannot be edited, the material is bound on the instance roots, which only works for a prototype
@@ -16,17 +20,20 @@ holding a single texturable mesh that already has UVs; other prototypes are skip
 from __future__ import annotations
 
 import fnmatch
+import math
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
-import numpy as np
-from pxr import Usd, UsdGeom, UsdShade  # this module is only imported by commands that read USD
+from pxr import Usd, UsdGeom, UsdShade, Vt  # this module is only imported by commands that read USD
 
 from ..datatypes import MeshData, Subset
 from ..errors import MeshError
 from .primvars import UVSummary, choose_uv, read_uv_set
 from .schema import SKIP, InheritedLookup, register_schema
 from .stage_io import add_usd_warning, captured_usd_diagnostics, stage_warnings, usd_error_summary
-from .triangulate import TopologyError, check_topology, triangulate
+
+if TYPE_CHECKING:  # numpy is imported where arrays are made: see the module docstring
+    import numpy as np
 
 register_schema()
 
@@ -316,6 +323,14 @@ class _MeshReader:
             return None
 
     def _read(self, prim, path: str) -> MeshData | None:
+        if not self.geometry:
+            quick = _quick_summary(self, prim, path)
+            if quick is not None:
+                return quick
+        import numpy as np
+
+        from .triangulate import TopologyError, triangulate
+
         mesh = UsdGeom.Mesh(prim)
         t = self.time_code
         points_value = mesh.GetPointsAttr().Get(t)
@@ -396,6 +411,10 @@ class _MeshReader:
         self, prim, mesh, path: str, points: np.ndarray, counts: np.ndarray, indices: np.ndarray
     ) -> MeshSummary:
         """The geometry-free twin of _read: every check that can fail runs on the same values."""
+        import numpy as np
+
+        from .triangulate import TopologyError, check_topology
+
         t = self.time_code
         try:
             check_topology(counts, indices, points.shape[0])
@@ -430,7 +449,8 @@ class _MeshReader:
             warnings.extend(problems)
         triangles_per_face = counts - 2
         subsets = []
-        for subset_path, family, faces in self._face_subsets(prim, path, counts.size, warnings):
+        for subset_path, family, picked in self._face_subsets(prim, path, counts.size, warnings):
+            faces = np.asarray(picked, dtype=np.int64)
             valid = np.unique(faces[(faces >= 0) & (faces < counts.size)])
             subsets.append(SubsetSummary(subset_path, family, int(triangles_per_face[valid].sum())))
         material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
@@ -454,8 +474,8 @@ class _MeshReader:
             subset_path = str(subset.GetPath())
             if subset.GetElementTypeAttr().Get() != UsdGeom.Tokens.face:
                 continue  # point/edge subsets carry no material
-            faces = np.asarray(subset.GetIndicesAttr().Get(self.time_code) or [], dtype=np.int64)
-            if faces.size and (faces.min() < 0 or faces.max() >= face_count):
+            faces = memoryview(subset.GetIndicesAttr().Get(self.time_code) or Vt.IntArray())
+            if len(faces) and (min(faces) < 0 or max(faces) >= face_count):
                 warnings.append(
                     f"<{subset_path}> lists faces outside the {face_count} faces of <{path}>; those are ignored"
                 )
@@ -464,8 +484,11 @@ class _MeshReader:
     def _subsets(
         self, prim, path: str, triangle_face: np.ndarray, face_count: int, warnings: list[str]
     ) -> list[Subset]:
+        import numpy as np
+
         subsets = []
         for subset_path, family, faces in self._face_subsets(prim, path, face_count, warnings):
+            faces = np.asarray(faces, dtype=np.int64)
             triangles = np.flatnonzero(np.isin(triangle_face, faces)).astype(np.int64)
             subsets.append(Subset(path=subset_path, family=family, triangles=triangles))
         return subsets
@@ -474,6 +497,8 @@ class _MeshReader:
 def _check_points_finite(points: np.ndarray, indices: np.ndarray, path: str) -> None:
     """MeshError when a point the faces use is NaN/inf. Only used points matter; the common
     all-finite case costs one pass."""
+    import numpy as np
+
     if not np.isfinite(points).all() and not np.isfinite(points[np.unique(indices)]).all():
         raise MeshError(
             f"<{path}>: points hold NaN or infinite values; fix the mesh in its source "
@@ -483,6 +508,8 @@ def _check_points_finite(points: np.ndarray, indices: np.ndarray, path: str) -> 
 
 def _array(value, dtype, ndim: int, path: str, name: str) -> np.ndarray:
     """A topology attribute as a numpy array of the expected shape, or MeshError naming its type."""
+    import numpy as np
+
     try:
         raw = np.asarray(value)
     except (TypeError, ValueError):
@@ -500,3 +527,95 @@ def _array(value, dtype, ndim: int, path: str, name: str) -> np.ndarray:
             "needed; fix the mesh in its source asset or exclude it with --exclude."
         )
     return raw.astype(dtype, copy=False)
+
+
+# What a quick summary reads without numpy: USD's own arrays, seen through the buffer protocol.
+_POINT_ARRAYS = (Vt.Vec3fArray, Vt.Vec3dArray)
+_UV_ARRAYS = (Vt.Vec2fArray, Vt.Vec2dArray)
+
+
+def _quick_summary(reader: _MeshReader, prim, path: str) -> MeshSummary | None:
+    """The summary of a sound mesh, checked straight on USD's arrays; None when any check of
+    ``_MeshReader._summary`` could fail (or the values are of an unusual type), so that the mesh is
+    read the full way, which reports it exactly. A scene of many small meshes is inspected this
+    way in a fraction of the time, and without numpy."""
+    t = reader.time_code
+    counts = prim.GetAttribute("faceVertexCounts").Get(t)
+    indices = prim.GetAttribute("faceVertexIndices").Get(t)
+    points = prim.GetAttribute("points").Get(t)
+    if not (
+        isinstance(counts, Vt.IntArray)
+        and isinstance(indices, Vt.IntArray)
+        and isinstance(points, _POINT_ARRAYS)
+        and len(counts)
+        and len(indices)
+        and len(points)
+    ):
+        return None  # empty, or not the usual types: the full read says what it is
+    counts, indices = memoryview(counts), memoryview(indices)
+    faces, corners = len(counts), len(indices)
+    if min(counts) < 3 or sum(counts) != corners or min(indices) < 0 or max(indices) >= len(points):
+        return None  # bad topology
+    if not _finite(points):
+        return None
+    world = memoryview(reader.xform_cache.GetLocalToWorldTransform(prim)).cast("B").cast("d")  # row-major 4x4
+    if not math.isfinite(sum(world[0::4]) + sum(world[1::4]) + sum(world[2::4])):  # the columns points go through
+        return None
+    candidate, warnings = choose_uv(prim, reader.uv_name)
+    uv = None
+    if candidate is not None:
+        uv = _quick_uv(candidate, t, faces=faces, corners=corners, points=len(points), indices=indices)
+        if uv is None:
+            return None
+    subsets = []
+    for subset_path, family, picked in reader._face_subsets(prim, path, faces, warnings):
+        valid = {f for f in picked if 0 <= f < faces}
+        subsets.append(SubsetSummary(subset_path, family, sum(counts[f] for f in valid) - 2 * len(valid)))
+    material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
+    return MeshSummary(
+        prim_path=path,
+        name=prim.GetName(),
+        triangle_count=sum(counts) - 2 * faces,
+        face_vertex_count=corners,
+        uv=uv,
+        subsets=subsets,
+        up_axis=reader.scan.up_axis,
+        meters_per_unit=reader.scan.meters_per_unit,
+        bound_material=str(material.GetPath()) if material else None,
+        double_sided=bool(prim.GetAttribute("doubleSided").Get(t)),
+        warnings=warnings,
+    )
+
+
+def _quick_uv(candidate, time, *, faces: int, corners: int, points: int, indices: memoryview) -> UVSummary | None:
+    """The UV primvar's summary when ``primvars.read_uv_set`` would surely take it: not indexed, the
+    element count its interpolation needs, finite, and not one value everywhere; else None."""
+    attr = candidate.primvar.GetAttr()
+    interpolation = str(attr.GetMetadata("interpolation") or UsdGeom.Tokens.constant)
+    expected = {"faceVarying": corners, "vertex": points, "varying": points, "uniform": faces}.get(interpolation)
+    values = attr.Get(time)
+    if expected is None or not isinstance(values, _UV_ARRAYS) or len(values) != expected:
+        return None  # constant, unknown or a wrong count: the full read warns
+    if _has_value(attr.GetPrim(), attr.GetName() + ":indices"):
+        return None  # indexed values: the full read checks the indices
+    if interpolation in ("vertex", "varying") and len(set(indices)) != points:
+        return None  # some points unused: only the used values count, the full read picks them
+    if not _finite(values):
+        return None
+    flat = memoryview(values).cast("B").cast(memoryview(values).format)
+    s, t_ = flat[0::2], flat[1::2]
+    if min(s) == max(s) and min(t_) == max(t_):
+        return None  # one value everywhere (all zero, say): the full read warns
+    return UVSummary(candidate.name, interpolation, f"existing:{candidate.name}")
+
+
+def _has_value(prim, name: str) -> bool:
+    attr = prim.GetAttribute(name)
+    return bool(attr) and attr.HasValue()
+
+
+def _finite(array) -> bool:
+    """Whether every number of a float VtArray is finite: NaN and inf make the sum non-finite (a
+    sum that overflows only sends the mesh the full way)."""
+    view = memoryview(array)
+    return math.isfinite(sum(view.cast("B").cast(view.format)))

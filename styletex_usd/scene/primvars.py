@@ -10,11 +10,14 @@ from __future__ import annotations
 
 import fnmatch
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import numpy as np
 from pxr import Sdf, UsdGeom
 
 from ..datatypes import UVSet
+
+if TYPE_CHECKING:  # numpy is imported where values are flattened: choosing a primvar needs none
+    import numpy as np
 
 UV_LIKE_NAMES = ("st*", "uv*", "map*", "UV*", "Map*")
 
@@ -107,6 +110,8 @@ def read_uv_set(
     checks run on the values the corners would take (every face-vertex, face or referenced point
     appears in some triangle corner), and a UVSummary is returned: same verdict, no corners.
     """
+    import numpy as np
+
     # Read through the attributes rather than the Primvar wrapper: half the calls, and a scene of
     # many small meshes spends its time in exactly these calls.
     attr = candidate.primvar.GetAttr()
@@ -172,6 +177,8 @@ def read_uv_set(
 
 def _unusable(values: np.ndarray, label: str) -> str | None:
     """Why (N, 2) UV values cannot texture anything (NaN/inf, all one value such as all zero)."""
+    import numpy as np
+
     if not values.size:
         return None
     if not np.isfinite(values).all():
