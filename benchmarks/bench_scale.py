@@ -9,8 +9,8 @@
    G-buffers and field, so memory must follow the largest object, not the scene (run a second, 10x
    smaller scene to compare: ``--compare-small``).
 4. ``inspect`` (its command, in a warm process) against a bare ``Usd.Stage.Open`` + ``Traverse()`` of
-   the same file (in a fresh process each, so USD's layer cache does not help either); the issue
-   asks for a ratio of at most 3.
+   the same file (in a fresh process each, so USD's layer cache does not help either); the target
+   is a ratio of at most 3 (``bench_scan.py`` measures it with repeated, interleaved runs).
 
     python benchmarks/bench_scale.py [--meshes 1000] [--tasks 2] [--compare-small] [--inspect-only] [--keep DIR]
 """

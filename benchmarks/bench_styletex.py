@@ -11,8 +11,8 @@ FlopCounterMode over one iteration), peak memory, device.
     python benchmarks/bench_styletex.py --device cuda --iterations 20 --dtype bf16
 
 By default only what an ISM step runs is built (UNet, 2 ControlNets, VAE, SD text encoder, the
-IP-Adapter projection); ``--all-components`` builds the CLIP ViT-H towers too (models helper's
-``build_random_components("full")``; ~8 GB more in fp32). Not a test: it asserts nothing.
+IP-Adapter projection); ``--all-components`` builds the CLIP ViT-H towers too
+(``random_init.build_random_components("full")``; ~8 GB more in fp32). Not a test: it asserts nothing.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """Where the project's data folders are: presets (``pipelines/``) and schemas (``schemas/``).
 
-They live at the repository top level (the design card's layout); the package is installed in
-editable mode, so they are found beside the package. ``STYLETEX_HOME`` can point elsewhere.
+They live at the repository top level, beside the package (which is installed in editable mode), so
+that users read and edit them where they are documented. ``STYLETEX_HOME`` can point elsewhere.
 """
 
 from __future__ import annotations

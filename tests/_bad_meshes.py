@@ -1,4 +1,4 @@
-"""A scene holding one good mesh and one mesh of every kind of bad geometry or UVs (issue 4's matrix),
+"""A scene holding one good mesh and one mesh of every kind of bad geometry or UVs the tool must survive,
 authored with pxr exactly as a broken exporter would write them."""
 
 from __future__ import annotations

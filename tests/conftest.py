@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 # One intra-op thread unless told otherwise: on the shared 2-core machines, two torch threads per
-# process spin against each other and the other helpers' processes (a tiny UNet + 2 ControlNets forward
+# process spin against each other and the other processes on the machine (a tiny UNet + 2 ControlNets forward
 # measured 3-12 s with 2 threads vs 0.33 s with 1, at load average 11). STYLETEX_TEST_THREADS overrides.
 _THREADS = os.environ.get("STYLETEX_TEST_THREADS", "1")
 os.environ.setdefault("OMP_NUM_THREADS", _THREADS)

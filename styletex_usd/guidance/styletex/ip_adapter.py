@@ -5,7 +5,7 @@ over a few "image tokens": ``out = to_out(attn(q, K_text, V_text) + scale * attn
 ``K_ip = to_k_ip(tokens)``, ``V_ip = to_v_ip(tokens)``, and tokens = LayerNorm(Linear(f)).reshape(n, C)
 from an image feature f (here the ODCR style feature f_s).
 
-StyleTex injects the tokens only in 13 of SD1.5's 16 cross-attentions (method.md, "Style injection
+StyleTex injects the tokens only in 13 of SD1.5's 16 cross-attentions (docs/method.md, "Style
 layers"); every other cross-attention runs exactly the plain text attention. The set is data: the
 diffusers ``set_ip_adapter_scale`` dict form, read from the preset's ``[guidance.styletex.style_layers]``.
 
@@ -35,7 +35,7 @@ from ...errors import ModelError, UsageError
 
 N_TOKENS = 4  # the plain SD1.5 IP-Adapter's image tokens
 
-# The paper's 13 layers in diffusers' dict form (method.md, authors' release): unlisted blocks -> 0.
+# The paper's 13 layers in diffusers' dict form (docs/method.md, "Style layers"): unlisted blocks -> 0.
 STYLETEX_LAYER_SCALES: dict[str, Any] = {
     "down": {"block_0": [0, 0], "block_1": [1, 0], "block_2": [1, 1]},
     "mid": 1,

@@ -53,8 +53,9 @@ class IsmConfig:
     lambda_cfg: float = 7.5  # paper, Appendix "Training Details"
     lambda_style: float = 7.5  # paper, Appendix "Training Details"
     grad_scale: float = 0.1  # release grad_scale; LucidDreamer's lambda 0.1
-    # "lucid": eps(x_s, s), LucidDreamer's target (and the issue's). "release": the score at the start
-    # of the last x0 -> x_s inversion jump, as the StyleTex release does (offered for parity only).
+    # "lucid": eps(x_s, s), LucidDreamer's target and the method's (docs/method.md, "The update").
+    # "release": the score at the start of the last x0 -> x_s inversion jump, as the StyleTex release
+    # does (offered for parity only).
     target: str = "lucid"
     # LucidDreamer starts the inversion at timestep 0 from q(x_0 | x0), i.e. with sqrt(1 - abar_0)
     # (about 0.03) of seeded noise; the release does the same. False starts from x0 exactly.
@@ -163,7 +164,7 @@ def ism_delta(
     lambda_cfg: float,
     lambda_style: float,
 ) -> torch.Tensor:
-    """The update direction of method.md (paper Eq. 7-8):
+    """The update direction of docs/method.md, "The update" (paper Eq. 7-8):
 
         delta = (eps(x_t; t) - target) + lambda_cfg (eps(x_t; t, y) - eps(x_t; t, y_ref))
                 + lambda_style (eps_style(x_t; t, y, f_s) - eps(x_t; t))

@@ -1,7 +1,7 @@
 """Which model components the StyleTex guidance uses: the ``[guidance.styletex.models]`` preset table.
 
 Each field is a Hugging Face repo id ("org/repo") or a local folder holding that repo's own file
-layout. The defaults are the authors' release (method.md "What the authors' public release does"),
+layout. The defaults are the authors' release (docs/method.md, "The authors' release defaults"),
 except SD1.5's id: ``runwayml/stable-diffusion-v1-5`` was withdrawn from the hub and its files now live
 at ``stable-diffusion-v1-5/stable-diffusion-v1-5``; either id is accepted and each stands in for the
 other when only one is present (``REPO_ALIASES``).
