@@ -11,8 +11,8 @@ FlopCounterMode over one iteration), peak memory, device.
     python benchmarks/bench_styletex.py --device cuda --iterations 20 --dtype bf16
 
 By default only what an ISM step runs is built (UNet, 2 ControlNets, VAE, SD text encoder, the
-IP-Adapter projection); ``--all-components`` builds the CLIP ViT-H towers too (models helper's
-``build_random_components("full")``; ~8 GB more in fp32). Not a test: it asserts nothing.
+IP-Adapter projection); ``--all-components`` builds the CLIP ViT-H towers too
+(``random_init.build_random_components("full")``; ~8 GB more in fp32). Not a test: it asserts nothing.
 """
 
 from __future__ import annotations
@@ -148,7 +148,8 @@ def main() -> None:
     parser.add_argument("--compile", action="store_true", help="torch.compile the UNet and ControlNets (CUDA)")
     args = parser.parse_args()
 
-    from styletex_usd.guidance.styletex.models import resolve_device, resolve_dtype
+    from styletex_usd.devices import resolve_device
+    from styletex_usd.guidance.styletex.models import resolve_dtype
 
     if args.threads:
         torch.set_num_threads(args.threads)

@@ -12,10 +12,12 @@ import json
 import tomllib
 from dataclasses import asdict, dataclass, field, fields, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from .errors import InputError, UsageError
 from .paths import PIPELINES_DIR, SCHEMAS_DIR
+
+C = TypeVar("C")
 
 
 @dataclass(frozen=True)
@@ -81,6 +83,7 @@ class PipelineConfig:
         if formats is not None:
             cfg = replace(cfg, bake=replace(cfg.bake, formats=formats))
         if guidance is not None:
+            check_guidance_name(guidance)
             cfg = replace(cfg, guidance=guidance)
         wanted = cfg.bake.material_texture
         if wanted != "auto" and wanted not in cfg.bake.formats:
@@ -139,14 +142,45 @@ def _from_dict(data: dict[str, Any], source: str) -> PipelineConfig:
     )
 
 
+def load_schema(schema_name: str) -> dict[str, Any]:
+    return json.loads((SCHEMAS_DIR / schema_name).read_text(encoding="utf-8"))
+
+
+def guidance_choices() -> list[str]:
+    """The guidance names a preset (and so ``--guidance``) may give: the preset schema's, which a
+    test keeps equal to the guidance registry's. Read without importing any guidance."""
+    return list(load_schema("preset.schema.json")["properties"]["guidance"]["properties"]["name"]["enum"])
+
+
+def check_guidance_name(name: str) -> None:
+    choices = guidance_choices()
+    if name not in choices:
+        raise UsageError(f"--guidance {name}: unknown guidance; choose one of {', '.join(choices)}.")
+
+
 def validate_with_schema(data: Any, schema_name: str, what: str) -> None:
     """Validate ``data`` against ``schemas/<schema_name>``; the error names the failing field."""
     import jsonschema
 
-    schema = json.loads((SCHEMAS_DIR / schema_name).read_text(encoding="utf-8"))
+    schema = load_schema(schema_name)
     validator = jsonschema.Draft202012Validator(schema)
     errors = sorted(validator.iter_errors(data), key=lambda e: list(e.absolute_path))
     if errors:
         err = errors[0]
         where = "/".join(str(p) for p in err.absolute_path) or "(top level)"
         raise InputError(f"{what}: field '{where}': {err.message}")
+
+
+def config_from_options(cls: type[C], options: dict[str, Any], *, where: str) -> C:
+    """A plug-in's Config dataclass from its preset table (``[field]``, ``[guidance.embedded]``):
+    ``cls(**options)`` with TOML lists turned into tuples. An unknown key or a value the dataclass
+    refuses is a UsageError that names ``where`` (e.g. 'preset [field] (type = "uv_pyramid")')."""
+    known = {f.name for f in fields(cls)}  # type: ignore[arg-type]
+    unknown = sorted(set(options) - known)
+    if unknown:
+        raise UsageError(f"{where}: unknown option '{unknown[0]}'; known options are {', '.join(sorted(known))}.")
+    values = {k: tuple(v) if isinstance(v, list) else v for k, v in options.items()}
+    try:
+        return cls(**values)
+    except (TypeError, ValueError) as exc:
+        raise UsageError(f"{where}: {exc}") from None

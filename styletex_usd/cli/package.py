@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import typer
+
+from . import options as opt
 
 
 def package_command(
-    layer: Path = typer.Argument(..., help="An output layer of stylize or assemble (OUTDIR/<scene>.styletex.usda)."),
-    output: Path | None = typer.Option(None, "--output", "-o", help="The .usdz to write [default: beside LAYER]."),
-    force: bool = typer.Option(False, "--force", help="Overwrite an existing file the tool did not write."),
-    quiet: bool = typer.Option(False, "--quiet", "-q", help="Only warnings and errors."),
-    debug: bool = typer.Option(False, "--debug", help="Show tracebacks."),
+    layer: opt.Layer,
+    output: opt.PackageOutput = None,
+    force: opt.Force = False,
+    quiet: opt.Quiet = False,
+    debug: opt.Debug = False,
 ) -> None:
     """Package LAYER, the input scene's layers and every texture (as PNG) into one .usdz."""
     from ..console import make_output
