@@ -13,8 +13,8 @@ that check flags is read again the full way, which says exactly what is wrong.
 Instancing: meshes inside a prototype are read once, through the first instance (sorted by path);
 the other instance proxies are skipped as "textured through its prototype". Every prototype mesh
 is offered, with or without UVs, however many share a prototype and however deeply instances nest:
-the output reaches them through a per-prototype layer that every instance references
-(``scene/instancing.py``).
+the output reaches them through a class per prototype, in the output layer, that every instance
+inherits (``scene/instancing.py``).
 """
 
 from __future__ import annotations
