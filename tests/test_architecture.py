@@ -21,7 +21,7 @@ LAYERS: list[set[str]] = [
     # shared data and names: nothing of ours below them ("__init__" holds __version__)
     {"__init__", "errors", "naming", "paths", "datatypes"},
     # files in and out, presets, the plug-in and device machinery, the console
-    {"io", "config", "plugins", "devices", "uv_raster", "console"},
+    {"io", "config", "plugins", "devices", "uv_raster", "console", "parallel"},
     # records built from those
     {"results", "object_key"},
     # the method's independent parts
