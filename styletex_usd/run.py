@@ -34,6 +34,7 @@ from .datatypes import MeshData, StyleReference
 from .devices import check_device
 from .errors import InputError, MeshError, StyleTexError, UsageError
 from .naming import prim_slug
+from .parallel import Lost, default_workers, one_thread, run_jobs
 from .results import ObjectResult, RunSummary, SkipRecord
 
 if TYPE_CHECKING:
@@ -44,6 +45,10 @@ if TYPE_CHECKING:
 StyleKey = tuple[Path, str]
 
 OBJECTS_DIR = "objects"
+#: A worker process is replaced by a fresh one after this many objects. Per-object memory is freed
+#: (a worker's resident size measured flat over 20 objects), so this only bounds what a long-lived
+#: process could accumulate over a large scene, at the cost of one start-up per that many objects.
+OBJECTS_PER_WORKER = 100
 
 
 class Reporter(Protocol):
@@ -52,7 +57,8 @@ class Reporter(Protocol):
     def info(self, message: str) -> None: ...
     def warn(self, message: str) -> None: ...
     def object_started(self, index: int, count: int, prim: str, iterations: int) -> None: ...
-    def object_step(self, step: int, total: int, stats: dict[str, float]) -> None: ...
+    # ``prim`` names the object when several are in flight (worker processes); None: the last started.
+    def object_step(self, step: int, total: int, stats: dict[str, float], *, prim: str | None = None) -> None: ...
     def object_finished(self, result: ObjectResult) -> None: ...
 
 
@@ -66,7 +72,7 @@ class SilentReporter:
     def object_started(self, index: int, count: int, prim: str, iterations: int) -> None:
         pass
 
-    def object_step(self, step: int, total: int, stats: dict[str, float]) -> None:
+    def object_step(self, step: int, total: int, stats: dict[str, float], *, prim: str | None = None) -> None:
         pass
 
     def object_finished(self, result: ObjectResult) -> None:
@@ -96,6 +102,9 @@ class StylizeOptions:
     preview: bool = False
     models_dir: Path | None = None
     device: str = "auto"
+    # Worker processes texturing objects side by side (None: the CPU cores); 1 computes every
+    # object in this process. Results are the same bytes for any value.
+    workers: int | None = None
     # Farm tasks: restrict the run to these prims and name the layer after the task.
     only_prims: list[str] | None = None
     layer_path: Path | None = None
@@ -175,7 +184,9 @@ class PreparedRun:
     def style_feature(self, key: StyleKey) -> Any:
         """The guidance's feature of one style, encoded once per process."""
         if key not in self.local.features:
-            self.local.features[key] = self.load_guidance().encode_style(self.styles[key])
+            guidance = self.load_guidance()
+            with one_thread():  # the same feature on any machine (see parallel.py)
+                self.local.features[key] = guidance.encode_style(self.styles[key])
         return self.local.features[key]
 
     def stage(self):
@@ -215,6 +226,8 @@ def check_options(options: StylizeOptions) -> PipelineConfig:
         guidance=options.guidance,
     )
     check_device(options.device)
+    if options.workers is not None and options.workers < 1:
+        raise UsageError(f"--workers {options.workers}: give 1 or more worker processes (1 computes in this process).")
     if options.style is None and not options.style_overrides:
         raise UsageError("--style is required: give the reference style image, e.g. --style ink.png.")
     return config
@@ -307,10 +320,28 @@ def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSum
 
 
 def texture_objects(run: PreparedRun, reporter: Reporter | None = None) -> list[ObjectResult]:
-    """Step 5 for every object of the run, then a failed result for each mesh the scan could not read
-    (those fail alone; the rest of the scene goes on)."""
-    results = [stylize_object(run, mesh, reporter, index=i) for i, mesh in enumerate(run.objects)]
+    """Step 5 for every object of the run, in scene order, then a failed result for each mesh the
+    scan could not read (those fail alone; the rest of the scene goes on).
+
+    Objects are textured side by side in ``object_workers(run)`` worker processes, or one after
+    another in this process when that is 1; each object computes on one thread either way, so the
+    bytes are the same."""
+    reporter = reporter or SilentReporter()
+    workers = object_workers(run)
+    if workers > 1:
+        results = texture_in_workers(run, reporter, workers)
+    else:
+        results = [stylize_object(run, mesh, reporter, index=i) for i, mesh in enumerate(run.objects)]
     return results + unreadable_results(run, reporter)
+
+
+def object_workers(run: PreparedRun) -> int:
+    """How many worker processes texture this run's objects: ``--workers`` (default: the CPU cores)
+    for a guidance that computes on the CPU and allows it; 1 (this process) for any other."""
+    guidance = run.load_guidance()
+    if not guidance.runs_in_workers or guidance.device.type != "cpu":
+        return 1
+    return run.options.workers or default_workers()
 
 
 def stylize_object(
@@ -318,9 +349,9 @@ def stylize_object(
 ) -> ObjectResult:
     """Step 5 for one object, resumable: its earlier result when that is still valid (same key,
     textures present), else textured now. The result is saved in the object's folder and returned.
-    Takes only the prepared run and the object, so a worker process can call it."""
+    Takes only the prepared run and the object, so a worker process can call it; it computes on one
+    thread, so its bytes do not depend on the machine or the process."""
     from .geometry.clean import clean_mesh, validate_mesh
-    from .object_key import object_key
 
     reporter = reporter or SilentReporter()
     guidance = run.load_guidance()
@@ -328,9 +359,54 @@ def stylize_object(
     style_key = (setting.style_path, setting.content_prompt)
     folder = run.object_folder(mesh.prim_path)
     seed = run.options.seed
-    key = object_key(
-        mesh, run.styles[style_key], setting.prompts, run.config, guidance.identity(), seed=seed, version=__version__
-    )
+    key = object_key_of(run, mesh)
+    previous = reusable_result(run, mesh, key)
+    if previous is not None:
+        reporter.object_started(index, len(run.objects), mesh.prim_path, 0)
+        reporter.object_finished(previous)
+        return previous
+    reporter.object_started(index, len(run.objects), mesh.prim_path, run.config.optimize.iterations)
+    t0 = time.perf_counter()
+    try:
+        with one_thread():
+            validate_mesh(mesh)
+            mesh = clean_mesh(mesh)  # drops zero-area / duplicate triangles, warns about non-manifold edges
+            result = texture_object(
+                mesh,
+                run.style_feature(style_key),
+                setting.prompts,
+                run.config,
+                guidance,
+                folder=folder,
+                key=key,
+                seed=object_seed(seed, mesh.prim_path),
+                reporter=reporter,
+            )
+        result.style = str(setting.style_path)
+        result.material = run.materials[mesh.prim_path]
+    except StyleTexError as exc:
+        # One object failing does not stop the scene: record it and go on.
+        result = failed_result(run, mesh, key, str(exc))
+    result.seconds = time.perf_counter() - t0
+    result.save(folder)
+    reporter.object_finished(result)
+    return result
+
+
+def object_key_of(run: PreparedRun, mesh: MeshData) -> str:
+    """The content key of one object's result in this run (``object_key``)."""
+    from .object_key import object_key
+
+    setting = run.settings[mesh.prim_path]
+    style = run.styles[(setting.style_path, setting.content_prompt)]
+    identity = run.load_guidance().identity()
+    return object_key(mesh, style, setting.prompts, run.config, identity, seed=run.options.seed, version=__version__)
+
+
+def reusable_result(run: PreparedRun, mesh: MeshData, key: str) -> ObjectResult | None:
+    """The object's earlier result when it can stand (same key, succeeded, its files present), marked
+    ``cached``; None when the object must be textured (always with ``--force``)."""
+    folder = run.object_folder(mesh.prim_path)
     previous = None if run.options.force else ObjectResult.load(folder)
     if (
         previous is not None
@@ -340,43 +416,152 @@ def stylize_object(
         and (previous.uv_values is None or (folder / previous.uv_values).is_file())
     ):
         previous.cached = True
-        reporter.object_started(index, len(run.objects), mesh.prim_path, 0)
-        reporter.object_finished(previous)
         return previous
-    reporter.object_started(index, len(run.objects), mesh.prim_path, run.config.optimize.iterations)
-    t0 = time.perf_counter()
-    try:
-        validate_mesh(mesh)
-        mesh = clean_mesh(mesh)  # drops zero-area / duplicate triangles, warns about non-manifold edges
-        result = texture_object(
-            mesh,
-            run.style_feature(style_key),
-            setting.prompts,
-            run.config,
-            guidance,
-            folder=folder,
-            key=key,
-            seed=object_seed(seed, mesh.prim_path),
-            reporter=reporter,
+    return None
+
+
+def failed_result(run: PreparedRun, mesh: MeshData, key: str, error: str) -> ObjectResult:
+    setting = run.settings[mesh.prim_path]
+    return ObjectResult(
+        prim=mesh.prim_path,
+        name=mesh.name,
+        key=key,
+        status="failed",
+        error=error,
+        guidance=run.load_guidance().name,
+        style=str(setting.style_path),
+        prompt=setting.prompts.prompt,
+    )
+
+
+def texture_in_workers(run: PreparedRun, reporter: Reporter, workers: int) -> list[ObjectResult]:
+    """Every object of the run through up to ``workers`` worker processes (``parallel.run_jobs``):
+    up-to-date objects are reused here, the others go to the workers largest first (the scene
+    finishes sooner), and results come back in scene order. A worker that dies or raises fails only
+    its object; Ctrl-C stops every worker and sweeps the temporaries of the objects in flight."""
+    from .io.atomic import sweep_temporaries
+
+    count = len(run.objects)
+    results: list[ObjectResult | None] = [None] * count
+    keys = {}
+    todo = []
+    for index, mesh in enumerate(run.objects):
+        keys[index] = object_key_of(run, mesh)
+        earlier = reusable_result(run, mesh, keys[index])
+        if earlier is None:
+            todo.append(index)
+        else:
+            reporter.object_started(index, count, mesh.prim_path, 0)
+            reporter.object_finished(earlier)
+            results[index] = earlier
+    if len(todo) <= 1:  # not worth a process
+        for index in todo:
+            results[index] = stylize_object(run, run.objects[index], reporter, index=index)
+        return results
+    todo.sort(key=lambda i: (-run.objects[i].triangle_count, i))
+
+    def on_event(job: int, event: tuple) -> None:
+        index = todo[job]
+        kind, *args = event
+        if kind == "started":
+            reporter.object_started(index, count, *args)
+        elif kind == "step":
+            reporter.object_step(*args, prim=run.objects[index].prim_path)
+        elif kind == "info":
+            reporter.info(*args)
+        elif kind == "warn":
+            reporter.warn(*args)
+
+    def on_done(job: int, outcome: ObjectResult | Lost) -> None:
+        index = todo[job]
+        if isinstance(outcome, Lost):
+            if isinstance(outcome.error, StyleTexError):
+                raise outcome.error  # what stops a run in this process stops it here too
+            outcome = lost_result(run, run.objects[index], keys[index], outcome)
+        reporter.object_finished(outcome)
+        results[index] = outcome
+
+    def on_abandon(jobs: list[int]) -> None:
+        for job in jobs:
+            folder = run.object_folder(run.objects[todo[job]].prim_path)
+            if folder.is_dir():
+                sweep_temporaries(folder)
+
+    run_jobs(
+        [(index, run.objects[index]) for index in todo],
+        _object_in_worker,
+        workers=min(workers, len(todo)),
+        setup=_worker_setup,
+        setup_arg=replace(run, objects=[], invalid=[], skipped=[]),  # each worker gets its object alone
+        on_event=on_event,
+        on_done=on_done,
+        on_abandon=on_abandon,
+        max_jobs_per_worker=OBJECTS_PER_WORKER,
+    )
+    return results
+
+
+def lost_result(run: PreparedRun, mesh: MeshData, key: str, lost: Lost) -> ObjectResult:
+    """The saved failed result of an object whose worker process ended without finishing it."""
+    from .io.atomic import sweep_temporaries
+
+    if lost.error is not None:  # it raised: a bug
+        error = (
+            f"<{mesh.prim_path}>: internal error in its worker process: {lost.reason.removeprefix('raised ')} "
+            "(rerun with --workers 1 --debug for the traceback and report it)"
         )
-        result.style = str(setting.style_path)
-        result.material = run.materials[mesh.prim_path]
-    except StyleTexError as exc:
-        # One object failing does not stop the scene: record it and go on.
-        result = ObjectResult(
-            prim=mesh.prim_path,
-            name=mesh.name,
-            key=key,
-            status="failed",
-            error=str(exc),
-            guidance=guidance.name,
-            style=str(setting.style_path),
-            prompt=setting.prompts.prompt,
+    else:
+        error = (
+            f"<{mesh.prim_path}>: its worker process {lost.reason} while texturing it; run the same "
+            "command again to retry it (--workers 1 computes it in this process)."
         )
-    result.seconds = time.perf_counter() - t0
+    folder = run.object_folder(mesh.prim_path)
+    if folder.is_dir():
+        sweep_temporaries(folder)
+    result = failed_result(run, mesh, key, error)
     result.save(folder)
-    reporter.object_finished(result)
     return result
+
+
+def _worker_setup(run: PreparedRun) -> PreparedRun:
+    """In a worker process, before its first object: its own guidance and style features, as
+    ``prepare_run`` makes them in the run's process."""
+    for key in run.styles:
+        run.style_feature(key)
+    return run
+
+
+def _object_in_worker(run: PreparedRun, job: tuple[int, MeshData], emit) -> ObjectResult:
+    index, mesh = job
+    return stylize_object(run, mesh, _EventReporter(emit), index=index)
+
+
+class _EventReporter:
+    """A worker's reporter: sends the object's start, a step every tenth of the way, and messages to
+    the run's process, which reports them (its finish comes back with the result)."""
+
+    def __init__(self, emit) -> None:
+        self.emit = emit
+        self.tenth = 0
+
+    def info(self, message: str) -> None:
+        self.emit(("info", message))
+
+    def warn(self, message: str) -> None:
+        self.emit(("warn", message))
+
+    def object_started(self, index: int, count: int, prim: str, iterations: int) -> None:
+        self.tenth = 0
+        self.emit(("started", prim, iterations))
+
+    def object_step(self, step: int, total: int, stats: dict[str, float], *, prim: str | None = None) -> None:
+        tenth = (step + 1) * 10 // max(total, 1)
+        if tenth > self.tenth or step + 1 == total:
+            self.tenth = tenth
+            self.emit(("step", step, total, dict(stats)))
+
+    def object_finished(self, result: ObjectResult) -> None:
+        pass
 
 
 def unreadable_results(run: PreparedRun, reporter: Reporter | None = None) -> list[ObjectResult]:
@@ -425,7 +610,8 @@ def finish_run(run: PreparedRun, results: list[ObjectResult]) -> RunSummary:
 def write_run_previews(run: PreparedRun, layer_path: Path, results: list[ObjectResult]) -> list[str]:
     from .preview import write_previews
 
-    return write_previews(layer_path, run.objects, results, run.output_dir / "preview")
+    with one_thread():  # previews are outputs too: the same bytes on any machine
+        return write_previews(layer_path, run.objects, results, run.output_dir / "preview")
 
 
 def texture_object(

@@ -81,9 +81,12 @@ def styletex_exe() -> list[str]:
     return [str(exe)] if exe.exists() else [sys.executable, "-m", "styletex_usd.cli.main"]
 
 
-def run_cli(args: list[str], *, cwd: Path | None = None, timeout: float = 120) -> subprocess.CompletedProcess:
-    """``styletex-usd ARGS`` in a subprocess (a real process: exit codes and streams as a farm sees them)."""
-    env = dict(os.environ, PYTHONUNBUFFERED="1")
+def run_cli(
+    args: list[str], *, cwd: Path | None = None, timeout: float = 120, env: dict[str, str] | None = None
+) -> subprocess.CompletedProcess:
+    """``styletex-usd ARGS`` in a subprocess (a real process: exit codes and streams as a farm sees
+    them); ``env`` adds to this process's environment."""
+    env = dict(os.environ, PYTHONUNBUFFERED="1", **(env or {}))
     return subprocess.run(
         [*styletex_exe(), *map(str, args)], cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout
     )
@@ -96,6 +99,27 @@ def invoke(args: list[str]):
     from styletex_usd.cli.main import app
 
     return CliRunner().invoke(app, [str(a) for a in args])
+
+
+def assert_every_final_file_is_whole(out: Path, size: int = 32) -> None:
+    """Every final file under ``out`` reads whole: images decode, JSON parses, layers open."""
+    import OpenImageIO as oiio
+
+    for path in out.rglob("*"):
+        if not path.is_file() or path.name.startswith(".tmp-"):
+            continue  # temporaries are never taken for final files (and are swept on the next run)
+        if path.name.startswith("basecolor."):
+            image = oiio.ImageInput.open(str(path))
+            assert image is not None, f"{path} is not a readable image"
+            pixels = image.read_image()
+            image.close()
+            assert pixels is not None and pixels.shape[:2] == (size, size), path
+        elif path.suffix == ".json":
+            json.loads(path.read_text())
+        elif path.suffix == ".usda":
+            from pxr import Sdf
+
+            assert Sdf.Layer.FindOrOpen(str(path)) is not None, path
 
 
 def tree_digest(folder: Path, *, skip: tuple[str, ...] = ()) -> dict[str, str]:

@@ -10,19 +10,13 @@ needs a variant copies the root under its own tmp_path.
 from __future__ import annotations
 
 import os
-import sys
 from pathlib import Path
 
 import pytest
 
-# One intra-op thread unless told otherwise: on the shared 2-core machines, two torch threads per
-# process spin against each other and the other processes on the machine (a tiny UNet + 2 ControlNets forward
-# measured 3-12 s with 2 threads vs 0.33 s with 1, at load average 11). STYLETEX_TEST_THREADS overrides.
-_THREADS = os.environ.get("STYLETEX_TEST_THREADS", "1")
-os.environ.setdefault("OMP_NUM_THREADS", _THREADS)
-os.environ.setdefault("MKL_NUM_THREADS", _THREADS)
-if "torch" in sys.modules:
-    sys.modules["torch"].set_num_threads(int(_THREADS))
+# No thread count is pinned here: the suite runs at torch's default, as users do, so a result that
+# depended on the thread count would show. (The run computes every object on one thread itself;
+# see styletex_usd/parallel.py.)
 
 # Property tests explore new examples on a developer's machine, but CI must give the same verdict
 # for the same commit: there Hypothesis runs derandomized (examples derived from the test itself).

@@ -9,10 +9,17 @@ import os
 import signal
 import subprocess
 import time
-from pathlib import Path
 
 import pytest
-from _farm_scene import FAST, STYLE_IMAGE, run_cli, styletex_exe, textures, write_scene
+from _farm_scene import (
+    FAST,
+    STYLE_IMAGE,
+    assert_every_final_file_is_whole,
+    run_cli,
+    styletex_exe,
+    textures,
+    write_scene,
+)
 
 pytestmark = pytest.mark.slow
 
@@ -20,26 +27,6 @@ NAMES = ["Crate", "Barrel", "Lamp", "Stool"]
 # A few more iterations than the other tests, so that an object takes a moment and the kill lands
 # inside one; both formats, so a kill can also fall between an object's two texture writes.
 ARGS = [*FAST, "--iterations", "8", "--format", "both", "--seed", "5"]
-
-
-def assert_every_final_file_is_whole(out: Path) -> None:
-    import OpenImageIO as oiio
-
-    for path in out.rglob("*"):
-        if not path.is_file() or path.name.startswith(".tmp-"):
-            continue  # temporaries are never taken for final files (and are swept on the next run)
-        if path.name.startswith("basecolor."):
-            image = oiio.ImageInput.open(str(path))
-            assert image is not None, f"{path} is not a readable image"
-            pixels = image.read_image()
-            image.close()
-            assert pixels is not None and pixels.shape[:2] == (32, 32), path
-        elif path.suffix == ".json":
-            json.loads(path.read_text())
-        elif path.suffix == ".usda":
-            from pxr import Sdf
-
-            assert Sdf.Layer.FindOrOpen(str(path)) is not None, path
 
 
 def test_sigkill_mid_object_then_rerun_recomputes_only_the_unfinished(tmp_path):

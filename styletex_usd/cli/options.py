@@ -109,6 +109,18 @@ Device = Annotated[
         "--device", help="Where the guidance computes (auto: CUDA if present).", metavar=choices(DEVICE_CHOICES)
     ),
 ]
+Workers = Annotated[
+    int | None,
+    typer.Option(
+        "--workers",
+        help=(
+            "Worker processes texturing objects side by side, one thread each; 1 computes every object in"
+            " this process. The same bytes for any N. A guidance on a GPU, and the styletex guidance, always"
+            " compute in this process."
+        ),
+        show_default="the CPU cores",
+    ),
+]
 MODELS_HELP = "Models root, laid out DIR/<org>/<repo>/... as on the Hugging Face hub."
 Models = Annotated[
     Path | None,

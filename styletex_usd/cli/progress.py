@@ -17,11 +17,15 @@ from ..run import SilentReporter
 
 
 class PlainReporter:
+    """Objects may be in flight together (worker processes): each line names its object's own
+    place in the scene, and steps say which object they belong to."""
+
     def __init__(self, out: Output) -> None:
         self.out = out
-        self._next_report = 0.25
-        self._index = 0
         self._count = 0
+        self._last = ""  # the object started last: the one a step without a prim belongs to
+        self._index: dict[str, int] = {}  # in-flight prim -> its 1-based place in the scene
+        self._next_report: dict[str, float] = {}
 
     def info(self, message: str) -> None:
         self.out.info(message)
@@ -29,27 +33,36 @@ class PlainReporter:
     def warn(self, message: str) -> None:
         self.out.warn(message)
 
-    def object_started(self, index: int, count: int, prim: str, iterations: int) -> None:
-        self._index, self._count = index + 1, count
-        self._next_report = 0.25
-        if iterations:
-            self.out.info(f"[{index + 1}/{count}] <{prim}>: {iterations} iterations")
+    def _place(self, prim: str) -> str:
+        """``[i/n] `` for an object of the scene; nothing for a mesh the scan refused (not counted)."""
+        return f"[{self._index[prim]}/{self._count}] " if prim in self._index else ""
 
-    def object_step(self, step: int, total: int, stats: dict[str, float]) -> None:
+    def object_started(self, index: int, count: int, prim: str, iterations: int) -> None:
+        self._count, self._last = count, prim
+        self._index[prim] = index + 1
+        self._next_report[prim] = 0.25
+        if iterations:
+            self.out.info(f"{self._place(prim)}<{prim}>: {iterations} iterations")
+
+    def object_step(self, step: int, total: int, stats: dict[str, float], *, prim: str | None = None) -> None:
+        label = f"<{prim}> " if prim else ""  # named when objects run side by side
+        prim = prim or self._last
         done = (step + 1) / max(total, 1)
-        if done >= self._next_report and step + 1 < total:
+        if done >= self._next_report.get(prim, 1.0) and step + 1 < total:
             loss = stats.get("loss")
             tail = f" loss {loss:.4g}" if loss is not None else ""
-            self.out.info(f"[{self._index}/{self._count}]   step {step + 1}/{total}{tail}")
-            while self._next_report <= done:
-                self._next_report += 0.25
+            self.out.info(f"{self._place(prim)}{label}  step {step + 1}/{total}{tail}")
+            while self._next_report[prim] <= done:
+                self._next_report[prim] += 0.25
 
     def object_finished(self, result: ObjectResult) -> None:
-        self.out.info(f"[{self._index}/{self._count}] {_outcome(result)}")
+        self.out.info(f"{self._place(result.prim)}{_outcome(result)}")
+        self._index.pop(result.prim, None)
+        self._next_report.pop(result.prim, None)
 
 
 class RichReporter(PlainReporter):
-    """Two bars: objects in the scene, iterations of the current object."""
+    """A bar for the objects of the scene, and one per object in flight for its iterations."""
 
     def __init__(self, out: Output) -> None:
         super().__init__(out)
@@ -62,7 +75,7 @@ class RichReporter(PlainReporter):
             transient=True,
         )
         self._scene_task = None
-        self._object_task = None
+        self._object_tasks: dict[str, object] = {}
 
     def __enter__(self) -> RichReporter:
         self.progress.start()
@@ -78,20 +91,24 @@ class RichReporter(PlainReporter):
         self.progress.console.print(f"warning: {message}", style="yellow", highlight=False, markup=False)
 
     def object_started(self, index: int, count: int, prim: str, iterations: int) -> None:
-        self._index, self._count = index + 1, count
+        self._count, self._last = count, prim
         if self._scene_task is None:
             self._scene_task = self.progress.add_task("scene", total=count)
-        if self._object_task is not None:
-            self.progress.remove_task(self._object_task)
-        self._object_task = self.progress.add_task(f"<{prim}>", total=max(iterations, 1))
+        if prim in self._object_tasks:
+            self.progress.remove_task(self._object_tasks.pop(prim))
+        self._object_tasks[prim] = self.progress.add_task(f"<{prim}>", total=max(iterations, 1))
 
-    def object_step(self, step: int, total: int, stats: dict[str, float]) -> None:
-        if self._object_task is not None:
-            self.progress.update(self._object_task, completed=step + 1, total=total)
+    def object_step(self, step: int, total: int, stats: dict[str, float], *, prim: str | None = None) -> None:
+        task = self._object_tasks.get(prim or self._last)
+        if task is not None:
+            self.progress.update(task, completed=step + 1, total=total)
 
     def object_finished(self, result: ObjectResult) -> None:
         if self._scene_task is not None:
             self.progress.advance(self._scene_task)
+        task = self._object_tasks.pop(result.prim, None)
+        if task is not None:
+            self.progress.remove_task(task)
         self.progress.console.print(_outcome(result), highlight=False, markup=False)
 
 

@@ -71,6 +71,7 @@ def stylize_command(
     preview: opt.Preview = False,
     models: opt.Models = None,
     device: opt.Device = "auto",
+    workers: opt.Workers = None,
     json_out: opt.Json = False,
     quiet: opt.Quiet = False,
     debug: opt.Debug = False,
@@ -111,12 +112,13 @@ def stylize_command(
             preview=preview,
             models_dir=models,
             device=device,
+            workers=workers,
         )
-        summary = run_with_progress(options, out, farm_runner(executor, address, tasks, task))
+        summary = run_with_progress(options, out, farm_runner(executor, address, tasks, task, workers))
         raise typer.Exit(finish(out, summary, json_out=json_out))
 
 
-def farm_runner(executor, address, tasks, task):
+def farm_runner(executor, address, tasks, task, workers=None):
     """``run.stylize``, or one planned task (--task), or plan + Ray + assemble (--executor ray)."""
     from ..errors import UsageError
     from ..farm import executors
@@ -130,6 +132,8 @@ def farm_runner(executor, address, tasks, task):
         return lambda options, reporter: executors.run_task(options, manifest_path, task_id, reporter)
     if executor == "local" and address is None and tasks is None:
         return None
+    if executor == "ray" and workers is not None:
+        raise UsageError("--workers is for runs on this machine; Ray gives each task one CPU: drop --workers.")
     executors.make_executor(executor, address=address)  # checks the name and --address
     return lambda options, reporter: executors.run_planned(
         options, executor=executor, address=address, tasks=tasks, reporter=reporter

@@ -193,13 +193,14 @@ class RayExecutor:
 
     def run_tasks(self, run: PreparedRun, manifest: dict[str, Any], reporter=None) -> None:
         import ray
-        import torch
 
         remote = ray.remote(num_cpus=1, max_retries=0)(_ray_task)
-        # Same intra-op thread count as the driver: CPU reductions are split by thread count, so
-        # this is what keeps a Ray run bit-identical to a single-process one.
-        threads = torch.get_num_threads()
-        pending = {remote.remote(task_run, manifest, tid, threads): tid for tid, task_run in task_runs(run, manifest)}
+        # A task has one CPU of Ray's: its objects are textured in its own process, one after another
+        # (each on one thread, as everywhere, so the bytes equal a single-process run's).
+        pending = {
+            remote.remote(replace(task_run, options=replace(task_run.options, workers=1)), manifest, tid): tid
+            for tid, task_run in task_runs(run, manifest)
+        }
         errors = []
         while pending:
             ready, _ = ray.wait(list(pending), num_returns=1)
@@ -219,10 +220,7 @@ class RayExecutor:
             raise RuntimeError(f"a Ray task failed: {first}")
 
 
-def _ray_task(run: PreparedRun, manifest: dict[str, Any], tid: str, threads: int) -> str:
-    import torch
-
-    torch.set_num_threads(threads)
+def _ray_task(run: PreparedRun, manifest: dict[str, Any], tid: str) -> str:
     run_prepared_task(run, manifest, tid, None)
     return tid
 

@@ -49,6 +49,11 @@ class Guidance(ABC):
     #: Where the guidance computes; the optimiser trains the field there. Set from ``--device``.
     device: torch.device = torch.device("cpu")
 
+    #: Whether objects may be textured side by side in worker processes (``--workers``), each
+    #: building its own copy of this guidance; a guidance with large models says no, and one on a
+    #: GPU always computes in the run's own process.
+    runs_in_workers: ClassVar[bool] = True
+
     @classmethod
     def from_config(
         cls, config: PipelineConfig, *, models_dir: Path | None, device: str, cache_dir: Path | None

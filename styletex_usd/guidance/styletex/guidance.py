@@ -100,6 +100,9 @@ def resolve_models_dir(models_dir: Path | None) -> Path | None:
 
 @GUIDANCES.register("styletex")
 class StyleTexGuidance(Guidance):
+    # Several GiB of models: loaded once, in the run's process, not once per worker.
+    runs_in_workers = False
+
     def __init__(
         self, components, spec, config: StyleTexConfig, *, style_layers: Any = None, cache_dir: Path | None = None
     ) -> None:
