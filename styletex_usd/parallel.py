@@ -1,14 +1,14 @@
 """Independent jobs in worker processes, and the one-thread rule that makes results not depend on
 how many cores compute them.
 
-Torch splits a CPU reduction across its intra-op threads, and which thread adds which part first
-depends on the thread count and on scheduling: the same inputs then give results that differ in the
-last bits, run to run and machine to machine. ``one_thread()`` computes with a single intra-op
-thread, where every sum is taken in one fixed order; the run wraps each object and each style
-encoding in it, in this process and in workers alike, so the same inputs give the same bytes on any
-machine. Parallelism comes from processes instead: ``run_jobs`` hands jobs to ``spawn`` worker
-processes (never ``fork``: a forked torch/OpenMP runtime can hang), each started with one thread
-for OpenMP, MKL and OpenBLAS, one job at a time per worker.
+Torch splits a CPU reduction across its intra-op threads (and OpenBLAS a matrix product), and which
+thread adds which part first depends on the thread count and on scheduling: the same inputs then
+give results that differ in the last bits, run to run and machine to machine. ``one_thread()``
+computes with a single thread (torch, BLAS, OpenMP), where every sum is taken in one fixed order; the
+run wraps each object and each style encoding in it, in this process and in workers alike, so the
+same inputs give the same bytes on any machine. Parallelism comes from processes instead:
+``run_jobs`` hands jobs to ``spawn`` worker processes (never ``fork``: a forked torch/OpenMP runtime
+can hang), each started with one thread for OpenMP, MKL and OpenBLAS, one job at a time per worker.
 
 A worker that dies (killed, out of memory) or raises loses only the job it held: it is reported as
 ``Lost`` and a fresh worker takes the next job. When the parent stops early (Ctrl-C, an error), every
@@ -48,14 +48,18 @@ def default_workers() -> int:
 
 @contextlib.contextmanager
 def one_thread() -> Iterator[None]:
-    """Compute with one torch intra-op thread inside the block (the earlier count is restored)."""
+    """Compute with one thread inside the block: torch's intra-op threads, and the BLAS and OpenMP
+    libraries numpy and scipy loaded (OpenBLAS splits a matrix product by thread count too). The
+    earlier counts are restored."""
     import torch
+    from threadpoolctl import threadpool_limits
 
     before = torch.get_num_threads()
     if before != 1:
         torch.set_num_threads(1)
     try:
-        yield
+        with threadpool_limits(limits=1):
+            yield
     finally:
         if before != 1:
             torch.set_num_threads(before)

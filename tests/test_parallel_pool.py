@@ -167,3 +167,33 @@ def _workers() -> list[int]:
         if int(fields[1]) == os.getpid() and fields[0] not in ("Z", "X") and b"spawn_main" in cmdline:
             found.append(int(stat.parent.name))
     return found
+
+
+def test_one_thread_also_limits_numpy_blas(tmp_path):
+    """A matrix product large enough for OpenBLAS to split: inside ``one_thread`` at two BLAS threads
+    it gives the bytes of a process started with one (two threads give other bytes here)."""
+    from threadpoolctl import threadpool_limits
+
+    script = textwrap.dedent(
+        """
+        import hashlib, sys
+        import numpy as np
+        r = np.random.default_rng(0)
+        a = r.standard_normal((700, 513)).astype(np.float32)
+        b = r.standard_normal((513, 901)).astype(np.float32)
+
+        def digest():
+            return hashlib.sha256((a @ b).tobytes() + np.linalg.svd(a[:200, :200])[1].tobytes()).hexdigest()
+        """
+    )
+    single = subprocess.run(
+        [sys.executable, "-c", script + "print(digest())"],
+        env=dict(os.environ, OPENBLAS_NUM_THREADS="1", OMP_NUM_THREADS="1"),
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout.strip()
+    namespace: dict = {}
+    exec(script, namespace)
+    with threadpool_limits(limits=2), one_thread():
+        assert namespace["digest"]() == single
