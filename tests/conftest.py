@@ -14,9 +14,21 @@ from pathlib import Path
 
 import pytest
 
-# No thread count is pinned here: the suite runs at torch's default, as users do, so a result that
-# depended on the thread count would show. (The run computes every object on one thread itself;
-# see styletex_usd/parallel.py.)
+# The tests that call torch directly (guidance, fields, optimiser) run in this process with one
+# intra-op thread: on the shared 2-core machines two torch threads spin against each other and the
+# other processes (the embedded-loss tests take 12.5 s with 2 threads and 4.2 s with 1, at load 1;
+# a tiny UNet + 2 ControlNets forward measured 3-12 s vs 0.33 s at load 11). Only this process: the
+# environment is left alone, so every `styletex-usd` process a test starts runs at the machine's
+# default thread count, as users' do, and a result that depended on it would show (the determinism
+# tests also start nodes with explicit thread counts). STYLETEX_TEST_THREADS overrides.
+_THREADS = int(os.environ.get("STYLETEX_TEST_THREADS", "1"))
+
+
+def pytest_configure(config) -> None:
+    import torch
+
+    torch.set_num_threads(_THREADS)
+
 
 # Property tests explore new examples on a developer's machine, but CI must give the same verdict
 # for the same commit: there Hypothesis runs derandomized (examples derived from the test itself).

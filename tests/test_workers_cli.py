@@ -157,19 +157,28 @@ def test_ctrl_c_stops_every_worker_leaves_no_partial_file_and_resumes(tmp_path, 
     assert all(o["status"] == "ok" for o in summary["objects"])
 
 
+ZERO = "error: --workers 0: give 1 or more worker processes (1 computes in this process)."
+
+
 @pytest.mark.parametrize(
     "extra, line",
     [
-        (["--workers", "0"], "error: --workers 0: give 1 or more worker processes (1 computes in this process)."),
+        (["--workers", "0"], ZERO),
+        # A farm node sets its own count for every task it runs (a task's argv carries none).
+        ({"STYLETEX_WORKERS": "0"}, ZERO),
         (
             ["--workers", "2", "--executor", "ray"],
             "error: --workers is for runs on this machine; Ray gives each task one CPU: drop --workers.",
         ),
     ],
 )
-def test_workers_is_checked_before_any_work(tmp_path, extra, line):
+def test_workers_is_checked_before_any_work(tmp_path, monkeypatch, extra, line):
     scene = write_scene(tmp_path / "scene" / "shot.usda", ["Crate"])
     out = tmp_path / "out"
+    if isinstance(extra, dict):
+        for name, value in extra.items():
+            monkeypatch.setenv(name, value)
+        extra = []
     done = invoke(["stylize", scene, "--style", STYLE_IMAGE, *FAST, "-o", out, *extra])
     assert done.exit_code == 2, done.output
     assert [row for row in done.stderr.splitlines() if row.strip()] == [line]

@@ -113,6 +113,7 @@ Workers = Annotated[
     int | None,
     typer.Option(
         "--workers",
+        envvar="STYLETEX_WORKERS",
         help=(
             "Worker processes texturing objects side by side, one thread each; 1 computes every object in"
             " this process. The same bytes for any N. A guidance on a GPU, and the styletex guidance, always"
