@@ -11,7 +11,8 @@ Reads top to bottom as the steps of the method:
 4. build the guidance (its models are checked before anything is written), prepare the output
    folder, and encode each style once (ODCR for StyleTex), shared by all its objects;
 
-then ``stylize_object`` per object and ``finish_run``:
+then ``stylize_object`` per object (``texture_objects``: side by side in worker processes with
+``--workers``, each object on one thread, so the bytes never depend on it) and ``finish_run``:
 
 5. UVs -> cameras -> G-buffers -> optimise a texture field -> bake -> write textures
    (``texture_object``), skipping objects whose result already exists (resume);
