@@ -93,12 +93,18 @@ def run_cli(
 
 
 def invoke(args: list[str]):
-    """``styletex-usd ARGS`` in this process (faster), through typer's test runner."""
+    """``styletex-usd ARGS`` in this process (faster), through typer's test runner.
+
+    Wholly in this process: the objects too (``--workers 1`` unless the test gives ``--workers`` or
+    ``STYLETEX_WORKERS``), so what a test patches here is what runs, and no run pays for starting
+    worker processes. The worker processes are tested through real commands (``run_cli``)."""
     from typer.testing import CliRunner
 
     from styletex_usd.cli.main import app
 
-    return CliRunner().invoke(app, [str(a) for a in args])
+    args = [str(a) for a in args]
+    env = {} if "--workers" in args or "STYLETEX_WORKERS" in os.environ else {"STYLETEX_WORKERS": "1"}
+    return CliRunner().invoke(app, args, env=env)
 
 
 def assert_every_final_file_is_whole(out: Path, size: int = 32) -> None:

@@ -67,8 +67,7 @@ def test_disk_full_during_a_texture_write(tmp_path, monkeypatch):
         return real_write(tmp, pixels, *args, **kwargs)
 
     monkeypatch.setattr(images, "_write_oiio", fill_up)
-    # In this process, where the patched writer is: worker processes would not see it.
-    full = stylize(scene, out, "--workers", "1")
+    full = stylize(scene, out)
     assert full.exit_code == 1, full.output
     records = {o["prim"]: o for o in json.loads(full.stdout)["objects"]}
     assert records["/World/Barrel"]["status"] == "failed"

@@ -12,7 +12,8 @@ import json
 from pathlib import Path
 
 import pytest
-from _farm_scene import STYLE_IMAGE, run_cli, summary_without_timing, tree_digest
+from _farm_scene import FAST, STYLE_IMAGE, run_cli, summary_without_timing, textures, tree_digest
+from _paths import SCENES_DIR
 from _props_scene import write_props_scene
 
 pytestmark = pytest.mark.slow
@@ -82,6 +83,11 @@ def test_two_threads_twice_and_two_workers_give_the_same_bytes(scene, reference)
     assert comparable(workers_summary, workers) == comparable(ref_summary, ref_out)
     assert comparable(again_summary, again) == comparable(ref_summary, ref_out)
 
+    # --force with workers: every object computed again, to the same bytes.
+    forced = stylize(scene, workers, "--workers", "2", "--force")
+    assert not any(o["cached"] for o in forced["objects"])
+    assert outputs(workers) == outputs(ref_out)
+
     # Progress with workers still shows every object start and finish, at its place in the scene.
     lines = workers_summary["stderr"].splitlines()
     for prim in (o["prim"] for o in ref_summary["objects"]):
@@ -125,3 +131,39 @@ def test_a_farm_of_a_16_and_a_2_core_node_equals_one_stylize(scene, reference):
     assert {k: v for k, v in outputs(big).items() if k.startswith("objects/")} == ref
     summary = json.loads(assembled.stdout)
     assert comparable(summary, big) == comparable(ref_summary, ref_out)
+
+
+def _bad_mesh_scene(folder: Path) -> Path:
+    from _bad_meshes import write_bad_mesh_scene
+
+    return write_bad_mesh_scene(folder / "bad.usda")
+
+
+def _instanced_scene(folder: Path) -> Path:
+    scene = SCENES_DIR / "full_assets/Vehicles/USD_Mini_Car_Kit/assets/vehicles/vehicleVariants.usda"
+    if not scene.is_file():
+        pytest.skip(f"shared scene missing: {scene}")
+    return scene
+
+
+@pytest.mark.parametrize("make", [_bad_mesh_scene, _instanced_scene], ids=["failed-meshes", "instanced"])
+def test_failed_and_instanced_meshes_through_workers_equal_one_process(tmp_path, make):
+    """Meshes failing in the pipeline and meshes the scan refuses (exit 1), or instanced prototypes
+    bound through their instance roots: the same summary, layer and textures from two workers as
+    from one process."""
+    scene = make(tmp_path / "scene")
+    runs = {}
+    for workers in ("1", "2"):
+        out = tmp_path / f"w{workers}"
+        args = ["stylize", scene, "--style", STYLE_IMAGE, *FAST, "--json", "-o", out, "--workers", workers]
+        done = run_cli(args, timeout=300)
+        assert done.returncode in (0, 1), done.stderr
+        runs[workers] = (out, done)
+    (one, single), (two, parallel) = runs["1"], runs["2"]
+    assert parallel.returncode == single.returncode
+    assert comparable(json.loads(parallel.stdout), two) == comparable(json.loads(single.stdout), one)
+    layer = f"{scene.stem}.styletex.usda"
+    assert (two / layer).read_text() == (one / layer).read_text().replace(str(one), str(two))
+    assert textures(two) == textures(one) != {}
+    if make is _bad_mesh_scene:
+        assert parallel.returncode == 1 and json.loads(parallel.stdout)["failed"]
