@@ -72,6 +72,7 @@ def stylize_command(
     usdz: opt.Usdz = False,
     models: opt.Models = None,
     device: opt.Device = "auto",
+    workers: opt.Workers = None,
     json_out: opt.Json = False,
     quiet: opt.Quiet = False,
     debug: opt.Debug = False,
@@ -112,10 +113,11 @@ def stylize_command(
             preview=preview,
             models_dir=models,
             device=device,
+            workers=workers,
         )
         if usdz:
             check_usdz(options, fmt, task)
-        summary = run_with_progress(options, out, farm_runner(executor, address, tasks, task))
+        summary = run_with_progress(options, out, farm_runner(executor, address, tasks, task, workers))
         if usdz:
             from ..scene.usdz import default_usdz_path, write_usdz
 
@@ -146,7 +148,7 @@ def check_usdz(options, fmt: str | None, task: str | None) -> None:
         )
 
 
-def farm_runner(executor, address, tasks, task):
+def farm_runner(executor, address, tasks, task, workers=None):
     """``run.stylize``, or one planned task (--task), or plan + Ray + assemble (--executor ray)."""
     from ..errors import UsageError
     from ..farm import executors
@@ -160,6 +162,8 @@ def farm_runner(executor, address, tasks, task):
         return lambda options, reporter: executors.run_task(options, manifest_path, task_id, reporter)
     if executor == "local" and address is None and tasks is None:
         return None
+    if executor == "ray" and workers is not None:
+        raise UsageError("--workers is for runs on this machine; Ray gives each task one CPU: drop --workers.")
     executors.make_executor(executor, address=address)  # checks the name and --address
     return lambda options, reporter: executors.run_planned(
         options, executor=executor, address=address, tasks=tasks, reporter=reporter
