@@ -25,6 +25,10 @@ CHUNK_PAIRS = 1 << 21
 _EPS = 1e-9
 # Triangles are rasterised over at most this many texture tiles in each direction.
 MAX_TILES = 4
+# A texel centre this close to a triangle (in texels) lies on it: UVs a rounding error off a texel
+# centre still cover it. The one criterion of ``UVRaster.inside`` and ``coverage_counts``, applied to
+# the float32 distance ``UVRaster`` stores, so the two always agree on every texel.
+ON_TRIANGLE = np.float32(1e-6)
 
 
 @dataclass
@@ -41,7 +45,7 @@ class UVRaster:
     @property
     def inside(self) -> np.ndarray:
         """Texels whose centre lies on a triangle (plain, non-conservative coverage)."""
-        return self.covered & (self.distance <= 1e-6)
+        return self.covered & _on_triangle(self.distance)
 
 
 @dataclass
@@ -87,13 +91,22 @@ def rasterize_uv(corners: np.ndarray, resolution: int) -> UVRaster:
 
 
 def coverage_counts(corners: np.ndarray, resolution: int) -> np.ndarray:
-    """(R, R) int32: how many triangles contain each texel centre (no conservative dilation)."""
+    """(R, R) int32: how many triangles contain each texel centre (no conservative dilation).
+
+    A centre counts for a triangle exactly when ``rasterize_uv`` would call it ``inside`` had that
+    triangle won it (``ON_TRIANGLE``), so ``counts > 0`` is ``rasterize_uv(...).inside``.
+    """
     r = int(resolution)
     counts = np.zeros(r * r, dtype=np.int64)
     for cand in _candidates(corners, r):
-        inside = cand.distance <= 1e-9
+        inside = _on_triangle(cand.distance)
         counts += np.bincount(cand.texel[inside], minlength=r * r)
     return counts.reshape(r, r).astype(np.int32)
+
+
+def _on_triangle(distance: np.ndarray) -> np.ndarray:
+    """Whether texel centres at these distances (texels) from a triangle lie on it."""
+    return np.asarray(distance, dtype=np.float32) <= ON_TRIANGLE
 
 
 def _candidates(corners: np.ndarray, r: int) -> Iterator[_Candidates]:

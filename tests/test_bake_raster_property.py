@@ -4,7 +4,7 @@ axis-aligned, straddling the texture edge): every bilinear tap of every point is
 from __future__ import annotations
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from styletex_usd.uv_raster import coverage_counts, rasterize_uv
@@ -17,6 +17,12 @@ triangle = st.tuples(point, point, point)
 
 
 @settings(max_examples=60, deadline=None)
+# Texel centres 1e-7..3e-7 texels outside an edge (the tiny negative s moves it off them), and
+# degenerate triangles (zero area) passing that close to centres: coverage_counts and
+# UVRaster.inside must agree on whether such a centre lies on the triangle.
+@example(tris=[((0.0, 0.0), (1.25, 0.15625), (-5.96e-08, 0.65625))], seed=0)
+@example(tris=[((0.0, 0.5), (0.0, 1e-09), (1.0, 1.0))], seed=0)
+@example(tris=[((0.0, 0.0), (0.0, 0.0), (1.0, 1.000001))], seed=0)
 @given(st.lists(triangle, min_size=1, max_size=4), st.integers(min_value=0, max_value=2**31 - 1))
 def test_every_bilinear_tap_of_every_surface_point_is_covered(tris, seed):
     res = 16
@@ -38,3 +44,13 @@ def test_every_bilinear_tap_of_every_surface_point_is_covered(tris, seed):
     # A texel whose centre lies strictly inside some triangle is counted by coverage_counts.
     counts = coverage_counts(corners, res)
     assert (counts[raster.inside] >= 1).all() or not raster.inside.any()
+
+
+def test_a_centre_a_hair_off_an_edge_is_inside_for_the_raster_and_the_counts_alike():
+    # The tiny negative s shifts the long edge 1e-7..3e-7 texels off three texel centres at 16 x 16.
+    corners = np.array([((0.0, 0.0), (1.25, 0.15625), (-5.96e-08, 0.65625))])
+    raster = rasterize_uv(corners, 16)
+    counts = coverage_counts(corners, 16)
+    near = raster.covered & (raster.distance > 0) & (raster.distance < 1e-6)
+    assert near.sum() == 3  # the case is still the one it was written for
+    np.testing.assert_array_equal(counts > 0, raster.inside)
