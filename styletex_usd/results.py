@@ -86,6 +86,8 @@ class RunSummary:
     seconds: float = 0.0
     preview: list[str] = field(default_factory=list)
     usdz: str | None = None  # the packaged scene, with --usdz
+    style_scale: float | None = None  # the style image's world width on every object (stage units)
+    style_scale_source: str = ""
 
     @property
     def failed(self) -> list[str]:
@@ -99,6 +101,7 @@ class RunSummary:
             "guidance": self.guidance,
             "guidance_description": self.guidance_description,
             "preset": self.preset,
+            "style_scale": {"value": self.style_scale, "source": self.style_scale_source},
             "objects": [
                 {
                     "prim": o.prim,

@@ -106,6 +106,12 @@ class StylizeOptions:
     # Worker processes texturing objects side by side (None: the CPU cores); 1 computes every
     # object in this process. Results are the same bytes for any value.
     workers: int | None = None
+    # The world-space width the style image covers on every object (stage units); None: the median
+    # object size of the scene (``choose_style_scale``). Used by painting guidances.
+    style_scale: float | None = None
+    # What steers where a painted style's dark and light marks go ("none", "albedo", "shading");
+    # None: the preset's.
+    content_guide: str | None = None
     # Farm tasks: restrict the run to these prims and name the layer after the task.
     only_prims: list[str] | None = None
     layer_path: Path | None = None
@@ -138,6 +144,7 @@ class _ProcessState:
         self.stage = stage
         self.guidance: Guidance | None = None
         self.features: dict[StyleKey, Any] = {}
+        self.base_colors: dict[str, Any] = {}  # per prim, for painting guidances
 
 
 @dataclass
@@ -155,6 +162,9 @@ class PreparedRun:
     settings: dict[str, ObjectSettings]  # per prim: style image, content prompt, prompts
     styles: dict[StyleKey, StyleReference]  # each distinct style, loaded once
     materials: dict[str, str]  # per prim: the Material path the output layer binds
+    # The style image's world-space width on every object, and where it came from.
+    style_scale: float = 1.0
+    style_scale_source: str = ""
     local: _ProcessState = field(default_factory=_ProcessState, repr=False, compare=False)
 
     def __getstate__(self) -> dict[str, Any]:
@@ -231,7 +241,51 @@ def check_options(options: StylizeOptions) -> PipelineConfig:
         raise UsageError(f"--workers {options.workers}: give 1 or more worker processes (1 computes in this process).")
     if options.style is None and not options.style_overrides:
         raise UsageError("--style is required: give the reference style image, e.g. --style ink.png.")
+    if options.style_scale is not None and not (options.style_scale > 0 and options.style_scale < float("inf")):
+        raise UsageError(
+            f"--style-scale {options.style_scale}: give the style image's width in scene units, a positive "
+            "number (e.g. --style-scale 0.5), or leave it out for the median object size."
+        )
+    if options.content_guide is not None:
+        config = with_content_guide(config, options.content_guide)
     return config
+
+
+def with_content_guide(config: PipelineConfig, guide: str) -> PipelineConfig:
+    """The preset with ``--content-guide`` applied: an option of the painting guidance only."""
+    from .painting.painter import CONTENT_GUIDES
+
+    if guide not in CONTENT_GUIDES:
+        raise UsageError(f"--content-guide {guide}: choose one of {', '.join(CONTENT_GUIDES)}.")
+    if config.guidance != "quilting":
+        if guide == "none":
+            return config
+        raise UsageError(
+            f"--content-guide {guide}: only the quilting guidance paints with a content guide, but this run "
+            f"uses --guidance {config.guidance}; add --guidance quilting or leave --content-guide out."
+        )
+    options = dict(config.guidance_options)
+    options["quilting"] = {**options.get("quilting", {}), "content_guide": guide}
+    return replace(config, guidance_options=options)
+
+
+def choose_style_scale(objects: list[MeshData], given: float | None) -> tuple[float, str]:
+    """(scale, where it came from): ``--style-scale``, else the median size (largest bounding-box
+    side) of the objects to texture, so the style image covers about one typical object and a
+    counter shows the same marks as the apple on it, only more of them."""
+    import numpy as np
+
+    if given is not None:
+        return float(given), "--style-scale"
+    sizes = []
+    for mesh in objects:
+        used = mesh.points[np.unique(mesh.triangles)] if mesh.triangles.size else mesh.points
+        if len(used):
+            sizes.append(float(np.ptp(used, axis=0).max()))
+    sizes = [s for s in sizes if s > 0 and np.isfinite(s)]
+    if not sizes:
+        return 1.0, "no object has a size: one scene unit"
+    return float(np.median(sizes)), f"median size of the {len(sizes)} objects"
 
 
 def prepare_run(
@@ -264,6 +318,9 @@ def prepare_run(
     for warning in scan.warnings:
         reporter.warn(warning)
     objects, invalid = scan.objects, scan.invalid
+    # Settled over every object of the scan, before a farm task keeps its own: every task of a plan
+    # then paints at the scale a one-machine run would.
+    style_scale, style_scale_source = choose_style_scale(objects, options.style_scale)
     if options.only_prims is not None:
         wanted = set(options.only_prims)
         objects = [m for m in objects if m.prim_path in wanted]
@@ -297,8 +354,11 @@ def prepare_run(
         settings=settings,
         styles={key: load_style_image(key[0], key[1]) for key in style_keys},
         materials={m.prim_path: material_path_for(stage, m.prim_path) for m in objects},
+        style_scale=style_scale,
+        style_scale_source=style_scale_source,
         local=_ProcessState(stage),
     )
+    reporter.info(f"style scale: {style_scale:.4g} scene units per style image width ({style_scale_source})")
 
     # 4. The guidance (its models are checked before anything is written), the output folder, and
     # one style feature per distinct style.
@@ -382,6 +442,8 @@ def stylize_object(
                 key=key,
                 seed=object_seed(seed, mesh.prim_path),
                 reporter=reporter,
+                style_scale=run.style_scale,
+                base_color=base_color_of(run, mesh),
             )
         result.style = str(setting.style_path)
         result.material = run.materials[mesh.prim_path]
@@ -400,8 +462,26 @@ def object_key_of(run: PreparedRun, mesh: MeshData) -> str:
 
     setting = run.settings[mesh.prim_path]
     style = run.styles[(setting.style_path, setting.content_prompt)]
-    identity = run.load_guidance().identity()
+    guidance = run.load_guidance()
+    identity = guidance.identity()
+    if guidance.paints_texture:
+        # A painting depends on the scene-wide scale and, with an albedo guide, on the prim's old look.
+        base = base_color_of(run, mesh)
+        identity = {**identity, "painting": {"style_scale": run.style_scale, "base_color": base and base.identity}}
     return object_key(mesh, style, setting.prompts, run.config, identity, seed=run.options.seed, version=__version__)
+
+
+def base_color_of(run: PreparedRun, mesh: MeshData):
+    """What the prim showed before (``scene.base_color``), when the guidance paints with it; read
+    once per process and object."""
+    if not run.load_guidance().needs_base_color():
+        return None
+    cache = run.local.base_colors
+    if mesh.prim_path not in cache:
+        from .scene.base_color import read_base_color
+
+        cache[mesh.prim_path] = read_base_color(run.stage(), mesh, run.options.time)
+    return cache[mesh.prim_path]
 
 
 def reusable_result(run: PreparedRun, mesh: MeshData, key: str) -> ObjectResult | None:
@@ -603,6 +683,8 @@ def finish_run(run: PreparedRun, results: list[ObjectResult]) -> RunSummary:
         preset=run.config.name,
         objects=results,
         skipped=[SkipRecord(p, r) for p, r in run.skipped],
+        style_scale=run.style_scale,
+        style_scale_source=run.style_scale_source,
     )
     if run.options.preview:
         summary.preview = write_run_previews(run, Path(summary.output_layer), results)
@@ -627,33 +709,33 @@ def texture_object(
     key: str,
     seed: int,
     reporter: Reporter,
+    style_scale: float = 1.0,
+    base_color=None,
 ) -> ObjectResult:
-    """Optimise and bake one object's texture into ``folder``; return its (unsaved) result."""
+    """Optimise and bake (or, for a painting guidance, paint) one object's texture into ``folder``;
+    return its (unsaved) result."""
     import numpy as np
 
-    from .bake import bake_texture
-    from .fields.registry import build_field
-    from .geometry.cameras import orbit_cameras
-    from .geometry.raycast import cast_gbuffers
     from .geometry.uv_unwrap import ensure_uvs, facevarying_st
     from .io.images import write_texture
-    from .optimize import optimize
 
     mesh = ensure_uvs(mesh)
-    cameras = orbit_cameras(mesh, config.render, guidance.render_resolution, seed=seed)
-    gbuffers = cast_gbuffers(mesh, cameras)
-    texture_field = build_field(config.field_type, config.field_options, seed=seed)
-    guidance.start_object(prompts, style_feature, seed=seed)
-    try:
-        stats = optimize(texture_field, guidance, gbuffers, mesh, config, seed=seed, on_step=reporter.object_step)
-    finally:
-        guidance.end_object()
-    if stats.nonfinite_steps == stats.steps and stats.steps > 0:
-        raise MeshError(
-            f"<{mesh.prim_path}>: every optimisation step was NaN/Inf; try --preset preview or another --seed."
+    if guidance.paints_texture:
+        from .guidance.base import PaintRequest
+
+        request = PaintRequest(
+            mesh=mesh,
+            style_feature=style_feature,
+            resolution=config.bake.resolution,
+            padding=config.bake.padding,
+            style_scale=style_scale,
+            seed=seed,
+            base_color=base_color,
         )
-    rgb = bake_texture(texture_field, mesh, config.bake.resolution, config.bake.padding)
-    del gbuffers, texture_field  # per-object memory is freed before the next object
+        painted = guidance.paint(request)
+        rgb, steps, nonfinite = painted.rgb, 0, 0
+    else:
+        rgb, steps, nonfinite = optimize_and_bake(mesh, style_feature, prompts, config, guidance, seed, reporter)
 
     textures = []
     for fmt in config.bake.formats:
@@ -681,10 +763,36 @@ def texture_object(
         subsets=[s.path for s in mesh.subsets if s.family == "materialBind"],
         prompt=prompts.prompt,
         guidance=guidance.name,
-        iterations=stats.steps,
-        nonfinite_steps=stats.nonfinite_steps,
+        iterations=steps,
+        nonfinite_steps=nonfinite,
         warnings=list(mesh.warnings),
     )
+
+
+def optimize_and_bake(mesh, style_feature, prompts, config: PipelineConfig, guidance, seed: int, reporter):
+    """Cameras -> G-buffers -> an optimised texture field -> its baked texture: (rgb, steps,
+    non-finite steps)."""
+    from .bake import bake_texture
+    from .fields.registry import build_field
+    from .geometry.cameras import orbit_cameras
+    from .geometry.raycast import cast_gbuffers
+    from .optimize import optimize
+
+    cameras = orbit_cameras(mesh, config.render, guidance.render_resolution, seed=seed)
+    gbuffers = cast_gbuffers(mesh, cameras)
+    texture_field = build_field(config.field_type, config.field_options, seed=seed)
+    guidance.start_object(prompts, style_feature, seed=seed)
+    try:
+        stats = optimize(texture_field, guidance, gbuffers, mesh, config, seed=seed, on_step=reporter.object_step)
+    finally:
+        guidance.end_object()
+    if stats.nonfinite_steps == stats.steps and stats.steps > 0:
+        raise MeshError(
+            f"<{mesh.prim_path}>: every optimisation step was NaN/Inf; try --preset preview or another --seed."
+        )
+    rgb = bake_texture(texture_field, mesh, config.bake.resolution, config.bake.padding)
+    del gbuffers, texture_field  # per-object memory is freed before the next object
+    return rgb, stats.steps, stats.nonfinite_steps
 
 
 def object_seed(seed: int, prim_path: str) -> int:

@@ -120,6 +120,30 @@ Device = Annotated[
         "--device", help="Where the guidance computes (auto: CUDA if present).", metavar=choices(DEVICE_CHOICES)
     ),
 ]
+StyleScale = Annotated[
+    float | None,
+    typer.Option(
+        "--style-scale",
+        help=(
+            "World-space width, in scene units, that the style image covers on every object, so marks have"
+            " one size across the scene (painting guidances)."
+        ),
+        show_default="the median object size, printed",
+    ),
+]
+CONTENT_GUIDE_CHOICES = ("none", "albedo", "shading")
+ContentGuide = Annotated[
+    str | None,
+    typer.Option(
+        "--content-guide",
+        help=(
+            "What steers where the style's dark and light marks go (quilting guidance): albedo, the prim's"
+            " old look; shading, its geometry lit from a fixed light; none."
+        ),
+        metavar=choices(CONTENT_GUIDE_CHOICES),
+        show_default="the preset's (none)",
+    ),
+]
 Workers = Annotated[
     int | None,
     typer.Option(

@@ -34,6 +34,8 @@ def plan_command(
     force: opt.Force = False,
     models: opt.Models = None,
     device: opt.Device = "auto",
+    style_scale: opt.StyleScale = None,
+    content_guide: opt.ContentGuide = None,
     json_out: opt.Json = False,
     quiet: opt.Quiet = False,
     debug: opt.Debug = False,
@@ -69,6 +71,8 @@ def plan_command(
             force=force,
             models_dir=models,
             device=device,
+            style_scale=style_scale,
+            content_guide=content_guide,
         )
         manifest = plan(options, tasks, reporter=reporter_for(out))
         if json_out:

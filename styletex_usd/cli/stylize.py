@@ -73,6 +73,8 @@ def stylize_command(
     models: opt.Models = None,
     device: opt.Device = "auto",
     workers: opt.Workers = None,
+    style_scale: opt.StyleScale = None,
+    content_guide: opt.ContentGuide = None,
     json_out: opt.Json = False,
     quiet: opt.Quiet = False,
     debug: opt.Debug = False,
@@ -114,6 +116,8 @@ def stylize_command(
             models_dir=models,
             device=device,
             workers=workers,
+            style_scale=style_scale,
+            content_guide=content_guide,
         )
         if usdz:
             check_usdz(options, fmt, task)

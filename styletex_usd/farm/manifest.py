@@ -117,6 +117,8 @@ def cli_options(options) -> dict[str, Any]:
         "force": bool(options.force),
         "models": str(Path(options.models_dir).absolute()) if options.models_dir else None,
         "device": options.device,
+        "style_scale": options.style_scale,
+        "content_guide": options.content_guide,
     }
 
 
@@ -135,6 +137,8 @@ _FLAGS = {
     "seed": "--seed",
     "models": "--models",
     "device": "--device",
+    "style_scale": "--style-scale",
+    "content_guide": "--content-guide",
 }
 
 

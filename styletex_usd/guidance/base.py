@@ -1,7 +1,10 @@
 """The guidance interface: what the optimiser asks of a guidance, and nothing more.
 
 A guidance turns rendered views of a texture field into a loss whose gradient improves the texture.
-The embedded (weights-free) guidance and the StyleTex diffusion guidance are peers behind it.
+The embedded (weights-free) guidance and the StyleTex diffusion guidance are peers behind it. A
+guidance may instead paint the texture itself (``paints_texture``: the quilting painter), when what
+it does is copy the style rather than score views: the run then asks it for the texture through
+``paint`` and optimises nothing.
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import torch
 
-from ..datatypes import ObjectPrompts, StyleReference
+from ..datatypes import MeshData, ObjectPrompts, StyleReference
 
 if TYPE_CHECKING:
     from ..config import PipelineConfig
@@ -27,6 +30,25 @@ class RenderedViews:
     mask: torch.Tensor  # (B, 1, H, W) float in {0, 1}
     depth: torch.Tensor  # (B, 1, H, W) distance along the view axis, 0 on background
     normal_view: torch.Tensor  # (B, 3, H, W) camera-space unit normals (OpenGL axes), 0 on background
+
+
+@dataclass
+class PaintRequest:
+    """One object to paint: what a painting guidance's ``paint`` gets."""
+
+    mesh: MeshData  # with UVs
+    style_feature: Any  # what ``encode_style`` returned for the object's style
+    resolution: int  # texture side, texels
+    padding: int  # gutter texels
+    style_scale: float  # world units (stage units) the style image's width covers, scene-wide
+    seed: int
+    base_color: Any = None  # ``datatypes.BaseColor``: what the prim showed, when ``needs_base_color``
+
+
+@dataclass
+class Painted:
+    rgb: Any  # (R, R, 3) float32 sRGB numpy array, row 0 = top, gutters padded
+    stats: dict[str, float] = field(default_factory=dict)  # recorded in the object's result
 
 
 @dataclass
@@ -53,6 +75,10 @@ class Guidance(ABC):
     #: building its own copy of this guidance; a guidance with large models says no, and one on a
     #: GPU always computes in the run's own process.
     runs_in_workers: ClassVar[bool] = True
+
+    #: Whether this guidance paints each texture itself (``paint``) instead of guiding the optimiser
+    #: (``step``); a painter's ``step`` is never called.
+    paints_texture: ClassVar[bool] = False
 
     @classmethod
     def from_config(
@@ -87,6 +113,14 @@ class Guidance(ABC):
         """The (3,) sRGB color the field should start from (the current style's dominant one), so
         that surfaces no view sees do not keep the initial grey; None leaves the field as built."""
         return None
+
+    def paint(self, request: PaintRequest) -> Painted:
+        """The texture of one object, for a guidance that ``paints_texture``."""
+        raise NotImplementedError(f"the {self.name} guidance guides an optimised field; it does not paint")
+
+    def needs_base_color(self) -> bool:
+        """Whether ``paint`` wants what each prim showed before (its ``PaintRequest.base_color``)."""
+        return False
 
     def end_object(self) -> None:  # noqa: B027 - optional hook: most guidances hold no per-object state
         """Free per-object state (called after the last step)."""

@@ -15,7 +15,12 @@ from .base import Guidance
 GUIDANCES: Registry[type[Guidance]] = Registry(
     "guidance",
     option="--guidance {name}",
-    modules=("styletex_usd.guidance.embedded", "styletex_usd.guidance.styletex.guidance"),
+    # The default (weights-free painter) first, then the optimised guidances.
+    modules=(
+        "styletex_usd.painting.guidance",
+        "styletex_usd.guidance.embedded",
+        "styletex_usd.guidance.styletex.guidance",
+    ),
 )
 
 

@@ -1,0 +1,348 @@
+"""Paint one object's UV texture straight from the style image, at one world scale.
+
+1. Rasterise the UV layout: every covered texel gets its surface point (``uv_raster``, ``bake``).
+2. Cut the mesh into charts, each facing one of a fixed set of world directions (``charts``).
+3. Give every chart a rectangle of one canvas, sized by the chart's extent in its own plane at the
+   painting density, and fill the whole canvas with new, non-repeating style by quilting
+   (``quilting``: patches of the style image copied whole, joined along minimum-error cuts).
+4. Each texel reads its chart's rectangle at its point's plane coordinates: a stroke keeps its
+   width in world units on every object, and its shape, because nothing is averaged.
+5. Where two charts meet, a graph cut in 3-D picks, texel by texel, one of the two paintings along
+   the path where they agree (``seams``), so no seam line is left.
+6. Fill the gutters (padding) as every baked texture does.
+
+The painting density is the style image's own (its width covers ``style_scale`` world units), or the
+texture's, if that is coarser: then the style is shrunk first (an area filter), so marks thinner
+than a texel blend into the colour they give from afar instead of aliasing.
+
+An optional content guide (a luminance per surface point: the object's old albedo, or its shading)
+steers where the style's dark and light marks go, by the guide term of quilting (texture transfer).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..bake import pad_gutters, surface_samples
+from ..datatypes import MeshData
+from ..errors import MeshError
+from ..geometry.cameras import up_vector
+from ..uv_raster import rasterize_uv
+from .charts import Charts, assign_charts, chart_basis, chart_directions, triangle_neighbours, welded_triangles
+from .quilting import QuiltConfig, quilt
+from .resample import luminance, sample_bilinear, shrink
+from .seams import cut_between
+
+#: (triangle (N,), barycentric (N, 2)) -> luminance (N,) in [0, 1] at those surface points.
+Guide = Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+#: The smallest quilting block, in painting pixels: below it a block holds no structure to match.
+MIN_BLOCK = 6
+
+
+@dataclass(frozen=True)
+class PainterConfig:
+    """The ``[guidance.quilting]`` table of a preset."""
+
+    directions: int = 14  # chart directions: 6, 14 or 26 (charts.py)
+    block: float = 1 / 6  # quilting block side, as a fraction of the style image's width
+    overlap: float = 0.25  # of the block
+    tolerance: float = 0.1  # blocks within (1 + tolerance) of the best match are drawn at random
+    feather: int = 1  # pixels blended across each quilting cut
+    seam_band: float = 0.5  # half-width of the band where chart borders are cut, in blocks
+    chart_tolerance: float = 0.1  # cosine a triangle gives up to join its neighbours' chart
+    content_guide: str = "none"  # "none", "albedo" or "shading": what steers dark and light marks
+    guide_weight: float = 2.0  # weight of the guide against matching the neighbours
+
+    def __post_init__(self) -> None:
+        chart_directions(self.directions)  # raises on a count it does not know
+        if not 0.0 < self.block <= 1.0:
+            raise ValueError(f"block = {self.block}: give a fraction of the style width in (0, 1]")
+        if not 0.0 < self.overlap < 0.5:
+            raise ValueError(f"overlap = {self.overlap}: give a fraction of the block in (0, 0.5)")
+        if self.seam_band < 0:
+            raise ValueError(f"seam_band = {self.seam_band}: give 0 (hard chart borders) or more")
+        if self.content_guide not in CONTENT_GUIDES:
+            raise ValueError(f"content_guide = {self.content_guide!r}: choose one of {', '.join(CONTENT_GUIDES)}")
+        if self.guide_weight < 0:
+            raise ValueError(f"guide_weight = {self.guide_weight}: give 0 or more")
+
+
+CONTENT_GUIDES = ("none", "albedo", "shading")
+
+
+@dataclass
+class Painting:
+    rgb: np.ndarray  # (R, R, 3) float32 sRGB, row 0 = top, gutters padded
+    stats: dict[str, float] = field(default_factory=dict)
+
+
+def paint_texture(
+    mesh: MeshData,
+    style: np.ndarray,
+    *,
+    style_scale: float,
+    resolution: int,
+    padding: int,
+    config: PainterConfig,
+    seed: int,
+    guide: Guide | None = None,
+) -> Painting:
+    """The object's texture, painted from ``style`` ((H, W, 3) float32 sRGB) whose width covers
+    ``style_scale`` world units."""
+    if mesh.uv is None:
+        raise MeshError(f"<{mesh.prim_path}>: cannot paint without UVs; run ensure_uvs first.")
+    if not style_scale > 0:
+        raise ValueError(f"style_scale = {style_scale}: give a positive length in scene units")
+    rng = np.random.default_rng(seed)
+
+    # 1. Texels and their surface points.
+    raster = rasterize_uv(mesh.uv.corners, resolution)
+    covered = raster.covered
+    rgb = np.zeros((resolution, resolution, 3), np.float32)
+    if not covered.any():
+        return Painting(pad_gutters(rgb, covered, padding), {"charts": 0})
+    triangle = raster.triangle[covered]
+    barycentric = raster.barycentric[covered]
+    points, _ = surface_samples(mesh, raster)
+
+    # 2. Charts, and where each texel lies in its chart's plane, in painting pixels.
+    welded = welded_triangles(mesh.points, mesh.triangles)  # split vertices still make neighbours
+    charts = assign_charts(mesh.points, welded, chart_directions(config.directions), tolerance=config.chart_tolerance)
+    style_density = style.shape[1] / style_scale  # style pixels per world unit
+    density = min(style_density, texel_density(mesh, resolution))
+    painted_style = shrink(style, density / style_density) if density < style_density else style
+    block = max(MIN_BLOCK, round(config.block * painted_style.shape[1]))
+    block = min(block, *painted_style.shape[:2])
+    band = config.seam_band * block  # painting pixels
+    texel_chart = charts.chart[triangle]
+    bases = chart_bases(charts, up_vector(mesh.up_axis))
+
+    # 3. One canvas holding a rectangle per chart, with room around it for its neighbours' band.
+    layout = CanvasLayout.build(points, texel_chart, bases, charts.count, density, margin=band + 2)
+    target_guide = style_guide = None
+    if guide is not None and config.guide_weight > 0:
+        values = guide(triangle, barycentric)
+        style_guide = luminance(painted_style)
+        target_guide = layout.splat(points, texel_chart, match_histogram(values, style_guide))
+    quilt_config = QuiltConfig(
+        block=block,
+        overlap=config.overlap,
+        tolerance=config.tolerance,
+        feather=config.feather,
+        guide_weight=config.guide_weight if target_guide is not None else 0.0,
+    )
+    canvas = quilt(
+        painted_style,
+        layout.height,
+        layout.width,
+        quilt_config,
+        rng,
+        style_guide=style_guide,
+        target_guide=target_guide,
+    )
+
+    # 4. Each texel from its own chart's rectangle.
+    colors = layout.sample(canvas, points, texel_chart)
+
+    # 5. Chart borders cut where the two paintings agree.
+    cuts = 0
+    if band > 0 and charts.count > 1:
+        cuts = cut_chart_borders(colors, canvas, layout, points, texel_chart, charts, welded, band / density, density)
+
+    rgb[covered] = np.clip(colors, 0.0, 1.0)
+    stats = {
+        "charts": float(charts.count),
+        "density": float(density),
+        "style_density": float(style_density),
+        "block": float(block),
+        "cut_borders": float(cuts),
+    }
+    if guide is not None:
+        stats["guide_correlation"] = guide_correlation(colors, guide(triangle, barycentric))
+    # 6. Gutters.
+    return Painting(pad_gutters(rgb, covered, padding), stats)
+
+
+def texel_density(mesh: MeshData, resolution: int) -> float:
+    """Texels per world unit the UV layout gives the mesh, on average (sqrt of texel area over
+    surface area)."""
+    p = np.asarray(mesh.points, np.float64)[mesh.triangles]
+    area3 = np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum() / 2
+    uv = np.asarray(mesh.uv.corners, np.float64) * resolution
+    e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    area2 = np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0]).sum() / 2
+    if area3 <= 0 or area2 <= 0:
+        raise MeshError(f"<{mesh.prim_path}>: the mesh or its UV layout has no area; nothing to paint.")
+    return float(np.sqrt(area2 / area3))
+
+
+def chart_bases(charts: Charts, up: np.ndarray) -> np.ndarray:
+    """(count, 2, 3): the (u, v) plane basis of every chart's direction."""
+    per_direction = np.array([np.stack(chart_basis(d, up)) for d in charts.directions])
+    return per_direction[charts.chart_direction()]
+
+
+@dataclass
+class CanvasLayout:
+    """Where each chart's rectangle sits on the canvas: painting pixel (row, col) of a point p of
+    chart c is (top_c + (t_max_c - p.v * density), left_c + (p.u * density - s_min_c))."""
+
+    density: float
+    bases: np.ndarray  # (C, 2, 3)
+    s_min: np.ndarray  # (C,) painting pixels
+    t_max: np.ndarray  # (C,)
+    left: np.ndarray  # (C,) canvas column of each rectangle's left edge
+    top: np.ndarray  # (C,)
+    size: np.ndarray  # (C, 2) rectangle (width, height) in pixels
+    height: int
+    width: int
+
+    @classmethod
+    def build(cls, points, texel_chart, bases, count, density, *, margin) -> CanvasLayout:
+        s_min = np.full(count, np.inf)
+        s_max = np.full(count, -np.inf)
+        t_min = np.full(count, np.inf)
+        t_max = np.full(count, -np.inf)
+        st = plane_coordinates(points, bases[texel_chart], density)
+        np.minimum.at(s_min, texel_chart, st[:, 0])
+        np.maximum.at(s_max, texel_chart, st[:, 0])
+        np.minimum.at(t_min, texel_chart, st[:, 1])
+        np.maximum.at(t_max, texel_chart, st[:, 1])
+        empty = ~np.isfinite(s_min)  # a chart whose triangles cover no texel
+        s_min[empty] = s_max[empty] = t_min[empty] = t_max[empty] = 0.0
+        s_min, t_max = s_min - margin, t_max + margin
+        size = np.ceil(np.stack([s_max + margin - s_min, t_max - (t_min - margin)], axis=1)) + 2
+        size[empty] = 0
+        left, top, width, height = shelf_layout(size)
+        return cls(density, bases, s_min, t_max, left, top, size, height, width)
+
+    def pixel_of(self, points: np.ndarray, chart: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Canvas (row, col), continuous, of points read in ``chart``'s rectangle."""
+        st = plane_coordinates(points, self.bases[chart], self.density)
+        col = self.left[chart] + (st[:, 0] - self.s_min[chart])
+        row = self.top[chart] + (self.t_max[chart] - st[:, 1])
+        return row, col
+
+    def sample(self, canvas: np.ndarray, points: np.ndarray, chart: np.ndarray) -> np.ndarray:
+        row, col = self.pixel_of(points, chart)
+        return sample_bilinear(canvas, row, col)
+
+    def splat(self, points: np.ndarray, chart: np.ndarray, values: np.ndarray) -> np.ndarray:
+        """A (height, width) map of per-point values on the canvas: the mean of the points landing
+        in each pixel, the nearest such pixel's value elsewhere."""
+        from scipy.ndimage import distance_transform_edt
+
+        row, col = self.pixel_of(points, chart)
+        r = np.clip(np.round(row).astype(np.int64), 0, self.height - 1)
+        c = np.clip(np.round(col).astype(np.int64), 0, self.width - 1)
+        total = np.zeros((self.height, self.width))
+        count = np.zeros((self.height, self.width))
+        np.add.at(total, (r, c), values)
+        np.add.at(count, (r, c), 1.0)
+        known = count > 0
+        out = np.where(known, total / np.maximum(count, 1), 0.0)
+        _, (rows, cols) = distance_transform_edt(~known, return_indices=True)
+        return out[rows, cols].astype(np.float32)
+
+
+def plane_coordinates(points: np.ndarray, bases: np.ndarray, density: float) -> np.ndarray:
+    """(N, 2) painting pixels (s right, t up) of points in per-point plane bases (N, 2, 3)."""
+    return np.einsum("nd,nkd->nk", points, bases) * density
+
+
+def shelf_layout(size: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int]:
+    """Rectangles (C, 2) (width, height) placed on shelves, tallest first, in a canvas about as wide
+    as it is tall: (left, top, width, height)."""
+    count = len(size)
+    left = np.zeros(count)
+    top = np.zeros(count)
+    width = int(max(np.sqrt((size[:, 0] * size[:, 1]).sum()) * 1.1, size[:, 0].max(), 1))
+    x = y = shelf = 0.0
+    for i in np.argsort(-size[:, 1], kind="stable"):
+        w, h = size[i]
+        if w == 0:
+            continue
+        if x + w > width and x > 0:
+            x, y, shelf = 0.0, y + shelf, 0.0
+        left[i], top[i] = x, y
+        x += w
+        shelf = max(shelf, h)
+    return left, top, width, int(max(y + shelf, 1))
+
+
+def cut_chart_borders(colors, canvas, layout, points, texel_chart, charts, triangles, radius, density) -> int:
+    """Step 5: for every pair of charts that share an edge, the band of texels within ``radius``
+    (world units) of the other chart takes, by a graph cut, one of the two charts' paintings.
+    ``colors`` is updated in place; returns how many borders were cut."""
+    from scipy.spatial import cKDTree
+
+    a, b = neighbouring_charts(triangles, charts)
+    texels_of = {c: np.flatnonzero(texel_chart == c) for c in np.unique(texel_chart)}
+    trees: dict[int, cKDTree] = {}
+    spacing = 1.5 / density  # neighbours: closer than 1.5 painting pixels (at least one texel)
+    cuts = 0
+    for ca, cb in zip(a.tolist(), b.tolist(), strict=True):
+        if ca not in texels_of or cb not in texels_of:
+            continue
+        for c in (ca, cb):
+            if c not in trees:
+                trees[c] = cKDTree(points[texels_of[c]])
+        ia, ib = texels_of[ca], texels_of[cb]
+        da, _ = trees[cb].query(points[ia], distance_upper_bound=radius)
+        db, _ = trees[ca].query(points[ib], distance_upper_bound=radius)
+        near_a, near_b = ia[np.isfinite(da)], ib[np.isfinite(db)]
+        if len(near_a) == 0 or len(near_b) == 0:
+            continue
+        band = np.concatenate([near_a, near_b])
+        own_a = np.concatenate([np.ones(len(near_a), bool), np.zeros(len(near_b), bool)])
+        dist = np.concatenate([da[np.isfinite(da)], db[np.isfinite(db)]])
+        outer = dist > 0.6 * radius  # the band's far edge on either side stays its own chart's
+        chart_a = np.full(len(band), ca)
+        chart_b = np.full(len(band), cb)
+        color_a = layout.sample(canvas, points[band], chart_a)
+        color_b = layout.sample(canvas, points[band], chart_b)
+        take_a = cut_between(
+            points[band],
+            color_a,
+            color_b,
+            tied_a=own_a & outer,
+            tied_b=~own_a & outer,
+            radius=max(spacing, 1e-12),
+            own_a=own_a,
+        )
+        colors[band] = np.where(take_a[:, None], color_a, color_b)
+        cuts += 1
+    return cuts
+
+
+def neighbouring_charts(triangles: np.ndarray, charts: Charts) -> tuple[np.ndarray, np.ndarray]:
+    """Pairs (a < b) of charts that share at least one triangle edge, each pair once."""
+    ta, tb = triangle_neighbours(triangles)
+    ca, cb = charts.chart[ta], charts.chart[tb]
+    differ = ca != cb
+    pairs = np.unique(np.sort(np.stack([ca[differ], cb[differ]], axis=1), axis=1), axis=0)
+    return pairs[:, 0], pairs[:, 1]
+
+
+def match_histogram(values: np.ndarray, reference: np.ndarray) -> np.ndarray:
+    """``values`` remapped so that their distribution is ``reference``'s (rank for rank): a guide
+    then asks for as much dark and light as the style has, only in other places."""
+    values = np.asarray(values, np.float64)
+    order = np.argsort(values, kind="stable")
+    quantiles = np.sort(np.asarray(reference, np.float64).ravel())
+    ranks = np.empty(len(values))
+    ranks[order] = (np.arange(len(values)) + 0.5) / len(values)
+    return np.interp(ranks, (np.arange(len(quantiles)) + 0.5) / len(quantiles), quantiles)
+
+
+def guide_correlation(colors: np.ndarray, guide_values: np.ndarray) -> float:
+    """Pearson correlation of the painting's luminance with the guide, over texels (0 if flat)."""
+    lum = luminance(colors)
+    g = np.asarray(guide_values, np.float64)
+    if lum.std() < 1e-9 or g.std() < 1e-9:
+        return 0.0
+    return float(np.corrcoef(lum, g)[0, 1])
