@@ -92,9 +92,19 @@ def test_sphere_charts_are_connected_pieces_and_specks_are_merged():
     normals, _ = face_normals(mesh.points, mesh.triangles)
     loss = (normals * directions[raw]).sum(1) - (normals * directions[charts.direction]).sum(1)
     assert loss[changed].max() <= 0.1 + 1e-9
-    # Every chart is one piece: all its triangles reachable through same-chart neighbours.
+    # Every chart is one piece: its triangles are reachable through same-chart neighbours.
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
     a, b = triangle_neighbours(mesh.triangles)
-    assert len(a) == len(mesh.triangles) * 3 // 2  # closed sphere: each edge shared once
+    for c in range(charts.count):
+        inside = np.flatnonzero(charts.chart == c)
+        keep = np.isin(a, inside) & np.isin(b, inside)
+        index = {t: i for i, t in enumerate(inside)}
+        rows = [index[t] for t in a[keep]]
+        cols = [index[t] for t in b[keep]]
+        graph = coo_matrix((np.ones(len(rows)), (rows, cols)), shape=(len(inside), len(inside)))
+        assert connected_components(graph, directed=False)[0] == 1
 
 
 def test_welding_joins_split_vertices():
