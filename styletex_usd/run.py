@@ -426,7 +426,8 @@ def stylize_object(
         reporter.object_started(index, len(run.objects), mesh.prim_path, 0)
         reporter.object_finished(previous)
         return previous
-    reporter.object_started(index, len(run.objects), mesh.prim_path, run.config.optimize.iterations)
+    steps = 0 if guidance.paints_texture else run.config.optimize.iterations
+    reporter.object_started(index, len(run.objects), mesh.prim_path, steps)
     t0 = time.perf_counter()
     try:
         with one_thread():

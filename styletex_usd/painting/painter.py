@@ -52,7 +52,7 @@ class PainterConfig:
     overlap: float = 0.25  # of the block
     tolerance: float = 0.1  # blocks within (1 + tolerance) of the best match are drawn at random
     feather: int = 1  # pixels blended across each quilting cut
-    seam_band: float = 0.5  # half-width of the band where chart borders are cut, in blocks
+    seam_band: float = 0.25  # half-width of the band where chart borders are cut, in blocks
     chart_tolerance: float = 0.1  # cosine a triangle gives up to join its neighbours' chart
     content_guide: str = "none"  # "none", "albedo" or "shading": what steers dark and light marks
     guide_weight: float = 2.0  # weight of the guide against matching the neighbours
@@ -275,48 +275,84 @@ def shelf_layout(size: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int]:
 
 
 def cut_chart_borders(colors, canvas, layout, points, texel_chart, charts, triangles, radius, density) -> int:
-    """Step 5: for every pair of charts that share an edge, the band of texels within ``radius``
-    (world units) of the other chart takes, by a graph cut, one of the two charts' paintings.
-    ``colors`` is updated in place; returns how many borders were cut."""
+    """Step 5: for every pair of charts that share an edge, the band within ``radius`` (world units)
+    of their border takes, by a graph cut, one of the two charts' paintings. ``colors`` is updated
+    in place; returns how many borders were cut.
+
+    The cut runs on cells of one painting pixel (texels grouped by chart and by the cube of side
+    1 / density their point lies in), not on texels: the paintings hold no detail finer than that,
+    and the cost then follows the style's scale instead of the texture's resolution."""
     from scipy.spatial import cKDTree
 
+    cells = BorderCells.build(points, texel_chart, density)
     a, b = neighbouring_charts(triangles, charts)
-    texels_of = {c: np.flatnonzero(texel_chart == c) for c in np.unique(texel_chart)}
     trees: dict[int, cKDTree] = {}
-    spacing = 1.5 / density  # neighbours: closer than 1.5 painting pixels (at least one texel)
+    neighbours = 1.5 / density  # cells sharing a face or an edge
     cuts = 0
     for ca, cb in zip(a.tolist(), b.tolist(), strict=True):
-        if ca not in texels_of or cb not in texels_of:
+        ia, ib = cells.of_chart(ca), cells.of_chart(cb)
+        if len(ia) == 0 or len(ib) == 0:
             continue
-        for c in (ca, cb):
+        for c, index in ((ca, ia), (cb, ib)):
             if c not in trees:
-                trees[c] = cKDTree(points[texels_of[c]])
-        ia, ib = texels_of[ca], texels_of[cb]
-        da, _ = trees[cb].query(points[ia], distance_upper_bound=radius)
-        db, _ = trees[ca].query(points[ib], distance_upper_bound=radius)
-        near_a, near_b = ia[np.isfinite(da)], ib[np.isfinite(db)]
-        if len(near_a) == 0 or len(near_b) == 0:
+                trees[c] = cKDTree(cells.position[index])
+        da, _ = trees[cb].query(cells.position[ia], distance_upper_bound=radius)
+        db, _ = trees[ca].query(cells.position[ib], distance_upper_bound=radius)
+        near_a, near_b = np.isfinite(da), np.isfinite(db)
+        if not near_a.any() or not near_b.any():
             continue
-        band = np.concatenate([near_a, near_b])
-        own_a = np.concatenate([np.ones(len(near_a), bool), np.zeros(len(near_b), bool)])
-        dist = np.concatenate([da[np.isfinite(da)], db[np.isfinite(db)]])
-        outer = dist > 0.6 * radius  # the band's far edge on either side stays its own chart's
-        chart_a = np.full(len(band), ca)
-        chart_b = np.full(len(band), cb)
-        color_a = layout.sample(canvas, points[band], chart_a)
-        color_b = layout.sample(canvas, points[band], chart_b)
+        band = np.concatenate([ia[near_a], ib[near_b]])
+        own_a = np.concatenate([np.ones(int(near_a.sum()), bool), np.zeros(int(near_b.sum()), bool)])
+        outer = np.concatenate([da[near_a], db[near_b]]) > 0.6 * radius  # the band's far edges stay
+        where = cells.position[band]
+        color_a = layout.sample(canvas, where, np.full(len(band), ca))
+        color_b = layout.sample(canvas, where, np.full(len(band), cb))
         take_a = cut_between(
-            points[band],
-            color_a,
-            color_b,
-            tied_a=own_a & outer,
-            tied_b=~own_a & outer,
-            radius=max(spacing, 1e-12),
-            own_a=own_a,
+            where, color_a, color_b, tied_a=own_a & outer, tied_b=~own_a & outer, radius=neighbours, own_a=own_a
         )
-        colors[band] = np.where(take_a[:, None], color_a, color_b)
+        cells.painted_by[band] = np.where(take_a, ca, cb)
         cuts += 1
+    # Texels whose cell went to the other chart read that chart's painting.
+    chosen = cells.painted_by[cells.of_texel]
+    moved = np.flatnonzero(chosen != texel_chart)
+    if len(moved):
+        colors[moved] = layout.sample(canvas, points[moved], chosen[moved])
     return cuts
+
+
+@dataclass
+class BorderCells:
+    """Texels grouped into cells: one per chart and cube of side 1 / density."""
+
+    position: np.ndarray  # (K, 3) mean point of the cell's texels
+    chart: np.ndarray  # (K,) the chart the cell's texels belong to
+    painted_by: np.ndarray  # (K,) the chart whose painting the cell shows (its own, until cut)
+    of_texel: np.ndarray  # (N,) cell of each texel
+    order: np.ndarray  # cells sorted by chart, for ``of_chart``
+    starts: np.ndarray
+
+    @classmethod
+    def build(cls, points, texel_chart, density) -> BorderCells:
+        cube = np.floor(points * density).astype(np.int64)
+        cube -= cube.min(axis=0)
+        span = cube.max(axis=0) + 1
+        # One integer per (chart, cube): a 1-D unique is many times faster than a row-wise one.
+        keys = ((texel_chart * span[0] + cube[:, 0]) * span[1] + cube[:, 1]) * span[2] + cube[:, 2]
+        _, of_texel, counts = np.unique(keys, return_inverse=True, return_counts=True)
+        of_texel = of_texel.reshape(-1)
+        k = len(counts)
+        position = np.stack([np.bincount(of_texel, points[:, d], minlength=k) for d in range(3)], axis=1)
+        position /= counts[:, None]
+        chart = np.zeros(k, np.int64)
+        chart[of_texel] = texel_chart
+        order = np.argsort(chart, kind="stable")
+        starts = np.searchsorted(chart[order], np.arange(int(chart.max()) + 2))
+        return cls(position, chart, chart.copy(), of_texel, order, starts)
+
+    def of_chart(self, c: int) -> np.ndarray:
+        if c + 1 >= len(self.starts):
+            return np.zeros(0, np.int64)
+        return self.order[self.starts[c] : self.starts[c + 1]]
 
 
 def neighbouring_charts(triangles: np.ndarray, charts: Charts) -> tuple[np.ndarray, np.ndarray]:
