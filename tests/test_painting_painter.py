@@ -189,7 +189,9 @@ def test_same_seed_same_bytes_other_seed_other_painting():
     mesh = uv_sphere(12, 24, with_uv=True)
 
     def run(seed):
-        return paint_texture(mesh, style, style_scale=1.0, resolution=128, padding=2, config=PainterConfig(), seed=seed)
+        return paint_texture(
+            mesh, style, style_scale=1.0, resolution=128, padding=2, config=PainterConfig(), seed=seed
+        )
 
     first, again, other = run(5).rgb, run(5).rgb, run(6).rgb
     assert first.tobytes() == again.tobytes()
@@ -213,7 +215,9 @@ def test_content_guide_steers_dark_and_light_marks():
     correlations = {}
     for weight in (0.0, 2.0):
         config = PainterConfig(block=0.15, guide_weight=weight)
-        painting = paint_texture(mesh, style, style_scale=1.0, resolution=128, padding=2, config=config, seed=0, guide=guide)
+        painting = paint_texture(
+            mesh, style, style_scale=1.0, resolution=128, padding=2, config=config, seed=0, guide=guide
+        )
         correlations[weight] = painting.stats["guide_correlation"]
     assert abs(correlations[0.0]) < 0.2
     assert correlations[2.0] > 0.5
