@@ -26,6 +26,8 @@ LAYERS: list[set[str]] = [
     {"results", "object_key"},
     # the method's independent parts
     {"scene", "geometry", "fields", "guidance"},
+    # textures painted from the style image in 2-D, which may read the meshes' charts
+    {"painting"},
     {"bake"},
     {"render", "preview"},
     {"optimize"},
@@ -36,7 +38,7 @@ LAYERS: list[set[str]] = [
 ]
 
 # Modules that must not need USD: they work on MeshData and tensors only.
-NO_USD = {"datatypes", "geometry", "fields", "guidance", "bake", "render", "optimize"}
+NO_USD = {"datatypes", "geometry", "fields", "guidance", "painting", "bake", "render", "optimize"}
 
 
 def unit_of(path: Path) -> str:

@@ -1,0 +1,456 @@
+"""Image quilting (Efros & Freeman, "Image Quilting for Texture Synthesis and Transfer", 2001).
+
+The output is covered by square blocks on a grid whose step is ``block - overlap``, in raster order.
+Each block is a copy of a block of the style image, chosen among every position where a block fits
+(the style is not periodic) by how well it agrees with what is already on the canvas under its
+overlap (the left strip, the top strip, or both: an L), and optionally by how well its luminance
+matches a target guide (texture transfer). The new block then replaces the old pixels only beyond
+a minimum-error cut through the overlap, so the seam runs where old and new already look alike.
+
+Errors for all candidate positions come from FFT correlations: for a template T, a mask M and the
+style S, ``sum_u M(u) (S(p + u) - T(u))^2 = sum M T^2 - 2 corr(S, M T)(p) + corr(S^2, M)(p)``. The
+style's spectra are computed once per call, so a block costs a few FFTs of the style's size.
+
+Units: colours are floats in [0, 1]; the overlap term is a mean over the overlap's pixels and three
+channels and the guide term a mean over the block's pixels, so ``guide_weight`` means the same at
+any block size. The combined error is ``(1 - a) * overlap + a * guide`` with
+``a = guide_weight / (1 + guide_weight)``: 0 ignores the guide, 1 weighs both terms equally.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from numbers import Integral, Real
+
+import numpy as np
+from scipy import fft as sfft
+from scipy import ndimage
+
+# Candidates this close to the best (relative to the size of the terms that cancel in the FFT
+# formula) count as ties: float64 FFT round-off is ~1e-15 of those terms, so exact matches, which
+# periodic styles have many of, are all kept instead of whichever one the round-off favours.
+_TIE = 1e-9
+
+
+@dataclass(frozen=True)
+class QuiltConfig:
+    """How blocks are cut and chosen (all sizes in pixels of the style image as given)."""
+
+    block: int  # block side (>= 4)
+    overlap: float = 0.25  # overlap width as a fraction of block (0 < overlap < 0.5)
+    tolerance: float = 0.1  # candidates within (1 + tolerance) * best error are chosen among at random
+    feather: int = 1  # pixels blended across each cut (0: every output pixel is a style pixel)
+    guide_weight: float = 0.0  # weight of the luminance-guide term against the overlap term (>= 0)
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.block, Integral) or isinstance(self.block, bool) or self.block < 4:
+            raise ValueError(f"QuiltConfig.block must be an integer >= 4 (pixels), got {self.block!r}")
+        if not _is_real(self.overlap) or not 0.0 < self.overlap < 0.5:
+            raise ValueError(f"QuiltConfig.overlap must be a fraction of the block in (0, 0.5), got {self.overlap!r}")
+        if not _is_real(self.tolerance) or self.tolerance < 0:
+            raise ValueError(f"QuiltConfig.tolerance must be a finite number >= 0, got {self.tolerance!r}")
+        if not isinstance(self.feather, Integral) or isinstance(self.feather, bool) or self.feather < 0:
+            raise ValueError(f"QuiltConfig.feather must be an integer >= 0 (pixels), got {self.feather!r}")
+        if not _is_real(self.guide_weight) or self.guide_weight < 0:
+            raise ValueError(f"QuiltConfig.guide_weight must be a finite number >= 0, got {self.guide_weight!r}")
+
+    @property
+    def overlap_px(self) -> int:
+        """Overlap width in pixels: at least 1, at most half the block (so strips never cross)."""
+        return min(self.block // 2, max(1, round(self.overlap * self.block)))
+
+    @property
+    def guide_fraction(self) -> float:
+        """``a`` in ``(1 - a) * overlap + a * guide``."""
+        return self.guide_weight / (1.0 + self.guide_weight)
+
+
+def _is_real(value) -> bool:
+    return isinstance(value, Real) and not isinstance(value, bool) and math.isfinite(value)
+
+
+class _StyleSpectra:
+    """The style's spectra, computed once, and the block errors for every position from them.
+
+    Correlations are computed as convolutions with the flipped kernel, ``corr(S, K)(p) =
+    conv(S, flip(K))(p + b - 1)``, which needs no conjugate of the kernel's spectrum. The FFT size is
+    the style's own: every valid output reads only style pixels of its own window, so nothing wraps.
+    """
+
+    def __init__(self, style: np.ndarray, block: int, style_guide: np.ndarray | None = None) -> None:
+        height, width = style.shape[:2]
+        self.shape = (height, width)
+        self.block = block
+        self.valid = (height - block + 1, width - block + 1)
+        planes = [style[..., c].astype(np.float64) for c in range(3)]
+        squares = sum(plane * plane for plane in planes)
+        if style_guide is not None:
+            guide = style_guide.astype(np.float64)
+            planes.append(guide)
+            self.guide_box = _box_sums(guide * guide, block)
+            self.guide_box_max = float(self.guide_box.max())
+        self.spec = sfft.rfft2(np.stack(planes))  # colour channels, then the guide
+        self.spec_sq = sfft.rfft2(squares)
+        self._mask_terms: dict[bytes, tuple[np.ndarray, float]] = {}
+        # Kernels padded to the style's width, then their row spectra padded to its height: the
+        # padding stays zero across blocks, so only the block's own rows are written each time.
+        self._rows = np.zeros((len(planes), block, width))
+        self._columns = np.zeros((len(planes), height, width // 2 + 1), np.complex128)
+
+    def _valid(self, spectrum: np.ndarray) -> np.ndarray:
+        b = self.block
+        return sfft.irfft2(spectrum, s=self.shape)[b - 1 :, b - 1 :]
+
+    def _spectra(self, kernels: np.ndarray) -> np.ndarray:
+        """rfft2 of the flipped (k, b, b) ``kernels`` zero-padded to the style's size. Rows past b
+        are zero, so the transform along rows runs on b rows only."""
+        rows = self._rows[: len(kernels)]
+        rows[:, :, : self.block] = kernels[:, ::-1, ::-1]
+        columns = self._columns[: len(kernels)]
+        columns[:, : self.block] = sfft.rfft(rows, axis=-1)
+        return sfft.fft(columns, axis=-2)
+
+    def _mask_term(self, mask: np.ndarray) -> tuple[np.ndarray, float]:
+        """corr(sum_c S_c^2, M) and its maximum: the same for every block with this overlap shape."""
+        key = mask.tobytes()
+        found = self._mask_terms.get(key)
+        if found is None:
+            term = self._valid(self.spec_sq * self._spectra(mask[None].astype(np.float64))[0])
+            found = self._mask_terms[key] = (term, float(term.max()))
+        return found
+
+    def errors(
+        self,
+        template: np.ndarray | None,
+        mask: np.ndarray | None,
+        overlap_scale: float,
+        guide_scale: float = 0.0,
+        guide_template: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, float]:
+        """``overlap_scale * SSD_overlap + guide_scale * SSD_guide`` at every valid position, and
+        the size of the terms that cancel in it (what round-off is relative to)."""
+        kernels = []
+        constant = magnitude = 0.0
+        position_terms = []
+        first = 0 if overlap_scale else 3  # the first style spectrum the kernels pair with
+        if overlap_scale:
+            weights = mask.astype(np.float64)
+            masked = np.moveaxis(template.astype(np.float64), -1, 0) * weights
+            constant += overlap_scale * float((masked * masked).sum())  # M is 0/1: M T^2 = (M T)^2
+            kernels.extend(masked * (-2.0 * overlap_scale))
+            term, largest = self._mask_term(weights)
+            position_terms.append((overlap_scale, term))
+            magnitude += overlap_scale * largest
+        if guide_scale:
+            guide = guide_template.astype(np.float64)
+            constant += guide_scale * float((guide * guide).sum())
+            kernels.append(guide * (-2.0 * guide_scale))
+            position_terms.append((guide_scale, self.guide_box))
+            magnitude += guide_scale * self.guide_box_max
+        spectra = self._spectra(np.stack(kernels))
+        spectrum = spectra[0]
+        spectrum *= self.spec[first]
+        for k in range(1, len(spectra)):
+            spectra[k] *= self.spec[first + k]
+            spectrum += spectra[k]
+        err = self._valid(spectrum)
+        for scale, term in position_terms:
+            err += scale * term
+        err += constant
+        magnitude += constant
+        np.maximum(err, 0.0, out=err)  # the true value is >= 0; round-off can dip below
+        return err, magnitude
+
+
+def _box_sums(image: np.ndarray, block: int) -> np.ndarray:
+    """Sum of ``image`` over every block x block window, for each window's top-left corner."""
+    integral = np.zeros((image.shape[0] + 1, image.shape[1] + 1))
+    integral[1:, 1:] = image.cumsum(0).cumsum(1)
+    inner = integral[block:, block:] - integral[:-block, block:]
+    return inner - integral[block:, :-block] + integral[:-block, :-block]
+
+
+def _check_style(style) -> np.ndarray:
+    style = np.asarray(style)
+    if style.ndim != 3 or style.shape[2] != 3:
+        raise ValueError(f"style must be an (H, W, 3) image, got shape {style.shape}")
+    if not np.issubdtype(style.dtype, np.floating) or not np.isfinite(style).all():
+        raise ValueError("style must hold finite floats (colours in [0, 1])")
+    return style
+
+
+def _check_block(block, style: np.ndarray, name: str = "block") -> None:
+    if block > min(style.shape[:2]):
+        raise ValueError(
+            f"{name} {block} does not fit in the style image {style.shape[0]}x{style.shape[1]}: "
+            f"use a block of at most {min(style.shape[:2])} pixels"
+        )
+
+
+def _check_guide(guide, shape: tuple[int, int], name: str) -> np.ndarray:
+    guide = np.asarray(guide)
+    if guide.shape != shape:
+        raise ValueError(f"{name} must have shape {shape}, got {guide.shape}")
+    if not np.issubdtype(guide.dtype, np.floating) or not np.isfinite(guide).all():
+        raise ValueError(f"{name} must hold finite floats (luminance)")
+    return guide
+
+
+def _check_template(template, mask, style: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    template = np.asarray(template)
+    mask = np.asarray(mask)
+    if template.ndim != 3 or template.shape[0] != template.shape[1] or template.shape[2] != 3:
+        raise ValueError(f"template must be a square (b, b, 3) block, got shape {template.shape}")
+    if not np.issubdtype(template.dtype, np.floating) or not np.isfinite(template).all():
+        raise ValueError("template must hold finite floats")
+    if mask.shape != template.shape[:2] or mask.dtype != bool:
+        raise ValueError(f"mask must be a bool array of the template's shape {template.shape[:2]}, got {mask.shape}")
+    _check_block(template.shape[0], style, "template side")
+    return template, mask
+
+
+def overlap_errors(style: np.ndarray, template: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """Masked sum of squared differences between ``template`` (b, b, 3) and the style's block at
+    every position: ``out[y, x] = sum over mask of (style[y:y+b, x:x+b] - template)^2``, shape
+    (H - b + 1, W - b + 1), float64. ``mask`` is bool (b, b)."""
+    style = _check_style(style)
+    template, mask = _check_template(template, mask, style)
+    return _StyleSpectra(style, template.shape[0]).errors(template, mask, 1.0)[0]
+
+
+def block_errors(
+    style: np.ndarray,
+    template: np.ndarray,
+    mask: np.ndarray,
+    *,
+    guide_weight: float = 0.0,
+    style_guide: np.ndarray | None = None,
+    guide_template: np.ndarray | None = None,
+) -> np.ndarray:
+    """The error ``quilt`` ranks candidates by: ``(1 - a) * overlap + a * guide`` with
+    ``a = guide_weight / (1 + guide_weight)``, the overlap term the masked SSD over the mask's
+    pixels and 3 channels, the guide term ``(style_guide block - guide_template)^2`` averaged over
+    the block. An empty mask leaves the guide term alone (the first block)."""
+    style = _check_style(style)
+    template, mask = _check_template(template, mask, style)
+    block = template.shape[0]
+    if not _is_real(guide_weight) or guide_weight < 0:
+        raise ValueError(f"guide_weight must be a finite number >= 0, got {guide_weight!r}")
+    guided = guide_weight > 0
+    if guided:
+        if style_guide is None or guide_template is None:
+            raise ValueError("guide_weight > 0 needs both style_guide and guide_template")
+        style_guide = _check_guide(style_guide, style.shape[:2], "style_guide")
+        guide_template = _check_guide(guide_template, (block, block), "guide_template")
+    count = int(mask.sum())
+    if not count and not guided:
+        raise ValueError("mask selects no pixel and there is no guide: nothing to compare")
+    spectra = _StyleSpectra(style, block, style_guide if guided else None)
+    fraction = guide_weight / (1.0 + guide_weight)
+    return spectra.errors(template, mask, *_scales(fraction, count, block), guide_template)[0]
+
+
+def _scales(fraction: float, count: int, block: int) -> tuple[float, float]:
+    """(overlap, guide) multipliers of the raw SSDs: each term becomes a per-pixel mean."""
+    if not count:
+        return 0.0, 1.0 / (block * block)
+    return (1.0 - fraction) / (3 * count), fraction / (block * block)
+
+
+def _dynamic_program(cost: np.ndarray) -> np.ndarray:
+    """Cumulative cost of the cheapest 8-connected path from row 0 down to each cell, for a stack
+    of (rows, cols) arrays at once."""
+    n, rows, cols = cost.shape
+    # Infinite side columns stand for "no such step", so each row is three whole-row operations.
+    total = np.full((n, rows, cols + 2), np.inf)
+    total[:, 0, 1:-1] = cost[:, 0]
+    best = np.empty((n, cols))
+    for r in range(1, rows):
+        previous = total[:, r - 1]
+        np.minimum(previous[:, :-2], previous[:, 2:], out=best)
+        np.minimum(best, previous[:, 1:-1], out=best)
+        np.add(cost[:, r], best, out=total[:, r, 1:-1])
+    return total[:, :, 1:-1]
+
+
+def _trace(total: np.ndarray, row: int, col: int) -> np.ndarray:
+    """Columns of the cheapest path ending at (row, col), for rows 0..row, read back from the
+    cumulative costs; ties go to the straight step, then the left one."""
+    rows = total[: row + 1].tolist()  # a few dozen scalar steps: Python lists beat numpy indexing
+    last = len(rows[0]) - 1
+    path = [0] * (row + 1)
+    path[row] = col
+    for r in range(row, 0, -1):
+        above = rows[r - 1]
+        best = col
+        if col > 0 and above[col - 1] < above[best]:
+            best = col - 1
+        if col < last and above[col + 1] < above[best]:
+            best = col + 1
+        col = path[r - 1] = best
+    return np.array(path, np.int64)
+
+
+def min_cut_path(cost: np.ndarray) -> np.ndarray:
+    """The cheapest top-to-bottom path through ``cost`` (rows, cols): one column per row, moving at
+    most one column between rows; returns the column of each row (int64, length rows)."""
+    cost = np.asarray(cost, np.float64)
+    if cost.ndim != 2 or cost.size == 0:
+        raise ValueError(f"cost must be a non-empty 2-D array, got shape {cost.shape}")
+    if not np.isfinite(cost).all():
+        raise ValueError("cost must be finite")
+    total = _dynamic_program(cost[None])[0]
+    return _trace(total, cost.shape[0] - 1, int(total[-1].argmin()))
+
+
+def l_cut_paths(error: np.ndarray, overlap: int) -> tuple[int, int, np.ndarray, np.ndarray]:
+    """The cheapest L-shaped cut through the overlap of a block overlapped on its left and top.
+
+    ``error`` is (b, b) (only its left ``overlap`` columns and top ``overlap`` rows are read). The
+    cut is a vertical path down the left strip and a horizontal path along the top strip that meet
+    at a pixel (i, j) of the corner square; the meeting pixel is counted once. Returns (i, j,
+    vertical, horizontal): ``vertical[k]`` is the column of row i + k, ``horizontal[k]`` the row of
+    column j + k.
+    """
+    error = np.asarray(error, np.float64)
+    block = error.shape[0]
+    if error.ndim != 2 or error.shape[1] != block or not 1 <= overlap <= block:
+        raise ValueError(f"error must be square (b, b) with 1 <= overlap <= b, got {error.shape} and {overlap}")
+    # Both paths are grown from the far edge of their strip (bottom rows, right columns) towards the
+    # corner, so each corner cell knows the cheapest way out in both directions.
+    strips = np.stack([error[::-1, :overlap], error[:overlap, ::-1].T])
+    total = _dynamic_program(strips)
+    down = total[0, ::-1][:overlap, :overlap]  # down[i, j]: cheapest path from (i, j) to the bottom
+    right = total[1, ::-1][:overlap, :overlap].T  # right[i, j]: from (i, j) to the right edge
+    meet = down + right - error[:overlap, :overlap]
+    i, j = (int(k) for k in np.unravel_index(meet.argmin(), meet.shape))
+    vertical = _trace(total[0], block - 1 - i, j)[::-1].copy()
+    horizontal = _trace(total[1], block - 1 - j, i)[::-1].copy()
+    return i, j, vertical, horizontal
+
+
+def cut_mask(error: np.ndarray, overlap: int, *, left: bool, top: bool) -> np.ndarray:
+    """(b, b) bool: True where the new block's pixel is kept, False where the canvas's stays.
+
+    A pixel is new when it lies on or beyond the cut: right of the vertical path and below the
+    horizontal one (each extended straight past the meeting point), so every pixel of the overlap
+    is taken whole from one side.
+    """
+    error = np.asarray(error, np.float64)
+    block = error.shape[0]
+    column_limit = np.zeros(block, np.int64)  # new where col >= column_limit[row]
+    row_limit = np.zeros(block, np.int64)  # new where row >= row_limit[col]
+    if left and top:
+        i, j, vertical, horizontal = l_cut_paths(error, overlap)
+        column_limit[:i] = j
+        column_limit[i:] = vertical
+        row_limit[:j] = i
+        row_limit[j:] = horizontal
+    elif left:
+        column_limit[:] = min_cut_path(error[:, :overlap])
+    elif top:
+        row_limit[:] = min_cut_path(error[:overlap, :].T)
+    index = np.arange(block)
+    return (index[None, :] >= column_limit[:, None]) & (index[:, None] >= row_limit[None, :])
+
+
+def _choose(err: np.ndarray, magnitude: float, tolerance: float, rng: np.random.Generator) -> tuple[int, int]:
+    best = float(err.min())
+    flat = np.flatnonzero(err.ravel() <= best * (1.0 + tolerance) + _TIE * magnitude)
+    y, x = divmod(int(flat[rng.integers(flat.size)]), err.shape[1])
+    return y, x
+
+
+def quilt(
+    style: np.ndarray,
+    height: int,
+    width: int,
+    config: QuiltConfig,
+    rng: np.random.Generator,
+    *,
+    style_guide: np.ndarray | None = None,
+    target_guide: np.ndarray | None = None,
+    positions: list[tuple[int, int]] | None = None,
+) -> np.ndarray:
+    """(height, width, 3) float32 synthesised from ``style`` (H, W, 3) float32 in [0, 1].
+
+    ``style_guide`` (H, W) and ``target_guide`` (height, width) are luminance maps, used together
+    when ``config.guide_weight > 0`` (texture transfer: each block also matches the target's
+    luminance under it, the first block by the guide alone); with ``guide_weight == 0`` they are
+    checked but do not change the result. Beyond the output's edge (the last row and column of
+    blocks overhang it) the target guide repeats its edge pixels. ``positions``, when given, gets
+    the style position (y, x) of every block appended, in raster order. The result depends only
+    on the arguments and the state of ``rng``.
+    """
+    style = _check_style(style)
+    if not isinstance(config, QuiltConfig):
+        raise ValueError(f"config must be a QuiltConfig, got {type(config).__name__}")
+    for name, value in (("height", height), ("width", width)):
+        if not isinstance(value, Integral) or isinstance(value, bool) or value < 1:
+            raise ValueError(f"{name} must be a positive integer (pixels), got {value!r}")
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    block = config.block
+    _check_block(block, style, "config.block")
+    if (style_guide is None) != (target_guide is None):
+        raise ValueError("style_guide and target_guide go together: give both or neither")
+    if style_guide is not None:
+        style_guide = _check_guide(style_guide, style.shape[:2], "style_guide")
+        target_guide = _check_guide(target_guide, (height, width), "target_guide")
+    guided = config.guide_weight > 0
+    if guided and style_guide is None:
+        raise ValueError("config.guide_weight > 0 needs style_guide and target_guide")
+
+    overlap = config.overlap_px
+    step = block - overlap
+    rows = max(1, -(-(height - overlap) // step))
+    cols = max(1, -(-(width - overlap) // step))
+    canvas = np.zeros((rows * step + overlap, cols * step + overlap, 3), np.float32)
+    style32 = style.astype(np.float32, copy=False)
+    spectra = _StyleSpectra(style, block, style_guide if guided else None)
+    if guided:
+        pad = ((0, canvas.shape[0] - height), (0, canvas.shape[1] - width))
+        target = np.pad(target_guide.astype(np.float64), pad, mode="edge")
+    fraction = config.guide_fraction if guided else 0.0
+
+    strips = np.zeros((2, block, block), bool)
+    strips[0, :, :overlap] = True  # left
+    strips[1, :overlap, :] = True  # top
+    for by in range(rows):
+        for bx in range(cols):
+            y, x = by * step, bx * step
+            window = canvas[y : y + block, x : x + block]
+            left, top = bx > 0, by > 0
+            mask = (strips[0] & left) | (strips[1] & top)
+            count = int(mask.sum())
+            guide_template = target[y : y + block, x : x + block] if guided else None
+            if count or guided:
+                err, magnitude = spectra.errors(window, mask, *_scales(fraction, count, block), guide_template)
+                sy, sx = _choose(err, magnitude, config.tolerance, rng)
+            else:
+                sy = int(rng.integers(spectra.valid[0]))
+                sx = int(rng.integers(spectra.valid[1]))
+            new = style32[sy : sy + block, sx : sx + block]
+            if count:
+                diff = window.astype(np.float64) - new
+                keep_new = cut_mask((diff * diff).sum(-1), overlap, left=left, top=top)
+                window[...] = _blend(window, new, keep_new, mask, config.feather)
+            else:
+                window[...] = new
+            if positions is not None:
+                positions.append((sy, sx))
+    return canvas[:height, :width].copy()
+
+
+def _blend(old: np.ndarray, new: np.ndarray, keep_new: np.ndarray, filled: np.ndarray, feather: int) -> np.ndarray:
+    """The block's pixels after the cut: old beyond it, new on it and past it, and with ``feather``
+    the first ``feather`` new pixels from the cut mixed with the old ones linearly, only where old
+    pixels exist."""
+    if not feather or keep_new.all():
+        return np.where(keep_new[..., None], new, old)
+    distance = ndimage.distance_transform_edt(keep_new)  # to the nearest old pixel; 0 on old ones
+    alpha = np.minimum(1.0, distance / (feather + 1)).astype(np.float32)
+    alpha[~filled] = 1.0
+    mixed = alpha[..., None] * new + (1.0 - alpha[..., None]) * old
+    return np.where((alpha == 1.0)[..., None], new, mixed)
