@@ -113,7 +113,7 @@ class _StyleSpectra:
 
     def _mask_term(self, mask: np.ndarray) -> tuple[np.ndarray, float]:
         """corr(sum_c S_c^2, M) and its maximum: the same for every block with this overlap shape."""
-        key = mask.tobytes()
+        key = np.packbits(mask).tobytes()
         found = self._mask_terms.get(key)
         if found is None:
             term = self._valid(self.spec_sq * self._spectra(mask[None].astype(np.float64))[0])
@@ -139,7 +139,7 @@ class _StyleSpectra:
             masked = np.moveaxis(template.astype(np.float64), -1, 0) * weights
             constant += overlap_scale * float((masked * masked).sum())  # M is 0/1: M T^2 = (M T)^2
             kernels.extend(masked * (-2.0 * overlap_scale))
-            term, largest = self._mask_term(weights)
+            term, largest = self._mask_term(mask)
             position_terms.append((overlap_scale, term))
             magnitude += overlap_scale * largest
         if guide_scale:
@@ -314,7 +314,7 @@ def l_cut_paths(error: np.ndarray, overlap: int) -> tuple[int, int, np.ndarray, 
     column j + k.
     """
     error = np.asarray(error, np.float64)
-    block = error.shape[0]
+    block = error.shape[0] if error.ndim == 2 else 0
     if error.ndim != 2 or error.shape[1] != block or not 1 <= overlap <= block:
         raise ValueError(f"error must be square (b, b) with 1 <= overlap <= b, got {error.shape} and {overlap}")
     # Both paths are grown from the far edge of their strip (bottom rows, right columns) towards the
