@@ -56,7 +56,10 @@ class Registry(Generic[T]):
     def names(self) -> list[str]:
         """Every registered name, built-ins first in the order of ``modules``."""
         self._load()
-        return list(self._classes)
+        # By the position of each class's module in ``modules``, not by registration order: a
+        # plug-in module imported early (by a test, by a user) must not reorder the choices.
+        rank = {module: i for i, module in enumerate(self.modules)}
+        return sorted(self._classes, key=lambda name: rank.get(self._classes[name].__module__, len(rank)))
 
     def _load(self) -> None:
         if not self._loaded:

@@ -26,10 +26,10 @@ LAYERS: list[set[str]] = [
     {"results", "object_key"},
     # the method's independent parts
     {"scene", "geometry", "fields", "guidance"},
-    # textures painted from the style image in 2-D, which may read the meshes' charts
-    {"painting"},
     {"bake"},
-    {"render", "preview"},
+    # views, contact sheets, and textures painted straight from the style image (the quilting
+    # guidance: it reads texels through the baker's raster)
+    {"render", "preview", "painting"},
     {"optimize"},
     # one scene, top to bottom
     {"run"},
@@ -230,3 +230,27 @@ def test_one_device_resolver_for_every_peer():
     if not torch.cuda.is_available():
         with pytest.raises(UsageError, match="no CUDA GPU"):
             EmbeddedGuidance(device="cuda")
+
+
+def test_registry_names_follow_the_modules_not_the_import_order(tmp_path, monkeypatch):
+    # Two plug-in modules imported in the opposite order of the registry's list: names() still
+    # lists them as the registry does, so the choices shown to users never depend on who imported what.
+    import importlib
+    import sys
+
+    from styletex_usd.plugins import Registry
+
+    monkeypatch.syspath_prepend(str(tmp_path))
+    registry = Registry("widget", option="--widget {name}", modules=("widgets_first", "widgets_second"))
+    sys.modules["widgets_registry"] = type(sys)("widgets_registry")
+    sys.modules["widgets_registry"].REG = registry
+    for module, name in (("widgets_first", "one"), ("widgets_second", "two")):
+        (tmp_path / f"{module}.py").write_text(
+            f"from widgets_registry import REG\n@REG.register({name!r})\nclass W:\n    pass\n", encoding="utf-8"
+        )
+    try:
+        importlib.import_module("widgets_second")  # imported first, listed second
+        assert registry.names() == ["one", "two"]
+    finally:
+        for module in ("widgets_registry", "widgets_first", "widgets_second"):
+            sys.modules.pop(module, None)

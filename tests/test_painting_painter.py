@@ -201,9 +201,11 @@ def test_same_seed_same_bytes_other_seed_other_painting():
 def test_content_guide_steers_dark_and_light_marks():
     # A guide that is dark on the left half of a quad and light on the right: with a weight, the
     # painting's luminance follows it; without, it does not.
+    from scipy.ndimage import gaussian_filter
+
     rng = np.random.default_rng(0)
-    style = np.clip(rng.uniform(size=(96, 96, 1)) * np.ones(3), 0, 1).astype(np.float32)
-    style = (style > 0.5).astype(np.float32) * 0.9 + 0.05  # speckle, half dark half light
+    blobs = gaussian_filter(rng.normal(size=(96, 96)), 6, mode="wrap")
+    style = np.repeat(((blobs > 0) * 0.9 + 0.05)[..., None], 3, axis=2).astype(np.float32)  # dark and light blobs
     mesh = scaled_quad(2.0)
 
     def guide(triangle, barycentric):
@@ -219,6 +221,7 @@ def test_content_guide_steers_dark_and_light_marks():
             mesh, style, style_scale=1.0, resolution=128, padding=2, config=config, seed=0, guide=guide
         )
         correlations[weight] = painting.stats["guide_correlation"]
+    print(correlations)
     assert abs(correlations[0.0]) < 0.2
     assert correlations[2.0] > 0.5
 

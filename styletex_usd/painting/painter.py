@@ -11,9 +11,10 @@
    the path where they agree (``seams``), so no seam line is left.
 6. Fill the gutters (padding) as every baked texture does.
 
-The painting density is the style image's own (its width covers ``style_scale`` world units), or the
-texture's, if that is coarser: then the style is shrunk first (an area filter), so marks thinner
-than a texel blend into the colour they give from afar instead of aliasing.
+The painting density is the style image's own (its width covers ``style_scale`` world units), capped
+at ``style_pixels`` across its width, or the texture's, if that is coarser: the style is then shrunk
+first (an area filter), so marks thinner than a texel blend into the colour they give from afar
+instead of aliasing.
 
 An optional content guide (a luminance per surface point: the object's old albedo, or its shading)
 steers where the style's dark and light marks go, by the guide term of quilting (texture transfer).
@@ -48,10 +49,15 @@ class PainterConfig:
     """The ``[guidance.quilting]`` table of a preset."""
 
     directions: int = 14  # chart directions: 6, 14 or 26 (charts.py)
+    # The style is painted at most this many pixels across its width (it is shrunk first when larger):
+    # the cost of quilting grows with the style's area, and finer detail than this rarely reaches a
+    # texel of a scene's texture anyway.
+    style_pixels: int = 256
     block: float = 1 / 6  # quilting block side, as a fraction of the style image's width
     overlap: float = 0.25  # of the block
     tolerance: float = 0.1  # blocks within (1 + tolerance) of the best match are drawn at random
     feather: int = 1  # pixels blended across each quilting cut
+    balance: float = 2.0  # tone balance of quilting: keeps the style's mix of marks and ground
     seam_band: float = 0.25  # half-width of the band where chart borders are cut, in blocks
     chart_tolerance: float = 0.1  # cosine a triangle gives up to join its neighbours' chart
     content_guide: str = "none"  # "none", "albedo" or "shading": what steers dark and light marks
@@ -63,6 +69,8 @@ class PainterConfig:
             raise ValueError(f"block = {self.block}: give a fraction of the style width in (0, 1]")
         if not 0.0 < self.overlap < 0.5:
             raise ValueError(f"overlap = {self.overlap}: give a fraction of the block in (0, 0.5)")
+        if self.style_pixels < 16:
+            raise ValueError(f"style_pixels = {self.style_pixels}: give 16 or more")
         if self.seam_band < 0:
             raise ValueError(f"seam_band = {self.seam_band}: give 0 (hard chart borders) or more")
         if self.content_guide not in CONTENT_GUIDES:
@@ -113,7 +121,7 @@ def paint_texture(
     welded = welded_triangles(mesh.points, mesh.triangles)  # split vertices still make neighbours
     charts = assign_charts(mesh.points, welded, chart_directions(config.directions), tolerance=config.chart_tolerance)
     style_density = style.shape[1] / style_scale  # style pixels per world unit
-    density = min(style_density, texel_density(mesh, resolution))
+    density = min(style_density, config.style_pixels / style_scale, texel_density(mesh, resolution))
     painted_style = shrink(style, density / style_density) if density < style_density else style
     block = max(MIN_BLOCK, round(config.block * painted_style.shape[1]))
     block = min(block, *painted_style.shape[:2])
@@ -133,6 +141,7 @@ def paint_texture(
         overlap=config.overlap,
         tolerance=config.tolerance,
         feather=config.feather,
+        balance=config.balance,
         guide_weight=config.guide_weight if target_guide is not None else 0.0,
     )
     canvas = quilt(

@@ -42,6 +42,10 @@ class QuiltConfig:
     tolerance: float = 0.1  # candidates within (1 + tolerance) * best error are chosen among at random
     feather: int = 1  # pixels blended across each cut (0: every output pixel is a style pixel)
     guide_weight: float = 0.0  # weight of the luminance-guide term against the overlap term (>= 0)
+    # Tone balance: weight of a term that keeps the output's mix of dark and light that of the style.
+    # Without it, a style of marks on a plain ground drifts to bare ground: a plain block always
+    # matches a plain overlap best, so one plain block begets the next.
+    balance: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.block, Integral) or isinstance(self.block, bool) or self.block < 4:
@@ -54,6 +58,8 @@ class QuiltConfig:
             raise ValueError(f"QuiltConfig.feather must be an integer >= 0 (pixels), got {self.feather!r}")
         if not _is_real(self.guide_weight) or self.guide_weight < 0:
             raise ValueError(f"QuiltConfig.guide_weight must be a finite number >= 0, got {self.guide_weight!r}")
+        if not _is_real(self.balance) or self.balance < 0:
+            raise ValueError(f"QuiltConfig.balance must be a finite number >= 0, got {self.balance!r}")
 
     @property
     def overlap_px(self) -> int:
@@ -414,6 +420,7 @@ def quilt(
         target = np.pad(target_guide.astype(np.float64), pad, mode="edge")
     fraction = config.guide_fraction if guided else 0.0
 
+    tone = _Tone(style, block) if config.balance > 0 else None
     strips = np.zeros((2, block, block), bool)
     strips[0, :, :overlap] = True  # left
     strips[1, :overlap, :] = True  # top
@@ -427,6 +434,8 @@ def quilt(
             guide_template = target[y : y + block, x : x + block] if guided else None
             if count or guided:
                 err, magnitude = spectra.errors(window, mask, *_scales(fraction, count, block), guide_template)
+                if tone is not None:
+                    err = err + config.balance * tone.penalty()
                 sy, sx = _choose(err, magnitude, config.tolerance, rng)
             else:
                 sy = int(rng.integers(spectra.valid[0]))
@@ -440,7 +449,30 @@ def quilt(
                 window[...] = new
             if positions is not None:
                 positions.append((sy, sx))
+            if tone is not None:
+                tone.placed(sy, sx)
     return canvas[:height, :width].copy()
+
+
+class _Tone:
+    """The tone-balance term: each candidate's squared distance, in mean luminance, from the tone
+    that would bring the blocks placed so far back to the style's mean tone."""
+
+    def __init__(self, style: np.ndarray, block: int) -> None:
+        lum = style.astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+        self.means = _box_sums(lum, block) / (block * block)  # (valid rows, valid cols)
+        self.target = float(self.means.mean())
+        self.total = 0.0
+        self.count = 0
+
+    def penalty(self) -> np.ndarray:
+        drift = self.total / self.count - self.target if self.count else 0.0
+        wanted = self.target - drift
+        return (self.means - wanted) ** 2
+
+    def placed(self, y: int, x: int) -> None:
+        self.total += float(self.means[y, x])
+        self.count += 1
 
 
 def _blend(old: np.ndarray, new: np.ndarray, keep_new: np.ndarray, filled: np.ndarray, feather: int) -> np.ndarray:
