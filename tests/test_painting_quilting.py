@@ -383,3 +383,38 @@ RNG = np.random.default_rng
 def test_bad_arguments_raise_value_errors_naming_the_argument(call, name):
     with pytest.raises(ValueError, match=name):
         call()
+
+
+def sparse_marks(size: int, seed: int) -> np.ndarray:
+    """Short dark dashes over the left half of a plain light ground (the right half is bare, as
+    much of an ink drawing is)."""
+    rng = np.random.default_rng(seed)
+    img = np.full((size, size, 3), 0.92)
+    for _ in range(size * size // 500):
+        y, x = rng.integers(0, size - 3), rng.integers(0, size // 2 - 14)
+        img[y : y + 3, x : x + 14] = 0.08
+    return img
+
+
+def dark_fraction(image: np.ndarray) -> float:
+    return float((image.mean(axis=-1) < 0.5).mean())
+
+
+def test_tone_balance_keeps_the_mix_of_marks_and_ground():
+    # Without balance, plain blocks match plain overlaps best and the output drifts to bare ground;
+    # with it, the output keeps about the style's share of marks.
+    style = sparse_marks(128, 0)
+    target = dark_fraction(style)
+    fractions = {}
+    for balance in (0.0, 2.0):
+        config = QuiltConfig(block=24, overlap=0.25, tolerance=0.1, feather=0, balance=balance)
+        fractions[balance] = np.mean(
+            [dark_fraction(quilt(style, 192, 192, config, np.random.default_rng(s))) for s in range(3)]
+        )
+    assert fractions[0.0] < 0.6 * target
+    assert abs(fractions[2.0] - target) < 0.35 * target
+
+
+def test_balance_must_be_a_number_at_least_zero():
+    with pytest.raises(ValueError, match="balance"):
+        QuiltConfig(block=8, balance=-1.0)
