@@ -135,6 +135,8 @@ def assemble(manifest_path: Path) -> RunSummary:
         preset=facts.get("preset", ""),
         objects=results,
         skipped=[SkipRecord(s["prim"], s["reason"]) for s in manifest["skipped"]],
+        style_scale=manifest.get("style_scale", {}).get("value"),
+        style_scale_source=manifest.get("style_scale", {}).get("source", ""),
     )
     summary.seconds = time.perf_counter() - started
     return summary

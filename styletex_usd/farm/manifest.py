@@ -205,6 +205,8 @@ def write_plan(run: PreparedRun, tasks: int, *, cost_model: CostModel = CostMode
         "options": cli,
         "objects": [prim for prim, _ in costs],
         "skipped": [{"prim": p, "reason": r} for p, r in run.skipped],
+        # Settled here over the whole scene; every task derives the same (``run.choose_style_scale``).
+        "style_scale": {"value": run.style_scale, "source": run.style_scale_source},
         "cost_model": {
             "unit": "triangle-iterations",
             "per_iteration": cost_model.per_iteration,

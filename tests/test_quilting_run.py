@@ -1,0 +1,111 @@
+"""The quilting painter through the command line: one recorded world scale, resume by content key,
+the content guide, bad options, a farm run equal to one machine, and worker processes."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+from _farm_scene import STYLE_IMAGE, invoke, run_cli, textures, write_scene
+
+pytestmark = pytest.mark.slow  # real runs of the tool, a second or two each
+
+PAINT = ["--preset", "preview", "--resolution", "48"]  # the shipped default guidance, small textures
+SIZES = [1.0, 1.25, 1.5, 1.75]  # the boxes write_scene makes
+
+
+@pytest.fixture(scope="module")
+def scene(tmp_path_factory) -> Path:
+    return write_scene(tmp_path_factory.mktemp("quilt") / "scene" / "shot.usda", ["Crate", "Barrel", "Lamp", "Stool"])
+
+
+def stylize(scene: Path, out: Path, *extra) -> dict:
+    done = invoke(["stylize", scene, "--style", STYLE_IMAGE, *PAINT, "-o", out, "--json", *extra])
+    assert done.exit_code == 0, done.output
+    return json.loads(done.stdout)
+
+
+@pytest.fixture(scope="module")
+def first(scene) -> tuple[Path, dict]:
+    out = scene.parent.parent / "first"
+    return out, stylize(scene, out)
+
+
+def test_the_default_scale_is_the_median_object_size_and_is_recorded(first):
+    _, summary = first
+    assert summary["guidance"] == "quilting"
+    assert summary["style_scale"]["value"] == pytest.approx(float(np.median(SIZES)))
+    assert "median" in summary["style_scale"]["source"]
+    assert all(o["status"] == "ok" and len(o["texture"]) == 1 for o in summary["objects"])
+
+
+def test_the_scale_is_printed(scene, tmp_path):
+    done = invoke(["stylize", scene, "--style", STYLE_IMAGE, *PAINT, "-o", tmp_path / "o", "--style-scale", "0.5"])
+    assert done.exit_code == 0, done.output
+    assert "style scale: 0.5 scene units" in done.output and "--style-scale" in done.output
+
+
+def test_a_rerun_resumes_and_another_scale_redoes_every_object(scene, tmp_path):
+    out = tmp_path / "out"
+    stylize(scene, out)
+    again = stylize(scene, out)
+    assert all(o["cached"] for o in again["objects"])
+    before = textures(out)
+    other = stylize(scene, out, "--style-scale", "0.3")
+    assert other["style_scale"] == {"value": 0.3, "source": "--style-scale"}
+    assert not any(o["cached"] for o in other["objects"])
+    assert textures(out) != before
+
+
+def test_a_shading_guide_changes_the_painting_and_is_part_of_the_key(scene, first, tmp_path):
+    out, _ = first
+    guided_out = tmp_path / "guided"
+    guided = stylize(scene, guided_out, "--content-guide", "shading")
+    assert "content guide: shading" in guided["guidance_description"]
+    assert textures(guided_out) != textures(out)
+    again = stylize(scene, guided_out, "--content-guide", "none")
+    assert not any(o["cached"] for o in again["objects"])
+
+
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["--style-scale", "0"], "--style-scale 0.0"),
+        (["--style-scale", "-2"], "--style-scale -2.0"),
+        (["--content-guide", "normals"], "--content-guide normals"),
+        (["--content-guide", "albedo", "--guidance", "embedded"], "--content-guide albedo"),
+    ],
+)
+def test_bad_painting_options_exit_2_naming_the_option(scene, tmp_path, args, words):
+    done = invoke(["stylize", scene, "--style", STYLE_IMAGE, *PAINT, "-o", tmp_path / "o", *args])
+    assert done.exit_code == 2, done.output
+    assert words in done.output
+    assert not (tmp_path / "o").exists()  # nothing written
+
+
+def test_plan_tasks_and_assemble_paint_what_one_machine_paints(scene, first, tmp_path):
+    single_out, single = first
+    out = tmp_path / "farm"
+    planned = invoke(["plan", scene, "--style", STYLE_IMAGE, *PAINT, "--tasks", "2", "-o", out, "--json"])
+    assert planned.exit_code == 0, planned.output
+    manifest = json.loads(planned.stdout)
+    assert manifest["style_scale"] == single["style_scale"]
+    for task in manifest["tasks"]:  # each task sees only its objects, yet paints at the scene's scale
+        done = invoke(task["argv"][1:])
+        assert done.exit_code == 0, done.output
+    assembled = invoke(["assemble", out / "manifest.json", "--json"])
+    assert assembled.exit_code == 0, assembled.output
+    assert json.loads(assembled.stdout)["style_scale"] == single["style_scale"]
+    assert textures(out) == textures(single_out)
+
+
+def test_worker_processes_paint_the_same_bytes(scene, first, tmp_path):
+    # Real commands at the default thread count: two workers, then one.
+    single_out, _ = first
+    for workers in ("2", "1"):
+        out = tmp_path / f"w{workers}"
+        done = run_cli(["stylize", scene, "--style", STYLE_IMAGE, *PAINT, "-o", out, "--workers", workers], timeout=300)
+        assert done.returncode == 0, done.stderr
+        assert textures(out) == textures(single_out)
