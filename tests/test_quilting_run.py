@@ -106,6 +106,8 @@ def test_worker_processes_paint_the_same_bytes(scene, first, tmp_path):
     single_out, _ = first
     for workers in ("2", "1"):
         out = tmp_path / f"w{workers}"
-        done = run_cli(["stylize", scene, "--style", STYLE_IMAGE, *PAINT, "-o", out, "--workers", workers], timeout=300)
+        done = run_cli(
+            ["stylize", scene, "--style", STYLE_IMAGE, *PAINT, "-o", out, "--workers", workers], timeout=300
+        )
         assert done.returncode == 0, done.stderr
         assert textures(out) == textures(single_out)
