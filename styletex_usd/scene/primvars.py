@@ -115,34 +115,12 @@ def read_uv_set(
     # Read through the attributes rather than the Primvar wrapper: half the calls, and a scene of
     # many small meshes spends its time in exactly these calls.
     attr = candidate.primvar.GetAttr()
-    interpolation = str(attr.GetMetadata("interpolation") or UsdGeom.Tokens.constant)
-    raw = attr.Get(time)
+    element_values, interpolation, problem = primvar_elements(
+        attr, time, 2, point_count=point_count, face_count=face_count, face_vertex_count=face_vertex_count
+    )
     label = f"<{prim_path}> UV primvar '{candidate.name}' ({interpolation})"
-    if raw is None:
-        return None, [f"{label} has no value at this time; using automatic UVs"]
-    values = np.asarray(raw, dtype=np.float64).reshape(-1, 2)
-    indices_attr = attr.GetPrim().GetAttribute(attr.GetName() + ":indices")
-    indices = indices_attr.Get(time) if indices_attr and indices_attr.HasValue() else None
-    if indices is not None:
-        indices = np.asarray(indices, dtype=np.int64).reshape(-1)
-        if indices.size and (indices.min() < 0 or indices.max() >= values.shape[0]):
-            return None, [f"{label} has indices outside its {values.shape[0]} values; using automatic UVs"]
-        element_values = values[indices]
-    else:
-        element_values = values
-
-    expected = {
-        "faceVarying": face_vertex_count,
-        "vertex": point_count,
-        "varying": point_count,
-        "uniform": face_count,
-        "constant": 1,
-    }.get(interpolation)
-    if expected is None:
-        return None, [f"{label}: unknown interpolation; using automatic UVs"]
-    count = element_values.shape[0]
-    if count < expected or (interpolation != "constant" and count != expected):
-        return None, [f"{label} has {count} elements where {interpolation} needs {expected}; using automatic UVs"]
+    if problem:
+        return None, [f"{label} {problem}; using automatic UVs"]
 
     if triangles is None:
         if interpolation in ("vertex", "varying"):
@@ -154,15 +132,7 @@ def read_uv_set(
             return None, [problem]
         return UVSummary(candidate.name, interpolation, f"existing:{candidate.name}"), []
 
-    if interpolation == "faceVarying":
-        corners = element_values[corner_face_vertex]
-    elif interpolation in ("vertex", "varying"):
-        corners = element_values[triangles]
-    elif interpolation == "uniform":
-        corners = np.repeat(element_values[triangle_face][:, None, :], 3, axis=1)
-    else:  # constant
-        corners = np.broadcast_to(element_values[0], (triangles.shape[0], 3, 2)).copy()
-
+    corners = flatten_to_corners(element_values, interpolation, triangles, corner_face_vertex, triangle_face)
     problem = _unusable(corners.reshape(-1, 2), label)
     if problem:
         return None, [problem]
@@ -173,6 +143,72 @@ def read_uv_set(
         source=f"existing:{candidate.name}",
     )
     return uv, []
+
+
+def primvar_elements(
+    attr, time, width: int, *, point_count: int, face_count: int, face_vertex_count: int
+) -> tuple[np.ndarray | None, str, str | None]:
+    """A primvar attribute's values per element of its interpolation, indices applied.
+
+    Returns ``(values (N, width) float64, interpolation, None)``, or ``(None, interpolation,
+    problem)`` where ``problem`` completes a sentence about the primvar ("has no value at this
+    time"): no value, values that are not ``width``-vectors of numbers, indices out of range, an
+    unknown interpolation, or an element count the interpolation does not allow.
+    """
+    import numpy as np
+
+    interpolation = str(attr.GetMetadata("interpolation") or UsdGeom.Tokens.constant)
+    raw = attr.Get(time)
+    if raw is None:
+        return None, interpolation, "has no value at this time"
+    try:
+        values = np.asarray(raw, dtype=np.float64)
+    except (TypeError, ValueError):
+        values = None
+    if values is None or values.ndim > 2 or values.size % width or (values.ndim == 2 and values.shape[1] != width):
+        return None, interpolation, f"holds {attr.GetTypeName()} values where {width}-vectors are needed"
+    values = values.reshape(-1, width)
+    indices_attr = attr.GetPrim().GetAttribute(attr.GetName() + ":indices")
+    indices = indices_attr.Get(time) if indices_attr and indices_attr.HasValue() else None
+    if indices is not None:
+        indices = np.asarray(indices, dtype=np.int64).reshape(-1)
+        if indices.size and (indices.min() < 0 or indices.max() >= values.shape[0]):
+            return None, interpolation, f"has indices outside its {values.shape[0]} values"
+        values = values[indices]
+
+    expected = {
+        "faceVarying": face_vertex_count,
+        "vertex": point_count,
+        "varying": point_count,
+        "uniform": face_count,
+        "constant": 1,
+    }.get(interpolation)
+    if expected is None:
+        return None, interpolation, "has an unknown interpolation"
+    count = values.shape[0]
+    if count < expected or (interpolation != "constant" and count != expected):
+        return None, interpolation, f"has {count} elements where {interpolation} needs {expected}"
+    return values, interpolation, None
+
+
+def flatten_to_corners(
+    element_values: np.ndarray,
+    interpolation: str,
+    triangles: np.ndarray,
+    corner_face_vertex: np.ndarray,
+    triangle_face: np.ndarray,
+) -> np.ndarray:
+    """(F, 3, width) values at every triangle corner, from ``primvar_elements``'s checked values."""
+    import numpy as np
+
+    if interpolation == "faceVarying":
+        return element_values[corner_face_vertex]
+    if interpolation in ("vertex", "varying"):
+        return element_values[triangles]
+    if interpolation == "uniform":
+        return np.repeat(element_values[triangle_face][:, None, :], 3, axis=1)
+    width = element_values.shape[1]
+    return np.broadcast_to(element_values[0], (triangles.shape[0], 3, width)).copy()  # constant
 
 
 def _unusable(values: np.ndarray, label: str) -> str | None:
