@@ -8,7 +8,7 @@ importing the others. Arrays are numpy. Nothing here may import a module of this
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, ClassVar
 
 if TYPE_CHECKING:  # the types carry numpy arrays, but defining them needs no numpy (inspect uses none)
     import numpy as np
@@ -82,6 +82,79 @@ class MeshData:
         centre = (lo + hi) / 2.0
         radius = float(np.linalg.norm(used - centre, axis=1).max())
         return centre, radius
+
+
+@dataclass
+class BaseColor:
+    """What a mesh showed before restyling, per surface point: its albedo in sRGB in [0, 1].
+
+    A painter reads it through :meth:`color_at`. The arrays describe the surface in one of three ways:
+
+    - neither ``corner_colors`` nor ``texture``: nothing was shown (``source`` "none"); every point
+      is ``NONE_GREY``, a mid grey that favours no tone;
+    - ``corner_colors`` alone: a colour per triangle corner, interpolated across the triangle (a
+      constant material is the same colour at every corner; displayColor as authored);
+    - ``texture`` with ``texture_uv``: the triangles ``textured`` marks (every triangle when it is
+      None) read the texture at their interpolated st; the others read ``corner_colors``. A mesh
+      shows one texture at most here: when its materials (per GeomSubset) use several, the first
+      readable one in triangle order is kept and the others' triangles get that material's
+      fallback colour in ``corner_colors``. ``corner_colors`` also holds, under textured
+      triangles, the colour the material falls back to without its texture.
+
+    ``identity`` is a hex sha256 of everything that determines the colours (values, the texture
+    file's bytes and how it is applied, st, which triangles are textured), not of paths or names:
+    two meshes that look the same share it, and caches key on it.
+    """
+
+    NONE_GREY: ClassVar[float] = 0.5
+
+    source: str  # readable: "diffuseColor (constant)", "diffuse texture @tex.png@", "displayColor (vertex)", "none"
+    identity: str
+    corner_colors: np.ndarray | None = None  # (F, 3, 3) float32 sRGB per triangle corner
+    texture: np.ndarray | None = None  # (H, W, 3) float32 sRGB, row 0 = top (t = 1)
+    texture_uv: np.ndarray | None = None  # (F, 3, 2) float32 st per triangle corner (USD convention, t up)
+    textured: np.ndarray | None = None  # (F,) bool: the triangles that read ``texture``; None = all
+
+    def color_at(self, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
+        """(N, 3) float32 sRGB at surface points given as triangle index (N,) and barycentric (N, 2)
+        = weights of corners 1 and 2 (corner 0 gets 1 - u - v), the convention of
+        ``uv_raster.UVRaster`` and ``geometry.gbuffer.GBuffer``. Texture lookups are bilinear between
+        texel centres and wrap (repeat) in s and t."""
+        import numpy as np
+
+        tri = np.asarray(triangle, dtype=np.int64).reshape(-1)
+        uv = np.asarray(barycentric, dtype=np.float64).reshape(-1, 2)
+        weights = np.stack([1.0 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]], axis=1)  # (N, 3)
+        if self.corner_colors is None:
+            out = np.full((tri.size, 3), self.NONE_GREY, dtype=np.float64)
+        else:
+            out = np.einsum("nk,nkc->nc", weights, self.corner_colors[tri].astype(np.float64))
+        if self.texture is not None and self.texture_uv is not None:
+            use = np.ones(tri.size, dtype=bool) if self.textured is None else self.textured[tri]
+            st = np.einsum("nk,nkc->nc", weights[use], self.texture_uv[tri[use]].astype(np.float64))
+            out[use] = _bilinear_wrap(self.texture, st)
+        return out.astype(np.float32)
+
+
+def _bilinear_wrap(texture: np.ndarray, st: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 of the (H, W, 3) image at (N, 2) st: texel (row i, column j) has its centre at
+    s = (j + 0.5) / W, t = 1 - (i + 0.5) / H; between centres the four nearest blend; st wraps."""
+    import numpy as np
+
+    h, w = texture.shape[:2]
+    x = st[:, 0] * w - 0.5
+    y = (1.0 - st[:, 1]) * h - 0.5
+    x0, y0 = np.floor(x), np.floor(y)
+    fx, fy = (x - x0)[:, None], (y - y0)[:, None]
+    c0, r0 = x0.astype(np.int64) % w, y0.astype(np.int64) % h
+    c1, r1 = (c0 + 1) % w, (r0 + 1) % h
+
+    def texel(rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        return texture[rows, cols].astype(np.float64)  # gathered first: the image is never copied whole
+
+    top = texel(r0, c0) * (1.0 - fx) + texel(r0, c1) * fx
+    bottom = texel(r1, c0) * (1.0 - fx) + texel(r1, c1) * fx
+    return top * (1.0 - fy) + bottom * fy
 
 
 @dataclass(frozen=True)
