@@ -111,3 +111,26 @@ def test_worker_processes_paint_the_same_bytes(scene, first, tmp_path):
         )
         assert done.returncode == 0, done.stderr
         assert textures(out) == textures(single_out)
+
+
+def test_an_albedo_guide_reads_the_prims_old_look_and_redoes_what_changed(tmp_path):
+    from pxr import Gf, Sdf, Usd, UsdGeom, Vt
+
+    path = write_scene(tmp_path / "scene" / "shot.usda", ["Crate", "Barrel"])
+    stage = Usd.Stage.Open(str(path))
+    for name, color in (("Crate", (0.8, 0.1, 0.1)), ("Barrel", (0.1, 0.1, 0.8))):
+        primvar = UsdGeom.PrimvarsAPI(stage.GetPrimAtPath(f"/World/{name}")).CreatePrimvar(
+            "displayColor", Sdf.ValueTypeNames.Color3fArray, "constant"
+        )
+        primvar.Set(Vt.Vec3fArray([Gf.Vec3f(*color)]))
+    stage.GetRootLayer().Save()
+    out = tmp_path / "out"
+    first = stylize(path, out, "--content-guide", "albedo")
+    assert all(o["status"] == "ok" for o in first["objects"])
+    # The Crate's old colour changes: only the Crate is painted again.
+    UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/World/Crate")).GetPrimvar("displayColor").Set(
+        Vt.Vec3fArray([Gf.Vec3f(0.2, 0.7, 0.2)])
+    )
+    stage.GetRootLayer().Save()
+    again = {o["prim"]: o["cached"] for o in stylize(path, out, "--content-guide", "albedo")["objects"]}
+    assert again == {"/World/Barrel": True, "/World/Crate": False}
