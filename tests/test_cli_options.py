@@ -99,12 +99,12 @@ def test_closed_sets_show_their_choices():
         (
             "stylize",
             ["--guidance", "magic"],
-            "error: --guidance magic: unknown guidance; choose one of embedded, styletex.",
+            "error: --guidance magic: unknown guidance; choose one of quilting, embedded, styletex.",
         ),
         (
             "plan",
             ["--guidance", "magic", "--tasks", "2"],
-            "error: --guidance magic: unknown guidance; choose one of embedded, styletex.",
+            "error: --guidance magic: unknown guidance; choose one of quilting, embedded, styletex.",
         ),
     ],
 )

@@ -171,10 +171,13 @@ def test_presets_load_and_build():
     from styletex_usd.fields.registry import build_field
 
     for name in ("preview", "default"):
+        # The presets paint with quilting; their field and embedded tables serve --guidance embedded.
         cfg = load_preset(name)
-        assert cfg.guidance == "embedded" and cfg.field_type == "uv_pyramid"
+        assert cfg.guidance == "quilting" and cfg.field_type == "uv_pyramid"
+        assert build_guidance(cfg, models_dir=None, device="cpu", cache_dir=None).paints_texture
+        cfg = cfg.with_overrides(guidance="embedded")
         build_field(cfg.field_type, cfg.field_options, seed=0)
-        build_guidance(cfg, models_dir=None, device="cpu", cache_dir=None)
+        assert isinstance(build_guidance(cfg, models_dir=None, device="cpu", cache_dir=None), EmbeddedGuidance)
     assert load_preset("preview").bake.resolution <= 512
 
 

@@ -18,8 +18,22 @@ from _props_scene import write_props_scene
 
 pytestmark = pytest.mark.slow
 
-# The shipped preview preset (128^2 views, 4,096 patches a level), a few iterations, both formats.
-ARGS = ["--preset", "preview", "--iterations", "12", "--resolution", "64", "--format", "both", "--seed", "3"]
+# The shipped preview preset's optimised path (embedded guidance, 128^2 views, 4,096 patches a
+# level), a few iterations, both formats; tests/test_quilting_run.py does the same for the painter.
+ARGS = [
+    "--preset",
+    "preview",
+    "--guidance",
+    "embedded",
+    "--iterations",
+    "12",
+    "--resolution",
+    "64",
+    "--format",
+    "both",
+    "--seed",
+    "3",
+]
 LAYER = "props.styletex.usda"
 
 

@@ -141,7 +141,9 @@ def paint_texture(
         overlap=config.overlap,
         tolerance=config.tolerance,
         feather=config.feather,
-        balance=config.balance,
+        # A guide, matched to the style's histogram, already asks for the style's mix of dark and
+        # light; tone balance would fight where it puts them.
+        balance=config.balance if target_guide is None else 0.0,
         guide_weight=config.guide_weight if target_guide is not None else 0.0,
     )
     canvas = quilt(
