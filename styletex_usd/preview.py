@@ -11,6 +11,9 @@ texture file and UV primvar are looked up through the material USD binds to it i
 output layer, so a broken binding, path or primvar shows up as grey (the material's fallback)
 instead of being hidden. The whole-scene sheet draws every instance of an instanced prop, placed
 by its own instance's transform, and untextured objects in grey.
+
+With the style images given, each sheet has the style its object was textured from on its left (the
+scene sheet: every distinct style, stacked), so the result is judged against what it should carry.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from .datatypes import MeshData, UVSet
 from .errors import StyleTexError
 from .geometry.cameras import orbit_direction, up_vector
 from .geometry.gbuffer import Camera
-from .io.images import linear_to_srgb, read_image_rgb, srgb_to_linear, write_texture
+from .io.images import area_weights, linear_to_srgb, read_image_rgb, srgb_to_linear, write_texture
 from .naming import prim_slug
 from .results import ObjectResult
 
@@ -58,10 +61,17 @@ class _Shaded:
 
 
 def write_previews(
-    layer_path, objects: list[MeshData], results: list[ObjectResult], folder, config: PreviewConfig | None = None
+    layer_path,
+    objects: list[MeshData],
+    results: list[ObjectResult],
+    folder,
+    config: PreviewConfig | None = None,
+    styles: dict[str, np.ndarray] | None = None,
 ) -> list[str]:
     """Write the sheets into ``folder``; returns their absolute paths (objects sorted by prim, then
-    the scene sheet). Objects without an ok result get no sheet of their own."""
+    the scene sheet). Objects without an ok result get no sheet of their own. ``styles`` maps a
+    prim to the (H, W, 3) sRGB style image it was textured from, shown beside its views."""
+    styles = styles or {}
     from pxr import Usd
 
     config = config or PreviewConfig()
@@ -80,6 +90,8 @@ def write_previews(
         if by_prim.get(prim_path) is None or by_prim[prim_path].status != "ok":
             continue
         sheet = render_sheet([drawable], mesh.up_axis, config.view_size, config, instances=False)
+        if prim_path in styles:
+            sheet = beside_styles(sheet, [styles[prim_path]], config)
         path = folder / f"{prim_slug(prim_path)}.png"
         write_texture(path, sheet, "png")
         written.append(str(path.resolve()))
@@ -88,6 +100,9 @@ def write_previews(
         sheet = render_sheet(
             [d for _, d in drawables.values()], up_axis, config.scene_view_size, config, instances=True
         )
+        distinct = {id(image): image for prim, image in sorted(styles.items()) if prim in drawables}
+        if distinct:
+            sheet = beside_styles(sheet, list(distinct.values()), config)
         path = folder / SCENE_SHEET
         write_texture(path, sheet, "png")
         written.append(str(path.resolve()))
@@ -193,6 +208,42 @@ def _merge(drawables: list[_Shaded], instances: bool):
         np.concatenate(owner),
         np.concatenate(uvs).astype(np.float32),
     )
+
+
+def beside_styles(sheet: np.ndarray, styles: list[np.ndarray], config: PreviewConfig) -> np.ndarray:
+    """``sheet`` with the style images stacked on its left, together as tall as the sheet."""
+    g = config.gap
+    height = sheet.shape[0]
+    side = max(8, (height - (len(styles) + 1) * g) // len(styles))
+    column = np.full((height, side + 2 * g, 3), config.background, np.float32)
+    for n, style in enumerate(styles):
+        fitted = fit_height(style, side)[:, :side]
+        y = g + n * (side + g)
+        column[y : y + fitted.shape[0], g : g + fitted.shape[1]] = fitted
+    return np.concatenate([column, sheet], axis=1)
+
+
+def fit_height(image: np.ndarray, height: int) -> np.ndarray:
+    """``image`` scaled to ``height`` rows, keeping its aspect: an area filter when shrinking,
+    bilinear when enlarging."""
+    h, w = image.shape[:2]
+    width = max(1, round(w * height / h))
+
+    def axis(size: int, new: int) -> np.ndarray:
+        if new <= size:
+            return area_weights(size, new)
+        centres = np.clip((np.arange(new) + 0.5) * size / new - 0.5, 0, size - 1)
+        weights = np.zeros((new, size))
+        lo = np.floor(centres).astype(int)
+        hi = np.minimum(lo + 1, size - 1)
+        frac = centres - lo
+        weights[np.arange(new), lo] += 1 - frac
+        weights[np.arange(new), hi] += frac
+        return weights
+
+    rows, cols = axis(h, height), axis(w, width)
+    out = np.einsum("ij,jkc,lk->ilc", rows, image.astype(np.float64), cols)
+    return np.clip(out, 0.0, 1.0).astype(np.float32)
 
 
 def _downsample(image: np.ndarray, factor: int) -> np.ndarray:

@@ -695,8 +695,11 @@ def finish_run(run: PreparedRun, results: list[ObjectResult]) -> RunSummary:
 def write_run_previews(run: PreparedRun, layer_path: Path, results: list[ObjectResult]) -> list[str]:
     from .preview import write_previews
 
+    styles = {}
+    for prim, setting in run.settings.items():
+        styles[prim] = run.styles[(setting.style_path, setting.content_prompt)].image
     with one_thread():  # previews are outputs too: the same bytes on any machine
-        return write_previews(layer_path, run.objects, results, run.output_dir / "preview")
+        return write_previews(layer_path, run.objects, results, run.output_dir / "preview", styles=styles)
 
 
 def texture_object(

@@ -228,3 +228,19 @@ def test_example_scene_gets_one_sheet_per_textured_object_and_one_for_the_scene(
         chroma = pixels / np.maximum(pixels.max(axis=-1, keepdims=True), 1e-6)
         assert np.median(chroma[:, 2]) < 0.3 and np.median(chroma[:, 0]) > 0.99, path
     assert read_image_rgb(Path(paths[-1])).shape == (2 * 96 + 12, 2 * 96 + 12, 3)
+
+
+def test_the_style_image_is_shown_beside_the_views(tmp_path):
+    layer, mesh, result, outdir, _ = textured_quad(tmp_path)
+    style = np.zeros((40, 60, 3), np.float32)
+    style[:, :30] = [0.1, 0.8, 0.2]  # green left half, blue right half: the orientation shows
+    style[:, 30:] = [0.1, 0.2, 0.8]
+    plain = write_previews(layer, [mesh], [result], outdir / "plain", CONFIG)
+    paths = write_previews(layer, [mesh], [result], outdir / "styled", CONFIG, styles={mesh.prim_path: style})
+    for before, after in zip(plain, paths, strict=True):
+        old, new = read_image_rgb(Path(before)), read_image_rgb(Path(after))
+        assert new.shape[0] == old.shape[0] and new.shape[1] > old.shape[1]
+        # The views are unchanged, on the right; the style is on the left, right way round.
+        assert np.array_equal(new[:, -old.shape[1] :], old)
+        column = new[:, : new.shape[1] - old.shape[1]]
+        assert centroid_of(column, (0.1, 0.8, 0.2))[1] < centroid_of(column, (0.1, 0.2, 0.8))[1]
