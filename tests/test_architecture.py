@@ -33,6 +33,8 @@ LAYERS: list[set[str]] = [
     {"run"},
     {"farm"},
     {"cli"},
+    # the quality benchmark: on top of everything, imported by nothing of the package
+    {"evaluate"},
 ]
 
 # Modules that must not need USD: they work on MeshData and tensors only.

@@ -1,0 +1,13 @@
+"""A weights-free quality benchmark: how well textured objects carry a style image's structure.
+
+Nothing in the pipeline imports this package; it sits on top of it (``benchmarks/bench_quality.py``
+drives it, ``docs/quality.md`` describes it):
+
+- ``procedural_styles``: held-out style images (strokes, tiles, hatching, dots, dry brush, woodcut)
+  and the bundled ones;
+- ``methods``: the textures each compared method gives every object (a stylize run, the style
+  pasted through the UVs, a world-space triplanar projection), in stylize's folder layout;
+- ``views``: held-out cameras, albedo-only renders of the baked textures;
+- ``measures``: numbers where lower is better (patch distance, orientation, gradients, palette,
+  seams, ghosting, repetition).
+"""

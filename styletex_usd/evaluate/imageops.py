@@ -1,0 +1,48 @@
+"""Small image operations the benchmark's modules share: resizing, luminance, CIELAB."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def resize(image: np.ndarray, height: int, width: int) -> np.ndarray:
+    """(H, W, C) float image resized to (height, width): bilinear, with an area-like prefilter when
+    shrinking (torch's antialiased interpolation), so fine marks average instead of aliasing."""
+    import torch
+
+    image = np.asarray(image, dtype=np.float32)
+    if image.shape[:2] == (height, width):
+        return image.copy()
+    tensor = torch.from_numpy(np.ascontiguousarray(image.transpose(2, 0, 1)))[None]
+    out = torch.nn.functional.interpolate(
+        tensor, size=(int(height), int(width)), mode="bilinear", align_corners=False, antialias=True
+    )
+    return np.clip(out[0].numpy().transpose(1, 2, 0), 0.0, 1.0).astype(np.float32)
+
+
+def rescale(image: np.ndarray, scale: float) -> np.ndarray:
+    """``image`` scaled by ``scale`` on both sides (at least 8 px)."""
+    if scale == 1.0:
+        return np.asarray(image, dtype=np.float32)
+    h, w = image.shape[:2]
+    return resize(image, max(8, round(h * scale)), max(8, round(w * scale)))
+
+
+def luminance(rgb: np.ndarray) -> np.ndarray:
+    """Rec. 709 luma of sRGB-encoded values (on the encoded values: what the eye sees as edges)."""
+    rgb = np.asarray(rgb, dtype=np.float32)
+    return rgb[..., 0] * 0.2126 + rgb[..., 1] * 0.7152 + rgb[..., 2] * 0.0722
+
+
+def srgb_to_lab(rgb: np.ndarray) -> np.ndarray:
+    """sRGB in [0, 1] -> CIELAB (D65 white), L in [0, 100]; Euclidean distance is Delta E 1976."""
+    c = np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0)
+    linear = np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
+    m = np.array(
+        [[0.4124564, 0.3575761, 0.1804375], [0.2126729, 0.7151522, 0.0721750], [0.0193339, 0.1191920, 0.9503041]]
+    )
+    xyz = linear @ m.T / np.array([0.95047, 1.0, 1.08883])
+    delta = 6.0 / 29.0
+    f = np.where(xyz > delta**3, np.cbrt(xyz), xyz / (3 * delta**2) + 4.0 / 29.0)
+    lab = np.stack([116.0 * f[..., 1] - 16.0, 500.0 * (f[..., 0] - f[..., 1]), 200.0 * (f[..., 1] - f[..., 2])], -1)
+    return lab.astype(np.float32)
