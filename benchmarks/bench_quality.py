@@ -1,0 +1,273 @@
+"""Quality benchmark: how well each texturing method carries a style image's structure (a benchmark,
+not a test; weights-free, runs on a CPU).
+
+    python benchmarks/bench_quality.py [--styles ink,mosaic,impasto,strokes,tiles,hatching]
+        [--methods default,sliced-wasserstein,pasted,triplanar] [--preset preview] [--views 4]
+        [--workdir out/bench_quality] [--json PATH] [--pictures DIR]
+
+For every style and method the scene's objects are textured (``default``: the preset's guidance
+through the real ``stylize`` call; ``sliced-wasserstein``: the same preset with the embedded
+guidance; ``pasted``: the style image through each object's UVs; ``triplanar``: a world-space
+triplanar projection at one scene scale), rendered albedo-only from held-out cameras, and measured
+against the style (``styletex_usd/evaluate/measures.py``; docs/quality.md). Lower is better in every
+column. Per style, ``default / pasted`` gives the ratio of the default method to the pasted style on
+the structure measures (patch, orientation, gradient): "within 1.5x of pasted" is the bar for a
+method that keeps the style's marks.
+
+Stylize runs are kept under ``--workdir`` (one folder per style and resolved configuration), so a
+rerun resumes them; methods that resolve to the same configuration share one run.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+DEFAULT_SCENE = ROOT / "examples" / "scenes" / "market" / "market.usda"
+DEFAULT_STYLES = "ink,mosaic,impasto,strokes,tiles,hatching"
+MEASURES = ("patch", "orient", "gradient", "palette", "seam", "ghost", "repeat")
+STRUCTURE = ("patch", "orient", "gradient")
+
+
+def parse_args(argv: list[str]) -> argparse.Namespace:
+    from styletex_usd.evaluate.methods import METHODS
+
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE)
+    parser.add_argument("--preset", default="preview")
+    parser.add_argument("--styles", default=DEFAULT_STYLES, help="style names (or image paths), comma-separated")
+    parser.add_argument("--methods", default=",".join(METHODS), help=f"of {', '.join(METHODS)}")
+    parser.add_argument("--views", type=int, default=4, help="held-out views per object")
+    parser.add_argument("--view-size", type=int, default=256, help="pixels of a held-out view's side")
+    parser.add_argument("--supersample", type=int, default=2, help="rays per view pixel along each axis")
+    parser.add_argument("--style-size", type=int, default=512, help="pixels of a procedural style's side")
+    parser.add_argument("--resolution", type=int, default=None, help="bake resolution (default: the preset's)")
+    parser.add_argument("--iterations", type=int, default=None, help="stylize iterations (default: the preset's)")
+    parser.add_argument("--workers", type=int, default=None, help="stylize worker processes (default: the cores)")
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--workdir", type=Path, default=ROOT / "out" / "bench_quality")
+    parser.add_argument("--json", type=Path, default=None, help="write every number here")
+    parser.add_argument("--pictures", type=Path, default=None, help="one PNG per style into this folder")
+    parser.add_argument("--picture-size", type=int, default=160, help="pixels of a picture tile's side")
+    args = parser.parse_args(argv)
+    args.styles = [s for s in args.styles.split(",") if s]
+    args.methods = [m for m in args.methods.split(",") if m]
+    unknown = sorted(set(args.methods) - set(METHODS))
+    if unknown:
+        parser.error(f"--methods: unknown {', '.join(unknown)}; choose from {', '.join(METHODS)}")
+    return args
+
+
+def style_file(name: str, workdir: Path, size: int, seed: int) -> Path:
+    """The style as an image file stylize can read: a bundled or given file as is, a procedural
+    style written once as PNG (what the measures read back is exactly what stylize saw)."""
+    from styletex_usd.evaluate.procedural_styles import BUNDLED, BUNDLED_DIR, GENERATORS, style_image
+    from styletex_usd.io.images import write_texture
+
+    if name in BUNDLED:
+        return BUNDLED_DIR / f"{name}.png"
+    if name not in GENERATORS:
+        path = Path(name)
+        if not path.is_file():
+            raise SystemExit(f"--styles: {name!r} is neither a known style nor an image file")
+        return path
+    path = workdir / "styles" / f"{name}-{size}-seed{seed}.png"
+    if not path.is_file():
+        write_texture(path, style_image(name, size=size, seed=seed), "png")
+    return path
+
+
+def texture_method(method: str, args, meshes, style: np.ndarray, style_path: Path, content: str, folder: Path, cache):
+    """Every object's result for one method (a stylize run, or textures written here)."""
+    from styletex_usd.evaluate import methods as M
+
+    overrides = dict(resolution=args.resolution, iterations=args.iterations)
+    if method in M.STYLIZE_METHODS:
+        guidance = M.STYLIZE_METHODS[method]
+        out = M.stylize_folder(folder, args.preset, guidance, **overrides)
+        if out not in cache:  # another method resolved to the same configuration: its run is this one
+            cache[out] = M.run_stylize(
+                args.scene,
+                style_path,
+                content,
+                out,
+                preset=args.preset,
+                guidance=guidance,
+                seed=args.seed,
+                workers=args.workers,
+                **overrides,
+            )
+        return cache[out]
+    config = M.stylize_config(args.preset, None, **overrides)
+    out = folder / method
+    if method == "pasted":
+        return M.write_pasted(meshes, style, out, config.bake.resolution)
+    return M.write_triplanar(
+        meshes, style, out, config.bake.resolution, config.bake.padding, M.triplanar_width(meshes)
+    )
+
+
+class ViewCache:
+    """Held-out view geometry, cast once per object (and once for the whole scene) and shaded with
+    each method's texture: every method has the same meshes, so the same hits."""
+
+    def __init__(self, args) -> None:
+        self.args = args
+        self.objects: dict[str, list] = {}
+        self.scene = None
+
+    def object_views(self, textured) -> list:
+        from styletex_usd.evaluate.views import cast_views, held_out_cameras, shade
+
+        mesh = textured.mesh
+        if mesh.prim_path not in self.objects:
+            cameras = held_out_cameras(mesh, self.args.views, self.args.view_size, seed=self.args.seed)
+            self.objects[mesh.prim_path] = cast_views([mesh], cameras, supersample=self.args.supersample)
+        return [shade(g, [mesh.uv.corners], [textured.texture]) for g in self.objects[mesh.prim_path]]
+
+    def scene_view(self, textured):
+        from styletex_usd.evaluate.views import cast_views, scene_camera, shade
+
+        meshes = [t.mesh for t in textured]
+        key = tuple(m.prim_path for m in meshes)
+        if self.scene is None or self.scene[0] != key:
+            camera = scene_camera(meshes, 2 * self.args.picture_size)
+            self.scene = (key, cast_views(meshes, [camera], supersample=2)[0])
+        return shade(self.scene[1], [m.uv.corners for m in meshes], [t.texture for t in textured])
+
+
+def measure(textured, style: np.ndarray, args, cache: ViewCache) -> tuple[dict[str, float], list, float]:
+    """The measures of one method's objects, their views (per object) and the matched style scale."""
+    from styletex_usd.evaluate import measures as ms
+    from styletex_usd.evaluate.imageops import rescale
+    from styletex_usd.parallel import one_thread
+
+    # One thread: numpy's BLAS and torch spinning two threads each against the other processes of a
+    # shared 2-core machine measured several times slower.
+    with one_thread():
+        per_object = [cache.object_views(t) for t in textured]
+        images = [v.image for views in per_object for v in views]
+        masks = [v.mask for views in per_object for v in views]
+        scale, patch = ms.match_style_scale(images, masks, style, seed=args.seed)
+        ref = rescale(style, scale)
+        values = {
+            "patch": patch,
+            "orient": ms.orientation_gap(images, masks, ref),
+            "gradient": ms.gradient_distance(images, masks, ref, seed=args.seed),
+            "palette": ms.palette_distance(images, masks, style, seed=args.seed),
+            "seam": float(np.mean([ms.seam_score(t.mesh, t.texture) for t in textured])) if textured else math.nan,
+            "ghost": ms.ghosting(images, masks, ref),
+            "repeat": ms.repetition(images, masks, ref, seed=args.seed),
+        }
+    return values, per_object, scale
+
+
+def write_picture(path: Path, title: str, style: np.ndarray, rows: list[tuple], cache: ViewCache, size: int) -> None:
+    """One PNG: per method a row of the style image, the whole scene and a view of each object."""
+    from styletex_usd.evaluate.pictures import grid, on_background
+    from styletex_usd.io.images import write_texture
+    from styletex_usd.parallel import one_thread
+
+    picture_rows, names = [], ["style"]
+    with one_thread():
+        for method, textured, per_object in rows:
+            tiles = [style]
+            if textured:
+                scene = cache.scene_view(textured)
+                tiles.append(on_background(scene.image, scene.mask))
+                # Per object the held-out view that shows most of it (a random orbit can look at a
+                # flat sign edge-on); the measures use them all.
+                largest = [max(views, key=lambda v: int(v.mask.sum())) for views in per_object if views]
+                tiles += [on_background(v.image, v.mask) for v in largest]
+                names = max(names, ["style", "scene"] + [t.mesh.name for t in textured], key=len)
+            picture_rows.append((method, tiles))
+        image = grid(picture_rows, names, size, title=title)
+    write_texture(path, image, "png")
+
+
+def format_table(rows: list[dict], ratios: dict[str, dict[str, float]]) -> str:
+    head = f"{'style':10s} {'method':19s} " + " ".join(f"{m:>8s}" for m in MEASURES) + f" {'scale':>6s} {'tex s':>6s}"
+    lines = [head, "-" * len(head)]
+    for row in rows:
+        cells = " ".join(f"{row[m]:8.4f}" for m in MEASURES)
+        lines.append(
+            f"{row['style']:10s} {row['method']:19s} {cells} {row['style_scale']:6.3f} {row['texture_s']:6.1f}"
+        )
+    if ratios:
+        lines += ["", "default / pasted on the structure measures (within 1.5x: <= 1.5)"]
+        for style, ratio in ratios.items():
+            cells = "  ".join(f"{m} {ratio[m]:.2f}" for m in STRUCTURE)
+            verdict = "yes" if all(ratio[m] <= 1.5 for m in STRUCTURE) else "no"
+            lines.append(f"{style:10s} {cells}  within 1.5x: {verdict}")
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    from styletex_usd.evaluate import methods as M
+    from styletex_usd.evaluate.procedural_styles import style_content
+    from styletex_usd.io.images import read_image_rgb
+
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    started = time.perf_counter()
+    args.workdir.mkdir(parents=True, exist_ok=True)
+    meshes = M.scene_meshes(args.scene)
+    if not meshes:
+        raise SystemExit(f"{args.scene}: no mesh to texture")
+    rows, ratios = [], {}
+    views = ViewCache(args)
+    for style_name in args.styles:
+        style_path = style_file(style_name, args.workdir, args.style_size, args.seed)
+        style = read_image_rgb(style_path)
+        folder = args.workdir / Path(style_name).stem
+        cache: dict = {}
+        picture = []
+        for method in args.methods:
+            t0 = time.perf_counter()
+            results = texture_method(method, args, meshes, style, style_path, style_content(style_name), folder, cache)
+            textured = M.load_textured(meshes, results)
+            t1 = time.perf_counter()
+            values, per_object, scale = measure(textured, style, args, views)
+            t2 = time.perf_counter()
+            failed = [r.prim for r in results if r.status != "ok"]
+            row = dict(style=style_name, method=method, **values, style_scale=scale, objects=len(textured))
+            row.update(texture_s=t1 - t0, measure_s=t2 - t1, failed=failed)
+            rows.append(row)
+            picture.append((method, textured, per_object))
+            print(
+                f"{style_name} / {method}: textured in {t1 - t0:.1f} s, measured in {t2 - t1:.1f} s", file=sys.stderr
+            )
+        by_method = {r["method"]: r for r in rows if r["style"] == style_name}
+        if "default" in by_method and "pasted" in by_method:
+            ratios[style_name] = {m: by_method["default"][m] / max(by_method["pasted"][m], 1e-9) for m in STRUCTURE}
+        if args.pictures is not None:
+            title = f"{style_name}: held-out views, albedo only (preset {args.preset})"
+            write_picture(
+                args.pictures / f"{Path(style_name).stem}.png", title, style, picture, views, args.picture_size
+            )
+    print(format_table(rows, ratios))
+    total = time.perf_counter() - started
+    print(f"\n{len(rows)} style x method rows in {total:.1f} s (preset {args.preset}, {args.views} views per object)")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        report = {
+            "scene": str(args.scene),
+            "preset": args.preset,
+            "views": args.views,
+            "view_size": args.view_size,
+            "rows": rows,
+            "default_over_pasted": ratios,
+            "seconds": total,
+        }
+        args.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
