@@ -46,6 +46,8 @@ def style_image(name: str, *, size: int = DEFAULT_SIZE, seed: int = 0) -> np.nda
     from ..io.images import read_image_rgb
 
     path = BUNDLED_DIR / f"{name}.png" if name in BUNDLED else Path(name)
+    if name in BUNDLED and not path.is_file():
+        raise ValueError(f"style {name!r} is read from examples/styles of a source checkout, not found at {path}")
     if not path.is_file():
         raise ValueError(f"unknown style {name!r}: give one of {', '.join(STYLE_NAMES)} or an image file")
     return read_image_rgb(path)
