@@ -59,7 +59,12 @@ def main(argv: list[str] | None = None) -> int:
         painted = time.perf_counter() - started
         render = args.workdir / f"{name}-render.png"
         started = time.perf_counter()
-        command = [str(args.blender), str(ROOT / "benchmarks" / "blender_render.py"), summary.output_layer, str(render)]
+        command = [
+            str(args.blender),
+            str(ROOT / "benchmarks" / "blender_render.py"),
+            summary.output_layer,
+            str(render),
+        ]
         command += ["--size", str(args.size * 2), "--samples", str(args.samples)]
         done = subprocess.run(command, capture_output=True, text=True)
         if done.returncode != 0:
