@@ -242,9 +242,9 @@ def fit_height(image: np.ndarray, height: int) -> np.ndarray:
         return weights
 
     rows, cols = axis(h, height), axis(w, width)
-    # Rows, then columns: two matrix products (one three-operand einsum would loop over all four axes).
-    out = np.einsum("ij,jkc->ikc", rows, image.astype(np.float64))
-    out = np.einsum("ikc,lk->ilc", out, cols)
+    # Rows, then columns: two matrix products.
+    out = (rows @ image.astype(np.float64).reshape(h, -1)).reshape(height, w, -1)
+    out = (out.transpose(0, 2, 1) @ cols.T).transpose(0, 2, 1)
     return np.clip(out, 0.0, 1.0).astype(np.float32)
 
 
