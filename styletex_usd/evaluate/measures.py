@@ -15,6 +15,7 @@ Everything random (patch subsets, k-means) is drawn from ``numpy.random.default_
 from __future__ import annotations
 
 import functools
+import hashlib
 from collections.abc import Sequence
 
 import numpy as np
@@ -30,7 +31,7 @@ from .imageops import luminance, rescale, srgb_to_lab
 STYLE_SCALES = (1.0, 0.7071, 0.5, 0.3536, 0.25)
 
 PATCH = 7  # patch side of the bidirectional similarity (Simakov et al. 2008)
-PCA_DIMS = 16
+PCA_DIMS = 12  # 0.5% above the exact nearest distances on ink, at a third of the time of 16
 TREE_PATCHES = 60_000  # patches a nearest-neighbour tree holds at most
 QUERY_PATCHES = 3_000  # patches looked up on each side
 NEIGHBOURS = 4  # candidates found in the reduced space, of which the nearest in full is kept
@@ -64,6 +65,24 @@ def _one_thread(measure):
             return measure(*args, **kwargs)
 
     return wrapped
+
+
+_STYLE_CACHE: dict[tuple, object] = {}
+_STYLE_CACHE_SIZE = 64
+
+
+def _of_style(kind: str, style: np.ndarray, key, compute):
+    """What a measure computes of the style alone (its patches, palette, edge statistics), computed
+    once per style image and parameters: a benchmark measures many objects and methods against one
+    style. Keyed by the image's bytes, so a changed image is never served a stale value."""
+    style = np.ascontiguousarray(style)
+    digest = hashlib.sha1(style.tobytes()).hexdigest()
+    entry = (kind, digest, style.shape, style.dtype.str, key)
+    if entry not in _STYLE_CACHE:
+        if len(_STYLE_CACHE) >= _STYLE_CACHE_SIZE:
+            _STYLE_CACHE.pop(next(iter(_STYLE_CACHE)))
+        _STYLE_CACHE[entry] = compute()
+    return _STYLE_CACHE[entry]
 
 
 def _masks(images: Images, masks: Masks) -> list[np.ndarray]:
@@ -153,10 +172,11 @@ def _distinct_rows(rows: np.ndarray) -> np.ndarray:
     return rows[np.sort(first)]
 
 
-def _nearest_distance(queries: np.ndarray, targets: np.ndarray, basis: np.ndarray, mean: np.ndarray) -> np.ndarray:
+def _nearest_distance(
+    queries: np.ndarray, targets: np.ndarray, tree: cKDTree, basis: np.ndarray, mean: np.ndarray
+) -> np.ndarray:
     """Per query, the full-space distance to its nearest target, searched among the ``NEIGHBOURS``
-    nearest in the PCA-reduced space (``basis``)."""
-    tree = cKDTree((targets - mean) @ basis)
+    nearest in the PCA-reduced space (``tree`` holds the targets reduced by ``basis``)."""
     k = min(NEIGHBOURS, len(targets))
     _, index = tree.query((queries - mean) @ basis, k=k, eps=SEARCH_EPS)
     index = index.reshape(len(queries), k)
@@ -190,21 +210,42 @@ def patch_distances(images: Images, masks: Masks, style: np.ndarray, *, seed: in
     style shows up somewhere in the views (nothing missing: a texture of paper alone has fine
     coherence and poor completeness). Each side is searched whole (up to 60,000 patches, a seeded
     uniform subset beyond), with 3,000 seeded queries from the other; nearest neighbours are found
-    on 16 PCA components (scipy cKDTree, 4 candidates) and measured in full.
+    on the 12 principal components of the style's patches (scipy cKDTree, approximate search, 4
+    candidates) and measured in full.
     """
+    return _bidirectional(images, masks, style, (1.0,), seed)[0]
+
+
+class _StylePatches:
+    """The style's patches at each scale, reduced to the principal components of all of them
+    together and put in search trees: built once per style, searched by every object's views."""
+
+    def __init__(self, style: np.ndarray, scales: tuple[float, ...], seed: int) -> None:
+        self.sets = []
+        for scale in scales:
+            scaled = rescale(style, scale)
+            self.sets.append(_PatchSet([scaled], [np.ones(scaled.shape[:2], bool)], PATCH, seed))
+        queries = np.concatenate([ps.queries for ps in self.sets])
+        self.basis, self.mean = _pca_basis(queries, queries[:0], PCA_DIMS)
+        self.trees = [cKDTree((ps.all - self.mean) @ self.basis) for ps in self.sets]
+
+
+def _bidirectional(
+    images: Images, masks: Masks, style: np.ndarray, scales: tuple[float, ...], seed: int
+) -> list[tuple[float, float]]:
+    """(coherence, completeness) of the views against the style at each of ``scales``."""
+    ref = _of_style("patches", style, (scales, seed), lambda: _StylePatches(style, scales, seed))
     views = _PatchSet(images, _masks(images, masks), PATCH, seed)
-    return _bidirectional(views, style, seed)
-
-
-def _bidirectional(views: _PatchSet, style: np.ndarray, seed: int) -> tuple[float, float]:
-    ref = _PatchSet([style], [np.ones(style.shape[:2], bool)], PATCH, seed)
-    if not len(views.all) or not len(ref.all):
-        return float("nan"), float("nan")
-    basis, mean = _pca_basis(views.queries, ref.queries, PCA_DIMS)
+    if not len(views.all):
+        return [(float("nan"), float("nan"))] * len(scales)
+    view_tree = cKDTree((views.all - ref.mean) @ ref.basis)
     norm = np.sqrt(views.all.shape[1])
-    coherence = float(_nearest_distance(views.queries, ref.all, basis, mean).mean() / norm)
-    completeness = float(_nearest_distance(ref.queries, views.all, basis, mean).mean() / norm)
-    return coherence, completeness
+    out = []
+    for patches, tree in zip(ref.sets, ref.trees, strict=True):
+        coherence = _nearest_distance(views.queries, patches.all, tree, ref.basis, ref.mean).mean() / norm
+        completeness = _nearest_distance(patches.queries, views.all, view_tree, ref.basis, ref.mean).mean() / norm
+        out.append((float(coherence), float(completeness)))
+    return out
 
 
 @_one_thread
@@ -213,14 +254,10 @@ def match_style_scale(
 ) -> tuple[float, float]:
     """(scale, patch distance): the downscale of ``style`` whose patches are nearest the views', and
     the distance there (``patch_distance``'s value)."""
-    views = _PatchSet(images, _masks(images, masks), PATCH, seed)
-    best = (float(scales[0]), float("inf"))
-    for scale in scales:
-        coherence, completeness = _bidirectional(views, rescale(style, scale), seed)
-        value = 0.5 * (coherence + completeness)
-        if value < best[1]:
-            best = (float(scale), value)
-    return best
+    scales = tuple(float(s) for s in scales)
+    values = [0.5 * (c + k) for c, k in _bidirectional(images, masks, style, scales, seed)]
+    best = int(np.nanargmin(values)) if not np.all(np.isnan(values)) else 0
+    return scales[best], float(values[best])
 
 
 def patch_distance(
@@ -275,6 +312,13 @@ def _edge_coherence(images: Images, masks: list[np.ndarray], *, sigma: float, by
 
 
 @_one_thread
+def _style_edge_coherence(style: np.ndarray, *, sigma: float, by_energy: bool) -> np.ndarray:
+    full = [np.ones(style.shape[:2], bool)]
+    return _of_style(
+        "edges", style, (sigma, by_energy), lambda: _edge_coherence([style], full, sigma=sigma, by_energy=by_energy)
+    )
+
+
 def orientation_gap(images: Images, masks: Masks, style: np.ndarray) -> float:
     """How much more or less oriented the views' marks are than the style's:
 
@@ -286,7 +330,7 @@ def orientation_gap(images: Images, masks: Masks, style: np.ndarray) -> float:
     blurring or averaging marks away changes c, a rotated copy of the same marks does not.
     """
     view_c = _edge_coherence(images, _masks(images, masks), sigma=TENSOR_SIGMA, by_energy=False)
-    style_c = _edge_coherence([style], [np.ones(style.shape[:2], bool)], sigma=TENSOR_SIGMA, by_energy=False)
+    style_c = _style_edge_coherence(style, sigma=TENSOR_SIGMA, by_energy=False)
     if not view_c.size or not style_c.size:
         return float("nan")
     return float(abs(view_c.mean() - style_c.mean()))
@@ -307,7 +351,7 @@ def ghosting(images: Images, masks: Masks, style: np.ndarray) -> float:
     than the style.
     """
     view_c = _edge_coherence(images, _masks(images, masks), sigma=GHOST_SIGMA, by_energy=True)
-    style_c = _edge_coherence([style], [np.ones(style.shape[:2], bool)], sigma=GHOST_SIGMA, by_energy=True)
+    style_c = _style_edge_coherence(style, sigma=GHOST_SIGMA, by_energy=True)
     if not view_c.size or not style_c.size:
         return float("nan")
     return float(max(0.0, (view_c < TWO_ORIENTATIONS).mean() - (style_c < TWO_ORIENTATIONS).mean()))
@@ -373,7 +417,7 @@ def palette_distance(images: Images, masks: Masks, style: np.ndarray, *, seed: i
     floor of this measure for that style. At most 200,000 seeded view pixels.
     """
     rng = np.random.default_rng(seed)
-    palette = style_palette(style, seed=seed)
+    palette = _of_style("palette", style, seed, lambda: style_palette(style, seed=seed))
     masks = _masks(images, masks)
     pixels = np.concatenate([im[m] for im, m in zip(images, masks, strict=True)])
     if not len(pixels):
@@ -449,7 +493,7 @@ def repetition(images: Images, masks: Masks, style: np.ndarray, *, seed: int = 0
     side = int(np.median([im.shape[0] for im in images])) if images else style.shape[0]
     crops = _crops(style, side)
     view = duplicate_fraction(images, masks, seed=seed)
-    ref = duplicate_fraction(crops, None, seed=seed)
+    ref = _of_style("duplicates", style, (side, seed), lambda: duplicate_fraction(crops, None, seed=seed))
     return float(max(0.0, view - ref))
 
 
