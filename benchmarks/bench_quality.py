@@ -143,30 +143,37 @@ class ViewCache:
         return shade(self.scene[1], [m.uv.corners for m in meshes], [t.texture for t in textured])
 
 
-def measure(textured, style: np.ndarray, args, cache: ViewCache) -> tuple[dict[str, float], list, float]:
-    """The measures of one method's objects, their views (per object) and the matched style scale."""
+def measure(textured, style: np.ndarray, args, cache: ViewCache) -> tuple[dict[str, float], list, list[float]]:
+    """The measures of one method's objects (each object's views measured at the style scale they
+    show, then the mean over objects), their views and their matched style scales, per object.
+
+    Per object, because every object fills its views: at one world scale a small object shows the
+    style's marks larger than a big one does, so no single scale fits all of them."""
     from styletex_usd.evaluate import measures as ms
     from styletex_usd.evaluate.imageops import rescale
     from styletex_usd.parallel import one_thread
 
+    seed = args.seed
+    per_object, values, scales = [], {m: [] for m in MEASURES}, []
     # One thread: numpy's BLAS and torch spinning two threads each against the other processes of a
     # shared 2-core machine measured several times slower.
     with one_thread():
-        per_object = [cache.object_views(t) for t in textured]
-        images = [v.image for views in per_object for v in views]
-        masks = [v.mask for views in per_object for v in views]
-        scale, patch = ms.match_style_scale(images, masks, style, seed=args.seed)
-        ref = rescale(style, scale)
-        values = {
-            "patch": patch,
-            "orient": ms.orientation_gap(images, masks, ref),
-            "gradient": ms.gradient_distance(images, masks, ref, seed=args.seed),
-            "palette": ms.palette_distance(images, masks, style, seed=args.seed),
-            "seam": float(np.mean([ms.seam_score(t.mesh, t.texture) for t in textured])) if textured else math.nan,
-            "ghost": ms.ghosting(images, masks, ref),
-            "repeat": ms.repetition(images, masks, ref, seed=args.seed),
-        }
-    return values, per_object, scale
+        for t in textured:
+            views = cache.object_views(t)
+            per_object.append(views)
+            images, masks = [v.image for v in views], [v.mask for v in views]
+            scale, patch = ms.match_style_scale(images, masks, style, seed=seed)
+            ref = rescale(style, scale)
+            scales.append(scale)
+            values["patch"].append(patch)
+            values["orient"].append(ms.orientation_gap(images, masks, ref))
+            values["gradient"].append(ms.gradient_distance(images, masks, ref, seed=seed))
+            values["palette"].append(ms.palette_distance(images, masks, style, seed=seed))
+            values["seam"].append(ms.seam_score(t.mesh, t.texture))
+            values["ghost"].append(ms.ghosting(images, masks, ref))
+            values["repeat"].append(ms.repetition(images, masks, ref, seed=seed))
+    means = {m: float(np.nanmean(v)) if v else math.nan for m, v in values.items()}
+    return means, per_object, scales
 
 
 def write_picture(path: Path, title: str, style: np.ndarray, rows: list[tuple], cache: ViewCache, size: int) -> None:
@@ -233,10 +240,12 @@ def main(argv: list[str] | None = None) -> int:
             results = texture_method(method, args, meshes, style, style_path, style_content(style_name), folder, cache)
             textured = M.load_textured(meshes, results)
             t1 = time.perf_counter()
-            values, per_object, scale = measure(textured, style, args, views)
+            values, per_object, scales = measure(textured, style, args, views)
             t2 = time.perf_counter()
             failed = [r.prim for r in results if r.status != "ok"]
+            scale = float(np.median(scales)) if scales else math.nan
             row = dict(style=style_name, method=method, **values, style_scale=scale, objects=len(textured))
+            row["object_scales"] = {t.mesh.prim_path: s for t, s in zip(textured, scales, strict=True)}
             row.update(texture_s=t1 - t0, measure_s=t2 - t1, failed=failed)
             rows.append(row)
             picture.append((method, textured, per_object))
