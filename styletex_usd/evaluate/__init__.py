@@ -9,5 +9,6 @@ drives it, ``docs/quality.md`` describes it):
   pasted through the UVs, a world-space triplanar projection), in stylize's folder layout;
 - ``views``: held-out cameras, albedo-only renders of the baked textures;
 - ``measures``: numbers where lower is better (patch distance, orientation, gradients, palette,
-  seams, ghosting, repetition).
+  seams, ghosting, repetition);
+- ``pictures``: labelled grids of views, a row per method; ``imageops``: resizing, luminance, CIELAB.
 """
