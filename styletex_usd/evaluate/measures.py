@@ -51,7 +51,7 @@ Images = Sequence[np.ndarray]
 Masks = Sequence[np.ndarray] | None
 
 
-# ------------------------------------------------------------------------------------ helpers
+# ------------------------------------------------------------------------------------ building blocks
 
 
 def _one_thread(measure):

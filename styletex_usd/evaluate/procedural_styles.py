@@ -58,7 +58,7 @@ def style_content(name: str) -> str:
     return CONTENT.get(name, "")
 
 
-# ------------------------------------------------------------------------------------ helpers
+# ------------------------------------------------------------------------------------ building blocks
 
 
 def _grid(size: int) -> tuple[np.ndarray, np.ndarray]:
