@@ -53,7 +53,7 @@ class PainterConfig:
     # the cost of quilting grows with the style's area, and finer detail than this rarely reaches a
     # texel of a scene's texture anyway.
     style_pixels: int = 256
-    block: float = 1 / 6  # quilting block side, as a fraction of the style image's width
+    block: float = 0.25  # quilting block side, as a fraction of the style image's width
     overlap: float = 0.25  # of the block
     tolerance: float = 0.1  # blocks within (1 + tolerance) of the best match are drawn at random
     feather: int = 1  # pixels blended across each quilting cut
