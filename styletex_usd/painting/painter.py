@@ -53,6 +53,10 @@ class PainterConfig:
     # the cost of quilting grows with the style's area, and finer detail than this rarely reaches a
     # texel of a scene's texture anyway.
     style_pixels: int = 256
+    # Painting pixels per texel, at most: below 1 the painting is read magnified (bilinear) on objects
+    # whose texels are finer than the style's own pixels would need, for a cost that falls with its
+    # square (preview: 0.5).
+    texel_fraction: float = 1.0
     block: float = 0.25  # quilting block side, as a fraction of the style image's width
     overlap: float = 0.25  # of the block
     tolerance: float = 0.1  # blocks within (1 + tolerance) of the best match are drawn at random
@@ -71,6 +75,8 @@ class PainterConfig:
             raise ValueError(f"overlap = {self.overlap}: give a fraction of the block in (0, 0.5)")
         if self.style_pixels < 16:
             raise ValueError(f"style_pixels = {self.style_pixels}: give 16 or more")
+        if not 0.0 < self.texel_fraction <= 1.0:
+            raise ValueError(f"texel_fraction = {self.texel_fraction}: give a fraction in (0, 1]")
         if self.seam_band < 0:
             raise ValueError(f"seam_band = {self.seam_band}: give 0 (hard chart borders) or more")
         if self.content_guide not in CONTENT_GUIDES:
@@ -121,7 +127,9 @@ def paint_texture(
     welded = welded_triangles(mesh.points, mesh.triangles)  # split vertices still make neighbours
     charts = assign_charts(mesh.points, welded, chart_directions(config.directions), tolerance=config.chart_tolerance)
     style_density = style.shape[1] / style_scale  # style pixels per world unit
-    density = min(style_density, config.style_pixels / style_scale, texel_density(mesh, resolution))
+    density = min(
+        style_density, config.style_pixels / style_scale, config.texel_fraction * texel_density(mesh, resolution)
+    )
     painted_style = shrink(style, density / style_density) if density < style_density else style
     block = max(MIN_BLOCK, round(config.block * painted_style.shape[1]))
     block = min(block, *painted_style.shape[:2])
