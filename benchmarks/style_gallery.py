@@ -32,7 +32,7 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "img")
     parser.add_argument("--styles", default=",".join(STYLE_NAMES))
-    parser.add_argument("--preset", default="preview")
+    parser.add_argument("--preset", default="default")
     parser.add_argument("--scene", type=Path, default=SCENE)
     parser.add_argument("--workdir", type=Path, default=Path(tempfile.gettempdir()) / "styletex-gallery")
     parser.add_argument("--blender", type=Path, default=ROOT / ".venv-blender" / "bin" / "python")
