@@ -56,6 +56,10 @@ def alive(pid: int) -> bool:
     return state not in ("Z", "X")
 
 
+def _sigint_default() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 class Run:
     """A ``stylize`` process whose progress lines are read as they come."""
 
@@ -68,6 +72,9 @@ class Run:
             text=True,
             env=dict(os.environ, PYTHONUNBUFFERED="1"),
             start_new_session=new_session,
+            # As from a terminal: a test run started in the background (a non-interactive shell's
+            # `cmd &`) ignores SIGINT, and the command would inherit that and never see the Ctrl-C.
+            preexec_fn=_sigint_default,
         )
         self.lines: list[str] = []
 
