@@ -66,22 +66,11 @@ def used_points(meshes: list[MeshData]) -> np.ndarray:
 def framed_camera(
     points: np.ndarray, direction: np.ndarray, up: np.ndarray, fovy_deg: float, size: int, margin: float = MARGIN
 ) -> Camera:
-    """A square camera looking along ``-direction`` at the points' box centre, as close as it can be
-    with every point in view (less ``margin``)."""
+    """The contact sheets' tight framing (``preview.framed_camera``) for any ``direction`` length."""
+    from ..preview import framed_camera as fit
+
     direction = np.asarray(direction, dtype=np.float64)
-    direction = direction / np.linalg.norm(direction)
-    lo, hi = points.min(axis=0), points.max(axis=0)
-    centre = (lo + hi) / 2.0
-    probe = Camera(eye=centre + direction, target=centre, up=up, fovy_deg=fovy_deg, width=size, height=size)
-    rot = probe.world_to_camera()[:3, :3]  # rows: right, up, towards the eye
-    rel = (points - centre) @ rot.T
-    tan_half = np.tan(np.radians(fovy_deg) / 2.0) * (1.0 - margin)
-    # A point at camera-space (x, y, z) with the eye at distance D sits at depth D - z; it is in
-    # view when max(|x|, |y|) <= tan_half * (D - z).
-    distance = float(np.max(np.maximum(np.abs(rel[:, 0]), np.abs(rel[:, 1])) / tan_half + rel[:, 2]))
-    extent = float(np.linalg.norm(hi - lo))
-    distance = max(distance, 1e-6 + float(rel[:, 2].max()), 1e-3 * max(extent, 1e-9))
-    return Camera(eye=centre + distance * direction, target=centre, up=up, fovy_deg=fovy_deg, width=size, height=size)
+    return fit(points, direction / np.linalg.norm(direction), up, fovy_deg, size, margin)
 
 
 @dataclass
