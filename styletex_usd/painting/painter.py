@@ -140,10 +140,10 @@ def paint_texture(
     # 3. One canvas holding a rectangle per chart, with room around it for its neighbours' band.
     layout = CanvasLayout.build(points, texel_chart, bases, charts.count, density, margin=band + 2)
     target_guide = style_guide = None
-    if guide is not None and config.guide_weight > 0:
-        values = guide(triangle, barycentric)
+    guide_values = guide(triangle, barycentric) if guide is not None else None
+    if guide_values is not None and config.guide_weight > 0:
         style_guide = luminance(painted_style)
-        target_guide = layout.splat(points, texel_chart, match_histogram(values, style_guide))
+        target_guide = layout.splat(points, texel_chart, match_histogram(guide_values, style_guide))
     quilt_config = QuiltConfig(
         block=block,
         overlap=config.overlap,
@@ -180,8 +180,8 @@ def paint_texture(
         "block": float(block),
         "cut_borders": float(cuts),
     }
-    if guide is not None:
-        stats["guide_correlation"] = guide_correlation(colors, guide(triangle, barycentric))
+    if guide_values is not None:
+        stats["guide_correlation"] = guide_correlation(colors, guide_values)
     # 6. Gutters.
     return Painting(pad_gutters(rgb, covered, padding), stats)
 
