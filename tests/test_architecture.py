@@ -125,7 +125,10 @@ def test_an_upward_or_sideways_import_is_a_violation():
     assert violations(PACKAGE / "geometry" / "clean.py", "def f():\n    from ..scene import extract\n") == [
         "styletex_usd/geometry/clean.py:2 imports scene (a peer)"
     ]
-    assert violations(PACKAGE / "run.py", "from .scene.extract import scan_stage\nfrom . import errors\n") == []
+    assert (
+        violations(PACKAGE / "run" / "prepared.py", "from ..scene.extract import scan_stage\nfrom .. import errors\n")
+        == []
+    )
 
 
 def test_the_walk_sees_every_form_of_import():

@@ -72,7 +72,7 @@ def validate_mesh(mesh: MeshData) -> None:
 def clean_mesh(mesh: MeshData) -> MeshData:
     """A copy of ``mesh`` without zero-area and duplicate triangles; non-manifold edges are reported.
 
-    Semantics (what run.py may rely on):
+    Semantics (what the run may rely on):
     - triangles are only removed, never added or reordered: every per-triangle array
       (``triangles``, ``corner_face_vertex``, ``triangle_face``, ``uv.corners``) is indexed by the
       same kept-triangle selection, and ``subsets[*].triangles`` are remapped to the new indices

@@ -1,0 +1,218 @@
+"""Steps 2-4 of a run, shared by every front end: the scan, the per-object settings, the style
+images, the guidance and the output folder, settled once into a ``PreparedRun``."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from ..config import PipelineConfig
+from ..datatypes import MeshData, StyleReference
+from ..errors import InputError
+from ..naming import prim_slug
+from ..parallel import one_thread
+from .options import StylizeOptions, check_options, output_layer_path
+from .reporting import Reporter, SilentReporter
+
+if TYPE_CHECKING:
+    from ..guidance.base import Guidance
+    from ..scene.prompts import ObjectSettings
+
+#: A distinct style: the image and the content prompt ODCR removes from it.
+StyleKey = tuple[Path, str]
+
+OBJECTS_DIR = "objects"
+
+
+class _ProcessState:
+    """What a prepared run holds that belongs to one process: the open stage, the built guidance and
+    the encoded styles. Shared by a run and the task runs cut from it; never pickled."""
+
+    def __init__(self, stage: Any = None) -> None:
+        self.stage = stage
+        self.guidance: Guidance | None = None
+        self.features: dict[StyleKey, Any] = {}
+        self.base_colors: dict[str, Any] = {}  # per prim, for painting guidances
+
+
+@dataclass
+class PreparedRun:
+    """Everything a run settles before its first object. All of it is plain data, so a worker
+    process can take a prepared run and texture objects with ``stylize_object``; the stage, the
+    guidance and the style features stay in the process that made them (a worker builds its own)."""
+
+    options: StylizeOptions
+    config: PipelineConfig
+    layer_path: Path
+    objects: list[MeshData]  # what this run textures, in scan order
+    invalid: list[tuple[str, str]]  # meshes the scan could not read: (prim, one-line error)
+    skipped: list[tuple[str, str]]  # prims not textured: (prim, reason)
+    settings: dict[str, ObjectSettings]  # per prim: style image, content prompt, prompts
+    styles: dict[StyleKey, StyleReference]  # each distinct style, loaded once
+    materials: dict[str, str]  # per prim: the Material path the output layer binds
+    # The style image's world-space width on every object, and where it came from.
+    style_scale: float = 1.0
+    style_scale_source: str = ""
+    local: _ProcessState = field(default_factory=_ProcessState, repr=False, compare=False)
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        state["local"] = _ProcessState()
+        return state
+
+    @property
+    def output_dir(self) -> Path:
+        return self.options.output_dir
+
+    def object_folder(self, prim_path: str) -> Path:
+        return self.output_dir / OBJECTS_DIR / prim_slug(prim_path)
+
+    def load_guidance(self) -> Guidance:
+        """The guidance of this run, built (models located and loaded) on the first call here."""
+        if self.local.guidance is None:
+            from ..guidance.registry import build_guidance
+
+            self.local.guidance = build_guidance(
+                self.config,
+                models_dir=self.options.models_dir,
+                device=self.options.device,
+                cache_dir=self.output_dir / ".styletex" / "cache",
+            )
+        return self.local.guidance
+
+    def style_feature(self, key: StyleKey) -> Any:
+        """The guidance's feature of one style, encoded once per process."""
+        if key not in self.local.features:
+            guidance = self.load_guidance()
+            with one_thread():  # the same feature on any machine (see parallel.py)
+                self.local.features[key] = guidance.encode_style(self.styles[key])
+        return self.local.features[key]
+
+    def stage(self):
+        """The input stage, opened read-only (once per process)."""
+        if self.local.stage is None:
+            from ..scene.stage_io import open_stage
+
+            self.local.stage = open_stage(self.options.scene)
+        return self.local.stage
+
+    def for_task(self, prims: list[str], layer_path: Path) -> PreparedRun:
+        """The part of this run that one farm task textures, writing its own ``layer_path``.
+        It shares this run's process state, so tasks run here share one guidance."""
+        wanted = set(prims)
+        objects = [m for m in self.objects if m.prim_path in wanted]
+        settings = {m.prim_path: self.settings[m.prim_path] for m in objects}
+        used = {(s.style_path, s.content_prompt) for s in settings.values()}
+        return replace(
+            self,
+            options=replace(self.options, only_prims=list(prims), layer_path=layer_path, preview=False),
+            layer_path=layer_path,
+            objects=objects,
+            invalid=[(p, e) for p, e in self.invalid if p in wanted],
+            settings=settings,
+            styles={k: v for k, v in self.styles.items() if k in used},
+            materials={p: m for p, m in self.materials.items() if p in wanted},
+        )
+
+
+def choose_style_scale(objects: list[MeshData], given: float | None) -> tuple[float, str]:
+    """(scale, where it came from): ``--style-scale``, else the median size (largest bounding-box
+    side) of the objects to texture, so the style image covers about one typical object and a
+    counter shows the same marks as the apple on it, only more of them."""
+    import numpy as np
+
+    if given is not None:
+        return float(given), "--style-scale"
+    sizes = []
+    for mesh in objects:
+        used = mesh.points[np.unique(mesh.triangles)] if mesh.triangles.size else mesh.points
+        if len(used):
+            sizes.append(float(np.ptp(used, axis=0).max()))
+    sizes = [s for s in sizes if s > 0 and np.isfinite(s)]
+    if not sizes:
+        return 1.0, "no object has a size: one scene unit"
+    return float(np.median(sizes)), f"median size of the {len(sizes)} objects"
+
+
+def prepare_run(
+    options: StylizeOptions, reporter: Reporter | None = None, *, load_guidance: bool = True
+) -> PreparedRun:
+    """Steps 1-4 of a run, shared by ``stylize``, ``plan``, a farm task and the executors: options ->
+    preset -> scan -> per-object settings -> styles -> (guidance) -> output folder.
+
+    ``load_guidance=False`` (a planner, an executor's driver) checks everything but the models: the
+    guidance is then built where the objects are textured. Nothing is written before every input and
+    the models are known good.
+    """
+    from ..io.images import load_style_image
+    from ..io.outdir import prepare_output_dir
+    from ..scene.extract import scan_stage
+    from ..scene.prompts import resolve_object_settings
+    from ..scene.stage_io import open_stage
+    from ..scene.write_layer import material_path_for
+
+    reporter = reporter or SilentReporter()
+
+    # 1. Preset and options.
+    config = check_options(options)
+
+    # 2. Stage and objects. The input is opened read-only and never saved.
+    stage = open_stage(options.scene)
+    scan = scan_stage(
+        stage, include=options.include, exclude=options.exclude, uv_name=options.uv_name, time=options.time
+    )
+    for warning in scan.warnings:
+        reporter.warn(warning)
+    objects, invalid = scan.objects, scan.invalid
+    # Settled over every object of the scan, before a farm task keeps its own: every task of a plan
+    # then paints at the scale a one-machine run would.
+    style_scale, style_scale_source = choose_style_scale(objects, options.style_scale)
+    if options.only_prims is not None:
+        wanted = set(options.only_prims)
+        objects = [m for m in objects if m.prim_path in wanted]
+        invalid = [(p, e) for p, e in invalid if p in wanted]
+    if not objects and not scan.invalid:
+        reasons = sorted({reason.split(":")[0] for _, reason in scan.skipped})
+        raise InputError(
+            f"@{options.scene}@: no mesh to texture"
+            + (f" ({len(scan.skipped)} prims skipped: {', '.join(reasons)})" if scan.skipped else "")
+            + "; check --prim/--exclude, or run `styletex-usd inspect` on the scene."
+        )
+
+    # 3. Styles and prompts, per object. Each distinct image is loaded once.
+    settings = resolve_object_settings(
+        stage,
+        objects,
+        default_style=options.style,
+        style_overrides=options.style_overrides,
+        default_content=options.style_content,
+        prompt_template=options.prompt_template,
+        style_prompt=options.style_prompt,
+    )
+    style_keys = sorted({(s.style_path, s.content_prompt) for s in settings.values()})
+    run = PreparedRun(
+        options=options,
+        config=config,
+        layer_path=output_layer_path(options),
+        objects=objects,
+        invalid=invalid,
+        skipped=scan.skipped,
+        settings=settings,
+        styles={key: load_style_image(key[0], key[1]) for key in style_keys},
+        materials={m.prim_path: material_path_for(stage, m.prim_path) for m in objects},
+        style_scale=style_scale,
+        style_scale_source=style_scale_source,
+        local=_ProcessState(stage),
+    )
+    reporter.info(f"style scale: {style_scale:.4g} scene units per style image width ({style_scale_source})")
+
+    # 4. The guidance (its models are checked before anything is written), the output folder, and
+    # one style feature per distinct style.
+    if load_guidance:
+        reporter.info(f"guidance: {run.load_guidance().describe()}")
+    prepare_output_dir(options.output_dir, options.scene, run.layer_path, force=options.force)
+    if load_guidance:
+        for key in run.styles:
+            run.style_feature(key)
+    return run
