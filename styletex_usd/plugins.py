@@ -24,10 +24,13 @@ T = TypeVar("T", bound=type)
 
 
 class Registry(Generic[T]):
-    def __init__(self, kind: str, *, option: str, modules: tuple[str, ...]) -> None:
+    def __init__(self, kind: str, *, option: str, modules: tuple[str, ...] | dict[str, str]) -> None:
         self.kind = kind  # "field", "guidance": said in errors
         self.option = option  # how a user names one, e.g. "--guidance {name}" or 'preset [field] type "{name}"'
-        self.modules = modules  # where the built-in plug-ins live, in the order their names are listed
+        # Where the built-in plug-ins live, in the order their names are listed; given as {name:
+        # module}, a lookup of a built-in imports its own module only (the painter never loads torch).
+        self._module_of = dict(modules) if isinstance(modules, dict) else {}
+        self.modules = tuple(dict.fromkeys(self._module_of.values())) if self._module_of else tuple(modules)
         self._classes: dict[str, T] = {}
         self._loaded = False
 
@@ -46,7 +49,10 @@ class Registry(Generic[T]):
 
     def find(self, name: str) -> T:
         """The class registered as ``name``; a UsageError naming the option and the choices if none."""
-        self._load()
+        if name not in self._classes and name in self._module_of:
+            importlib.import_module(self._module_of[name])
+        if name not in self._classes:
+            self._load()
         cls = self._classes.get(name)
         if cls is None:
             where = self.option.format(name=name)

@@ -14,7 +14,7 @@ from .base import TextureField
 FIELDS: Registry[type[TextureField]] = Registry(
     "field",
     option='preset [field] type "{name}"',
-    modules=("styletex_usd.fields.uv_pyramid", "styletex_usd.fields.hash_grid"),
+    modules={"uv_pyramid": "styletex_usd.fields.uv_pyramid", "hash_grid": "styletex_usd.fields.hash_grid"},
 )
 
 

@@ -14,12 +14,22 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
-import torch
-
 from ..datatypes import MeshData, ObjectPrompts, StyleReference
 
 if TYPE_CHECKING:
+    import torch
+
     from ..config import PipelineConfig
+
+
+class _CPUByDefault:
+    """The class-level default of ``Guidance.device``: the CPU, with torch imported on first read
+    (a painting guidance's run never needs torch). An instance's own ``device`` takes precedence."""
+
+    def __get__(self, instance, owner=None):
+        import torch
+
+        return torch.device("cpu")
 
 
 @dataclass
@@ -69,7 +79,7 @@ class Guidance(ABC):
     render_resolution: int = 256
 
     #: Where the guidance computes; the optimiser trains the field there. Set from ``--device``.
-    device: torch.device = torch.device("cpu")
+    device: torch.device = _CPUByDefault()
 
     #: Whether objects may be textured side by side in worker processes (``--workers``), each
     #: building its own copy of this guidance; a guidance with large models says no, and one on a

@@ -16,11 +16,11 @@ GUIDANCES: Registry[type[Guidance]] = Registry(
     "guidance",
     option="--guidance {name}",
     # The default (weights-free painter) first, then the optimised guidances.
-    modules=(
-        "styletex_usd.painting.guidance",
-        "styletex_usd.guidance.embedded",
-        "styletex_usd.guidance.styletex.guidance",
-    ),
+    modules={
+        "quilting": "styletex_usd.painting.guidance",
+        "embedded": "styletex_usd.guidance.embedded",
+        "styletex": "styletex_usd.guidance.styletex.guidance",
+    },
 )
 
 
