@@ -23,7 +23,7 @@ from .config import PipelineConfig
 from .datatypes import MeshData, ObjectPrompts, StyleReference
 
 #: Bump when the encoding below changes, so old results are recomputed rather than misread.
-KEY_FORMAT = 1
+KEY_FORMAT = 2
 
 
 class _Digest:
@@ -90,7 +90,13 @@ def _plain(value: Any) -> Any:
     raise TypeError(f"object_key: cannot encode a {type(value).__name__} value canonically")
 
 
-def object_key(
+#: The parts of an object's key, in the order a reason names them: when several differ from the
+#: earlier result's, the first one listed here is said to be why the object is redone. Scene-wide
+#: settings a painting depends on (the style scale, ...) follow under their own names.
+KEY_PARTS = ("version", "seed", "prim", "mesh", "uvs", "style", "prompts", "preset", "guidance")
+
+
+def key_inputs(
     mesh: MeshData,
     style: StyleReference,
     prompts: ObjectPrompts,
@@ -99,28 +105,31 @@ def object_key(
     *,
     seed: int,
     version: str,
-) -> str:
-    """The sha256 (hex) of everything that determines ``mesh``'s texture and result record."""
-    d = _Digest()
-    d.integer("key_format", KEY_FORMAT)
-    d.text("version", version)
-    d.integer("seed", seed)
+    scene: dict[str, Any] | None = None,
+) -> dict[str, str]:
+    """One sha256 (hex) per part of everything that determines ``mesh``'s texture and result record
+    (``KEY_PARTS``, then each of ``scene``'s settings under its own name). Recorded with every result,
+    so a rerun can say which part changed."""
+    parts: dict[str, _Digest] = {}
 
-    # The prim path matters: the per-object seed is derived from it (run.object_seed).
+    def part(name: str) -> _Digest:
+        parts[name] = _Digest()
+        parts[name].integer("key_format", KEY_FORMAT)
+        return parts[name]
+
+    part("version").text("version", version)
+    part("seed").integer("seed", seed)
+
+    d = part("prim")  # the per-object seed is derived from the prim path (run.object_seed)
     d.text("prim_path", mesh.prim_path)
     d.text("name", mesh.name)
+
+    d = part("mesh")  # geometry, and what the result record binds (subsets, instances)
     d.array("points", mesh.points)
     d.array("triangles", mesh.triangles)
     d.array("corner_face_vertex", mesh.corner_face_vertex)
     d.array("triangle_face", mesh.triangle_face)
     d.integer("face_vertex_count", mesh.face_vertex_count)
-    if mesh.uv is None:
-        d.text("uv", None)  # xatlas will unwrap; its output is a function of the mesh above
-    else:
-        d.text("uv.name", mesh.uv.name)
-        d.text("uv.interpolation", mesh.uv.interpolation)
-        d.text("uv.source", mesh.uv.source)
-        d.array("uv.corners", mesh.uv.corners)
     d.integer("subsets", len(mesh.subsets))
     for subset in mesh.subsets:
         d.text("subset.path", subset.path)
@@ -131,16 +140,65 @@ def object_key(
     d.document("instancing", [bool(mesh.instanced), list(mesh.instance_roots), mesh.prototype_key])
     d.document("double_sided", bool(mesh.double_sided))
 
+    d = part("uvs")
+    if mesh.uv is None:
+        d.text("uv", None)  # xatlas will unwrap; its output is a function of the mesh above
+    else:
+        d.text("uv.name", mesh.uv.name)
+        d.text("uv.interpolation", mesh.uv.interpolation)
+        d.text("uv.source", mesh.uv.source)
+        d.array("uv.corners", mesh.uv.corners)
+
     # The style is identified by its bytes, not its path: moving the file does not invalidate.
+    d = part("style")
     d.text("style.sha256", style.sha256)
     d.text("style.content_prompt", style.content_prompt)
 
+    d = part("prompts")
     d.text("prompts.name", prompts.name)
     d.text("prompts.prompt", prompts.prompt)
     d.text("prompts.content_prompt", prompts.content_prompt)
 
     config_dict = config.to_dict()
     config_dict.pop("source", None)  # where the preset file lives does not change the result
-    d.document("config", config_dict)
-    d.document("guidance", guidance_identity)
-    return d.hexdigest()
+    guidance_config = {name: config_dict.pop(name) for name in ("guidance", "guidance_options")}
+    part("preset").document("config", config_dict)
+    d = part("guidance")
+    d.document("config", guidance_config)
+    d.document("identity", guidance_identity)
+
+    for name, value in sorted((scene or {}).items()):
+        if name in parts:
+            raise ValueError(f"scene setting {name!r} would shadow the key part of that name")
+        part(name).document(name, value)
+    return {name: digest.hexdigest() for name, digest in parts.items()}
+
+
+def key_of(inputs: dict[str, str]) -> str:
+    """The object key: one sha256 over every part's digest (``key_inputs``)."""
+    return hashlib.sha256(canonical_json(inputs).encode("utf-8")).hexdigest()
+
+
+def object_key(
+    mesh: MeshData,
+    style: StyleReference,
+    prompts: ObjectPrompts,
+    config: PipelineConfig,
+    guidance_identity: dict[str, Any],
+    *,
+    seed: int,
+    version: str,
+    scene: dict[str, Any] | None = None,
+) -> str:
+    """The sha256 (hex) of everything that determines ``mesh``'s texture and result record."""
+    inputs = key_inputs(mesh, style, prompts, config, guidance_identity, seed=seed, version=version, scene=scene)
+    return key_of(inputs)
+
+
+def changed_parts(before: dict[str, str] | None, after: dict[str, str]) -> list[str]:
+    """The parts of ``after`` whose digest differs from ``before``'s (or that ``before`` lacks), in
+    ``KEY_PARTS`` order then by name; every part when nothing was recorded before."""
+    order = {name: i for i, name in enumerate(KEY_PARTS)}
+    names = set(after) | set(before or {})
+    changed = [n for n in names if before is None or before.get(n) != after.get(n)]
+    return sorted(changed, key=lambda n: (order.get(n, len(order)), n))

@@ -42,7 +42,13 @@ class ObjectResult:
     nonfinite_steps: int = 0
     error: str | None = None
     warnings: list[str] = field(default_factory=list)
-    cached: bool = False  # reused from an earlier run (not recomputed)
+    cached: bool = False  # not computed by this run: reused from the output folder or the cache
+    # Why the run computed it or not (``run.resume``): "reused", "cache", "new", "forced", "failed",
+    # "missing", or the first changed part of the key ("mesh", "uvs", "style", ...); and every part
+    # that changed since the earlier result.
+    reason: str = "new"
+    changed: list[str] = field(default_factory=list)
+    key_inputs: dict[str, str] = field(default_factory=dict)  # digest of each part of the key
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
@@ -67,6 +73,16 @@ class ObjectResult:
         if not isinstance(data, dict) or data.get("version") != RESULT_SCHEMA_VERSION:
             return None
         return cls.from_json(data)
+
+
+def results_digest(results: list[ObjectResult]) -> str:
+    """One sha256 of what an output layer is made from: each object's prim, status, content key and
+    material. The layer records it, so ``stylize --check`` can tell whether the layer on disk is the
+    one this scene's results give, without writing another."""
+    import hashlib
+
+    rows = sorted([r.prim, r.status, r.key if r.status == "ok" else "", r.material or ""] for r in results)
+    return hashlib.sha256(json.dumps(rows, separators=(",", ":")).encode("utf-8")).hexdigest()
 
 
 @dataclass
@@ -111,6 +127,8 @@ class RunSummary:
                     "seconds": round(o.seconds, 3),
                     "status": o.status,
                     "cached": o.cached,
+                    "reason": o.reason,
+                    "changed": o.changed,
                     "prompt": o.prompt,
                     "style": o.style,
                     "error": o.error,

@@ -146,7 +146,9 @@ def summary_without_timing(text: str) -> dict:
     data = json.loads(text)
     for obj in data["objects"]:
         obj.pop("seconds", None)
-        obj.pop("cached", None)
+        obj.pop("cached", None)  # how a result came about, not what it is:
+        obj.pop("reason", None)
+        obj.pop("changed", None)
     return data
 
 

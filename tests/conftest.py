@@ -23,6 +23,10 @@ import pytest
 # tests also start nodes with explicit thread counts). STYLETEX_TEST_THREADS overrides.
 _THREADS = int(os.environ.get("STYLETEX_TEST_THREADS", "1"))
 
+# A developer's shared result cache must not change what a test sees (a test that wants one passes
+# --cache itself); nor may the tests fill it.
+os.environ.pop("STYLETEX_CACHE", None)
+
 
 def pytest_configure(config) -> None:
     import torch

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from styletex_usd.config import OptimizeConfig, PipelineConfig
 from styletex_usd.datatypes import MeshData, Subset, UVSet
 from styletex_usd.guidance.base import ObjectPrompts, StyleReference
-from styletex_usd.object_key import canonical_json, object_key
+from styletex_usd.object_key import canonical_json, changed_parts, key_inputs, key_of, object_key
 
 
 def make_mesh(**changes) -> MeshData:
@@ -152,3 +152,66 @@ def test_distinct_point_sets_give_distinct_keys(a, b):
     mesh_b = dataclasses.replace(mesh_a, points=np.array(b, dtype=np.float64).reshape(3, 3))
     same_bytes = mesh_a.points.tobytes() == mesh_b.points.tobytes()
     assert (key(mesh=mesh_a) == key(mesh=mesh_b)) == same_bytes
+
+
+# The part of the key each mutation belongs to: what a rerun names as the reason (``run.resume``).
+MUTATION_PARTS = {
+    "one point moved by one ulp": "mesh",
+    "points as float32, same values": "mesh",
+    "triangle winding": "mesh",
+    "triangles, same bytes other shape": "mesh",
+    "uv corner": "uvs",
+    "uv primvar name": "uvs",
+    "no uv (xatlas)": "uvs",
+    "corner_face_vertex": "mesh",
+    "prim path (seeds the object)": "prim",
+    "materialBind subset": "mesh",
+    "up axis": "mesh",
+    "instance roots": "mesh",
+    "style image bytes": "style",
+    "style content prompt": "style",
+    "object prompt": "prompts",
+    "negative prompt": "prompts",
+    "iterations": "preset",
+    "learning rate": "preset",
+    "field options": "preset",
+    "guidance option": "guidance",
+    "guidance model id": "guidance",
+    "seed": "seed",
+    "tool version": "version",
+}
+
+
+def inputs(mesh=None, style=STYLE, prompts=PROMPTS, config=CONFIG, guidance=GUIDANCE, seed=0, version="0.1.0", **kw):
+    return key_inputs(mesh or make_mesh(), style, prompts, config, guidance, seed=seed, version=version, **kw)
+
+
+def test_every_mutation_has_its_part():
+    assert set(MUTATION_PARTS) == set(MUTATIONS)
+
+
+@pytest.mark.parametrize("what", sorted(MUTATIONS))
+def test_exactly_the_changed_part_differs(what):
+    """Each change shows in its own part and in no other, so a rerun says why it redoes an object."""
+    assert changed_parts(inputs(), inputs(**MUTATIONS[what]())) == [MUTATION_PARTS[what]]
+
+
+def test_the_key_is_the_digest_of_its_parts_and_scene_settings_are_parts_of_their_own():
+    assert key_of(inputs()) == key()
+    scaled = inputs(scene={"scale": 44.0, "look": None})
+    assert changed_parts(scaled, inputs(scene={"scale": 45.0, "look": None})) == ["scale"]
+    assert key_of(scaled) != key()
+    with pytest.raises(ValueError, match="shadow"):
+        inputs(scene={"mesh": 1})
+
+
+def test_a_change_to_a_preset_setting_of_the_guidance_is_the_guidance_not_the_preset():
+    options = dataclasses.replace(CONFIG, guidance="quilting", guidance_options={"quilting": {"block": 0.3}})
+    other = dataclasses.replace(options, guidance_options={"quilting": {"block": 0.2}})
+    assert changed_parts(inputs(config=options), inputs(config=other)) == ["guidance"]
+
+
+def test_changed_parts_lists_several_in_reason_order_and_everything_without_a_record():
+    both = inputs(seed=1, style=dataclasses.replace(STYLE, sha256="cd" * 32))
+    assert changed_parts(inputs(), both) == ["seed", "style"]
+    assert changed_parts(None, inputs())[:3] == ["version", "seed", "prim"]

@@ -60,7 +60,8 @@ def outputs(out: Path) -> dict[str, str]:
     for record in out.glob("objects/*/result.json"):
         data = json.loads(record.read_text())
         data.pop("seconds")
-        data.pop("cached")
+        for how in ("cached", "reason", "changed"):  # how the result came about, not what it is
+            data.pop(how)
         digest[record.relative_to(out).as_posix()] = json.dumps(data, sort_keys=True).replace(str(out), "<OUT>")
     return digest
 

@@ -16,7 +16,7 @@ app = typer.Typer(
 
 # Each module defines ``register(app)``; heavy imports live inside the command functions, so
 # ``styletex-usd --help`` stays fast.
-COMMAND_MODULES = ("stylize", "inspect", "plan", "assemble", "package", "models")
+COMMAND_MODULES = ("stylize", "inspect", "plan", "assemble", "package", "models", "cache")
 
 
 def _register_commands() -> None:

@@ -108,6 +108,30 @@ Force = Annotated[
     ),
 ]
 Preview = Annotated[bool, typer.Option("--preview", help="Also write PNG contact sheets of the result.")]
+Check = Annotated[
+    bool,
+    typer.Option(
+        "--check",
+        help=(
+            "Compute and write nothing: list each object a run would compute, with why; exit 0 when"
+            " every object and the layer are up to date, 1 when not."
+        ),
+    ),
+]
+CACHE_HELP = (
+    "A folder of finished object results shared by runs into any output folder: looked in before computing,"
+    " added to after."
+)
+Cache = Annotated[
+    Path | None,
+    typer.Option("--cache", envvar="STYLETEX_CACHE", help=CACHE_HELP, show_default="none"),
+]
+CacheDir = Annotated[Path, typer.Argument(help="The cache folder (what --cache or $STYLETEX_CACHE names).")]
+MaxSize = Annotated[
+    str | None,
+    typer.Option("--max-size", help="Keep at most this much, least recently used removed first: 20GB, 500MiB."),
+]
+MaxAge = Annotated[str | None, typer.Option("--max-age", help="Remove entries not used for this long: 30d, 12h, 2w.")]
 Usdz = Annotated[
     bool,
     typer.Option(

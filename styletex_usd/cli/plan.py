@@ -36,6 +36,7 @@ def plan_command(
     device: opt.Device = "auto",
     style_scale: opt.StyleScale = None,
     content_guide: opt.ContentGuide = None,
+    cache: opt.Cache = None,
     json_out: opt.Json = False,
     quiet: opt.Quiet = False,
     debug: opt.Debug = False,
@@ -73,6 +74,7 @@ def plan_command(
             device=device,
             style_scale=style_scale,
             content_guide=content_guide,
+            cache_dir=cache.absolute() if cache else None,
         )
         manifest = plan(options, tasks, reporter=reporter_for(out))
         if json_out:

@@ -138,11 +138,13 @@ def _failure_line(result: ObjectResult) -> str:
 
 
 def _outcome(result: ObjectResult) -> str:
+    from ..run.resume import reason_words
+
     if result.status != "ok":
         return f"FAILED {_failure_line(result)}"
     if result.cached:
-        return f"<{result.prim}>: up to date (reused the earlier result)"
-    return f"<{result.prim}>: done in {result.seconds:.1f} s"
+        return f"<{result.prim}>: {reason_words(result.reason)}"
+    return f"<{result.prim}>: done in {result.seconds:.1f} s ({reason_words(result.reason, result.changed)})"
 
 
 def _relative(path: Path, folder: Path) -> str:
@@ -165,7 +167,7 @@ def summary_table(summary: RunSummary) -> Table:
     table.add_column("texture", overflow="fold")
     outdir = Path(summary.output_layer).parent
     for obj in sorted(summary.objects, key=lambda o: o.prim):
-        status = "cached" if obj.cached else obj.status
+        status = obj.reason if obj.cached else obj.status
         texture = _relative(Path(obj.texture[0]), outdir) if obj.texture else (obj.error or "-")
         table.add_row(obj.prim, status, obj.uv or "-", f"{obj.seconds:.1f}", texture)
     return table

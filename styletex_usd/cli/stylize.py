@@ -75,6 +75,8 @@ def stylize_command(
     workers: opt.Workers = None,
     style_scale: opt.StyleScale = None,
     content_guide: opt.ContentGuide = None,
+    cache: opt.Cache = None,
+    check: opt.Check = False,
     json_out: opt.Json = False,
     quiet: opt.Quiet = False,
     debug: opt.Debug = False,
@@ -118,7 +120,11 @@ def stylize_command(
             workers=workers,
             style_scale=style_scale,
             content_guide=content_guide,
+            cache_dir=cache.absolute() if cache else None,
         )
+        if check:
+            check_refusals(usdz=usdz, preview=preview, task=task)
+            raise typer.Exit(check_outputs(options, out, json_out=json_out))
         if usdz:
             check_usdz(options, fmt, task)
         summary = run_with_progress(options, out, farm_runner(executor, address, tasks, task, workers))
@@ -128,6 +134,45 @@ def stylize_command(
             layer = Path(summary.output_layer)
             summary.usdz = str(write_usdz(layer, default_usdz_path(layer)))
         raise typer.Exit(finish(out, summary, json_out=json_out))
+
+
+def check_refusals(*, usdz: bool, preview: bool, task: str | None) -> None:
+    """What --check cannot be combined with: it writes nothing and looks at the whole scene (with
+    --tasks or --executor it checks the same outputs: where work would run does not matter)."""
+    from ..errors import UsageError
+
+    for given, flag in ((usdz, "--usdz"), (preview, "--preview"), (task is not None, "--task")):
+        if given:
+            raise UsageError(f"--check writes nothing and looks at the whole scene: drop {flag}.")
+
+
+def check_outputs(options, out, *, json_out: bool) -> int:
+    """``--check``: each object a run would compute and why, then exit 0 (up to date) or 1."""
+    import json
+
+    from ..errors import EXIT_OK, EXIT_SOME_FAILED
+    from ..run.check import check
+    from ..run.resume import reason_words
+    from .progress import reporter_for
+
+    summary = check(options, reporter_for(out))
+    for unreadable, error in summary.unreadable:
+        out.warn(f"<{unreadable}> cannot be read, a run fails it: {error}")
+    # The lines go to stderr as a run's progress lines do; with --json the verdict goes to stdout.
+    if not out.quiet:
+        for obj in sorted(summary.stale, key=lambda o: o.prim):
+            what = (
+                "copied from the cache"
+                if obj.reason == "cache"
+                else f"computed: {reason_words(obj.reason, obj.changed)}"
+            )
+            out.info(f"<{obj.prim}>: would be {what}")
+        fresh = len(summary.objects) - len(summary.stale)
+        layer = f"output layer {summary.layer}: {summary.output_layer}"
+        out.info(f"{fresh} of {len(summary.objects)} objects up to date; {layer}")
+    if json_out:
+        out.print_json(json.dumps(summary.to_json(), indent=2))
+    return EXIT_OK if summary.up_to_date else EXIT_SOME_FAILED
 
 
 def check_usdz(options, fmt: str | None, task: str | None) -> None:

@@ -29,9 +29,9 @@ if TYPE_CHECKING:
 MANIFEST_FILE = "manifest.json"
 MANIFEST_FORMAT = 1
 TASKS_DIR = "tasks"
-#: stylize options that may differ between the plan and a task's run: they say where models are
-#: and on which device to run, or whether to redo work, not what the result is.
-MACHINE_LOCAL_OPTIONS = ("models", "device", "force")
+#: stylize options that may differ between the plan and a task's run: they say where models and
+#: the result cache are, on which device to run, or whether to redo work, not what the result is.
+MACHINE_LOCAL_OPTIONS = ("models", "device", "force", "cache")
 
 
 @dataclass(frozen=True)
@@ -119,6 +119,7 @@ def cli_options(options) -> dict[str, Any]:
         "device": options.device,
         "style_scale": options.style_scale,
         "content_guide": options.content_guide,
+        "cache": str(Path(options.cache_dir).absolute()) if options.cache_dir else None,
     }
 
 
@@ -139,6 +140,7 @@ _FLAGS = {
     "device": "--device",
     "style_scale": "--style-scale",
     "content_guide": "--content-guide",
+    "cache": "--cache",
 }
 
 

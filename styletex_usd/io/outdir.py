@@ -27,6 +27,18 @@ TOOL_OUTPUTS = ("objects", "tasks", "preview", "manifest.json", ".styletex")
 TASKS_DIR = "tasks"
 
 
+def check_output_dir(outdir: Path, scene: Path, layer_path: Path, *, force: bool) -> None:
+    """What ``prepare_output_dir`` refuses, found without writing anything (``--check``): the folder
+    is the scene or a file, the layer lies outside it, it links outside, or it holds files the tool
+    did not write. A folder that does not exist yet passes."""
+    outdir = Path(outdir)
+    _check_targets(outdir, Path(scene).resolve(), outdir.resolve(), layer_path)
+    if outdir.resolve().is_dir():
+        _refuse_escapes(outdir.resolve(), outdir)
+        if read_marker(outdir) is None and not force:
+            _refuse_clobbering(outdir.resolve(), outdir, Path(layer_path).resolve())
+
+
 def prepare_output_dir(outdir: Path, scene: Path, layer_path: Path, *, force: bool) -> None:
     """Make ``outdir`` ready for a run that writes ``layer_path`` (checked to be inside it).
 
@@ -37,7 +49,37 @@ def prepare_output_dir(outdir: Path, scene: Path, layer_path: Path, *, force: bo
     scene_resolved = Path(scene).resolve()
     out_resolved = outdir.resolve()
     layer_resolved = Path(layer_path).resolve()
+    _check_targets(outdir, scene_resolved, out_resolved, layer_path)
 
+    try:
+        out_resolved.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise OutputError(
+            f"cannot create the output folder @{outdir}@ ({exc.strerror or exc}); choose a writable -o OUTDIR."
+        ) from None
+    _probe_writable(out_resolved, outdir)
+    _refuse_escapes(out_resolved, outdir)
+
+    marked = read_marker(out_resolved) is not None
+    if not marked and not force:
+        _refuse_clobbering(out_resolved, outdir, layer_resolved)
+    if not marked:
+        write_marker(out_resolved, scene_resolved)
+
+    # Sweep what an interrupted run left. A farm task shares OUTDIR with other tasks running at
+    # the same time, so it only sweeps its own layer's temporaries; the rest is swept by the
+    # single-machine run, the executor's driver, or assemble, when no other task can be writing.
+    tasks_dir = out_resolved / TASKS_DIR
+    if layer_resolved.parent == tasks_dir:
+        for tmp in tasks_dir.glob(f"{TMP_PREFIX}{layer_resolved.stem[:40]}-*"):
+            tmp.unlink(missing_ok=True)
+    else:
+        sweep_temporaries(out_resolved)
+
+
+def _check_targets(outdir: Path, scene_resolved: Path, out_resolved: Path, layer_path: Path) -> None:
+    """The folder is not the scene nor a file, and the layer lies inside it and is not the scene."""
+    layer_resolved = Path(layer_path).resolve()
     if out_resolved == scene_resolved or (out_resolved.exists() and not out_resolved.is_dir()):
         what = "is the input scene" if out_resolved == scene_resolved else "is a file, not a folder"
         raise OutputError(
@@ -55,36 +97,15 @@ def prepare_output_dir(outdir: Path, scene: Path, layer_path: Path, *, force: bo
             "overwritten: choose another -o OUTDIR."
         )
 
-    try:
-        out_resolved.mkdir(parents=True, exist_ok=True)
-    except OSError as exc:
+
+def _refuse_clobbering(out_resolved: Path, outdir: Path, layer_resolved: Path) -> None:
+    clobbered = _existing_outputs(out_resolved, layer_resolved)
+    if clobbered:
+        names = ", ".join(f"@{p}@" for p in clobbered)
         raise OutputError(
-            f"cannot create the output folder @{outdir}@ ({exc.strerror or exc}); choose a writable -o OUTDIR."
-        ) from None
-    _probe_writable(out_resolved, outdir)
-    _refuse_escapes(out_resolved, outdir)
-
-    marked = read_marker(out_resolved) is not None
-    if not marked and not force:
-        clobbered = _existing_outputs(out_resolved, layer_resolved)
-        if clobbered:
-            names = ", ".join(f"@{p}@" for p in clobbered)
-            raise OutputError(
-                f"-o @{outdir}@ holds {names}, which styletex-usd did not write; "
-                "choose an empty or new -o OUTDIR, or pass --force to overwrite them."
-            )
-    if not marked:
-        write_marker(out_resolved, scene_resolved)
-
-    # Sweep what an interrupted run left. A farm task shares OUTDIR with other tasks running at
-    # the same time, so it only sweeps its own layer's temporaries; the rest is swept by the
-    # single-machine run, the executor's driver, or assemble, when no other task can be writing.
-    tasks_dir = out_resolved / TASKS_DIR
-    if layer_resolved.parent == tasks_dir:
-        for tmp in tasks_dir.glob(f"{TMP_PREFIX}{layer_resolved.stem[:40]}-*"):
-            tmp.unlink(missing_ok=True)
-    else:
-        sweep_temporaries(out_resolved)
+            f"-o @{outdir}@ holds {names}, which styletex-usd did not write; "
+            "choose an empty or new -o OUTDIR, or pass --force to overwrite them."
+        )
 
 
 def read_marker(outdir: Path) -> dict[str, Any] | None:

@@ -6,7 +6,6 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from .. import __version__
 from ..config import PipelineConfig
 from ..datatypes import MeshData
 from ..errors import MeshError, StyleTexError
@@ -14,29 +13,34 @@ from ..parallel import one_thread
 from ..results import ObjectResult
 from .prepared import PreparedRun
 from .reporting import Reporter, SilentReporter
+from .resume import base_color_of, decide, key_inputs_of, publish, reuse
 
 
 def stylize_object(
     run: PreparedRun, mesh: MeshData, reporter: Reporter | None = None, *, index: int = 0
 ) -> ObjectResult:
     """Step 5 for one object, resumable: its earlier result when that is still valid (same key,
-    textures present), else textured now. The result is saved in the object's folder and returned.
-    Takes only the prepared run and the object, so a worker process can call it; it computes on one
-    thread, so its bytes do not depend on the machine or the process."""
+    textures present), else the shared cache's (``--cache``), else textured now (and added to the
+    cache). The result, with why it was computed or not, is saved in the object's folder and
+    returned. Takes only the prepared run and the object, so a worker process can call it; it
+    computes on one thread, so its bytes do not depend on the machine or the process."""
     from ..geometry.clean import clean_mesh, validate_mesh
 
     reporter = reporter or SilentReporter()
+    decision = decide(run, mesh)
+    if not decision.computes:
+        earlier = reuse(run, mesh, decision)
+        if earlier is not None:
+            reporter.object_started(index, len(run.objects), mesh.prim_path, 0)
+            reporter.object_finished(earlier)
+            return earlier
+        decision = decide(run, mesh, cache="skip")  # the cache entry went away or was damaged
     guidance = run.load_guidance()
     setting = run.settings[mesh.prim_path]
     style_key = (setting.style_path, setting.content_prompt)
     folder = run.object_folder(mesh.prim_path)
     seed = run.options.seed
-    key = object_key_of(run, mesh)
-    previous = reusable_result(run, mesh, key)
-    if previous is not None:
-        reporter.object_started(index, len(run.objects), mesh.prim_path, 0)
-        reporter.object_finished(previous)
-        return previous
+    key = decision.key
     steps = 0 if guidance.paints_texture else run.config.optimize.iterations
     reporter.object_started(index, len(run.objects), mesh.prim_path, steps)
     t0 = time.perf_counter()
@@ -63,55 +67,18 @@ def stylize_object(
         # One object failing does not stop the scene: record it and go on.
         result = failed_result(run, mesh, key, str(exc))
     result.seconds = time.perf_counter() - t0
+    result.reason, result.changed, result.key_inputs = decision.reason, decision.changed, decision.inputs
     result.save(folder)
+    publish(run, mesh, result, reporter)
     reporter.object_finished(result)
     return result
 
 
 def object_key_of(run: PreparedRun, mesh: MeshData) -> str:
     """The content key of one object's result in this run (``object_key``)."""
-    from ..object_key import object_key
+    from ..object_key import key_of
 
-    setting = run.settings[mesh.prim_path]
-    style = run.styles[(setting.style_path, setting.content_prompt)]
-    guidance = run.load_guidance()
-    identity = guidance.identity()
-    if guidance.paints_texture:
-        # A painting depends on the scene-wide scale and, with an albedo guide, on the prim's old look.
-        base = base_color_of(run, mesh)
-        identity = {**identity, "painting": {"style_scale": run.style_scale, "base_color": base and base.identity}}
-    return object_key(mesh, style, setting.prompts, run.config, identity, seed=run.options.seed, version=__version__)
-
-
-def base_color_of(run: PreparedRun, mesh: MeshData):
-    """What the prim showed before (``scene.base_color``), when the guidance paints with it; read
-    once per process and object."""
-    if not run.load_guidance().needs_base_color():
-        return None
-    cache = run.local.base_colors
-    if mesh.prim_path not in cache:
-        from ..scene.base_color import read_base_color
-
-        cache[mesh.prim_path] = read_base_color(run.stage(), mesh, run.options.time)
-    return cache[mesh.prim_path]
-
-
-def reusable_result(run: PreparedRun, mesh: MeshData, key: str) -> ObjectResult | None:
-    """The object's earlier result when it can stand (same key, succeeded, its files present), marked
-    ``cached``; None when the object must be textured (always with ``--force``)."""
-    folder = run.object_folder(mesh.prim_path)
-    previous = None if run.options.force else ObjectResult.load(folder)
-    if (
-        previous is not None
-        and previous.key == key
-        and previous.status == "ok"
-        and all(Path(t).is_file() for t in previous.texture)
-        and (previous.uv_values is None or (folder / previous.uv_values).is_file())
-    ):
-        previous.cached = True
-        previous.material = run.materials[mesh.prim_path]  # where this version's layer puts it
-        return previous
-    return None
+    return key_of(key_inputs_of(run, mesh))
 
 
 def failed_result(run: PreparedRun, mesh: MeshData, key: str, error: str) -> ObjectResult:

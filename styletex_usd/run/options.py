@@ -43,6 +43,9 @@ class StylizeOptions:
     # What steers where a painted style's dark and light marks go ("none", "albedo", "shading");
     # None: the preset's.
     content_guide: str | None = None
+    # A shared store of finished object results (``io.cache``), looked in before computing and
+    # added to after; None: none.
+    cache_dir: Path | None = None
     # Farm tasks: restrict the run to these prims and name the layer after the task.
     only_prims: list[str] | None = None
     layer_path: Path | None = None
@@ -58,6 +61,7 @@ def absolute_options(options: StylizeOptions) -> StylizeOptions:
         style=Path(options.style).absolute() if options.style is not None else None,
         style_overrides=[(p, Path(i).absolute()) for p, i in options.style_overrides],
         models_dir=Path(options.models_dir).absolute() if options.models_dir else None,
+        cache_dir=Path(options.cache_dir).absolute() if options.cache_dir else None,
     )
 
 

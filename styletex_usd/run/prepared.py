@@ -17,6 +17,7 @@ from .reporting import Reporter, SilentReporter
 
 if TYPE_CHECKING:
     from ..guidance.base import Guidance
+    from ..io.cache import ResultCache
     from ..scene.prompts import ObjectSettings
 
 #: A distinct style: the image and the content prompt ODCR removes from it.
@@ -89,6 +90,14 @@ class PreparedRun:
                 self.local.features[key] = guidance.encode_style(self.styles[key])
         return self.local.features[key]
 
+    def result_cache(self) -> ResultCache | None:
+        """The shared store of finished results (``--cache``), or None."""
+        if self.options.cache_dir is None:
+            return None
+        from ..io.cache import ResultCache
+
+        return ResultCache(self.options.cache_dir)
+
     def stage(self):
         """The input stage, opened read-only (once per process)."""
         if self.local.stage is None:
@@ -136,17 +145,18 @@ def choose_style_scale(objects: list[MeshData], given: float | None) -> tuple[fl
 
 
 def prepare_run(
-    options: StylizeOptions, reporter: Reporter | None = None, *, load_guidance: bool = True
+    options: StylizeOptions, reporter: Reporter | None = None, *, load_guidance: bool = True, check: bool = False
 ) -> PreparedRun:
     """Steps 1-4 of a run, shared by ``stylize``, ``plan``, a farm task and the executors: options ->
     preset -> scan -> per-object settings -> styles -> (guidance) -> output folder.
 
     ``load_guidance=False`` (a planner, an executor's driver) checks everything but the models: the
     guidance is then built where the objects are textured. Nothing is written before every input and
-    the models are known good.
+    the models are known good. ``check=True`` (``stylize --check``) writes nothing at all: the output
+    folder is only checked, and no style is encoded (the guidance is built for its identity).
     """
     from ..io.images import load_style_image
-    from ..io.outdir import prepare_output_dir
+    from ..io.outdir import check_output_dir, prepare_output_dir
     from ..scene.extract import scan_stage
     from ..scene.prompts import resolve_object_settings
     from ..scene.stage_io import open_stage
@@ -211,7 +221,13 @@ def prepare_run(
     # one style feature per distinct style.
     if load_guidance:
         reporter.info(f"guidance: {run.load_guidance().describe()}")
+    if check:
+        check_output_dir(options.output_dir, options.scene, run.layer_path, force=options.force)
+        return run
     prepare_output_dir(options.output_dir, options.scene, run.layer_path, force=options.force)
+    cache = run.result_cache()
+    if cache is not None:
+        cache.check_writable()
     if load_guidance:
         for key in run.styles:
             run.style_feature(key)

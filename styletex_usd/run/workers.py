@@ -9,9 +9,10 @@ from ..datatypes import MeshData
 from ..errors import StyleTexError
 from ..parallel import Lost, default_workers, run_jobs
 from ..results import ObjectResult
-from .objects import failed_result, object_key_of, reusable_result, stylize_object, unreadable_results
+from .objects import failed_result, stylize_object, unreadable_results
 from .prepared import PreparedRun
 from .reporting import Reporter, SilentReporter
+from .resume import Decision, decide, reuse
 
 #: A worker process is replaced by a fresh one after this many objects. Per-object memory is freed
 #: (a worker's resident size measured flat over 20 objects), so this only bounds what a long-lived
@@ -46,18 +47,19 @@ def object_workers(run: PreparedRun) -> int:
 
 def texture_in_workers(run: PreparedRun, reporter: Reporter, workers: int) -> list[ObjectResult]:
     """Every object of the run through up to ``workers`` worker processes (``parallel.run_jobs``):
-    up-to-date objects are reused here, the others go to the workers largest first (the scene
+    up-to-date objects are reused (or taken from the cache) here, the others go to the workers
+    largest first (the scene
     finishes sooner), and results come back in scene order. A worker that dies or raises fails only
     its object; Ctrl-C stops every worker and sweeps the temporaries of the objects in flight."""
     from ..io.atomic import sweep_temporaries
 
     count = len(run.objects)
     results: list[ObjectResult | None] = [None] * count
-    keys = {}
+    decisions = {}
     todo = []
     for index, mesh in enumerate(run.objects):
-        keys[index] = object_key_of(run, mesh)
-        earlier = reusable_result(run, mesh, keys[index])
+        decisions[index] = decide(run, mesh)
+        earlier = None if decisions[index].computes else reuse(run, mesh, decisions[index])
         if earlier is None:
             todo.append(index)
         else:
@@ -87,7 +89,7 @@ def texture_in_workers(run: PreparedRun, reporter: Reporter, workers: int) -> li
         if isinstance(outcome, Lost):
             if isinstance(outcome.error, StyleTexError):
                 raise outcome.error  # what stops a run in this process stops it here too
-            outcome = lost_result(run, run.objects[index], keys[index], outcome)
+            outcome = lost_result(run, run.objects[index], decisions[index], outcome)
         reporter.object_finished(outcome)
         results[index] = outcome
 
@@ -111,7 +113,7 @@ def texture_in_workers(run: PreparedRun, reporter: Reporter, workers: int) -> li
     return results
 
 
-def lost_result(run: PreparedRun, mesh: MeshData, key: str, lost: Lost) -> ObjectResult:
+def lost_result(run: PreparedRun, mesh: MeshData, decision: Decision, lost: Lost) -> ObjectResult:
     """The saved failed result of an object whose worker process ended without finishing it."""
     from ..io.atomic import sweep_temporaries
 
@@ -128,7 +130,8 @@ def lost_result(run: PreparedRun, mesh: MeshData, key: str, lost: Lost) -> Objec
     folder = run.object_folder(mesh.prim_path)
     if folder.is_dir():
         sweep_temporaries(folder)
-    result = failed_result(run, mesh, key, error)
+    result = failed_result(run, mesh, decision.key, error)
+    result.reason, result.changed, result.key_inputs = decision.reason, decision.changed, decision.inputs
     result.save(folder)
     return result
 

@@ -61,7 +61,7 @@ from .. import __version__
 from ..errors import OutputError
 from ..io.atomic import atomic_path
 from ..naming import prim_slug
-from ..results import ObjectResult
+from ..results import ObjectResult, results_digest
 from .instancing import classes_scope_path, copy_into, instance_material_path, is_instanced, plan_instancing
 
 MATERIAL_PREFIX = "StyleTex_"
@@ -167,7 +167,7 @@ def write_output_layer(
         layer = Sdf.Layer.CreateNew(str(tmp))
         if layer is None:
             raise OutputError(f"cannot create the output layer @{layer_path}@: check the folder is writable.")
-        _copy_root_metadata(stage, layer, info)
+        _copy_root_metadata(stage, layer, info, results_digest(results))
         # Authored without the input composed underneath (fast, and nothing of the input can be
         # touched); the sublayer is added last.
         out = Usd.Stage.Open(layer, Usd.Stage.LoadNone)
@@ -192,7 +192,7 @@ def write_output_layer(
         del out, layer
 
 
-def _copy_root_metadata(stage, layer, info: LayerInfo) -> None:
+def _copy_root_metadata(stage, layer, info: LayerInfo, results: str) -> None:
     from pxr import UsdGeom
 
     root = stage.GetRootLayer()
@@ -204,7 +204,9 @@ def _copy_root_metadata(stage, layer, info: LayerInfo) -> None:
         if root.pseudoRoot.HasInfo(key):
             layer.pseudoRoot.SetInfo(key, root.pseudoRoot.GetInfo(key))
     layer.documentation = "Written by styletex-usd over the untouched input; rerun the tool rather than edit."
-    layer.customLayerData = {"styletex": {"version": info.version, "guidance": info.guidance, "preset": info.preset}}
+    layer.customLayerData = {
+        "styletex": {"version": info.version, "guidance": info.guidance, "preset": info.preset, "results": results}
+    }
 
 
 def _define_looks_scope(stage, out, looks: str) -> None:
