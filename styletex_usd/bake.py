@@ -93,28 +93,73 @@ def bake_texture(field: TextureField, mesh: MeshData, resolution: int, padding: 
     return pad_gutters(rgb, covered, padding)
 
 
+def bake_layout(field: TextureField, mesh: MeshData, layout, padding: int, *, field_uv=None) -> list[np.ndarray]:
+    """Every texture of ``layout`` (``geometry.texture_layout``): one ``bake_texture``, or per UDIM
+    tile the field queried at the tile's covered texels' surface points, with the st the field was
+    trained on (``field_uv``: (F, 3, 2) per triangle corner; the mesh's own st when None)."""
+    if layout.kind != "udim":
+        return [bake_texture(field, mesh, layout.tiles[0].side, padding)]
+    field_uv = np.asarray(mesh.uv.corners if field_uv is None else field_uv, np.float32)
+    device = next((p.device for p in field.parameters()), torch.device("cpu"))
+    images = []
+    for tile in layout.tiles:
+        raster = rasterize_uv(layout.tile_corners(mesh, tile), tile.side)
+        covered = raster.covered
+        triangle = np.asarray(tile.triangles, np.int64)[raster.triangle[covered]]
+        barycentric = raster.barycentric[covered]
+        positions = normalize_positions(mesh, surface_points(mesh, triangle, barycentric))
+        st = _interpolate(field_uv, triangle, barycentric).astype(np.float32)
+        rgb = np.zeros((tile.side, tile.side, 3), dtype=np.float32)
+        rgb[covered] = _query(field, positions, st, device)
+        images.append(pad_gutters(np.nan_to_num(np.clip(rgb, 0.0, 1.0), nan=0.0), covered, padding))
+    return images
+
+
 def surface_samples(mesh: MeshData, raster: UVRaster) -> tuple[np.ndarray, np.ndarray]:
     """World positions (N, 3) float64 and st (N, 2) float32 of the covered texels, row-major."""
     covered = raster.covered
     tri = raster.triangle[covered]
-    bary = raster.barycentric[covered].astype(np.float64)
-    weights = np.stack([1.0 - bary[:, 0] - bary[:, 1], bary[:, 0], bary[:, 1]], axis=-1)  # (N, 3)
-    corners_idx = np.asarray(mesh.triangles)[tri]  # (N, 3)
-    points = np.einsum("nk,nkd->nd", weights, np.asarray(mesh.points, dtype=np.float64)[corners_idx])
-    st = np.einsum("nk,nkd->nd", weights, np.asarray(mesh.uv.corners, dtype=np.float64)[tri])
-    return points, st.astype(np.float32)
+    bary = raster.barycentric[covered]
+    return surface_points(mesh, tri, bary), _interpolate(np.asarray(mesh.uv.corners), tri, bary).astype(np.float32)
+
+
+def surface_points(mesh: MeshData, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 world points at (triangle, barycentric (u, v) = weights of corners 1 and 2)."""
+    triangles = np.asarray(mesh.triangles)
+    points = np.asarray(mesh.points, dtype=np.float64)
+    out = np.empty((len(triangle), 3))
+    for start in range(0, len(triangle), QUERY_CHUNK):  # bounded temporaries for 4096^2 textures
+        stop = start + QUERY_CHUNK
+        corners = points[triangles[triangle[start:stop]]]  # (n, 3, 3)
+        out[start:stop] = np.einsum("nk,nkd->nd", _weights(barycentric[start:stop]), corners)
+    return out
+
+
+def _weights(barycentric: np.ndarray) -> np.ndarray:
+    bary = np.asarray(barycentric, dtype=np.float64)
+    return np.stack([1.0 - bary[:, 0] - bary[:, 1], bary[:, 0], bary[:, 1]], axis=-1)  # (N, 3)
+
+
+def _interpolate(values: np.ndarray, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
+    """(N, D) of per-corner ``values`` (F, 3, D) at (triangle, barycentric)."""
+    return np.einsum("nk,nkd->nd", _weights(barycentric), np.asarray(values, dtype=np.float64)[triangle])
 
 
 def _query_field(field: TextureField, mesh: MeshData, raster: UVRaster) -> np.ndarray:
     points, st = surface_samples(mesh, raster)
     positions = normalize_positions(mesh, points)
     device = next((p.device for p in field.parameters()), torch.device("cpu"))
+    return _query(field, positions, st, device)
+
+
+def _query(field: TextureField, positions: np.ndarray, st: np.ndarray, device) -> np.ndarray:
     out = np.empty((len(positions), 3), dtype=np.float32)
-    for start in range(0, len(positions), QUERY_CHUNK):
-        stop = start + QUERY_CHUNK
-        pos = torch.from_numpy(positions[start:stop]).to(device)
-        uv = torch.from_numpy(st[start:stop]).to(device)
-        out[start:stop] = field(pos, uv).detach().to("cpu", torch.float32).numpy()
+    with torch.no_grad():
+        for start in range(0, len(positions), QUERY_CHUNK):
+            stop = start + QUERY_CHUNK
+            pos = torch.from_numpy(positions[start:stop]).to(device)
+            uv = torch.from_numpy(st[start:stop]).to(device)
+            out[start:stop] = field(pos, uv).detach().to("cpu", torch.float32).numpy()
     return out
 
 

@@ -19,6 +19,9 @@ from .paths import PIPELINES_DIR, SCHEMAS_DIR
 
 C = TypeVar("C")
 
+#: ``--uv-repack`` / ``[bake] uv_repack``.
+UV_REPACK_CHOICES = ("auto", "never", "always")
+
 
 @dataclass(frozen=True)
 class RenderConfig:
@@ -43,11 +46,26 @@ class OptimizeConfig:
 
 @dataclass(frozen=True)
 class BakeConfig:
+    """How textures are sized and baked. Every object's texture is sized to one texel density for
+    the whole scene (``geometry/texel_density.py``): ``resolution`` is the texel budget the default
+    density is derived from (``resolution``^2 per object on average, shared out by surface area),
+    and each texture is the power of two between ``min_resolution`` and ``max_resolution`` that
+    reaches the density."""
+
     resolution: int = 1024
     padding: int = 8  # texels of gutter dilation around every UV island
     formats: tuple[str, ...] = ("png",)  # of "png", "exr", "tx" (tiled, MIP-mapped: io/images.py)
     # The file the material reads: "auto" is the PNG when written, else the EXR, else the .tx.
     material_texture: str = "auto"
+    min_resolution: int = 64  # the smallest texture side (a tiny prop gets more than the density)
+    max_resolution: int = 4096  # the largest side of one texture (one UDIM tile, one repeat)
+    # Authored UVs packed anew into a new UV set: "auto" when they use less than ``repack_below`` of
+    # their square or would need more than ``max_resolution``; "always"; "never".
+    uv_repack: str = "auto"
+    repack_below: float = 0.15
+    # A surface too large for ``max_resolution`` at the density (a ground plane) repeats one
+    # tileable painting that covers this many style-image widths (painting guidances).
+    tile_styles: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -70,8 +88,13 @@ class PipelineConfig:
         iterations: int | None = None,
         formats: tuple[str, ...] | None = None,
         guidance: str | None = None,
+        uv_repack: str | None = None,
     ) -> PipelineConfig:
         cfg = self
+        if uv_repack is not None:
+            if uv_repack not in UV_REPACK_CHOICES:
+                raise UsageError(f"--uv-repack {uv_repack}: choose one of {', '.join(UV_REPACK_CHOICES)}.")
+            cfg = replace(cfg, bake=replace(cfg.bake, uv_repack=uv_repack))
         if resolution is not None:
             if resolution < 8 or resolution > 16384:
                 raise UsageError(f"--resolution {resolution} is out of range: use 8 to 16384 texels.")
@@ -85,6 +108,12 @@ class PipelineConfig:
         if guidance is not None:
             check_guidance_name(guidance)
             cfg = replace(cfg, guidance=guidance)
+        bake = cfg.bake
+        if not 8 <= bake.min_resolution <= bake.max_resolution:
+            raise UsageError(
+                f"preset {cfg.name}: bake.min_resolution = {bake.min_resolution} and bake.max_resolution = "
+                f"{bake.max_resolution}: give 8 <= min_resolution <= max_resolution."
+            )
         wanted = cfg.bake.material_texture
         if wanted != "auto" and wanted not in cfg.bake.formats:
             raise UsageError(

@@ -43,6 +43,9 @@ class ObjectResult:
     error: str | None = None
     warnings: list[str] = field(default_factory=list)
     cached: bool = False  # reused from an earlier run (not recomputed)
+    # How its texture was sized (``geometry.texture_layout.TextureLayout.describe``): size, achieved
+    # texel density, what capped it, the layout ("single", "udim", "tiled") and where its UVs came from.
+    texels: dict[str, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
@@ -88,6 +91,7 @@ class RunSummary:
     usdz: str | None = None  # the packaged scene, with --usdz
     style_scale: float | None = None  # the style image's world width on every object (stage units)
     style_scale_source: str = ""
+    texel_density: dict[str, Any] | None = None  # value (texels per scene unit), per_metre, source
 
     @property
     def failed(self) -> list[str]:
@@ -102,6 +106,7 @@ class RunSummary:
             "guidance_description": self.guidance_description,
             "preset": self.preset,
             "style_scale": {"value": self.style_scale, "source": self.style_scale_source},
+            "texel_density": self.texel_density,
             "objects": [
                 {
                     "prim": o.prim,
@@ -116,6 +121,7 @@ class RunSummary:
                     "error": o.error,
                     "warnings": o.warnings,
                     "nonfinite_steps": o.nonfinite_steps,
+                    "texels": o.texels,
                 }
                 for o in objects
             ],

@@ -131,6 +131,30 @@ StyleScale = Annotated[
         show_default="the median object size, printed",
     ),
 ]
+TexelDensity = Annotated[
+    float | None,
+    typer.Option(
+        "--texel-density",
+        help=(
+            "Texels per scene unit on every object (the stage's metersPerUnit converts: 0.01 m units at 8"
+            " are 800 per metre); each texture is the power of two that reaches it."
+        ),
+        show_default="the preset's texel budget shared out by area, printed",
+    ),
+]
+UV_REPACK_CHOICES = ("auto", "never", "always")
+UVRepack = Annotated[
+    str | None,
+    typer.Option(
+        "--uv-repack",
+        help=(
+            "Pack authored UV islands anew into a new UV set (the artist's cuts kept, the authored set"
+            " untouched): auto when they use little of their square."
+        ),
+        metavar=choices(UV_REPACK_CHOICES),
+        show_default="the preset's (auto)",
+    ),
+]
 CONTENT_GUIDE_CHOICES = ("none", "albedo", "shading")
 ContentGuide = Annotated[
     str | None,

@@ -36,6 +36,8 @@ def plan_command(
     device: opt.Device = "auto",
     style_scale: opt.StyleScale = None,
     content_guide: opt.ContentGuide = None,
+    texel_density: opt.TexelDensity = None,
+    uv_repack: opt.UVRepack = None,
     json_out: opt.Json = False,
     quiet: opt.Quiet = False,
     debug: opt.Debug = False,
@@ -73,6 +75,8 @@ def plan_command(
             device=device,
             style_scale=style_scale,
             content_guide=content_guide,
+            texel_density=texel_density,
+            uv_repack=uv_repack,
         )
         manifest = plan(options, tasks, reporter=reporter_for(out))
         if json_out:

@@ -75,6 +75,8 @@ def stylize_command(
     workers: opt.Workers = None,
     style_scale: opt.StyleScale = None,
     content_guide: opt.ContentGuide = None,
+    texel_density: opt.TexelDensity = None,
+    uv_repack: opt.UVRepack = None,
     json_out: opt.Json = False,
     quiet: opt.Quiet = False,
     debug: opt.Debug = False,
@@ -118,6 +120,8 @@ def stylize_command(
             workers=workers,
             style_scale=style_scale,
             content_guide=content_guide,
+            texel_density=texel_density,
+            uv_repack=uv_repack,
         )
         if usdz:
             check_usdz(options, fmt, task)

@@ -40,16 +40,43 @@ class CostModel:
 
     Per iteration an object costs its triangles (rasterising into the cached G-buffers scales with
     them only weakly, but baking and UV work do) plus a fixed pixel cost for rendering and guiding
-    the views; per object there is a fixed cost for ray casting the G-buffers, baking and writing.
+    the views; per object there is a fixed cost for ray casting the G-buffers and writing, and per
+    texel of its sized textures (``geometry.texel_density``: one density for the scene, so a counter
+    has many more texels than an apple) the cost of painting or baking it. A painting guidance
+    (no iterations) costs its texels alone, which follow the surface area at one density.
     Only the ratios matter: tasks are balanced against each other.
     """
 
     per_iteration: float = 5_000.0  # triangle-equivalents of rendering + guidance per step
-    per_object: float = 250_000.0  # ray casting, bake, texture write
+    per_object: float = 250_000.0  # ray casting, texture write
+    # Painting a texel took ~11 us at the default preset, a unit above ~16 us (2 cores, CPU).
+    per_texel: float = 0.7
 
 
-def estimate_cost(triangles: int, iterations: int, model: CostModel = CostModel()) -> float:
-    return float(triangles) * iterations + model.per_iteration * iterations + model.per_object
+def estimate_cost(triangles: int, iterations: int, model: CostModel = CostModel(), *, texels: int = 0) -> float:
+    return (
+        float(triangles) * iterations
+        + model.per_iteration * iterations
+        + model.per_object
+        + model.per_texel * float(texels)
+    )
+
+
+def object_texels(run: PreparedRun) -> dict[str, int]:
+    """Per object of ``run``, the texels of its textures at the run's density, as far as the scan
+    tells (``geometry.texel_density.estimate_texels``)."""
+    from ..geometry.texel_density import estimate_texels
+    from ..guidance.registry import GUIDANCES
+
+    bake = run.config.bake
+    tileable = bool(GUIDANCES.find(run.config.guidance).paints_texture)
+    out = {}
+    for mesh in run.objects:
+        estimate = estimate_texels(mesh, repack=bake.uv_repack, repack_below=bake.repack_below, tileable=tileable)
+        out[mesh.prim_path] = estimate.texels(
+            run.texel_density.value, bake.min_resolution, bake.max_resolution, run.tile_world
+        )
+    return out
 
 
 def balance(costs: list[tuple[str, float]], tasks: int) -> list[list[str]]:
@@ -119,6 +146,8 @@ def cli_options(options) -> dict[str, Any]:
         "device": options.device,
         "style_scale": options.style_scale,
         "content_guide": options.content_guide,
+        "texel_density": options.texel_density,
+        "uv_repack": options.uv_repack,
     }
 
 
@@ -139,6 +168,8 @@ _FLAGS = {
     "device": "--device",
     "style_scale": "--style-scale",
     "content_guide": "--content-guide",
+    "texel_density": "--texel-density",
+    "uv_repack": "--uv-repack",
 }
 
 
@@ -179,7 +210,11 @@ def write_plan(run: PreparedRun, tasks: int, *, cost_model: CostModel = CostMode
     """Split a prepared run into ``tasks`` balanced tasks and write its manifest; returns it."""
     options = run.options
     iterations = run.config.optimize.iterations
-    costs = [(m.prim_path, estimate_cost(m.triangle_count, iterations, cost_model)) for m in run.objects]
+    texels = object_texels(run)
+    costs = [
+        (m.prim_path, estimate_cost(m.triangle_count, iterations, cost_model, texels=texels[m.prim_path]))
+        for m in run.objects
+    ]
     costs += [(prim, estimate_cost(0, 0, cost_model)) for prim, _ in run.invalid]
     cost_of = dict(costs)
     manifest_path = options.output_dir / MANIFEST_FILE
@@ -207,10 +242,13 @@ def write_plan(run: PreparedRun, tasks: int, *, cost_model: CostModel = CostMode
         "skipped": [{"prim": p, "reason": r} for p, r in run.skipped],
         # Settled here over the whole scene; every task derives the same (``run.choose_style_scale``).
         "style_scale": {"value": run.style_scale, "source": run.style_scale_source},
+        # Settled here over the whole scene too (``run.texel_density_of``).
+        "texel_density": run.texel_density.to_json(),
         "cost_model": {
             "unit": "triangle-iterations",
             "per_iteration": cost_model.per_iteration,
             "per_object": cost_model.per_object,
+            "per_texel": cost_model.per_texel,
             "iterations": iterations,
         },
         "tasks": task_list,

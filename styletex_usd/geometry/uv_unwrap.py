@@ -15,6 +15,7 @@ import numpy as np
 
 from ..datatypes import MeshData, UVSet
 from ..errors import MeshError
+from .udim import tile_offset, udim_tiles
 
 log = logging.getLogger(__name__)
 
@@ -73,6 +74,49 @@ def ensure_uvs(mesh: MeshData, config: UnwrapConfig | None = None) -> MeshData:
             "(inside an n-gon); the authored faceVarying st keeps the first triangle's value there."
         )
     return unwrapped
+
+
+def repack_uvs(mesh: MeshData, config: UnwrapConfig | None = None) -> MeshData:
+    """A copy of ``mesh`` whose UVs are its authored islands packed anew by xatlas (its pack-only
+    path for existing UVs): the artist's cuts and each island's shape are kept, only where the islands
+    sit (and turn) in the square changes, and they fill it. ``source`` becomes
+    ``repacked:<authored name>``; the set is authored as a new primvar, never over the authored one.
+
+    Islands are the connected pieces of the layout (triangles sharing a UV corner, to float32
+    precision). xatlas packs into a rectangle; its st is rescaled by the rectangle's longer side so
+    that both axes keep one scale (islands are not stretched)."""
+    import xatlas
+
+    if mesh.uv is None:
+        raise ValueError(f"<{mesh.prim_path}> has no UVs to repack")
+    config = config or UnwrapConfig()
+    st = np.ascontiguousarray(np.asarray(mesh.uv.corners, np.float32).reshape(-1, 2))
+    unique, inverse = np.unique(st, axis=0, return_inverse=True)
+    indices = np.ascontiguousarray(inverse.reshape(-1, 3).astype(np.uint32))
+    atlas = xatlas.Atlas()
+    atlas.add_uv_mesh(np.ascontiguousarray(unique, np.float32), indices)
+    chart_options, pack_options = _xatlas_options(config, resolution=config.resolution, texels_per_unit=0.0)
+    try:
+        atlas.generate(chart_options, pack_options)
+        if atlas.atlas_count != 1:
+            raise RuntimeError(f"xatlas packed the islands into {atlas.atlas_count} atlases")
+        _, new_indices, uvs = atlas[0]
+    except RuntimeError as exc:
+        raise MeshError(
+            f"<{mesh.prim_path}>: xatlas could not repack its UV islands ({exc}); pass --uv-repack never."
+        ) from None
+    if new_indices.shape != indices.shape:
+        raise MeshError(f"<{mesh.prim_path}>: xatlas returned {new_indices.shape[0]} triangles for {len(indices)}")
+    corners = np.nan_to_num(uvs[new_indices.astype(np.int64)].astype(np.float64), nan=0.0)
+    width, height = float(atlas.width), float(atlas.height)
+    corners *= np.array([width, height]) / max(width, height, 1.0)
+    uv = UVSet(
+        name=mesh.uv.name,
+        interpolation="faceVarying",
+        corners=np.clip(corners, 0.0, 1.0).astype(np.float32),
+        source=f"repacked:{mesh.uv.name}",
+    )
+    return dataclasses.replace(mesh, uv=uv)
 
 
 def xatlas_corners(
@@ -231,12 +275,18 @@ def uv_problem(mesh: MeshData, config: UnwrapConfig | None = None) -> str | None
     area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
     if float(area.sum()) < 1e-10:
         return "every triangle has zero UV area"
+    tiles = udim_tiles(corners)
     span = corners.reshape(-1, 2).max(axis=0) - corners.reshape(-1, 2).min(axis=0)
-    if (span > 1.5).any():  # repeating (tiling / world-scale) UVs: texels are shared by design
+    if tiles is None and (span > 1.5).any():  # repeating (tiling / world-scale) UVs: texels are shared by design
         return f"UVs span {span[0]:.1f} x {span[1]:.1f} texture tiles (repeating), so islands overlap"
-    overlap = uv_overlap_fraction(mesh, config.overlap_check_resolution)
-    if overlap > config.max_uv_overlap:
-        return f"{overlap:.0%} of the UV area is covered by overlapping islands"
+    # A UDIM set is checked tile by tile: each tile is a texture of its own.
+    for tile in [None] if tiles is None else np.unique(tiles).tolist():
+        inside = slice(None) if tile is None else tiles == tile
+        offset = np.zeros(2) if tile is None else np.array(tile_offset(tile), np.float64)
+        overlap = overlap_fraction(corners[inside] - offset, config.overlap_check_resolution)
+        if overlap > config.max_uv_overlap:
+            where = "" if tile is None else f" of UDIM tile {tile}"
+            return f"{overlap:.0%} of the UV area{where} is covered by overlapping islands"
     return None
 
 
@@ -274,10 +324,15 @@ def uv_overlap_fraction(mesh: MeshData, resolution: int = 256) -> float:
     Measured on texel centres at ``resolution``; mirrored/stacked islands (common in game assets)
     give large values. Uses the same rasteriser as the baker.
     """
-    from ..uv_raster import coverage_counts
-
     if mesh.uv is None:
         return 0.0
-    counts = coverage_counts(mesh.uv.corners, resolution)
+    return overlap_fraction(mesh.uv.corners, resolution)
+
+
+def overlap_fraction(corners: np.ndarray, resolution: int = 256) -> float:
+    """``uv_overlap_fraction`` of (F, 3, 2) st corners."""
+    from ..uv_raster import coverage_counts
+
+    counts = coverage_counts(corners, resolution)
     covered = int((counts > 0).sum())
     return 0.0 if covered == 0 else float((counts > 1).sum()) / covered

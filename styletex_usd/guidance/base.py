@@ -43,12 +43,16 @@ class PaintRequest:
     style_scale: float  # world units (stage units) the style image's width covers, scene-wide
     seed: int
     base_color: Any = None  # ``datatypes.BaseColor``: what the prim showed, when ``needs_base_color``
+    # ``geometry.texture_layout.TextureLayout``: the textures to paint (one per UDIM tile, each at its
+    # own size; "tiled": one repeating texture); None: one ``resolution``^2 texture through ``mesh.uv``.
+    layout: Any = None
 
 
 @dataclass
 class Painted:
     rgb: Any  # (R, R, 3) float32 sRGB numpy array, row 0 = top, gutters padded
     stats: dict[str, float] = field(default_factory=dict)  # recorded in the object's result
+    tiles: list[Any] | None = None  # every texture of the request's layout, in its order; None: [rgb]
 
 
 @dataclass

@@ -72,5 +72,6 @@ class QuiltingGuidance(Guidance):
             config=self.config,
             seed=request.seed,
             guide=guide,
+            layout=request.layout,
         )
-        return Painted(painting.rgb, painting.stats)
+        return Painted(painting.rgb, painting.stats, painting.tiles)

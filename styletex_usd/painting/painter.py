@@ -27,10 +27,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..bake import pad_gutters, surface_samples
+from ..bake import pad_gutters, surface_points
 from ..datatypes import MeshData
 from ..errors import MeshError
 from ..geometry.cameras import up_vector
+from ..geometry.texture_layout import TextureLayout
 from ..uv_raster import rasterize_uv
 from .charts import Charts, assign_charts, chart_basis, chart_directions, triangle_neighbours, welded_triangles
 from .quilting import QuiltConfig, quilt
@@ -90,8 +91,14 @@ CONTENT_GUIDES = ("none", "albedo", "shading")
 
 @dataclass
 class Painting:
-    rgb: np.ndarray  # (R, R, 3) float32 sRGB, row 0 = top, gutters padded
+    rgb: np.ndarray  # (R, R, 3) float32 sRGB, row 0 = top, gutters padded: the first texture
     stats: dict[str, float] = field(default_factory=dict)
+    # Every texture of the object's layout, in its order (one per UDIM tile); [rgb] for one texture.
+    tiles: list[np.ndarray] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        if not self.tiles:
+            self.tiles = [self.rgb]
 
 
 def paint_texture(
@@ -104,32 +111,33 @@ def paint_texture(
     config: PainterConfig,
     seed: int,
     guide: Guide | None = None,
+    layout: TextureLayout | None = None,
 ) -> Painting:
-    """The object's texture, painted from ``style`` ((H, W, 3) float32 sRGB) whose width covers
-    ``style_scale`` world units."""
+    """The object's texture(s), painted from ``style`` ((H, W, 3) float32 sRGB) whose width covers
+    ``style_scale`` world units: one ``resolution``^2 texture through ``mesh.uv``, or the textures
+    of ``layout`` (one per UDIM tile, each at its own size; a "tiled" layout gets one tileable
+    painting, ``tileable.paint_tileable``)."""
     if mesh.uv is None:
         raise MeshError(f"<{mesh.prim_path}>: cannot paint without UVs; run ensure_uvs first.")
     if not style_scale > 0:
         raise ValueError(f"style_scale = {style_scale}: give a positive length in scene units")
+    if layout is not None and layout.kind == "tiled":
+        from .tileable import paint_tileable
+
+        return paint_tileable(style, style_scale=style_scale, layout=layout, config=config, seed=seed)
     rng = np.random.default_rng(seed)
 
-    # 1. Texels and their surface points.
-    raster = rasterize_uv(mesh.uv.corners, resolution)
-    covered = raster.covered
-    rgb = np.zeros((resolution, resolution, 3), np.float32)
-    if not covered.any():
-        return Painting(pad_gutters(rgb, covered, padding), {"charts": 0})
-    triangle = raster.triangle[covered]
-    barycentric = raster.barycentric[covered]
-    points, _ = surface_samples(mesh, raster)
+    # 1. Texels and their surface points, over every texture of the layout.
+    texels = layout_texels(mesh, layout, resolution)
+    if not texels.count:
+        return Painting(texels.padded(None, padding)[0], {"charts": 0}, texels.padded(None, padding))
+    triangle, barycentric, points = texels.triangle, texels.barycentric, texels.points
 
     # 2. Charts, and where each texel lies in its chart's plane, in painting pixels.
     welded = welded_triangles(mesh.points, mesh.triangles)  # split vertices still make neighbours
     charts = assign_charts(mesh.points, welded, chart_directions(config.directions), tolerance=config.chart_tolerance)
     style_density = style.shape[1] / style_scale  # style pixels per world unit
-    density = min(
-        style_density, config.style_pixels / style_scale, config.texel_fraction * texel_density(mesh, resolution)
-    )
+    density = min(style_density, config.style_pixels / style_scale, config.texel_fraction * texels.density)
     painted_style = shrink(style, density / style_density) if density < style_density else style
     block = max(MIN_BLOCK, round(config.block * painted_style.shape[1]))
     block = min(block, *painted_style.shape[:2])
@@ -172,7 +180,6 @@ def paint_texture(
     if band > 0 and charts.count > 1:
         cuts = cut_chart_borders(colors, canvas, layout, points, texel_chart, charts, welded, band / density, density)
 
-    rgb[covered] = np.clip(colors, 0.0, 1.0)
     stats = {
         "charts": float(charts.count),
         "density": float(density),
@@ -182,8 +189,60 @@ def paint_texture(
     }
     if guide_values is not None:
         stats["guide_correlation"] = guide_correlation(colors, guide_values)
-    # 6. Gutters.
-    return Painting(pad_gutters(rgb, covered, padding), stats)
+    # 6. Gutters, texture by texture.
+    tiles = texels.padded(np.clip(colors, 0.0, 1.0), padding)
+    return Painting(tiles[0], stats, tiles)
+
+
+@dataclass
+class LayoutTexels:
+    """Step 1: the covered texels of every texture of a layout, in one list (row-major, texture by
+    texture), with the surface point each shows."""
+
+    rasters: list  # uv_raster.UVRaster per texture
+    triangle: np.ndarray  # (N,) mesh triangle of each texel
+    barycentric: np.ndarray  # (N, 2)
+    points: np.ndarray  # (N, 3) world
+    density: float  # texels per world unit: the coarsest texture's
+
+    @property
+    def count(self) -> int:
+        return len(self.triangle)
+
+    def padded(self, colors: np.ndarray | None, padding: int) -> list[np.ndarray]:
+        """Step 6: ``colors`` (N, 3) put back into each texture, gutters padded (``bake.pad_gutters``)."""
+        out, start = [], 0
+        for raster in self.rasters:
+            side = raster.resolution
+            rgb = np.zeros((side, side, 3), np.float32)
+            covered = raster.covered
+            count = int(covered.sum())
+            if colors is not None and count:
+                rgb[covered] = colors[start : start + count]
+            start += count
+            out.append(pad_gutters(rgb, covered, padding))
+        return out
+
+
+def layout_texels(mesh: MeshData, layout: TextureLayout | None, resolution: int) -> LayoutTexels:
+    """The texels of ``layout``'s textures (one ``resolution``^2 texture through ``mesh.uv`` when
+    None) and their surface points (``uv_raster``, ``bake.surface_points``)."""
+    if layout is None:
+        rasters = [rasterize_uv(mesh.uv.corners, resolution)]
+        owners = [np.arange(mesh.triangle_count)]
+        density = texel_density(mesh, resolution)
+    else:
+        rasters = [rasterize_uv(layout.tile_corners(mesh, tile), tile.side) for tile in layout.tiles]
+        owners = [tile.triangles for tile in layout.tiles]
+        density = min(tile.density for tile in layout.tiles)
+    triangles, barycentrics = [], []
+    for raster, owner in zip(rasters, owners, strict=True):
+        covered = raster.covered
+        triangles.append(np.asarray(owner, np.int64)[raster.triangle[covered]])
+        barycentrics.append(raster.barycentric[covered])
+    triangle = np.concatenate(triangles)
+    barycentric = np.concatenate(barycentrics)
+    return LayoutTexels(rasters, triangle, barycentric, surface_points(mesh, triangle, barycentric), density)
 
 
 def texel_density(mesh: MeshData, resolution: int) -> float:

@@ -56,6 +56,9 @@ def stylize_object(
                 reporter=reporter,
                 style_scale=run.style_scale,
                 base_color=base_color_of(run, mesh),
+                texel_density=run.texel_density.value,
+                tile_world=run.tile_world,
+                uv_names=run.uv_names.get(mesh.prim_path),
             )
         result.style = str(setting.style_path)
         result.material = run.materials[mesh.prim_path]
@@ -76,6 +79,9 @@ def object_key_of(run: PreparedRun, mesh: MeshData) -> str:
     style = run.styles[(setting.style_path, setting.content_prompt)]
     guidance = run.load_guidance()
     identity = guidance.identity()
+    # Every texture is sized to the scene's density, and a new UV set gets the run's name for it.
+    texels = {"density": run.texel_density.value, "uv_names": run.uv_names.get(mesh.prim_path)}
+    identity = {**identity, "texels": texels}
     if guidance.paints_texture:
         # A painting depends on the scene-wide scale and, with an albedo guide, on the prim's old look.
         base = base_color_of(run, mesh)
@@ -159,44 +165,39 @@ def texture_object(
     reporter: Reporter,
     style_scale: float = 1.0,
     base_color=None,
+    texel_density: float = 1.0,
+    tile_world: float = 1.0,
+    uv_names: tuple[str, str] | None = None,
 ) -> ObjectResult:
-    """Optimise and bake (or, for a painting guidance, paint) one object's texture into ``folder``;
-    return its (unsaved) result."""
-    import numpy as np
+    """Optimise and bake (or, for a painting guidance, paint) one object's texture(s) into
+    ``folder``, sized to ``texel_density`` (``texels.layout_object``); return its (unsaved) result."""
+    from .texels import layout_object, new_uv_primvar, save_new_uvs, write_textures
 
-    from ..geometry.uv_unwrap import ensure_uvs, facevarying_st
-    from ..io.images import write_texture
-
-    mesh = ensure_uvs(mesh)
+    mesh, layout = layout_object(
+        mesh, config, density=texel_density, tileable=guidance.paints_texture, tile_world=tile_world
+    )
     if guidance.paints_texture:
         from ..guidance.base import PaintRequest
 
         request = PaintRequest(
             mesh=mesh,
             style_feature=style_feature,
-            resolution=config.bake.resolution,
+            resolution=layout.tiles[0].side,
             padding=config.bake.padding,
             style_scale=style_scale,
             seed=seed,
             base_color=base_color,
+            layout=layout,
         )
         painted = guidance.paint(request)
-        rgb, steps, nonfinite = painted.rgb, 0, 0
+        images, steps, nonfinite = painted.tiles or [painted.rgb], 0, 0
     else:
-        rgb, steps, nonfinite = optimize_and_bake(mesh, style_feature, prompts, config, guidance, seed, reporter)
+        images, steps, nonfinite = optimize_and_bake(
+            mesh, style_feature, prompts, config, guidance, seed, reporter, layout=layout
+        )
 
-    textures = []
-    for fmt in config.bake.formats:
-        path = folder / f"basecolor.{fmt}"
-        write_texture(path, rgb, fmt)
-        textures.append(str(path.resolve()))
-    uv_values = None
-    if mesh.uv.source == "xatlas":
-        uv_values = "st.npy"
-        from ..io.atomic import atomic_path
-
-        with atomic_path(folder / uv_values) as tmp:
-            np.save(tmp, facevarying_st(mesh).astype(np.float32), allow_pickle=False)
+    textures = write_textures(folder, layout, images, config.bake.formats)
+    uv_values = save_new_uvs(folder, mesh)
     return ObjectResult(
         prim=mesh.prim_path,
         name=mesh.name,
@@ -205,8 +206,9 @@ def texture_object(
         texture=textures,
         material_texture=config.bake.material_texture,
         uv=mesh.uv.source,
-        uv_primvar=mesh.uv.name,
+        uv_primvar=new_uv_primvar(mesh, uv_names),
         uv_values=uv_values,
+        texels=layout.describe(),
         bind_targets=list(mesh.instance_roots) if mesh.instanced else [mesh.prim_path],
         subsets=[s.path for s in mesh.subsets if s.family == "materialBind"],
         prompt=prompts.prompt,
@@ -217,30 +219,37 @@ def texture_object(
     )
 
 
-def optimize_and_bake(mesh, style_feature, prompts, config: PipelineConfig, guidance, seed: int, reporter):
-    """Cameras -> G-buffers -> an optimised texture field -> its baked texture: (rgb, steps,
-    non-finite steps)."""
-    from ..bake import bake_texture
+def optimize_and_bake(
+    mesh, style_feature, prompts, config: PipelineConfig, guidance, seed: int, reporter, *, layout=None
+):
+    """Cameras -> G-buffers -> an optimised texture field -> its baked texture(s), one per texture of
+    ``layout`` (None: one ``config.bake.resolution``^2 texture): (images, steps, non-finite steps).
+    A UDIM set trains its field on its tiles packed into one square (``texels.field_mesh``)."""
+    from ..bake import bake_layout
     from ..fields.registry import build_field
     from ..geometry.cameras import orbit_cameras
     from ..geometry.raycast import cast_gbuffers
+    from ..geometry.texture_layout import single_layout
     from ..optimize import optimize
+    from .texels import field_mesh, field_options
 
-    cameras = orbit_cameras(mesh, config.render, guidance.render_resolution, seed=seed)
-    gbuffers = cast_gbuffers(mesh, cameras)
-    texture_field = build_field(config.field_type, config.field_options, seed=seed)
+    layout = layout or single_layout(mesh, config.bake.resolution)
+    trained = field_mesh(mesh, layout)
+    cameras = orbit_cameras(trained, config.render, guidance.render_resolution, seed=seed)
+    gbuffers = cast_gbuffers(trained, cameras)
+    texture_field = build_field(config.field_type, field_options(config, layout), seed=seed)
     guidance.start_object(prompts, style_feature, seed=seed)
     try:
-        stats = optimize(texture_field, guidance, gbuffers, mesh, config, seed=seed, on_step=reporter.object_step)
+        stats = optimize(texture_field, guidance, gbuffers, trained, config, seed=seed, on_step=reporter.object_step)
     finally:
         guidance.end_object()
     if stats.nonfinite_steps == stats.steps and stats.steps > 0:
         raise MeshError(
             f"<{mesh.prim_path}>: every optimisation step was NaN/Inf; try --preset preview or another --seed."
         )
-    rgb = bake_texture(texture_field, mesh, config.bake.resolution, config.bake.padding)
+    images = bake_layout(texture_field, mesh, layout, config.bake.padding, field_uv=trained.uv.corners)
     del gbuffers, texture_field  # per-object memory is freed before the next object
-    return rgb, stats.steps, stats.nonfinite_steps
+    return images, stats.steps, stats.nonfinite_steps
 
 
 def object_seed(seed: int, prim_path: str) -> int:

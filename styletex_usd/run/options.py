@@ -43,6 +43,11 @@ class StylizeOptions:
     # What steers where a painted style's dark and light marks go ("none", "albedo", "shading");
     # None: the preset's.
     content_guide: str | None = None
+    # Texels per scene unit on every object; None: derived from the scene and the preset's texel
+    # budget (``geometry.texel_density.choose_texel_density``).
+    texel_density: float | None = None
+    # Whether authored UVs are packed anew into a new UV set ("auto", "never", "always"); None: the preset's.
+    uv_repack: str | None = None
     # Farm tasks: restrict the run to these prims and name the layer after the task.
     only_prims: list[str] | None = None
     layer_path: Path | None = None
@@ -75,6 +80,7 @@ def check_options(options: StylizeOptions) -> PipelineConfig:
         iterations=options.iterations,
         formats=options.formats,
         guidance=options.guidance,
+        uv_repack=options.uv_repack,
     )
     check_device(options.device)
     if options.workers is not None and options.workers < 1:
@@ -85,6 +91,11 @@ def check_options(options: StylizeOptions) -> PipelineConfig:
         raise UsageError(
             f"--style-scale {options.style_scale}: give the style image's width in scene units, a positive "
             "number (e.g. --style-scale 0.5), or leave it out for the median object size."
+        )
+    if options.texel_density is not None and not (0 < options.texel_density < float("inf")):
+        raise UsageError(
+            f"--texel-density {options.texel_density}: give texels per scene unit, a positive number "
+            "(e.g. --texel-density 8), or leave it out for the density that keeps the preset's texel budget."
         )
     if options.content_guide is not None:
         config = with_content_guide(config, options.content_guide)

@@ -10,6 +10,7 @@ from typing import TYPE_CHECKING, Any
 from ..config import PipelineConfig
 from ..datatypes import MeshData, StyleReference
 from ..errors import InputError
+from ..geometry.texel_density import TexelDensity
 from ..naming import prim_slug
 from ..parallel import one_thread
 from .options import StylizeOptions, check_options, output_layer_path
@@ -54,6 +55,10 @@ class PreparedRun:
     # The style image's world-space width on every object, and where it came from.
     style_scale: float = 1.0
     style_scale_source: str = ""
+    # The texel density of every texture (texels per scene unit), settled over the whole scan.
+    texel_density: TexelDensity = field(default_factory=lambda: TexelDensity(1.0, ""))
+    # Per prim: the primvar names of new UV sets (xatlas, other), never one the input authored.
+    uv_names: dict[str, tuple[str, str]] = field(default_factory=dict)
     local: _ProcessState = field(default_factory=_ProcessState, repr=False, compare=False)
 
     def __getstate__(self) -> dict[str, Any]:
@@ -113,7 +118,13 @@ class PreparedRun:
             settings=settings,
             styles={k: v for k, v in self.styles.items() if k in used},
             materials={p: m for p, m in self.materials.items() if p in wanted},
+            uv_names={p: n for p, n in self.uv_names.items() if p in wanted},
         )
+
+    @property
+    def tile_world(self) -> float:
+        """The scene units one repeat of a huge surface's tileable painting covers."""
+        return self.config.bake.tile_styles * self.style_scale
 
 
 def choose_style_scale(objects: list[MeshData], given: float | None) -> tuple[float, str]:
@@ -135,6 +146,27 @@ def choose_style_scale(objects: list[MeshData], given: float | None) -> tuple[fl
     return float(np.median(sizes)), f"median size of the {len(sizes)} objects"
 
 
+def texel_density_of(objects: list[MeshData], config: PipelineConfig, given: float | None, style_scale: float):
+    """The run's ``TexelDensity``: ``--texel-density``, else the one that keeps the preset's texel
+    budget (``geometry.texel_density.choose_texel_density``). Surfaces too large for one texture
+    repeat a tileable painting only with a guidance that paints."""
+    from ..geometry.texel_density import choose_texel_density
+    from ..guidance.registry import GUIDANCES
+
+    bake = config.bake
+    return choose_texel_density(
+        objects,
+        given=given,
+        resolution=bake.resolution,
+        min_resolution=bake.min_resolution,
+        max_resolution=bake.max_resolution,
+        repack=bake.uv_repack,
+        repack_below=bake.repack_below,
+        tileable=bool(GUIDANCES.find(config.guidance).paints_texture),
+        tile_world=bake.tile_styles * style_scale,
+    )
+
+
 def prepare_run(
     options: StylizeOptions, reporter: Reporter | None = None, *, load_guidance: bool = True
 ) -> PreparedRun:
@@ -150,7 +182,7 @@ def prepare_run(
     from ..scene.extract import scan_stage
     from ..scene.prompts import resolve_object_settings
     from ..scene.stage_io import open_stage
-    from ..scene.write_layer import material_path_for
+    from ..scene.write_layer import material_path_for, new_uv_names
 
     reporter = reporter or SilentReporter()
 
@@ -168,6 +200,7 @@ def prepare_run(
     # Settled over every object of the scan, before a farm task keeps its own: every task of a plan
     # then paints at the scale a one-machine run would.
     style_scale, style_scale_source = choose_style_scale(objects, options.style_scale)
+    texel_density = texel_density_of(objects, config, options.texel_density, style_scale)
     if options.only_prims is not None:
         wanted = set(options.only_prims)
         objects = [m for m in objects if m.prim_path in wanted]
@@ -203,9 +236,12 @@ def prepare_run(
         materials={m.prim_path: material_path_for(stage, m.prim_path) for m in objects},
         style_scale=style_scale,
         style_scale_source=style_scale_source,
+        texel_density=texel_density,
+        uv_names={m.prim_path: new_uv_names(stage, m.prim_path) for m in objects},
         local=_ProcessState(stage),
     )
     reporter.info(f"style scale: {style_scale:.4g} scene units per style image width ({style_scale_source})")
+    reporter.info(texel_density.describe())
 
     # 4. The guidance (its models are checked before anything is written), the output folder, and
     # one style feature per distinct style.

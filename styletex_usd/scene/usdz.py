@@ -28,6 +28,7 @@ from ..io.atomic import TMP_PREFIX, atomic_path
 OBJECTS_DIR = "objects"  # where the tool's textures are in the output folder (run.OBJECTS_DIR)
 TEXTURE_STEM = "basecolor"
 EXR_ATTRIBUTE = "styletex:basecolorExr"  # write_layer.EXR_ATTRIBUTE
+UDIM = "<UDIM>"  # a texture path that reads one file per UDIM tile
 
 
 def default_usdz_path(layer_path: Path) -> Path:
@@ -112,10 +113,12 @@ def _png_textures_only(layer, folder: Path) -> None:
         if not isinstance(value, Sdf.AssetPath) or not value.path:
             continue
         texture = (folder / value.path).resolve()
-        if not texture.is_relative_to(objects) or texture.stem != TEXTURE_STEM or texture.suffix == ".png":
+        stem = texture.stem.removesuffix(f".{UDIM}")  # basecolor.<UDIM>.tx: one file per UDIM tile
+        if not texture.is_relative_to(objects) or stem != TEXTURE_STEM or texture.suffix == ".png":
             continue
         png = texture.with_suffix(".png")
-        if not png.is_file():
+        pngs = sorted(png.parent.glob(png.name.replace(UDIM, "1[01][0-9][0-9]"))) if UDIM in png.name else [png]
+        if not pngs or not all(p.is_file() for p in pngs):
             raise OutputError(
                 f"@{texture}@ is read by a material and has no PNG beside it, and a .usdz holds PNG textures; "
                 "rerun stylize with --format png, both or tx."

@@ -5,7 +5,12 @@ The layer sublayers the input scene by a relative path and adds, per successfull
 - a Material ``StyleTex_<slug>`` (UsdPreviewSurface <- UsdUVTexture <- UsdPrimvarReader_float2) in
   the default prim's ``Looks`` scope;
 - a direct binding of that Material on the mesh and on every ``materialBind`` GeomSubset of it;
-- for xatlas UVs, a new faceVarying ``primvars:st`` on the mesh;
+- for a new UV set (xatlas, authored islands repacked, tile units on a huge surface), a new
+  faceVarying primvar on the mesh under a name of its own: ``st`` where the mesh has no ``st``
+  (xatlas on a mesh without UVs), else ``st_styletex``: never over an authored set, which other
+  maps (normals, displacement) may still read;
+- for a UDIM set, a texture path with ``<UDIM>`` (``basecolor.<UDIM>.png``) that reads one file per
+  tile;
 - for instanced meshes, the same three in a class per prototype that every instance of it inherits
   (``scene/instancing.py``: prototypes cannot be edited, and the instances stay instanced).
 
@@ -71,6 +76,9 @@ FALLBACK_LOOKS_ROOT = "/StyleTexLooks"
 EXR_ATTRIBUTE = "styletex:basecolorExr"
 FALLBACK_GREY = (0.5, 0.5, 0.5)
 WRAP = "repeat"
+NEW_UV_NAME = "st_styletex"  # a UV set the tool makes, beside the authored ones
+# A texture of one UDIM tile, as the run names it: basecolor.<tile 1001-1100>.<ext>.
+_UDIM_FILE = re.compile(r"(basecolor)\.(1[01]\d\d)(\.[A-Za-z]+)")
 # Root-layer-only metadata: a new root layer must carry these, or the composed stage changes
 # (up axis, scale, default prim) or animation is retimed (USD rescales sublayers whose
 # timeCodesPerSecond differs from the root's).
@@ -120,6 +128,24 @@ def material_path_for(stage, prim_path: str) -> str:
     return instance_material_path(stage, prim_path, material_name(prim_path)) or (
         f"{looks_scope_path(stage)}/{material_name(prim_path)}"
     )
+
+
+def new_uv_names(stage, prim_path: str) -> tuple[str, str]:
+    """(name for xatlas UVs, name for any other new UV set) of the mesh at ``prim_path``: a new set
+    never takes the name of a primvar the input has on the mesh. xatlas UVs of a mesh with no
+    ``primvars:st`` are ``st`` (what a mesh without UVs is read through by convention); repacked and
+    tiled sets, and xatlas UVs replacing an unusable ``st``, are ``st_styletex`` (``st_styletex1``, ...
+    if that is taken)."""
+    from pxr import UsdGeom
+
+    prim = stage.GetPrimAtPath(prim_path)
+    taken = {p.GetPrimvarName() for p in UsdGeom.PrimvarsAPI(prim).GetPrimvars()} if prim else set()
+    own = NEW_UV_NAME
+    suffix = 0
+    while own in taken:
+        suffix += 1
+        own = f"{NEW_UV_NAME}{suffix}"
+    return ("st" if "st" not in taken else own), own
 
 
 def relative_asset_path(target: str | os.PathLike[str], anchor_dir: Path) -> str:
@@ -181,8 +207,8 @@ def write_output_layer(
                 _bind_one(stage, out, target, material, result.prim)
             for subset in sorted(set(result.subsets)):
                 _bind_one(stage, out, subset, material, result.prim)
-            if result.uv == "xatlas":
-                _author_xatlas_st(out, result.prim, stage.GetPrimAtPath(result.prim), result)
+            if result.uv_values:
+                _author_new_uvs(out, result.prim, stage.GetPrimAtPath(result.prim), result)
         if plan is not None:
             copy_into(plan, layer)
         _restore_overs(stage, layer, looks)
@@ -246,8 +272,9 @@ def _check_material_path(material_path: str, looks: str, prim: str) -> None:
 
 def _texture_choice(result: ObjectResult) -> tuple[str, str, str | None]:
     """(texture the shader reads, its sourceColorSpace, the EXR to record or None). The result's
-    ``material_texture`` picks the file; else the PNG, else the EXR, else the .tx."""
-    by_ext = {Path(t).suffix.lower(): t for t in result.texture}
+    ``material_texture`` picks the file; else the PNG, else the EXR, else the .tx. A UDIM set's
+    files (``basecolor.1001.png``, ...) are read through their pattern, ``basecolor.<UDIM>.png``."""
+    by_ext = {Path(t).suffix.lower(): udim_pattern(t) for t in result.texture}
     wanted = f".{result.material_texture}" if result.material_texture not in (None, "auto") else None
     order = ([wanted] if wanted in by_ext else []) + [".png", ".exr", ".tx"]
     chosen = next((ext for ext in order if ext in by_ext), None)
@@ -258,6 +285,14 @@ def _texture_choice(result: ObjectResult) -> tuple[str, str, str | None]:
         )
     exr = by_ext.get(".exr") if chosen != ".exr" else None
     return by_ext[chosen], "raw" if chosen == ".exr" else "sRGB", exr
+
+
+def udim_pattern(path: str) -> str:
+    """``.../basecolor.1001.png`` -> ``.../basecolor.<UDIM>.png``; any other path as it is."""
+    match = _UDIM_FILE.fullmatch(Path(path).name)
+    if match is None:
+        return path
+    return str(Path(path).with_name(f"{match.group(1)}.<UDIM>{match.group(3)}"))
 
 
 def _author_material(out, material_path: str, result: ObjectResult, anchor: Path):
@@ -319,8 +354,8 @@ def _author_look(out, mesh_path: str, material_path: str, source, result: Object
             )
         relative = Sdf.Path(subset).MakeRelativePath(source.GetPath())
         _bind_prim(out, Sdf.Path(mesh_path).AppendPath(relative), subset_source, material)
-    if result.uv == "xatlas":
-        _author_xatlas_st(out, mesh_path, source, result)
+    if result.uv_values:
+        _author_new_uvs(out, mesh_path, source, result)
 
 
 def _bind_one(stage, out, path: str, material, owner: str) -> None:
@@ -356,13 +391,14 @@ def _bind_prim(out, path, source, material) -> None:
         api.Bind(material, materialPurpose=purpose)
 
 
-def _author_xatlas_st(out, path, source, result: ObjectResult) -> None:
-    """The xatlas UVs of ``result`` as a faceVarying primvar on ``path`` of ``out``; ``source`` is
-    the mesh on the input stage (read only: its face-vertex count and existing primvar)."""
+def _author_new_uvs(out, path, source, result: ObjectResult) -> None:
+    """The new UV set of ``result`` (xatlas, repacked or tiled) as a faceVarying primvar on ``path``
+    of ``out``, under its own name (``new_uv_names``): never over a primvar the input authored, which
+    the input's other maps may still read. ``source`` is the mesh on the input stage (read only)."""
     from pxr import Sdf, UsdGeom, Vt
 
     if not result.texture or not result.uv_values:
-        raise OutputError(f"<{result.prim}>: xatlas UVs but no UV values recorded; rerun with --force.")
+        raise OutputError(f"<{result.prim}>: new UVs but no UV values recorded; rerun with --force.")
     values_path = Path(result.texture[0]).parent / result.uv_values
     try:
         values = np.load(values_path, allow_pickle=False)
@@ -384,13 +420,13 @@ def _author_xatlas_st(out, path, source, result: ObjectResult) -> None:
             "corners: rerun with --force to recompute them."
         )
     name = result.uv_primvar or "st"
+    if UsdGeom.PrimvarsAPI(source).HasPrimvar(name):
+        raise OutputError(
+            f"<{result.prim}>: the scene now has a primvar '{name}', the name of the tool's new UV set; "
+            "rerun with --force to give the set another name."
+        )
     prim = out.OverridePrim(path)
     primvar = UsdGeom.PrimvarsAPI(prim).CreatePrimvar(
         name, Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
     )
     primvar.Set(Vt.Vec2fArray.FromNumpy(np.ascontiguousarray(values, dtype=np.float32)))
-    # An st the input authored (and the extractor rejected) may be indexed: block its indices,
-    # or they would be applied to our flat values.
-    existing = UsdGeom.PrimvarsAPI(source)
-    if existing.HasPrimvar(name) and existing.GetPrimvar(name).IsIndexed():
-        primvar.BlockIndices()

@@ -1,0 +1,253 @@
+"""One texel density for the whole scene: texels per scene unit, the same on the counter as on the
+apple, and each object's texture sized to reach it.
+
+The density a texture gives a surface, through the UV set the material reads, is
+
+    density = side * sqrt(uv_area / world_area)
+
+(texel area over surface area; ``uv_area`` in units of the texture's square). An object's texture is
+the smallest power of two that reaches the scene's density, between ``min_resolution`` and
+``max_resolution`` (a bound that decides it is reported as capping it).
+
+The scene's density defaults to the one at which its textures hold as many texels in all as a
+preset's fixed size gave (``resolution``^2 per object), shared out by surface area: every object's
+cost is its sized texture's texels, and the density is chosen among the values where some texture
+just reaches it (the only places the total changes) as the one whose total is nearest the budget.
+It is computed from the scan alone (no UV is unwrapped for it): layouts a run makes (xatlas,
+repacked) are taken to fill ``PACKED_FILL`` of their square, what xatlas packs on the example scene.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..datatypes import MeshData
+from .udim import FIRST_TILE, udim_tiles
+
+#: The fraction of its square a layout packed by xatlas fills (0.52-0.60 on the example scene's
+#: unwrapped and repacked objects).
+PACKED_FILL = 0.55
+#: Significant digits the default density is rounded down to, so the printed value, given back as
+#: ``--texel-density``, sizes every texture the same.
+DIGITS = 4
+_REACH = 1e-9  # relative slack: a texture that reaches the density up to round-off reaches it
+
+
+def triangle_world_areas(mesh: MeshData) -> np.ndarray:
+    p = np.asarray(mesh.points, np.float64)[np.asarray(mesh.triangles, np.int64)]
+    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+
+
+def triangle_uv_areas(corners: np.ndarray) -> np.ndarray:
+    uv = np.asarray(corners, np.float64)
+    e1, e2 = uv[:, 1] - uv[:, 0], uv[:, 2] - uv[:, 0]
+    return 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+
+
+def layout_density(side: int, uv_area: float, world_area: float) -> float:
+    """Texels per scene unit that a ``side``^2 texture gives a surface through its UVs."""
+    if world_area <= 0 or uv_area <= 0:
+        return 0.0
+    return float(side) * math.sqrt(uv_area / world_area)
+
+
+def needed_side(density: float, uv_area: float, world_area: float) -> float:
+    """The (continuous) texture side that gives ``density`` through a layout."""
+    if uv_area <= 0:
+        return math.inf
+    return float(density) * math.sqrt(world_area / uv_area)
+
+
+def power_of_two_at_least(value: float) -> int:
+    """The smallest power of two >= ``value`` (1 for anything up to 1)."""
+    if not value > 1.0:
+        return 1
+    return 1 << max(0, math.ceil(math.log2(value * (1.0 - _REACH))))
+
+
+@dataclass(frozen=True)
+class Sized:
+    side: int
+    density: float  # achieved texels per scene unit
+    capped: str | None  # "min" (the density is exceeded), "max" (not reached), None
+
+
+def size_texture(density: float, uv_area: float, world_area: float, lo: int, hi: int) -> Sized:
+    """The power-of-two side in [lo, hi] that reaches ``density`` through a layout."""
+    side = power_of_two_at_least(needed_side(density, uv_area, world_area))
+    capped = None
+    if side < lo:
+        side, capped = lo, "min"
+    elif side > hi:
+        side, capped = hi, "max"
+    return Sized(side, layout_density(side, uv_area, world_area), capped)
+
+
+def floor_power_of_two(value: int) -> int:
+    return 1 << (max(1, int(value)).bit_length() - 1)
+
+
+# ------------------------------------------------------------------------------------ the scene's density
+
+
+@dataclass(frozen=True)
+class TexelEstimate:
+    """What sizing one object's texture will do, known from the scan alone.
+
+    ``parts`` are (world area, uv area) per texture: one, or one per UDIM tile. ``repack_fill``:
+    the fill its layout gets when it is repacked for being too large (None: it is not). ``tileable``:
+    when it needs more than ``max_resolution`` it repeats one painting instead (``tile_world``
+    scene units wide)."""
+
+    parts: tuple[tuple[float, float], ...]
+    repack_fill: float | None = None
+    tileable: bool = False
+
+    def texels(self, density: float, lo: int, hi: int, tile_world: float) -> int:
+        total = 0
+        for world, uv in self.parts:
+            need = needed_side(density, uv, world)
+            if need > hi and len(self.parts) == 1:
+                if self.repack_fill is not None and self.repack_fill > uv:
+                    need = needed_side(density, self.repack_fill, world)
+                if need > hi and self.tileable:
+                    need = density * tile_world
+            side = min(max(power_of_two_at_least(need), lo), hi)
+            total += side * side
+        return total
+
+    def breakpoints(self, lo: int, hi: int, tile_world: float) -> list[float]:
+        """Densities at which one of this object's textures just reaches its size."""
+        sides = [float(1 << k) for k in range(lo.bit_length() - 1, hi.bit_length())]
+        scales = [math.sqrt(world / uv) for world, uv in self.parts if uv > 0 and world > 0]
+        if len(self.parts) == 1 and self.repack_fill is not None and scales:
+            scales.append(math.sqrt(self.parts[0][0] / self.repack_fill))
+        if self.tileable and tile_world > 0:
+            scales.append(tile_world)
+        return [side / scale for scale in scales for side in sides]
+
+
+def huge_surface(density: float, world_area: float, best_fill: float, hi: int) -> bool:
+    """Whether a surface cannot reach ``density`` within ``hi`` even through its best layout."""
+    return needed_side(density, best_fill, world_area) > hi * (1.0 + _REACH)
+
+
+def estimate_texels(mesh: MeshData, *, repack: str, repack_below: float, tileable: bool) -> TexelEstimate:
+    """The sizing of ``mesh``'s texture as far as the scan tells (see ``TexelEstimate``): its
+    authored UVs where they look usable, a layout at ``PACKED_FILL`` where they are missing,
+    repeating or (``repack``) packed anew."""
+    world = triangle_world_areas(mesh)
+    total = float(world.sum())
+    corners = None if mesh.uv is None else np.asarray(mesh.uv.corners, np.float64)
+    if corners is None or not np.isfinite(corners).all():
+        return TexelEstimate(((total, PACKED_FILL),), tileable=tileable)
+    uv = triangle_uv_areas(corners)
+    tiles = udim_tiles(corners)
+    if tiles is not None:
+        parts = tuple((float(world[tiles == t].sum()), float(uv[tiles == t].sum())) for t in np.unique(tiles).tolist())
+        return TexelEstimate(parts)
+    span = corners.reshape(-1, 2).max(axis=0) - corners.reshape(-1, 2).min(axis=0)
+    fill = float(min(uv.sum(), 1.0))
+    if (span > 1.5).any() or fill <= 1e-10:  # repeating or degenerate: new xatlas UVs
+        return TexelEstimate(((total, PACKED_FILL),), tileable=tileable)
+    if repack == "always" or (repack == "auto" and fill < repack_below):
+        return TexelEstimate(((total, PACKED_FILL),), tileable=tileable)
+    return TexelEstimate(((total, fill),), PACKED_FILL if repack == "auto" else None, tileable)
+
+
+def scene_density(estimates: list[TexelEstimate], budget: float, lo: int, hi: int, tile_world: float) -> float:
+    """The density whose sized textures hold nearest ``budget`` texels in all (ties: the finer),
+    rounded down to ``DIGITS`` significant digits."""
+    found = {d for e in estimates for d in e.breakpoints(lo, hi, tile_world)}
+    candidates = sorted(d for d in found if d > 0 and math.isfinite(d))
+    if not candidates:
+        return 1.0
+    best, best_gap = candidates[0], math.inf
+    for density in candidates:
+        total = sum(e.texels(density, lo, hi, tile_world) for e in estimates)
+        gap = abs(math.log(total / budget))
+        if gap <= best_gap + 1e-12:
+            best, best_gap = density, gap
+    return round_down(best, DIGITS)
+
+
+def round_down(value: float, digits: int) -> float:
+    if value <= 0 or not math.isfinite(value):
+        return value
+    scale = 10.0 ** (digits - 1 - math.floor(math.log10(value)))
+    return math.floor(value * scale * (1.0 + 1e-12)) / scale
+
+
+@dataclass(frozen=True)
+class TexelDensity:
+    """The scene's density and where it came from, as the run reports it."""
+
+    value: float  # texels per scene unit
+    source: str
+    meters_per_unit: float = 0.01
+
+    @property
+    def per_metre(self) -> float:
+        return self.value / self.meters_per_unit if self.meters_per_unit > 0 else self.value
+
+    def describe(self) -> str:
+        return (
+            f"texel density: {self.value:.4g} texels per scene unit = {self.per_metre:.4g} per metre ({self.source})"
+        )
+
+    def to_json(self) -> dict:
+        return {"value": self.value, "per_metre": self.per_metre, "source": self.source}
+
+
+def choose_texel_density(
+    objects: list[MeshData],
+    *,
+    given: float | None,
+    resolution: int,
+    min_resolution: int,
+    max_resolution: int,
+    repack: str,
+    repack_below: float,
+    tileable: bool,
+    tile_world: float,
+) -> TexelDensity:
+    """``--texel-density`` when given, else the density at which the objects' textures hold as many
+    texels as ``resolution``^2 each (``scene_density``)."""
+    meters = float(objects[0].meters_per_unit) if objects else 0.01
+    if given is not None:
+        return TexelDensity(float(given), "--texel-density", meters)
+    estimates = [
+        estimate_texels(m, repack=repack, repack_below=repack_below, tileable=tileable)
+        for m in objects
+        if m.triangles.size
+    ]
+    estimates = [e for e in estimates if sum(w for w, _ in e.parts) > 0]
+    if not estimates:
+        return TexelDensity(1.0, "no object has an area: one texel per scene unit", meters)
+    budget = float(len(estimates)) * resolution * resolution
+    value = scene_density(estimates, budget, min_resolution, max_resolution, tile_world)
+    source = f"as many texels as {resolution}^2 per object over the {len(estimates)} objects, shared out by area"
+    return TexelDensity(value, source, meters)
+
+
+__all__ = [
+    "FIRST_TILE",
+    "PACKED_FILL",
+    "Sized",
+    "TexelDensity",
+    "TexelEstimate",
+    "choose_texel_density",
+    "estimate_texels",
+    "floor_power_of_two",
+    "huge_surface",
+    "layout_density",
+    "needed_side",
+    "power_of_two_at_least",
+    "scene_density",
+    "size_texture",
+    "triangle_uv_areas",
+    "triangle_world_areas",
+]
