@@ -168,6 +168,8 @@ lr = 0.05
 resolution = 32
 padding = 2
 formats = ["png"]
+min_resolution = 16
+max_resolution = 128
 
 [field]
 type = "uv_pyramid"

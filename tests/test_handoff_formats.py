@@ -114,7 +114,8 @@ def test_format_tx_writes_tiled_mipmapped_textures_beside_the_png(tmp_path):
         spec = oiio.ImageInput.open(str(tx)).spec()
         assert spec.tile_width > 0 and spec.getattribute("wrapmodes") == "periodic"
         levels = mip_levels(tx)
-        assert [level.shape[0] for level in levels] == [32, 16, 8, 4, 2, 1]  # down to 1x1
+        side = obj["texels"]["size"]  # each texture's own size, from the scene's texel density
+        assert [level.shape[0] for level in levels] == [side >> k for k in range(side.bit_length())]  # to 1x1
         assert np.array_equal(levels[0], oiio.ImageBuf(str(png)).get_pixels(oiio.UINT8)[..., :3])
     # By default the material still reads the PNG.
     layer = (tmp_path / "out" / "market.styletex.usda").read_text()

@@ -53,8 +53,10 @@ def test_a_rerun_resumes_and_another_scale_redoes_every_object(scene, tmp_path):
     again = stylize(scene, out)
     assert all(o["cached"] for o in again["objects"])
     before = textures(out)
-    other = stylize(scene, out, "--style-scale", "0.3")
-    assert other["style_scale"] == {"value": 0.3, "source": "--style-scale"}
+    # Larger: at these small textures a smaller scale and the default both shrink the style to the
+    # painter's smallest style image (8 px), which would paint the same texels.
+    other = stylize(scene, out, "--style-scale", "3")
+    assert other["style_scale"] == {"value": 3.0, "source": "--style-scale"}
     assert not any(o["cached"] for o in other["objects"])
     assert textures(out) != before
 

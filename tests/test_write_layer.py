@@ -14,6 +14,7 @@ import pytest
 from _paths import EXAMPLES_DIR, SCENES_DIR
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
+from styletex_usd.errors import OutputError
 from styletex_usd.naming import prim_slug
 from styletex_usd.results import ObjectResult
 from styletex_usd.scene.validate import new_errors, validate_stage
@@ -22,6 +23,7 @@ from styletex_usd.scene.write_layer import (
     FALLBACK_LOOKS_ROOT,
     material_name,
     material_path_for,
+    new_uv_names,
     write_output_layer,
 )
 
@@ -339,7 +341,7 @@ def mini(tmp_path):
     stage = Usd.Stage.Open(str(scene))
     outdir = tmp_path / "out" / "deep"
     results = [
-        fake_result(stage, outdir, "/Plain", uv="xatlas"),
+        fake_result(stage, outdir, "/Plain", uv="xatlas", uv_primvar=new_uv_names(stage, "/Plain")[0]),
         fake_result(
             stage,
             outdir,
@@ -371,18 +373,43 @@ def test_mini_scene_metadata_time_and_fallback_looks_scope(mini):
     assert tree_hashes(mini["scene"].parent) == mini["before"]
 
 
-def test_mini_scene_purpose_binding_and_rejected_indexed_st(mini):
+def test_mini_scene_purpose_binding_and_a_new_uv_set_beside_the_rejected_st(mini):
     out = Usd.Stage.Open(str(mini["layer"]))
     plain = next(r for r in mini["results"] if r.prim == "/Plain")
     prim = out.GetPrimAtPath("/Plain")
     assert bound(prim) == plain.material
     assert bound(prim, "full") == plain.material  # else a 'full' render would keep the old one
-    primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("st")
+    # The authored (indexed, unusable) st stays as the input has it; the new UVs get their own name.
+    assert plain.uv_primvar == "st_styletex"
+    authored = UsdGeom.PrimvarsAPI(prim).GetPrimvar("st")
+    assert authored.IsIndexed() and list(authored.GetIndices()) == [0] * 8
+    assert not Sdf.Layer.OpenAsAnonymous(str(mini["layer"])).GetPropertyAtPath("/Plain.primvars:st")
+    primvar = UsdGeom.PrimvarsAPI(prim).GetPrimvar("st_styletex")
     assert not primvar.IsIndexed()
     assert primvar.GetInterpolation() == "faceVarying"
     np.testing.assert_array_equal(
         np.asarray(primvar.ComputeFlattened()), np.load(Path(plain.texture[0]).parent / "st.npy")
     )
+    reader = out.GetPrimAtPath(f"{plain.material}/TexCoordReader")
+    assert reader.GetAttribute("inputs:varname").Get() == "st_styletex"
+
+
+def test_a_new_uv_set_never_takes_an_authored_primvar_name(mini):
+    stage = mini["stage"]
+    assert new_uv_names(stage, "/Plain") == ("st_styletex", "st_styletex")  # it has an st
+    assert new_uv_names(stage, "/Inst1/Geo") == ("st_styletex", "st_styletex")
+    taken = Usd.Stage.Open(str(mini["scene"]))
+    mesh = taken.GetPrimAtPath("/Plain")
+    UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st_styletex", Sdf.ValueTypeNames.TexCoord2fArray)
+    assert new_uv_names(taken, "/Plain") == ("st_styletex1", "st_styletex1")
+    bare = Usd.Stage.CreateInMemory()
+    quad_strip(bare, "/Bare")
+    assert new_uv_names(bare, "/Bare") == ("st", "st_styletex")  # xatlas on a mesh without UVs: st
+    # A result naming a primvar the scene has is refused, never written over it.
+    result = mini["results"][0]
+    result.uv_primvar = "st"
+    with pytest.raises(OutputError, match="primvar 'st'"):
+        write_output_layer(stage, mini["scene"], mini["layer"].with_name("again.usda"), [result])
 
 
 def test_instance_layer_binds_the_mesh_and_its_subsets_inside_the_prototype(mini):
