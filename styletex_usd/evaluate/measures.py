@@ -427,6 +427,86 @@ def palette_distance(images: Images, masks: Masks, style: np.ndarray, *, seed: i
     return float(distance.mean())
 
 
+# ------------------------------------------------------------------------------------ palette check
+
+#: Clusters of the style's colours the palette check counts (k-means in sRGB).
+CHECK_COLOURS = 8
+#: A texture passes the palette check when both measures are at most these.
+CHECK_P80 = 0.15
+CHECK_OCCUPANCY = 0.35
+
+
+@_one_thread
+def palette_clusters(
+    style: np.ndarray, *, colours: int = CHECK_COLOURS, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """((k, 3) sRGB centres of k-means on the style's pixels, (k,) the share of the style's pixels
+    nearest each): the style's palette and how much of it each colour takes. Up to 200,000 seeded
+    samples; k is at most the number of distinct colours."""
+    from scipy.cluster.vq import kmeans2
+
+    rng = np.random.default_rng(seed)
+    pixels = _at_most(np.asarray(style, np.float64).reshape(-1, 3), 200_000, rng)
+    k = min(colours, len(np.unique(pixels, axis=0)))
+    centres, _ = kmeans2(pixels, k, minit="++", seed=rng)
+    _, nearest = cKDTree(centres).query(pixels)
+    share = np.bincount(nearest, minlength=k) / len(pixels)
+    return centres, share
+
+
+def _check_pixels(images: Images, masks: Masks, seed: int) -> np.ndarray:
+    masks = _masks(images, masks)
+    pixels = np.concatenate(
+        [np.asarray(im, np.float64)[m].reshape(-1, 3) for im, m in zip(images, masks, strict=True)]
+    )
+    return _at_most(pixels, 200_000, np.random.default_rng(seed))
+
+
+@_one_thread
+def palette_p80(images: Images, masks: Masks, style: np.ndarray, *, seed: int = 0) -> float:
+    """The 80th percentile, over the pixels (texels) in the masks, of the sRGB distance to the nearest
+    of the style's ``CHECK_COLOURS`` colours (``palette_clusters``):
+
+        p80_x min_k || rgb(x) - c_k ||        (sRGB in [0, 1]; at most sqrt(3))
+
+    Low when nearly every pixel is a colour the style has; a hue shift, or colours mixed into ones
+    the style never shows, raise it. A texture made of the style's own pixels scores its
+    quantisation error (a few hundredths)."""
+    centres, _ = _of_style("check-palette", style, seed, lambda: palette_clusters(style, seed=seed))
+    pixels = _check_pixels(images, masks, seed)
+    if not len(pixels):
+        return float("nan")
+    distance, _ = cKDTree(centres).query(pixels)
+    return float(np.percentile(distance, 80.0))
+
+
+@_one_thread
+def palette_occupancy(images: Images, masks: Masks, style: np.ndarray, *, seed: int = 0) -> float:
+    """How differently the pixels in the masks use the style's colours than the style does: every
+    pixel counts for its nearest of the ``CHECK_COLOURS`` clusters (``palette_clusters``), and
+
+        occupancy = 1/2 sum_k | share_k(texture) - share_k(style) |
+
+    the total-variation distance of the two histograms, in [0, 1]: 0 when each colour covers as much
+    of the texture as of the style, 1 when the texture uses none of the colours the style is made of.
+    A mush of averaged marks sits in one or two middle clusters and scores high even where its
+    colours are the style's; bare paper alone scores the share of everything but paper."""
+    centres, share = _of_style("check-palette", style, seed, lambda: palette_clusters(style, seed=seed))
+    pixels = _check_pixels(images, masks, seed)
+    if not len(pixels):
+        return float("nan")
+    _, nearest = cKDTree(centres).query(pixels)
+    used = np.bincount(nearest, minlength=len(centres)) / len(pixels)
+    return float(0.5 * np.abs(used - share).sum())
+
+
+def palette_check(images: Images, masks: Masks, style: np.ndarray, *, seed: int = 0) -> dict[str, float | bool]:
+    """Both palette measures and whether they pass (p80 <= 0.15 and occupancy <= 0.35)."""
+    p80 = palette_p80(images, masks, style, seed=seed)
+    occupancy = palette_occupancy(images, masks, style, seed=seed)
+    return {"p80": p80, "occupancy": occupancy, "passes": bool(p80 <= CHECK_P80 and occupancy <= CHECK_OCCUPANCY)}
+
+
 # ------------------------------------------------------------------------------------ repetition
 
 
