@@ -56,7 +56,7 @@ class _Shaded:
     points: np.ndarray  # (V, 3)
     triangles: np.ndarray  # (F, 3)
     uv: np.ndarray | None  # (F, 3, 2)
-    texture: np.ndarray | None  # (H, W, 3) sRGB
+    texture: np.ndarray | UdimTexture | None  # (H, W, 3) sRGB, or one per UDIM tile
     extra_instances: list[np.ndarray] = field(default_factory=list)  # 4x4 maps first instance -> other
 
 
@@ -178,7 +178,9 @@ def _shade(gbuffer, drawables: list[_Shaded], owner: np.ndarray, config: Preview
         if drawable.texture is None:
             continue
         mine = owner[tri] == index
-        if mine.any():
+        if mine.any() and isinstance(drawable.texture, UdimTexture):
+            colors[mine] = drawable.texture.sample(uv[mine].astype(np.float32))
+        elif mine.any():
             colors[mine] = sample_texture(drawable.texture, uv[mine].astype(np.float32))
     albedo[hit] = colors
     to_eye = gbuffer.camera.eye[None, :] - gbuffer.position[hit]
@@ -272,6 +274,38 @@ def _tile(views: list[np.ndarray], config: PreviewConfig) -> np.ndarray:
 # What the output layer binds.
 
 
+class UdimTexture:
+    """The files of a UDIM set (tile number -> (H, W, 3) sRGB): st in tile 1001 + u + 10 v reads
+    that tile's image at st - (u, v); a tile with no file is grey, as a renderer shows it."""
+
+    def __init__(self, tiles: dict[int, np.ndarray]) -> None:
+        self.tiles = tiles
+
+    def sample(self, uv: np.ndarray) -> np.ndarray:
+        from .bake import sample_texture
+
+        cell = np.floor(uv).astype(np.int64)
+        number = 1001 + cell[:, 0] + 10 * cell[:, 1]
+        out = np.full((len(uv), 3), GREY)
+        for tile, image in self.tiles.items():
+            mine = number == tile
+            if mine.any():
+                out[mine] = sample_texture(image, (uv[mine] - cell[mine]).astype(np.float32))
+        return out
+
+
+def _read_texture(file_path: str):
+    if "<UDIM>" not in file_path:
+        return read_image_rgb(Path(file_path))
+    prefix, suffix = Path(file_path).name.split("<UDIM>", 1)
+    tiles = {}
+    for path in sorted(Path(file_path).parent.glob(f"{prefix}*{suffix}")):
+        number = path.name[len(prefix) : len(path.name) - len(suffix)]
+        if number.isdigit() and 1001 <= int(number) <= 1100:
+            tiles[int(number)] = read_image_rgb(path)
+    return UdimTexture(tiles) if tiles else None
+
+
 def _drawable(stage, mesh: MeshData, textured: bool) -> _Shaded:
     texture, uv = None, None
     prim = stage.GetPrimAtPath(mesh.prim_path)
@@ -282,7 +316,7 @@ def _drawable(stage, mesh: MeshData, textured: bool) -> _Shaded:
             uv = _corner_uvs(prim, mesh, varname)
             if uv is not None:
                 try:
-                    texture = read_image_rgb(Path(file_path))
+                    texture = _read_texture(file_path)
                 except (StyleTexError, OSError):  # unreadable: previewed grey, as a renderer would
                     texture = None
     extra = []
@@ -312,6 +346,10 @@ def _bound_texture(prim) -> tuple[str, str] | None:
     reader = UsdShade.Shader(st_input.GetConnectedSources()[0][0].source.GetPrim())
     varname = reader.GetInput("varname").Get() if reader.GetInput("varname") else None
     resolved = file_input.Get().resolvedPath
+    if UsdShade.UdimUtils.IsUdimIdentifier(file_input.Get().path):  # one file per tile
+        stack = file_input.GetAttr().GetPropertyStack()
+        tiles = UsdShade.UdimUtils.ResolveUdimTilePaths(file_input.Get().path, stack[0].layer) if stack else []
+        resolved = str(Path(tiles[0][0]).parent / Path(file_input.Get().path).name) if tiles else ""
     if not resolved or not varname:
         return None
     return resolved, str(varname)

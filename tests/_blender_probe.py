@@ -64,16 +64,24 @@ def describe(ob) -> dict:
     slots = []
     for slot in ob.material_slots:
         material = slot.material
-        images, sizes, uv_maps = [], [], []
+        images, sizes, uv_maps, tiles = [], [], [], []
         if material is not None and material.node_tree is not None:
             for node in material.node_tree.nodes:
                 if node.type == "TEX_IMAGE" and node.image is not None:
                     images.append(bpy.path.abspath(node.image.filepath, library=node.image.library))
                     sizes.append(list(node.image.size))  # [0, 0] when Blender could not load it
+                    # A UDIM set: one tiled image ("TILED"), its tile numbers.
+                    tiles.append([node.image.source, [tile.number for tile in node.image.tiles]])
                 if node.type == "UVMAP":
                     uv_maps.append(node.uv_map)
         slots.append(
-            {"material": material.name if material else None, "images": images, "sizes": sizes, "uv_maps": uv_maps}
+            {
+                "material": material.name if material else None,
+                "images": images,
+                "sizes": sizes,
+                "uv_maps": uv_maps,
+                "tiles": tiles,
+            }
         )
     return {
         "name": ob.name,

@@ -88,16 +88,34 @@ def write_udim_scene(path: Path) -> Path:
     return path
 
 
+def write_texel_scene(path: Path) -> Path:
+    """Everything at once: the ground plane and its props, the UDIM fence, the wasteful post."""
+    write_ground_scene(path)
+    from pxr import Usd
+
+    stage = Usd.Stage.Open(str(path))
+    points, indices, st = [], [], []
+    for k, tile in enumerate(fence_tiles()):
+        column, row = (tile - 1001) % 10, (tile - 1001) // 10
+        points.append(box_points((0.12, 1.0, 0.03), (0.15 * k - 1.0, 0.5, 3.0)))
+        indices += [8 * k + i for q in QUADS for i in q]
+        st += atlas_st((column, row))
+    define_mesh(stage, "/World/Fence", np.concatenate(points), [4] * 6 * FENCE_BOARDS, indices, st)
+    add_box(stage, "/World/Post", (0.2, 1.2, 0.2), (-3.0, 0.6, 3.0), atlas_st((0.0, 0.0), 0.3))
+    stage.GetRootLayer().Save()
+    return path
+
+
 GROUND_SIZE = 100.0
 PROPS = [("Crate", 1.0), ("Chest", 0.8), ("Stool", 1.2), ("Drum", 0.9), ("Bin", 1.1)]
 
 
-def write_ground_scene(path: Path) -> Path:
+def write_ground_scene(path: Path, size: float = GROUND_SIZE) -> Path:
     stage = new_stage(path)
-    half = GROUND_SIZE / 2.0
+    half = size / 2.0
     grid = np.array([[x, 0.0, z] for z in (-half, 0.0, half) for x in (-half, 0.0, half)])
     quads = [[0, 3, 4, 1], [1, 4, 5, 2], [3, 6, 7, 4], [4, 7, 8, 5]]  # facing +Y
-    st = [((p[0] + half) / GROUND_SIZE, (half - p[2]) / GROUND_SIZE) for q in quads for p in grid[q]]
+    st = [((p[0] + half) / size, (half - p[2]) / size) for q in quads for p in grid[q]]
     define_mesh(stage, "/World/Ground", grid, [4] * 4, [i for q in quads for i in q], st)
     for k, (name, size) in enumerate(PROPS):
         add_box(stage, f"/World/{name}", (size, size, size), (2.0 * k - 4.0, size / 2.0, 0.0), atlas_st())

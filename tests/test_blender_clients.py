@@ -255,3 +255,63 @@ def test_blender_opens_the_usdz_package_alone(tmp_path):
         for slot in mesh["slots"]:
             assert base(slot["material"]) in materials, (mesh["name"], slot)
             assert slot["sizes"] and all(w > 0 and h > 0 for w, h in slot["sizes"]), (mesh["name"], slot)
+
+
+def test_blender_reads_a_udim_set_as_one_tiled_image_and_new_uv_sets_by_name(tmp_path):
+    """A prop laid out over UDIM tiles 1001-1013 keeps its UVs and imports as one tiled image of 13
+    tiles, each tile's file the one Cycles shows on its board; a repacked prop and a ground plane
+    read their new UV set by its own name, the authored ``st`` still beside it."""
+    from _texel_scenes import fence_tiles, write_ground_scene, write_udim_scene
+
+    scene = write_udim_scene(tmp_path / "scene" / "udim.usda")
+    out = tmp_path / "out"
+    result = invoke(["stylize", scene, "--style", STYLE_IMAGE, *TEXEL_RUN, "-o", out, "--json", "--quiet"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    objects = {Path(o["prim"]).name: o for o in summary["objects"]}
+    assert objects["Fence"]["texels"]["layout"] == "udim" and objects["Post"]["texels"]["uv"] == "repacked"
+    palette = flat_palette(len(objects) + 1, old_colours(Usd.Stage.Open(str(scene))))
+    colours = {}
+    for (name, obj), srgb in zip(sorted(objects.items()), palette, strict=False):
+        for texture in obj["texture"]:
+            repaint(Path(texture), srgb)
+        colours[name] = linear(srgb)
+    first_tile = next(t for t in objects["Fence"]["texture"] if ".1001." in t)
+    repaint(Path(first_tile), palette[-1])  # one board of 13 in another colour: tiles are read one by one
+
+    report = probe(Path(summary["output_layer"]), tmp_path, instancing=False, render=True)
+    meshes = {m["name"]: m for m in report["meshes"]}
+    fence = meshes["Fence"]["slots"][0]
+    assert fence["tiles"] == [["TILED", fence_tiles()]], fence
+    assert fence["images"][0].endswith("basecolor.<UDIM>.png") and fence["uv_maps"] == ["st"]
+    post = meshes["Post"]
+    assert post["slots"][0]["uv_maps"] == ["st_styletex"] and set(post["uv_layers"]) == {"st", "st_styletex"}
+
+    import OpenImageIO as oiio
+
+    buf = oiio.ImageBuf(report["render"]["path"])
+    channels = buf.spec().channelnames
+    pixels = buf.get_pixels(oiio.FLOAT)
+    layer = report["render"]["layer"]
+    albedo = pixels[..., [channels.index(f"{layer}.DiffCol.{c}") for c in "RGB"]]
+    index = np.round(pixels[..., channels.index(f"{layer}.IndexOB.X")]).astype(int)
+    for name in ("Fence", "Box", "Post"):
+        mask = index == meshes[name]["pass_index"]
+        assert mask.sum() >= MIN_PIXELS, name
+        shown = np.median(albedo[mask], axis=0)
+        assert np.abs(shown - colours[name]).max() < TOLERANCE, (name, shown, colours[name])
+    fence_pixels = albedo[index == meshes["Fence"]["pass_index"]]
+    other = np.abs(fence_pixels - linear(palette[-1])).max(axis=1) < TOLERANCE
+    assert 0 < other.mean() < 0.25  # the first board, and only it, shows tile 1001's colour
+
+    ground_scene = write_ground_scene(tmp_path / "ground" / "ground.usda")
+    result = invoke(
+        ["stylize", ground_scene, "--style", STYLE_IMAGE, *TEXEL_RUN, "-o", tmp_path / "gout", "--json", "--quiet"]
+    )
+    assert result.exit_code == 0, result.output
+    ground = probe(Path(json.loads(result.stdout)["output_layer"]), tmp_path / "gout", instancing=False)
+    plane = {m["name"]: m for m in ground["meshes"]}["Ground"]
+    assert plane["slots"][0]["uv_maps"] == ["st_styletex"] and set(plane["uv_layers"]) == {"st", "st_styletex"}
+
+
+TEXEL_RUN = ["--preset", "preview", "--resolution", "128"]  # small, yet the ground is tiled

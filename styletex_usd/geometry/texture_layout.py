@@ -98,7 +98,7 @@ class TextureLayout:
                 str(t.number): {"size": t.side, "density": round(t.density, 4), "capped": t.capped} for t in self.tiles
             }
         if self.kind == "tiled":
-            out["repeat"] = self.tile_world
+            out["repeat"] = round(float(self.tile_world), 6)
         return out
 
     @property
