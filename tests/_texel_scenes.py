@@ -90,18 +90,31 @@ def write_udim_scene(path: Path) -> Path:
 
 def write_texel_scene(path: Path) -> Path:
     """Everything at once: the ground plane and its props, the UDIM fence, the wasteful post."""
-    write_ground_scene(path)
+    return add_udim_props(write_ground_scene(path), scale=1.0)
+
+
+def add_udim_props(path: Path, *, scale: float) -> Path:
+    """Add ``/World/Fence`` (UDIM tiles 1001-1013) and ``/World/Post`` (UVs on a tenth of the square),
+    ``scale`` times their size in metres, to the scene at ``path``."""
     from pxr import Usd
 
     stage = Usd.Stage.Open(str(path))
     points, indices, st = [], [], []
     for k, tile in enumerate(fence_tiles()):
         column, row = (tile - 1001) % 10, (tile - 1001) // 10
-        points.append(box_points((0.12, 1.0, 0.03), (0.15 * k - 1.0, 0.5, 3.0)))
+        points.append(
+            box_points((0.12 * scale, scale, 0.03 * scale), (scale * (0.15 * k - 1.0), scale / 2, 3.0 * scale))
+        )
         indices += [8 * k + i for q in QUADS for i in q]
         st += atlas_st((column, row))
     define_mesh(stage, "/World/Fence", np.concatenate(points), [4] * 6 * FENCE_BOARDS, indices, st)
-    add_box(stage, "/World/Post", (0.2, 1.2, 0.2), (-3.0, 0.6, 3.0), atlas_st((0.0, 0.0), 0.3))
+    add_box(
+        stage,
+        "/World/Post",
+        (0.2 * scale, 1.2 * scale, 0.2 * scale),
+        (-3.0 * scale, 0.6 * scale, 3.0 * scale),
+        atlas_st((0.0, 0.0), 0.3),
+    )
     stage.GetRootLayer().Save()
     return path
 

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from _farm_scene import FAST, STYLE_IMAGE, invoke, run_cli, summary_without_timing, textures, write_scene
+from _texel_scenes import add_udim_props
 
 pytest.importorskip("ray")
 pytestmark = pytest.mark.slow
@@ -32,7 +33,8 @@ def ray_processes() -> set[int]:
 
 @pytest.mark.skipif(not Path("/proc").is_dir(), reason="checks for leftover processes through /proc")
 def test_ray_executor_equals_single_process_and_leaves_no_process(tmp_path):
-    scene = write_scene(tmp_path / "scene" / "shot.usda", ["Crate", "Barrel", "Lamp"])
+    # Boxes with and without UVs, a prop over 13 UDIM tiles and one whose UVs are repacked.
+    scene = add_udim_props(write_scene(tmp_path / "scene" / "shot.usda", ["Crate", "Barrel", "Lamp"]), scale=1.0)
     before = ray_processes()
 
     single = invoke(
@@ -62,7 +64,7 @@ def test_ray_executor_equals_single_process_and_leaves_no_process(tmp_path):
     assert "task task-0000 finished" in distributed.stderr and "task task-0001 finished" in distributed.stderr
 
     assert textures(tmp_path / "ray") == textures(tmp_path / "single")
-    assert len(textures(tmp_path / "single")) == 3
+    assert len(textures(tmp_path / "single")) == 3 + 13 + 1
     layer = "shot.styletex.usda"
     assert (tmp_path / "ray" / layer).read_text() == (tmp_path / "single" / layer).read_text()
     ray_summary = json.loads(distributed.stdout.replace(str(tmp_path / "ray"), "<OUT>"))

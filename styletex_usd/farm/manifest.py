@@ -208,8 +208,11 @@ def plan(options, tasks: int, *, cost_model: CostModel = CostModel(), reporter=N
 
 def write_plan(run: PreparedRun, tasks: int, *, cost_model: CostModel = CostModel()) -> dict[str, Any]:
     """Split a prepared run into ``tasks`` balanced tasks and write its manifest; returns it."""
+    from ..guidance.registry import GUIDANCES
+
     options = run.options
-    iterations = run.config.optimize.iterations
+    # A painting guidance optimises nothing: its cost is its texels (and the fixed per-object cost).
+    iterations = 0 if GUIDANCES.find(run.config.guidance).paints_texture else run.config.optimize.iterations
     texels = object_texels(run)
     costs = [
         (m.prim_path, estimate_cost(m.triangle_count, iterations, cost_model, texels=texels[m.prim_path]))
