@@ -176,6 +176,7 @@ def pad_gutters(rgb: np.ndarray, covered: np.ndarray, padding: int) -> np.ndarra
     distance, (rows, cols) = distance_transform_edt(~covered, return_indices=True)
     near = ~covered & (distance <= padding)
     out[near] = rgb[rows[near], cols[near]]
+    del distance, rows, cols  # before the push-pull's own full-size buffers
     filled = covered | near
     if filled.all():
         return out
@@ -185,15 +186,22 @@ def pad_gutters(rgb: np.ndarray, covered: np.ndarray, padding: int) -> np.ndarra
 def _pushpull(rgb: np.ndarray, known: np.ndarray) -> np.ndarray:
     import OpenImageIO as oiio
 
-    alpha = known.astype(np.float32)[..., None]
-    rgba = np.concatenate([rgb * alpha, alpha], axis=-1)  # associated alpha, holes at alpha 0
-    src = oiio.ImageBuf(oiio.ImageSpec(rgb.shape[1], rgb.shape[0], 4, oiio.FLOAT))
-    src.set_pixels(oiio.ROI(), np.ascontiguousarray(rgba))
+    # One full-size copy alive at a time where possible: a 4096^2 RGBA float image is 256 MB.
+    height, width = rgb.shape[:2]
+    rgba = np.empty((height, width, 4), np.float32)  # associated alpha, holes at alpha 0
+    rgba[..., 3] = known
+    np.multiply(rgb, rgba[..., 3:4], out=rgba[..., :3])
+    src = oiio.ImageBuf(oiio.ImageSpec(width, height, 4, oiio.FLOAT))
+    src.set_pixels(oiio.ROI(), rgba)
+    del rgba
     dst = oiio.ImageBufAlgo.fillholes_pushpull(src)
+    del src
     if dst.has_error:
         raise RuntimeError(f"push-pull fill failed: {dst.geterror()}")
-    filled = dst.get_pixels(oiio.FLOAT).reshape(rgb.shape[0], rgb.shape[1], 4)
-    a = np.maximum(filled[..., 3:4], 1e-12)
-    out = np.clip(filled[..., :3] / a, 0.0, 1.0)
+    filled = dst.get_pixels(oiio.FLOAT).reshape(height, width, 4)
+    del dst
+    out = filled[..., :3] / np.maximum(filled[..., 3:4], 1e-12)
+    del filled
+    np.clip(out, 0.0, 1.0, out=out)
     out[known] = rgb[known]
-    return out.astype(np.float32)
+    return out.astype(np.float32, copy=False)

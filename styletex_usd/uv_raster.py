@@ -70,8 +70,9 @@ def rasterize_uv(corners: np.ndarray, resolution: int) -> UVRaster:
     # pattern sorts like the float, and the triangle index breaks ties towards the lowest.
     best_key = np.full(r * r, np.iinfo(np.int64).max, dtype=np.int64)
     best_tri = np.full(r * r, -1, dtype=np.int64)
-    best_dist = np.zeros(r * r, dtype=np.float64)
-    best_bary = np.zeros((r * r, 2), dtype=np.float64)
+    # Stored as they are returned (float32): a 4096^2 raster's float64 copies would be 400 MB more.
+    best_dist = np.zeros(r * r, dtype=np.float32)
+    best_bary = np.zeros((r * r, 2), dtype=np.float32)
     for cand in _candidates(corners, r):
         dist32 = cand.distance.astype(np.float32)
         key = (dist32.view(np.int32).astype(np.int64) << 32) | cand.triangle
@@ -79,14 +80,14 @@ def rasterize_uv(corners: np.ndarray, resolution: int) -> UVRaster:
         win = key == best_key[cand.texel]
         tex = cand.texel[win]
         best_tri[tex] = cand.triangle[win]
-        best_dist[tex] = cand.distance[win]
+        best_dist[tex] = dist32[win]
         best_bary[tex] = cand.barycentric[win]
     best_dist[best_tri < 0] = 0.0
     return UVRaster(
         resolution=r,
         triangle=best_tri.reshape(r, r),
-        barycentric=best_bary.astype(np.float32).reshape(r, r, 2),
-        distance=best_dist.astype(np.float32).reshape(r, r),
+        barycentric=best_bary.reshape(r, r, 2),
+        distance=best_dist.reshape(r, r),
     )
 
 

@@ -72,6 +72,6 @@ class QuiltingGuidance(Guidance):
             config=self.config,
             seed=request.seed,
             guide=guide,
-            layout=request.layout,
+            texture_layout=request.layout,
         )
         return Painted(painting.rgb, painting.stats, painting.tiles)

@@ -111,24 +111,24 @@ def paint_texture(
     config: PainterConfig,
     seed: int,
     guide: Guide | None = None,
-    layout: TextureLayout | None = None,
+    texture_layout: TextureLayout | None = None,
 ) -> Painting:
     """The object's texture(s), painted from ``style`` ((H, W, 3) float32 sRGB) whose width covers
     ``style_scale`` world units: one ``resolution``^2 texture through ``mesh.uv``, or the textures
-    of ``layout`` (one per UDIM tile, each at its own size; a "tiled" layout gets one tileable
-    painting, ``tileable.paint_tileable``)."""
+    of ``texture_layout`` (one per UDIM tile, each at its own size; a "tiled" layout gets one
+    tileable painting, ``tileable.paint_tileable``)."""
     if mesh.uv is None:
         raise MeshError(f"<{mesh.prim_path}>: cannot paint without UVs; run ensure_uvs first.")
     if not style_scale > 0:
         raise ValueError(f"style_scale = {style_scale}: give a positive length in scene units")
-    if layout is not None and layout.kind == "tiled":
+    if texture_layout is not None and texture_layout.kind == "tiled":
         from .tileable import paint_tileable
 
-        return paint_tileable(style, style_scale=style_scale, layout=layout, config=config, seed=seed)
+        return paint_tileable(style, style_scale=style_scale, layout=texture_layout, config=config, seed=seed)
     rng = np.random.default_rng(seed)
 
     # 1. Texels and their surface points, over every texture of the layout.
-    texels = layout_texels(mesh, layout, resolution)
+    texels = layout_texels(mesh, texture_layout, resolution)
     if not texels.count:
         return Painting(texels.padded(None, padding)[0], {"charts": 0}, texels.padded(None, padding))
     triangle, barycentric, points = texels.triangle, texels.barycentric, texels.points
@@ -189,8 +189,11 @@ def paint_texture(
     }
     if guide_values is not None:
         stats["guide_correlation"] = guide_correlation(colors, guide_values)
-    # 6. Gutters, texture by texture.
-    tiles = texels.padded(np.clip(colors, 0.0, 1.0), padding)
+    # 6. Gutters, texture by texture. The per-texel surface data goes first: a 4096^2 texture's is
+    # about a gigabyte, which the gutter fill would otherwise add to.
+    del triangle, barycentric, points, texel_chart, canvas
+    texels.keep_coverage_only()
+    tiles = texels.padded(np.clip(colors, 0.0, 1.0, out=colors), padding)
     return Painting(tiles[0], stats, tiles)
 
 
@@ -199,7 +202,7 @@ class LayoutTexels:
     """Step 1: the covered texels of every texture of a layout, in one list (row-major, texture by
     texture), with the surface point each shows."""
 
-    rasters: list  # uv_raster.UVRaster per texture
+    rasters: list  # per texture: its side (``resolution``) and which texels are ``covered``
     triangle: np.ndarray  # (N,) mesh triangle of each texel
     barycentric: np.ndarray  # (N, 2)
     points: np.ndarray  # (N, 3) world
@@ -208,6 +211,10 @@ class LayoutTexels:
     @property
     def count(self) -> int:
         return len(self.triangle)
+
+    def keep_coverage_only(self) -> None:
+        """Let go of everything but which texels are covered (all ``padded`` needs)."""
+        self.triangle = self.barycentric = self.points = np.zeros(0)
 
     def padded(self, colors: np.ndarray | None, padding: int) -> list[np.ndarray]:
         """Step 6: ``colors`` (N, 3) put back into each texture, gutters padded (``bake.pad_gutters``)."""
@@ -224,6 +231,12 @@ class LayoutTexels:
         return out
 
 
+@dataclass
+class _Coverage:
+    resolution: int
+    covered: np.ndarray
+
+
 def layout_texels(mesh: MeshData, layout: TextureLayout | None, resolution: int) -> LayoutTexels:
     """The texels of ``layout``'s textures (one ``resolution``^2 texture through ``mesh.uv`` when
     None) and their surface points (``uv_raster``, ``bake.surface_points``)."""
@@ -235,14 +248,16 @@ def layout_texels(mesh: MeshData, layout: TextureLayout | None, resolution: int)
         rasters = [rasterize_uv(layout.tile_corners(mesh, tile), tile.side) for tile in layout.tiles]
         owners = [tile.triangles for tile in layout.tiles]
         density = min(tile.density for tile in layout.tiles)
-    triangles, barycentrics = [], []
+    triangles, barycentrics, coverage = [], [], []
     for raster, owner in zip(rasters, owners, strict=True):
         covered = raster.covered
         triangles.append(np.asarray(owner, np.int64)[raster.triangle[covered]])
         barycentrics.append(raster.barycentric[covered])
+        coverage.append(_Coverage(raster.resolution, covered))  # all that is kept of the raster
+    del rasters
     triangle = np.concatenate(triangles)
     barycentric = np.concatenate(barycentrics)
-    return LayoutTexels(rasters, triangle, barycentric, surface_points(mesh, triangle, barycentric), density)
+    return LayoutTexels(coverage, triangle, barycentric, surface_points(mesh, triangle, barycentric), density)
 
 
 def texel_density(mesh: MeshData, resolution: int) -> float:
@@ -285,7 +300,7 @@ class CanvasLayout:
         s_max = np.full(count, -np.inf)
         t_min = np.full(count, np.inf)
         t_max = np.full(count, -np.inf)
-        st = plane_coordinates(points, bases[texel_chart], density)
+        st = chart_plane_coordinates(points, bases, texel_chart, density)
         np.minimum.at(s_min, texel_chart, st[:, 0])
         np.maximum.at(s_max, texel_chart, st[:, 0])
         np.minimum.at(t_min, texel_chart, st[:, 1])
@@ -300,14 +315,18 @@ class CanvasLayout:
 
     def pixel_of(self, points: np.ndarray, chart: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Canvas (row, col), continuous, of points read in ``chart``'s rectangle."""
-        st = plane_coordinates(points, self.bases[chart], self.density)
+        st = chart_plane_coordinates(points, self.bases, chart, self.density)
         col = self.left[chart] + (st[:, 0] - self.s_min[chart])
         row = self.top[chart] + (self.t_max[chart] - st[:, 1])
         return row, col
 
     def sample(self, canvas: np.ndarray, points: np.ndarray, chart: np.ndarray) -> np.ndarray:
-        row, col = self.pixel_of(points, chart)
-        return sample_bilinear(canvas, row, col)
+        out = np.empty((len(points), canvas.shape[2]), np.float32)
+        for start in range(0, len(points), PLANE_CHUNK):  # bounded temporaries on large textures
+            stop = start + PLANE_CHUNK
+            row, col = self.pixel_of(points[start:stop], chart[start:stop])
+            out[start:stop] = sample_bilinear(canvas, row, col)
+        return out
 
     def splat(self, points: np.ndarray, chart: np.ndarray, values: np.ndarray) -> np.ndarray:
         """A (height, width) map of per-point values on the canvas: the mean of the points landing
@@ -330,6 +349,21 @@ class CanvasLayout:
 def plane_coordinates(points: np.ndarray, bases: np.ndarray, density: float) -> np.ndarray:
     """(N, 2) painting pixels (s right, t up) of points in per-point plane bases (N, 2, 3)."""
     return np.einsum("nd,nkd->nk", points, bases) * density
+
+
+#: Texels whose chart bases are gathered at once: a 4096^2 texture's (N, 2, 3) float64 bases would
+#: take 800 MB in one piece.
+PLANE_CHUNK = 1 << 20
+
+
+def chart_plane_coordinates(points: np.ndarray, bases: np.ndarray, chart: np.ndarray, density: float) -> np.ndarray:
+    """``plane_coordinates`` of points in their charts' bases (``bases`` (C, 2, 3), ``chart`` (N,)),
+    a bounded number of points at a time."""
+    out = np.empty((len(points), 2))
+    for start in range(0, len(points), PLANE_CHUNK):
+        stop = start + PLANE_CHUNK
+        out[start:stop] = plane_coordinates(points[start:stop], bases[chart[start:stop]], density)
+    return out
 
 
 def shelf_layout(size: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, int]:
