@@ -4,10 +4,12 @@ Run with a Python that has ``bpy`` 4.5 (``.venv-blender/bin/python``, made by th
 command)::
 
     .venv-blender/bin/python benchmarks/blender_render.py OUT/market.styletex.usda market.png \
-        [--size 480] [--azimuth 30] [--elevation 30] [--samples 16]
+        [--size 480] [--azimuth 30] [--elevation 30] [--samples 16] [--frame Counter --frame Crate]
+        [--zoom 1.0]
 
-One camera is fitted to every mesh instance, from the given azimuth (degrees around the up axis
-from the stage's front) and elevation; a sun and a dim sky light the scene.
+One camera is fitted to every mesh instance (with ``--frame NAME``, to the objects whose Blender name
+starts with one of the names), from the given azimuth (degrees around the up axis from the stage's
+front) and elevation, and moved in by ``--zoom``; a sun and a dim sky light the scene.
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ def main(argv: list[str]) -> int:
     parser.add_argument("--azimuth", type=float, default=30.0)
     parser.add_argument("--elevation", type=float, default=30.0)
     parser.add_argument("--samples", type=int, default=16)
+    parser.add_argument("--frame", action="append", default=[], help="fit the camera to these objects only")
+    parser.add_argument("--zoom", type=float, default=1.0, help="closer than the fit by this factor")
     args = parser.parse_args(argv)
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -38,8 +42,12 @@ def main(argv: list[str]) -> int:
     depsgraph = bpy.context.evaluated_depsgraph_get()
     corners = []
     for instance in depsgraph.object_instances:
-        if instance.object.type == "MESH":
+        framed = not args.frame or any(instance.object.name.startswith(name) for name in args.frame)
+        if instance.object.type == "MESH" and framed:
             corners += [instance.matrix_world.copy() @ Vector(c) for c in instance.object.bound_box]
+    if not corners:
+        print(f"no mesh object named {' or '.join(args.frame)} in {args.layer}", file=sys.stderr)
+        return 1
     lo = Vector([min(c[i] for c in corners) for i in range(3)])
     hi = Vector([max(c[i] for c in corners) for i in range(3)])
     centre, radius = (lo + hi) / 2, max((hi - lo).length / 2, 1e-3)
@@ -54,7 +62,7 @@ def main(argv: list[str]) -> int:
     camera.data.angle = math.radians(35)
     camera.data.clip_start, camera.data.clip_end = radius * 0.01, radius * 20
     # The bounding sphere of the box is loose on a flat set: come in to 80 % of its fitting distance.
-    camera.location = centre + direction * 0.8 * radius / math.sin(math.radians(17.5))
+    camera.location = centre + direction * 0.8 * radius / math.sin(math.radians(17.5)) / args.zoom
     camera.rotation_euler = (centre - camera.location).to_track_quat("-Z", "Y").to_euler()
 
     sun = bpy.data.objects.new("Sun", bpy.data.lights.new("Sun", "SUN"))

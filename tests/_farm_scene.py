@@ -107,8 +107,9 @@ def invoke(args: list[str]):
     return CliRunner().invoke(app, args, env=env)
 
 
-def assert_every_final_file_is_whole(out: Path, size: int = 32) -> None:
-    """Every final file under ``out`` reads whole: images decode, JSON parses, layers open."""
+def assert_every_final_file_is_whole(out: Path) -> None:
+    """Every final file under ``out`` reads whole: images decode to a square power-of-two texture
+    (of the size the object's result records, when it has one), JSON parses, layers open."""
     import OpenImageIO as oiio
 
     for path in out.rglob("*"):
@@ -119,7 +120,12 @@ def assert_every_final_file_is_whole(out: Path, size: int = 32) -> None:
             assert image is not None, f"{path} is not a readable image"
             pixels = image.read_image()
             image.close()
-            assert pixels is not None and pixels.shape[:2] == (size, size), path
+            assert pixels is not None, path
+            side = pixels.shape[0]
+            assert pixels.shape[:2] == (side, side) and side >= 8 and side & (side - 1) == 0, path
+            record = path.parent / "result.json"
+            if record.is_file() and (json.loads(record.read_text()).get("texels") or {}).get("layout") == "single":
+                assert side == json.loads(record.read_text())["texels"]["size"], path
         elif path.suffix == ".json":
             json.loads(path.read_text())
         elif path.suffix == ".usda":

@@ -62,12 +62,12 @@ def test_the_density_is_printed_recorded_and_part_of_every_objects_key(tmp_path)
 def test_udim_tiles_are_written_bound_through_udim_and_packaged(tmp_path, guidance):
     scene = write_udim_scene(tmp_path / "scene" / "udim.usda")
     preset = PAINT if guidance == "quilting" else FAST
-    summary = stylize(scene, tmp_path / "out", *preset, "--usdz")
+    summary = stylize(scene, tmp_path / "out", *preset, "--usdz", "--format", "both")
     fence = next(o for o in summary["objects"] if o["prim"] == "/World/Fence")
     assert fence["uv"] == "existing:st" and fence["texels"]["layout"] == "udim"
     names = [Path(t).name for t in fence["texture"]]
-    assert names == [f"basecolor.{tile}.png" for tile in fence_tiles()]
-    for path, tile in zip(fence["texture"], fence_tiles(), strict=True):
+    assert names == [f"basecolor.{tile}.{ext}" for ext in ("png", "exr") for tile in fence_tiles()]
+    for path, tile in zip(fence["texture"], fence_tiles(), strict=False):
         assert image_side(path) == fence["texels"]["tiles"][str(tile)]["size"]
         assert read_image_rgb(Path(path)).std() > 0.02  # painted or baked, not left flat
     stage = Usd.Stage.Open(summary["output_layer"])
@@ -76,12 +76,15 @@ def test_udim_tiles_are_written_bound_through_udim_and_packaged(tmp_path, guidan
     assert asset.path.endswith("basecolor.<UDIM>.png") and UsdShade.UdimUtils.IsUdimIdentifier(asset.path)
     layer = Sdf.Layer.FindOrOpen(summary["output_layer"])
     resolved = UsdShade.UdimUtils.ResolveUdimTilePaths(asset.path, layer)
-    assert [Path(p).resolve() for p, _ in resolved] == [Path(t) for t in fence["texture"]]
+    assert [Path(p).resolve() for p, _ in resolved] == [Path(t) for t in fence["texture"][: len(fence_tiles())]]
+    exr = stage.GetPrimAtPath(fence["material"]).GetAttribute("styletex:basecolorExr").Get()
+    assert exr.path.endswith("basecolor.<UDIM>.exr")  # the EXR masters, tile by tile, recorded too
     # The authored st is read as it is: no new UV set on the fence.
     assert not layer.GetPropertyAtPath("/World/Fence.primvars:st")
     packed = zipfile.ZipFile(summary["usdz"]).namelist()
     for tile in fence_tiles():
         assert any(name.endswith(f"basecolor.{tile}.png") and "Fence" in name for name in packed), tile
+    assert not any(name.endswith(".exr") for name in packed)
 
 
 def test_a_huge_ground_repeats_one_tileable_painting_that_passes_the_palette_check(tmp_path):
