@@ -63,9 +63,18 @@ def before_rows(meshes, resolution: int) -> list[dict]:
                 "size": resolution,
                 "density": layout_density(resolution, uv, area),
                 "layout": kind,
+                "select": _through_every_instance(mesh),
             }
         )
     return rows
+
+
+def _through_every_instance(mesh) -> list[str]:
+    """The prim paths that select ``mesh`` in every instance that shows it (``--prim`` each)."""
+    if not mesh.instanced:
+        return [mesh.prim_path]
+    first = next(r for r in mesh.instance_roots if mesh.prim_path.startswith(r + "/"))
+    return [root + mesh.prim_path[len(first) :] for root in sorted(mesh.instance_roots)]
 
 
 def after_rows(scene: Path, preset: str, resolution: int | None):
@@ -169,13 +178,16 @@ def covered_masks(scene: Path, obj: dict) -> tuple[list[np.ndarray], list[np.nda
     return images, masks
 
 
-def paint_both(scene: Path, style: Path, preset: str, workdir: Path, before: list[dict], resolution: int | None):
+def paint_both(
+    scene: Path, style: Path, preset: str, workdir: Path, before: list[dict], resolution: int | None, scale: float
+):
     from styletex_usd.evaluate.measures import palette_check
     from styletex_usd.io.images import read_image_rgb
 
-    extra = ["--resolution", str(resolution)] if resolution else []
+    # The scene's style scale for every run: an object alone would take its own size for it.
+    extra = (["--resolution", str(resolution)] if resolution else []) + ["--style-scale", repr(scale)]
     image = read_image_rgb(style)
-    layers = []
+    results = []
     checks = {}
     for row in before:
         out = workdir / "before" / Path(row["prim"]).name
@@ -185,16 +197,18 @@ def paint_both(scene: Path, style: Path, preset: str, workdir: Path, before: lis
             out,
             style,
             preset,
-            extra + ["--prim", row["prim"], "--uv-repack", "never", "--texel-density", repr(row["density"])],
+            extra
+            + [arg for prim in row["select"] for arg in ("--prim", prim)]
+            + ["--uv-repack", "never", "--texel-density", repr(row["density"])],
         )
         obj = summary["objects"][0]
-        layers.append(Path(summary["output_layer"]))
+        results.append(Path(obj["texture"][0]).parent)
         checks[row["prim"]] = {"before": palette_check(*covered_masks(scene, obj), image)}
     after = stylize(scene, workdir / "after", style, preset, extra)
     for obj in after["objects"]:
         checks[obj["prim"]]["after"] = palette_check(*covered_masks(scene, obj), image)
-    _compose(workdir / "before.usda", layers, scene)
-    _compose(workdir / "after.usda", [Path(after["output_layer"])], scene)
+    _compose(workdir / "before.usda", results, scene)
+    _compose(workdir / "after.usda", [Path(t).parent for o in after["objects"] for t in o["texture"][:1]], scene)
     print("\n| object | before: p80 | occupancy | after: p80 | occupancy |")
     print("|---|---|---|---|---|")
     for prim, c in checks.items():
@@ -204,17 +218,15 @@ def paint_both(scene: Path, style: Path, preset: str, workdir: Path, before: lis
     return checks
 
 
-def _compose(path: Path, layers: list[Path], scene: Path) -> None:
-    """One root layer over the given output layers (each of which sublayers the scene)."""
-    from pxr import Sdf, Usd, UsdGeom
+def _compose(path: Path, folders: list[Path], scene: Path) -> None:
+    """One output layer over the scene binding the results saved in ``folders`` (the runs' object
+    folders), written by the tool's own writer."""
+    from styletex_usd.results import ObjectResult
+    from styletex_usd.scene.stage_io import open_stage
+    from styletex_usd.scene.write_layer import write_output_layer
 
-    stage = Usd.Stage.Open(str(scene))
-    layer = Sdf.Layer.CreateNew(str(path))
-    layer.pseudoRoot.SetInfo("upAxis", UsdGeom.GetStageUpAxis(stage))
-    layer.pseudoRoot.SetInfo("metersPerUnit", float(UsdGeom.GetStageMetersPerUnit(stage)))
-    for sub in layers:
-        layer.subLayerPaths.append(str(sub.resolve()))
-    layer.Save()
+    results = [ObjectResult.load(folder) for folder in folders]
+    write_output_layer(open_stage(scene), scene, path, [r for r in results if r is not None])
 
 
 def main(argv: list[str]) -> int:
@@ -250,7 +262,7 @@ def main(argv: list[str]) -> int:
         report[preset] = {"density": run.texel_density.to_json(), "before": before, "after": after, "stats": stats}
         if args.paint:
             report[preset]["palette"] = paint_both(
-                scene, args.paint, preset, args.workdir / preset, before, args.resolution
+                scene, args.paint, preset, args.workdir / preset, before, args.resolution, run.style_scale
             )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
