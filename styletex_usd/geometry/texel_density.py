@@ -86,10 +86,6 @@ def size_texture(density: float, uv_area: float, world_area: float, lo: int, hi:
     return Sized(side, layout_density(side, uv_area, world_area), capped)
 
 
-def floor_power_of_two(value: int) -> int:
-    return 1 << (max(1, int(value)).bit_length() - 1)
-
-
 # ------------------------------------------------------------------------------------ the scene's density
 
 
@@ -105,12 +101,13 @@ class TexelEstimate:
     parts: tuple[tuple[float, float], ...]
     repack_fill: float | None = None
     tileable: bool = False
+    udim: bool = False  # one texture per part, each sized alone: never repacked nor repeated
 
     def texels(self, density: float, lo: int, hi: int, tile_world: float) -> int:
         total = 0
         for world, uv in self.parts:
             need = needed_side(density, uv, world)
-            if need > hi and len(self.parts) == 1:
+            if need > hi and not self.udim:
                 if self.repack_fill is not None and self.repack_fill > uv:
                     need = needed_side(density, self.repack_fill, world)
                 if need > hi and self.tileable:
@@ -123,16 +120,11 @@ class TexelEstimate:
         """Densities at which one of this object's textures just reaches its size."""
         sides = [float(1 << k) for k in range(lo.bit_length() - 1, hi.bit_length())]
         scales = [math.sqrt(world / uv) for world, uv in self.parts if uv > 0 and world > 0]
-        if len(self.parts) == 1 and self.repack_fill is not None and scales:
+        if not self.udim and self.repack_fill is not None and scales:
             scales.append(math.sqrt(self.parts[0][0] / self.repack_fill))
-        if self.tileable and tile_world > 0:
+        if self.tileable and not self.udim and tile_world > 0:
             scales.append(tile_world)
         return [side / scale for scale in scales for side in sides]
-
-
-def huge_surface(density: float, world_area: float, best_fill: float, hi: int) -> bool:
-    """Whether a surface cannot reach ``density`` within ``hi`` even through its best layout."""
-    return needed_side(density, best_fill, world_area) > hi * (1.0 + _REACH)
 
 
 def estimate_texels(mesh: MeshData, *, repack: str, repack_below: float, tileable: bool) -> TexelEstimate:
@@ -148,7 +140,7 @@ def estimate_texels(mesh: MeshData, *, repack: str, repack_below: float, tileabl
     tiles = udim_tiles(corners)
     if tiles is not None:
         parts = tuple((float(world[tiles == t].sum()), float(uv[tiles == t].sum())) for t in np.unique(tiles).tolist())
-        return TexelEstimate(parts)
+        return TexelEstimate(parts, udim=True)
     span = corners.reshape(-1, 2).max(axis=0) - corners.reshape(-1, 2).min(axis=0)
     fill = float(min(uv.sum(), 1.0))
     if (span > 1.5).any() or fill <= 1e-10:  # repeating or degenerate: new xatlas UVs
@@ -241,8 +233,6 @@ __all__ = [
     "TexelEstimate",
     "choose_texel_density",
     "estimate_texels",
-    "floor_power_of_two",
-    "huge_surface",
     "layout_density",
     "needed_side",
     "power_of_two_at_least",

@@ -20,6 +20,7 @@ more than the density), one larger than ``max_resolution`` is cut to it (capped 
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -121,6 +122,7 @@ def plan_texture(
     world = triangle_world_areas(mesh)
     area = float(world.sum())
     authored_fill = _fill(mesh) if mesh.uv is not None else 0.0
+    authored_fill = authored_fill if math.isfinite(authored_fill) else 0.0  # NaN UVs: xatlas below
     # 4, decided first where it is sure: no layout could reach the density, so no UVs are made for it.
     if tileable and needed_side(density, max(authored_fill, PACKED_FILL), area) > hi:
         return _tiled(mesh, density, bake, tile_world)

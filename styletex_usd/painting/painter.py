@@ -130,7 +130,8 @@ def paint_texture(
     # 1. Texels and their surface points, over every texture of the layout.
     texels = layout_texels(mesh, texture_layout, resolution)
     if not texels.count:
-        return Painting(texels.padded(None, padding)[0], {"charts": 0}, texels.padded(None, padding))
+        empty = texels.padded(None, padding)
+        return Painting(empty[0], {"charts": 0}, empty)
     triangle, barycentric, points = texels.triangle, texels.barycentric, texels.points
 
     # 2. Charts, and where each texel lies in its chart's plane, in painting pixels.
