@@ -49,6 +49,9 @@ class ObjectResult:
     reason: str = "new"
     changed: list[str] = field(default_factory=list)
     key_inputs: dict[str, str] = field(default_factory=dict)  # digest of each part of the key
+    # How its texture was sized (``geometry.texture_layout.TextureLayout.describe``): size, achieved
+    # texel density, what capped it, the layout ("single", "udim", "tiled") and where its UVs came from.
+    texels: dict[str, Any] | None = None
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
@@ -104,6 +107,7 @@ class RunSummary:
     usdz: str | None = None  # the packaged scene, with --usdz
     style_scale: float | None = None  # the style image's world width on every object (stage units)
     style_scale_source: str = ""
+    texel_density: dict[str, Any] | None = None  # value (texels per scene unit), per_metre, source
 
     @property
     def failed(self) -> list[str]:
@@ -118,6 +122,7 @@ class RunSummary:
             "guidance_description": self.guidance_description,
             "preset": self.preset,
             "style_scale": {"value": self.style_scale, "source": self.style_scale_source},
+            "texel_density": self.texel_density,
             "objects": [
                 {
                     "prim": o.prim,
@@ -134,6 +139,7 @@ class RunSummary:
                     "error": o.error,
                     "warnings": o.warnings,
                     "nonfinite_steps": o.nonfinite_steps,
+                    "texels": o.texels,
                 }
                 for o in objects
             ],

@@ -37,6 +37,8 @@ def plan_command(
     style_scale: opt.StyleScale = None,
     content_guide: opt.ContentGuide = None,
     cache: opt.Cache = None,
+    texel_density: opt.TexelDensity = None,
+    uv_repack: opt.UVRepack = None,
     json_out: opt.Json = False,
     quiet: opt.Quiet = False,
     debug: opt.Debug = False,
@@ -75,6 +77,8 @@ def plan_command(
             style_scale=style_scale,
             content_guide=content_guide,
             cache_dir=cache.absolute() if cache else None,
+            texel_density=texel_density,
+            uv_repack=uv_repack,
         )
         manifest = plan(options, tasks, reporter=reporter_for(out))
         if json_out:

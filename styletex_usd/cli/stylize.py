@@ -77,6 +77,8 @@ def stylize_command(
     content_guide: opt.ContentGuide = None,
     cache: opt.Cache = None,
     check: opt.Check = False,
+    texel_density: opt.TexelDensity = None,
+    uv_repack: opt.UVRepack = None,
     json_out: opt.Json = False,
     quiet: opt.Quiet = False,
     debug: opt.Debug = False,
@@ -121,6 +123,8 @@ def stylize_command(
             style_scale=style_scale,
             content_guide=content_guide,
             cache_dir=cache.absolute() if cache else None,
+            texel_density=texel_density,
+            uv_repack=uv_repack,
         )
         if check:
             check_refusals(usdz=usdz, preview=preview, task=task)

@@ -7,7 +7,7 @@ style, preset, guidance, seed, version and the scene-wide settings a painting de
 rerun names what changed instead of only seeing that the key did. Reasons, as ``--json`` spells
 them: ``reused`` and ``cache`` (nothing is computed), ``new``, ``forced``, ``failed`` (it failed last
 time), ``missing`` (its files are gone), or the first changed part of the key (``mesh``, ``uvs``,
-``style``, ``preset``, ``guidance``, ``scale``, ``look``, ``seed``, ``version``, ...).
+``style``, ``preset``, ``guidance``, ``scale``, ``texels``, ``look``, ``seed``, ``version``, ...).
 """
 
 from __future__ import annotations
@@ -46,6 +46,7 @@ REASON_WORDS = {
     "preset": "the preset changed",
     "guidance": "the guidance changed",
     "scale": "the style scale changed",
+    "texels": "the texel density changed",
     "look": "its old look changed",
 }
 
@@ -80,11 +81,12 @@ def key_inputs_of(run: PreparedRun, mesh: MeshData) -> dict[str, str]:
     setting = run.settings[mesh.prim_path]
     style = run.styles[(setting.style_path, setting.content_prompt)]
     guidance = run.load_guidance()
-    scene = None
+    # Every texture is sized to the scene's texel density, and a new UV set gets the run's name for it.
+    scene = {"texels": {"density": run.texel_density.value, "uv_names": run.uv_names.get(mesh.prim_path)}}
     if guidance.paints_texture:
         # A painting depends on the scene-wide scale and, with an albedo guide, on the prim's old look.
         base = base_color_of(run, mesh)
-        scene = {"scale": run.style_scale, "look": base and base.identity}
+        scene |= {"scale": run.style_scale, "look": base and base.identity}
     return key_inputs(
         mesh,
         style,
