@@ -18,7 +18,7 @@ import torch
 from .datatypes import MeshData
 from .errors import MeshError
 from .fields.base import TextureField
-from .uv_raster import UVRaster, rasterize_uv
+from .uv_raster import UVRaster, interpolate_corners, pad_gutters, rasterize_uv, surface_points, surface_samples
 
 # Surface samples sent to the field at once (bounds memory for large textures).
 QUERY_CHUNK = 1 << 16
@@ -108,41 +108,11 @@ def bake_layout(field: TextureField, mesh: MeshData, layout, padding: int, *, fi
         triangle = np.asarray(tile.triangles, np.int64)[raster.triangle[covered]]
         barycentric = raster.barycentric[covered]
         positions = normalize_positions(mesh, surface_points(mesh, triangle, barycentric))
-        st = _interpolate(field_uv, triangle, barycentric).astype(np.float32)
+        st = interpolate_corners(field_uv, triangle, barycentric).astype(np.float32)
         rgb = np.zeros((tile.side, tile.side, 3), dtype=np.float32)
         rgb[covered] = _query(field, positions, st, device)
         images.append(pad_gutters(np.nan_to_num(np.clip(rgb, 0.0, 1.0), nan=0.0), covered, padding))
     return images
-
-
-def surface_samples(mesh: MeshData, raster: UVRaster) -> tuple[np.ndarray, np.ndarray]:
-    """World positions (N, 3) float64 and st (N, 2) float32 of the covered texels, row-major."""
-    covered = raster.covered
-    tri = raster.triangle[covered]
-    bary = raster.barycentric[covered]
-    return surface_points(mesh, tri, bary), _interpolate(np.asarray(mesh.uv.corners), tri, bary).astype(np.float32)
-
-
-def surface_points(mesh: MeshData, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
-    """(N, 3) float64 world points at (triangle, barycentric (u, v) = weights of corners 1 and 2)."""
-    triangles = np.asarray(mesh.triangles)
-    points = np.asarray(mesh.points, dtype=np.float64)
-    out = np.empty((len(triangle), 3))
-    for start in range(0, len(triangle), QUERY_CHUNK):  # bounded temporaries for 4096^2 textures
-        stop = start + QUERY_CHUNK
-        corners = points[triangles[triangle[start:stop]]]  # (n, 3, 3)
-        out[start:stop] = np.einsum("nk,nkd->nd", _weights(barycentric[start:stop]), corners)
-    return out
-
-
-def _weights(barycentric: np.ndarray) -> np.ndarray:
-    bary = np.asarray(barycentric, dtype=np.float64)
-    return np.stack([1.0 - bary[:, 0] - bary[:, 1], bary[:, 0], bary[:, 1]], axis=-1)  # (N, 3)
-
-
-def _interpolate(values: np.ndarray, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
-    """(N, D) of per-corner ``values`` (F, 3, D) at (triangle, barycentric)."""
-    return np.einsum("nk,nkd->nd", _weights(barycentric), np.asarray(values, dtype=np.float64)[triangle])
 
 
 def _query_field(field: TextureField, mesh: MeshData, raster: UVRaster) -> np.ndarray:
@@ -161,47 +131,3 @@ def _query(field: TextureField, positions: np.ndarray, st: np.ndarray, device) -
             uv = torch.from_numpy(st[start:stop]).to(device)
             out[start:stop] = field(pos, uv).detach().to("cpu", torch.float32).numpy()
     return out
-
-
-def pad_gutters(rgb: np.ndarray, covered: np.ndarray, padding: int) -> np.ndarray:
-    """Fill uncovered texels: nearest covered color within ``padding`` texels, push-pull beyond."""
-    from scipy.ndimage import distance_transform_edt
-
-    out = rgb.copy()
-    if covered.all():
-        return out
-    if not covered.any():
-        out[:] = 0.5
-        return out
-    distance, (rows, cols) = distance_transform_edt(~covered, return_indices=True)
-    near = ~covered & (distance <= padding)
-    out[near] = rgb[rows[near], cols[near]]
-    del distance, rows, cols  # before the push-pull's own full-size buffers
-    filled = covered | near
-    if filled.all():
-        return out
-    return _pushpull(out, filled)
-
-
-def _pushpull(rgb: np.ndarray, known: np.ndarray) -> np.ndarray:
-    import OpenImageIO as oiio
-
-    # One full-size copy alive at a time where possible: a 4096^2 RGBA float image is 256 MB.
-    height, width = rgb.shape[:2]
-    rgba = np.empty((height, width, 4), np.float32)  # associated alpha, holes at alpha 0
-    rgba[..., 3] = known
-    np.multiply(rgb, rgba[..., 3:4], out=rgba[..., :3])
-    src = oiio.ImageBuf(oiio.ImageSpec(width, height, 4, oiio.FLOAT))
-    src.set_pixels(oiio.ROI(), rgba)
-    del rgba
-    dst = oiio.ImageBufAlgo.fillholes_pushpull(src)
-    del src
-    if dst.has_error:
-        raise RuntimeError(f"push-pull fill failed: {dst.geterror()}")
-    filled = dst.get_pixels(oiio.FLOAT).reshape(height, width, 4)
-    del dst
-    out = filled[..., :3] / np.maximum(filled[..., 3:4], 1e-12)
-    del filled
-    np.clip(out, 0.0, 1.0, out=out)
-    out[known] = rgb[known]
-    return out.astype(np.float32, copy=False)

@@ -1,4 +1,5 @@
-"""Rasterise a UV layout into texels, conservatively, with numpy.
+"""Rasterise a UV layout into texels, conservatively, with numpy; the surface point and st each
+covered texel shows (``surface_samples``), and the gutters between islands padded (``pad_gutters``).
 
 Texel space: texel (row i, col j) has its centre at st = ((j + 0.5) / R, 1 - (i + 0.5) / R), i.e. at
 continuous coordinates X = s * R - 0.5 = j and Y = (1 - t) * R - 0.5 = i (row 0 is the top, t = 1).
@@ -17,8 +18,12 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .datatypes import MeshData
 
 # Candidate (texel, triangle) pairs processed at once: bounds memory at ~100 MB whatever the mesh.
 CHUNK_PAIRS = 1 << 21
@@ -235,3 +240,85 @@ def _closest_point_barycentric(p, a, b, c) -> tuple[np.ndarray, np.ndarray]:
         dist[outside] = np.sqrt(best_d2)
     bary = np.clip(bary, 0.0, 1.0)
     return bary, dist
+
+
+# -- what the texels show: their surface points, and the gutters between islands ------------------
+
+#: Texels whose surface points are computed at once (bounded temporaries for 4096^2 textures).
+POINT_CHUNK = 1 << 16
+
+
+def surface_samples(mesh: MeshData, raster: UVRaster) -> tuple[np.ndarray, np.ndarray]:
+    """World positions (N, 3) float64 and st (N, 2) float32 of the covered texels, row-major."""
+    covered = raster.covered
+    tri = raster.triangle[covered]
+    bary = raster.barycentric[covered]
+    return surface_points(mesh, tri, bary), interpolate_corners(np.asarray(mesh.uv.corners), tri, bary).astype(
+        np.float32
+    )
+
+
+def surface_points(mesh: MeshData, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
+    """(N, 3) float64 world points at (triangle, barycentric (u, v) = weights of corners 1 and 2)."""
+    triangles = np.asarray(mesh.triangles)
+    points = np.asarray(mesh.points, dtype=np.float64)
+    out = np.empty((len(triangle), 3))
+    for start in range(0, len(triangle), POINT_CHUNK):  # bounded temporaries for 4096^2 textures
+        stop = start + POINT_CHUNK
+        corners = points[triangles[triangle[start:stop]]]  # (n, 3, 3)
+        out[start:stop] = np.einsum("nk,nkd->nd", _weights(barycentric[start:stop]), corners)
+    return out
+
+
+def _weights(barycentric: np.ndarray) -> np.ndarray:
+    bary = np.asarray(barycentric, dtype=np.float64)
+    return np.stack([1.0 - bary[:, 0] - bary[:, 1], bary[:, 0], bary[:, 1]], axis=-1)  # (N, 3)
+
+
+def interpolate_corners(values: np.ndarray, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
+    """(N, D) of per-corner ``values`` (F, 3, D) at (triangle, barycentric)."""
+    return np.einsum("nk,nkd->nd", _weights(barycentric), np.asarray(values, dtype=np.float64)[triangle])
+
+
+def pad_gutters(rgb: np.ndarray, covered: np.ndarray, padding: int) -> np.ndarray:
+    """Fill uncovered texels: nearest covered color within ``padding`` texels, push-pull beyond."""
+    from scipy.ndimage import distance_transform_edt
+
+    out = rgb.copy()
+    if covered.all():
+        return out
+    if not covered.any():
+        out[:] = 0.5
+        return out
+    distance, (rows, cols) = distance_transform_edt(~covered, return_indices=True)
+    near = ~covered & (distance <= padding)
+    out[near] = rgb[rows[near], cols[near]]
+    del distance, rows, cols  # before the push-pull's own full-size buffers
+    filled = covered | near
+    if filled.all():
+        return out
+    return _pushpull(out, filled)
+
+
+def _pushpull(rgb: np.ndarray, known: np.ndarray) -> np.ndarray:
+    import OpenImageIO as oiio
+
+    # One full-size copy alive at a time where possible: a 4096^2 RGBA float image is 256 MB.
+    height, width = rgb.shape[:2]
+    rgba = np.empty((height, width, 4), np.float32)  # associated alpha, holes at alpha 0
+    rgba[..., 3] = known
+    np.multiply(rgb, rgba[..., 3:4], out=rgba[..., :3])
+    src = oiio.ImageBuf(oiio.ImageSpec(width, height, 4, oiio.FLOAT))
+    src.set_pixels(oiio.ROI(), rgba)
+    del rgba
+    dst = oiio.ImageBufAlgo.fillholes_pushpull(src)
+    del src
+    if dst.has_error:
+        raise RuntimeError(f"push-pull fill failed: {dst.geterror()}")
+    filled = dst.get_pixels(oiio.FLOAT).reshape(height, width, 4)
+    del dst
+    out = filled[..., :3] / np.maximum(filled[..., 3:4], 1e-12)
+    del filled
+    np.clip(out, 0.0, 1.0, out=out)
+    out[known] = rgb[known]
+    return out.astype(np.float32, copy=False)

@@ -7,9 +7,9 @@ import pytest
 import torch
 from _meshes import unit_quad, uv_sphere
 
-from styletex_usd.bake import bake_texture, normalize_positions, pad_gutters, sample_texture
+from styletex_usd.bake import bake_texture, normalize_positions, sample_texture
 from styletex_usd.fields.base import TextureField
-from styletex_usd.uv_raster import rasterize_uv, to_texel_space
+from styletex_usd.uv_raster import pad_gutters, rasterize_uv, to_texel_space
 
 
 class PositionField(TextureField):

@@ -164,9 +164,8 @@ def chart_border_jump(mesh, painting_rgb, charts_of_texel, points):
 def test_chart_borders_are_cut_where_the_paintings_agree():
     # The same sphere with and without the border cut: with it, colours change across chart borders
     # about as much as inside charts; without it, each border is a line where two paintings collide.
-    from styletex_usd.bake import surface_samples
     from styletex_usd.painting.charts import assign_charts, chart_directions, welded_triangles
-    from styletex_usd.uv_raster import rasterize_uv
+    from styletex_usd.uv_raster import rasterize_uv, surface_samples
 
     style = stripes(size=96, period=10, width=3, angle_deg=20)
     mesh = uv_sphere(24, 48, with_uv=True)

@@ -31,13 +31,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bake import pad_gutters, sample_texture, surface_samples
+from ..bake import sample_texture
 from ..datatypes import MeshData
 from ..errors import MeshError
 from ..io.images import read_image_rgb, write_texture
 from ..naming import prim_slug
 from ..results import ObjectResult
-from ..uv_raster import rasterize_uv
+from ..uv_raster import pad_gutters, rasterize_uv, surface_samples
 from .imageops import resize
 
 STYLIZE_METHODS = {"default": None, "sliced-wasserstein": "embedded"}  # method -> guidance override

@@ -1,6 +1,6 @@
 """Paint one object's UV texture straight from the style image, at one world scale.
 
-1. Rasterise the UV layout: every covered texel gets its surface point (``uv_raster``, ``bake``).
+1. Rasterise the UV layout: every covered texel gets its surface point (``uv_raster``).
 2. Cut the mesh into charts, each facing one of a fixed set of world directions (``charts``).
 3. Give every chart a rectangle of one canvas, sized by the chart's extent in its own plane at the
    painting density, and fill the whole canvas with new, non-repeating style by quilting
@@ -27,12 +27,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..bake import pad_gutters, surface_points
 from ..datatypes import MeshData
 from ..errors import MeshError
 from ..geometry.cameras import up_vector
 from ..geometry.texture_layout import TextureLayout
-from ..uv_raster import rasterize_uv
+from ..uv_raster import pad_gutters, rasterize_uv, surface_points
 from .charts import Charts, assign_charts, chart_basis, chart_directions, triangle_neighbours, welded_triangles
 from .quilting import QuiltConfig, quilt
 from .resample import luminance, sample_bilinear, shrink
@@ -218,7 +217,7 @@ class LayoutTexels:
         self.triangle = self.barycentric = self.points = np.zeros(0)
 
     def padded(self, colors: np.ndarray | None, padding: int) -> list[np.ndarray]:
-        """Step 6: ``colors`` (N, 3) put back into each texture, gutters padded (``bake.pad_gutters``)."""
+        """Step 6: ``colors`` (N, 3) put back into each texture, gutters padded (``uv_raster.pad_gutters``)."""
         out, start = [], 0
         for raster in self.rasters:
             side = raster.resolution
@@ -240,7 +239,7 @@ class _Coverage:
 
 def layout_texels(mesh: MeshData, layout: TextureLayout | None, resolution: int) -> LayoutTexels:
     """The texels of ``layout``'s textures (one ``resolution``^2 texture through ``mesh.uv`` when
-    None) and their surface points (``uv_raster``, ``bake.surface_points``)."""
+    None) and their surface points (``uv_raster``, ``uv_raster.surface_points``)."""
     if layout is None:
         rasters = [rasterize_uv(mesh.uv.corners, resolution)]
         owners = [np.arange(mesh.triangle_count)]
