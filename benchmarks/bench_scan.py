@@ -1,10 +1,12 @@
 """Scene reading speed: ``inspect`` (open + scan + prompts) against a bare ``Usd.Stage.Open`` plus
 traversal of the same file, on generated scenes of N small meshes (the target: at most 3x through
 the library and 3.5x through the CLI on 1,000 meshes). Every run is a fresh subprocess, so USD's
-layer registry holds nothing from the previous one, and the three measures are interleaved and
-repeated; the table gives medians with their range. "inspect" is the library path (open_stage +
+layer registry holds nothing from the previous one, and the measures are interleaved and repeated;
+the table gives medians with their range. "inspect" is the library path (open_stage +
 scan_stage(geometry=False) + prompts, imports included); "CLI" is the real command, which also
-pays Python's and typer's start-up.
+pays Python's and typer's start-up; "check" is ``stylize --check`` (the default painter, an output
+folder that does not exist: every object's inputs read in full and hashed, nothing written), what a
+CI gate pays.
 
     python benchmarks/bench_scan.py                # 100, 1000 and 3000 meshes
     python benchmarks/bench_scan.py --meshes 1000 --repeats 15
@@ -94,6 +96,20 @@ usage = resource.getrusage(resource.RUSAGE_CHILDREN)
 print(wall, usage.ru_utime + usage.ru_stime)
 """
 
+STYLE = Path(__file__).resolve().parents[1] / "examples" / "styles" / "ink.png"
+CHECK = f"""
+import subprocess, sys, time, resource, tempfile, os
+out = os.path.join(tempfile.mkdtemp(), "never-written")
+argv = [sys.executable, "-m", "styletex_usd.cli.main", "stylize", sys.argv[1], "--style", {str(STYLE)!r},
+        "-o", out, "--check", "--json"]
+t = time.perf_counter()
+done = subprocess.run(argv, capture_output=True)
+wall = time.perf_counter() - t
+assert done.returncode == 1 and not os.path.exists(out), done.stderr
+usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+print(wall, usage.ru_utime + usage.ru_stime)
+"""
+
 
 def run_once(code: str, scene: Path) -> tuple[float, float]:
     """(wall seconds, CPU seconds) of one fresh process running ``code``: the first and last numbers
@@ -112,11 +128,12 @@ def measure(scene: Path, repeats: int) -> dict:
     """Every measure ``repeats`` times, interleaved (bare, library, CLI, then the next round in a
     rotated order) so that a load change on a shared machine hits all of them alike. Ratios are taken
     per round (library / bare of the same round), then their median."""
-    codes = {"bare": BARE, "inspect": INSPECT, "cli": CLI}
+    codes = {"bare": BARE, "inspect": INSPECT, "cli": CLI, "check": CHECK}
     runs: dict[str, list[tuple[float, float]]] = {name: [] for name in codes}
     order = list(codes)
     for round_ in range(repeats):
-        for name in order[round_ % 3 :] + order[: round_ % 3]:
+        turn = round_ % len(order)
+        for name in order[turn:] + order[:turn]:
             runs[name].append(run_once(codes[name], scene))
     wall = {name: [w for w, _ in values] for name, values in runs.items()}
     cpu = {name: [c for _, c in values] for name, values in runs.items()}
@@ -127,6 +144,7 @@ def measure(scene: Path, repeats: int) -> dict:
         "cli_ratio": [c / b for c, b in zip(wall["cli"], wall["bare"], strict=True)],
         "cpu_ratio": [i / b for i, b in zip(cpu["inspect"], cpu["bare"], strict=True)],
         "cli_cpu_ratio": [c / b for c, b in zip(cpu["cli"], cpu["bare"], strict=True)],
+        "check_to_cli": [k / c for k, c in zip(wall["check"], wall["cli"], strict=True)],
     }
 
 
@@ -148,12 +166,15 @@ def main() -> None:
         print(f"{r['meshes']} meshes")
         print(
             f"  wall s   bare open+traverse {spread(r['wall']['bare'])}   inspect (library) "
-            f"{spread(r['wall']['inspect'])}   CLI {spread(r['wall']['cli'])}"
+            f"{spread(r['wall']['inspect'])}   CLI {spread(r['wall']['cli'])}   stylize --check "
+            f"{spread(r['wall']['check'])}"
         )
         print(
             f"  cpu s    bare open+traverse {spread(r['cpu']['bare'])}   inspect (library) "
-            f"{spread(r['cpu']['inspect'])}   CLI {spread(r['cpu']['cli'])}"
+            f"{spread(r['cpu']['inspect'])}   CLI {spread(r['cpu']['cli'])}   stylize --check "
+            f"{spread(r['cpu']['check'])}"
         )
+        print(f"  --check / inspect CLI (wall) {spread(r['check_to_cli'])}")
         print(
             f"  ratio    library {spread(r['ratio'])} (cpu {spread(r['cpu_ratio'])})   "
             f"CLI {spread(r['cli_ratio'])} (cpu {spread(r['cli_cpu_ratio'])})"

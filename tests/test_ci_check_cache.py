@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 
 import pytest
-from _farm_scene import PREVIEW, STYLE_IMAGE, run_cli, styletex_exe, textures, write_scene
+from _farm_scene import PREVIEW, STYLE_IMAGE, invoke, run_cli, styletex_exe, textures, write_scene
 
 pytestmark = pytest.mark.slow
 
@@ -20,9 +20,17 @@ PRIMS = ["/World/Crate", "/World/Barrel", "/World/Lamp"]
 
 
 def stylize(scene, out, *extra, check=True):
+    """A real ``styletex-usd stylize`` process, as a CI job runs it."""
     done = run_cli(["stylize", scene, "--style", STYLE_IMAGE, *PREVIEW, "-o", out, "--json", *extra])
     if check:
         assert done.returncode == 0, done.stderr
+    return done
+
+
+def stylize_here(scene, out, *extra, style=STYLE_IMAGE, preview=PREVIEW):
+    """The same command in this process (faster), where processes are not what is tested."""
+    done = invoke(["stylize", scene, "--style", style, *preview, "-o", out, "--json", *extra])
+    assert done.exit_code == 0, done.output
     return done
 
 
@@ -112,19 +120,17 @@ def test_check_on_a_folder_that_does_not_exist_writes_nothing_and_exits_1(scene,
 
 def test_every_object_says_why_it_was_computed(scene, tmp_path):
     out = tmp_path / "out"
-    stylize(scene, out)
-    assert set(reasons(stylize(scene, out)).values()) == {"reused"}
-    assert set(reasons(stylize(scene, out, "--seed", "7")).values()) == {"seed"}
-    assert set(reasons(stylize(scene, out, "--seed", "7", "--force")).values()) == {"forced"}
+    stylize_here(scene, out)
+    assert set(reasons(stylize_here(scene, out)).values()) == {"reused"}
+    assert set(reasons(stylize_here(scene, out, "--seed", "7")).values()) == {"seed"}
+    assert set(reasons(stylize_here(scene, out, "--seed", "7", "--force")).values()) == {"forced"}
     other_style = tmp_path / "ink-copy.png"
     other_style.write_bytes(STYLE_IMAGE.read_bytes() + b"\0")  # other bytes, the same picture
-    done = run_cli(["stylize", scene, "--style", other_style, *PREVIEW, "-o", out, "--json", "--seed", "7"])
-    assert done.returncode == 0, done.stderr
-    assert set(reasons(done).values()) == {"style"}
-    preset = run_cli(
-        ["stylize", scene, "--style", other_style, *PREVIEW[:-1], "48", "-o", out, "--json", "--seed", "7"]
-    )
-    assert set(reasons(preset).values()) == {"preset"}
+    assert set(reasons(stylize_here(scene, out, "--seed", "7", style=other_style)).values()) == {"style"}
+    bigger = [*PREVIEW[:-1], "48"]
+    assert set(reasons(stylize_here(scene, out, "--seed", "7", style=other_style, preview=bigger)).values()) == {
+        "preset"
+    }
 
 
 def test_two_runs_sharing_one_cache_at_once_are_safe(scene, tmp_path):
@@ -135,7 +141,7 @@ def test_two_runs_sharing_one_cache_at_once_are_safe(scene, tmp_path):
     runs = [
         subprocess.Popen(
             [*styletex_exe(), "stylize", str(scene), "--style", str(STYLE_IMAGE), *PREVIEW]
-            + ["-o", str(tmp_path / name), "--cache", str(cache), "--json"],
+            + ["-o", str(tmp_path / name), "--cache", str(cache), "--json", "--workers", "1"],
             env=env,
             stdout=subprocess.PIPE,
             stderr=subprocess.PIPE,
@@ -158,46 +164,43 @@ def test_two_runs_sharing_one_cache_at_once_are_safe(scene, tmp_path):
     assert set(reasons(stylize(scene, tmp_path / "three", "--cache", cache)).values()) == {"cache"}
 
 
-def test_a_plan_records_the_cache_in_every_task_and_tasks_honour_it(scene, tmp_path):
+def test_a_plan_records_the_cache_in_every_task_and_tasks_honour_it(scene, tmp_path, monkeypatch):
     cache = tmp_path / "cache"
-    stylize(scene, tmp_path / "single", "--cache", cache)
+    stylize_here(scene, tmp_path / "single", "--cache", cache)
     out = tmp_path / "farm"
-    planned = run_cli(
-        ["plan", scene, "--style", STYLE_IMAGE, *PREVIEW, "--tasks", "2", "-o", out, "--json"],
-        env={"STYLETEX_CACHE": str(cache)},
-    )
-    assert planned.returncode == 0, planned.stderr
+    monkeypatch.setenv("STYLETEX_CACHE", str(cache))  # a plan takes the cache from the environment too
+    planned = invoke(["plan", scene, "--style", STYLE_IMAGE, *PREVIEW, "--tasks", "2", "-o", out, "--json"])
+    assert planned.exit_code == 0, planned.output
+    monkeypatch.delenv("STYLETEX_CACHE")  # each task has it in its argv
     manifest = json.loads(planned.stdout)
     for task in manifest["tasks"]:
         assert task["argv"][task["argv"].index("--cache") + 1] == str(cache.absolute())
-        done = subprocess.run(
-            [*styletex_exe(), *task["argv"][1:], "--json"], capture_output=True, text=True, timeout=300
-        )
-        assert done.returncode == 0, done.stderr
+        done = invoke([*task["argv"][1:], "--json"])
+        assert done.exit_code == 0, done.output
         assert set(reasons(done).values()) == {"cache"}
-    assembled = run_cli(["assemble", out / "manifest.json"])
-    assert assembled.returncode == 0, assembled.stderr
+    assembled = invoke(["assemble", out / "manifest.json"])
+    assert assembled.exit_code == 0, assembled.output
     assert textures(out) == textures(tmp_path / "single")
 
 
 def test_cache_prune_keeps_it_bounded_and_refuses_other_folders(scene, tmp_path):
     cache = tmp_path / "cache"
-    stylize(scene, tmp_path / "out", "--cache", cache)
-    pruned = run_cli(["cache", "prune", cache, "--max-size", "0", "--json"])
-    assert pruned.returncode == 0, pruned.stderr
+    stylize_here(scene, tmp_path / "out", "--cache", cache)
+    pruned = invoke(["cache", "prune", cache, "--max-size", "0", "--json"])
+    assert pruned.exit_code == 0, pruned.output
     assert json.loads(pruned.stdout)["removed"] == len(PRIMS) and not list((cache / "v1").glob("*/*"))
     # The output folder keeps its files (they are its own links or copies).
     assert len(textures(tmp_path / "out")) == len(PRIMS)
-    assert set(reasons(stylize(scene, tmp_path / "fresh", "--cache", cache)).values()) == {"new"}
+    assert set(reasons(stylize_here(scene, tmp_path / "fresh", "--cache", cache)).values()) == {"new"}
 
     theirs = tmp_path / "home"
     theirs.mkdir()
     (theirs / "tmp").mkdir()
     (theirs / "tmp" / "draft.txt").write_text("mine")
-    refused = run_cli(["cache", "prune", theirs, "--max-size", "0"])
-    assert refused.returncode == 2 and "is not a styletex-usd cache" in refused.stderr
+    refused = invoke(["cache", "prune", theirs, "--max-size", "0"])
+    assert refused.exit_code == 2 and "is not a styletex-usd cache" in refused.output
     assert (theirs / "tmp" / "draft.txt").read_text() == "mine"
-    assert run_cli(["cache", "prune", cache]).returncode == 2  # neither bound given
+    assert invoke(["cache", "prune", cache]).exit_code == 2  # neither bound given
 
 
 def test_check_of_the_painter_imports_no_torch(scene, tmp_path):
