@@ -96,6 +96,30 @@ def _plain(value: Any) -> Any:
 KEY_PARTS = ("version", "seed", "prim", "mesh", "uvs", "style", "prompts", "preset", "guidance")
 
 
+def _part(parts: dict[str, _Digest], name: str) -> _Digest:
+    parts[name] = _Digest()
+    parts[name].integer("key_format", KEY_FORMAT)
+    return parts[name]
+
+
+def run_key_inputs(
+    config: PipelineConfig, guidance_identity: dict[str, Any], *, seed: int, version: str
+) -> dict[str, str]:
+    """The parts of the key every object of a run shares (version, seed, preset, guidance): computed
+    once per run and handed to ``key_inputs`` as ``shared``."""
+    parts: dict[str, _Digest] = {}
+    _part(parts, "version").text("version", version)
+    _part(parts, "seed").integer("seed", seed)
+    config_dict = config.to_dict()
+    config_dict.pop("source", None)  # where the preset file lives does not change the result
+    guidance_config = {name: config_dict.pop(name) for name in ("guidance", "guidance_options")}
+    _part(parts, "preset").document("config", config_dict)
+    d = _part(parts, "guidance")
+    d.document("config", guidance_config)
+    d.document("identity", guidance_identity)
+    return {name: digest.hexdigest() for name, digest in parts.items()}
+
+
 def key_inputs(
     mesh: MeshData,
     style: StyleReference,
@@ -106,19 +130,17 @@ def key_inputs(
     seed: int,
     version: str,
     scene: dict[str, Any] | None = None,
+    shared: dict[str, str] | None = None,
 ) -> dict[str, str]:
     """One sha256 (hex) per part of everything that determines ``mesh``'s texture and result record
     (``KEY_PARTS``, then each of ``scene``'s settings under its own name). Recorded with every result,
-    so a rerun can say which part changed."""
+    so a rerun can say which part changed. ``shared``: what ``run_key_inputs`` gave for these
+    config, identity, seed and version (else it is computed here)."""
+    shared = shared or run_key_inputs(config, guidance_identity, seed=seed, version=version)
     parts: dict[str, _Digest] = {}
 
     def part(name: str) -> _Digest:
-        parts[name] = _Digest()
-        parts[name].integer("key_format", KEY_FORMAT)
-        return parts[name]
-
-    part("version").text("version", version)
-    part("seed").integer("seed", seed)
+        return _part(parts, name)
 
     d = part("prim")  # the per-object seed is derived from the prim path (run.object_seed)
     d.text("prim_path", mesh.prim_path)
@@ -159,19 +181,11 @@ def key_inputs(
     d.text("prompts.prompt", prompts.prompt)
     d.text("prompts.content_prompt", prompts.content_prompt)
 
-    config_dict = config.to_dict()
-    config_dict.pop("source", None)  # where the preset file lives does not change the result
-    guidance_config = {name: config_dict.pop(name) for name in ("guidance", "guidance_options")}
-    part("preset").document("config", config_dict)
-    d = part("guidance")
-    d.document("config", guidance_config)
-    d.document("identity", guidance_identity)
-
     for name, value in sorted((scene or {}).items()):
-        if name in parts:
+        if name in parts or name in shared:
             raise ValueError(f"scene setting {name!r} would shadow the key part of that name")
         part(name).document(name, value)
-    return {name: digest.hexdigest() for name, digest in parts.items()}
+    return {**shared, **{name: digest.hexdigest() for name, digest in parts.items()}}
 
 
 def key_of(inputs: dict[str, str]) -> str:

@@ -36,6 +36,7 @@ class _ProcessState:
         self.guidance: Guidance | None = None
         self.features: dict[StyleKey, Any] = {}
         self.base_colors: dict[str, Any] = {}  # per prim, for painting guidances
+        self.shared_key_inputs: dict[str, str] | None = None  # the key parts every object shares
 
 
 @dataclass

@@ -76,7 +76,7 @@ class Decision:
 
 def key_inputs_of(run: PreparedRun, mesh: MeshData) -> dict[str, str]:
     """The digest of every part of one object's key in this run (``object_key.key_inputs``)."""
-    from ..object_key import key_inputs
+    from ..object_key import key_inputs, run_key_inputs
 
     setting = run.settings[mesh.prim_path]
     style = run.styles[(setting.style_path, setting.content_prompt)]
@@ -87,6 +87,10 @@ def key_inputs_of(run: PreparedRun, mesh: MeshData) -> dict[str, str]:
         # A painting depends on the scene-wide scale and, with an albedo guide, on the prim's old look.
         base = base_color_of(run, mesh)
         scene |= {"scale": run.style_scale, "look": base and base.identity}
+    if run.local.shared_key_inputs is None:  # the same for every object of the run: once per process
+        run.local.shared_key_inputs = run_key_inputs(
+            run.config, guidance.identity(), seed=run.options.seed, version=__version__
+        )
     return key_inputs(
         mesh,
         style,
@@ -96,6 +100,7 @@ def key_inputs_of(run: PreparedRun, mesh: MeshData) -> dict[str, str]:
         seed=run.options.seed,
         version=__version__,
         scene=scene,
+        shared=run.local.shared_key_inputs,
     )
 
 
