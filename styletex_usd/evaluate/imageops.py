@@ -35,15 +35,7 @@ def luminance(rgb: np.ndarray) -> np.ndarray:
 
 
 def srgb_to_lab(rgb: np.ndarray) -> np.ndarray:
-    """sRGB in [0, 1] -> CIELAB (D65 white), L in [0, 100]; Euclidean distance is Delta E 1976."""
-    from ..io.images import srgb_to_linear
+    """sRGB in [0, 1] -> CIELAB (D65 white, float32), L in [0, 100]; Euclidean distance is Delta E 1976."""
+    from ..painting.resample import srgb_to_lab as lab
 
-    linear = srgb_to_linear(np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0))
-    m = np.array(
-        [[0.4124564, 0.3575761, 0.1804375], [0.2126729, 0.7151522, 0.0721750], [0.0193339, 0.1191920, 0.9503041]]
-    )
-    xyz = linear @ m.T / np.array([0.95047, 1.0, 1.08883])
-    delta = 6.0 / 29.0
-    f = np.where(xyz > delta**3, np.cbrt(xyz), xyz / (3 * delta**2) + 4.0 / 29.0)
-    lab = np.stack([116.0 * f[..., 1] - 16.0, 500.0 * (f[..., 0] - f[..., 1]), 200.0 * (f[..., 1] - f[..., 2])], -1)
-    return lab.astype(np.float32)
+    return lab(rgb).astype(np.float32)

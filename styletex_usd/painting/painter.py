@@ -33,9 +33,11 @@ from ..errors import MeshError
 from ..geometry.cameras import up_vector
 from ..uv_raster import rasterize_uv
 from .charts import Charts, assign_charts, chart_basis, chart_directions, triangle_neighbours, welded_triangles
+from .guard import fitted_guard
 from .quilting import QuiltConfig, quilt
 from .resample import luminance, sample_bilinear, shrink
 from .seams import cut_between
+from .uniqueness import StyleUniqueness, analyse_style_cached
 
 #: (triangle (N,), barycentric (N, 2)) -> luminance (N,) in [0, 1] at those surface points.
 Guide = Callable[[np.ndarray, np.ndarray], np.ndarray]
@@ -66,6 +68,9 @@ class PainterConfig:
     chart_tolerance: float = 0.1  # cosine a triangle gives up to join its neighbours' chart
     content_guide: str = "none"  # "none", "albedo" or "shading": what steers dark and light marks
     guide_weight: float = 2.0  # weight of the guide against matching the neighbours
+    # Never copy what the style image shows once (its subject): blocks and continued copies that
+    # would hold a window without a near twin are refused (uniqueness.py, guard.py).
+    subject_guard: bool = True
 
     def __post_init__(self) -> None:
         chart_directions(self.directions)  # raises on a count it does not know
@@ -104,9 +109,11 @@ def paint_texture(
     config: PainterConfig,
     seed: int,
     guide: Guide | None = None,
+    uniqueness: StyleUniqueness | None = None,
 ) -> Painting:
     """The object's texture, painted from ``style`` ((H, W, 3) float32 sRGB) whose width covers
-    ``style_scale`` world units."""
+    ``style_scale`` world units. ``uniqueness`` is the style's ``analyse_style`` (computed here when
+    the subject guard is on and it is not given)."""
     if mesh.uv is None:
         raise MeshError(f"<{mesh.prim_path}>: cannot paint without UVs; run ensure_uvs first.")
     if not style_scale > 0:
@@ -133,6 +140,10 @@ def paint_texture(
     painted_style = shrink(style, density / style_density) if density < style_density else style
     block = max(MIN_BLOCK, round(config.block * painted_style.shape[1]))
     block = min(block, *painted_style.shape[:2])
+    guard = None
+    if config.subject_guard:
+        uniqueness = uniqueness if uniqueness is not None else analyse_style_cached(style)
+        guard, block = fitted_guard(uniqueness, painted_style.shape[:2], block, min_block=MIN_BLOCK)
     band = config.seam_band * block  # painting pixels
     texel_chart = charts.chart[triangle]
     bases = chart_bases(charts, up_vector(mesh.up_axis))
@@ -162,6 +173,7 @@ def paint_texture(
         rng,
         style_guide=style_guide,
         target_guide=target_guide,
+        guard=guard,
     )
 
     # 4. Each texel from its own chart's rectangle.
@@ -180,6 +192,8 @@ def paint_texture(
         "block": float(block),
         "cut_borders": float(cuts),
     }
+    if guard is not None:
+        stats["guarded_windows"] = float(len(guard.windows))
     if guide_values is not None:
         stats["guide_correlation"] = guide_correlation(colors, guide_values)
     # 6. Gutters.

@@ -27,6 +27,8 @@ import numpy as np
 from scipy import fft as sfft
 from scipy import ndimage
 
+from .guard import SubjectGuard
+
 # Candidates this close to the best (relative to the size of the terms that cancel in the FFT
 # formula) count as ties: float64 FFT round-off is ~1e-15 of those terms, so exact matches, which
 # periodic styles have many of, are all kept instead of whichever one the round-off favours.
@@ -92,11 +94,11 @@ class _StyleSpectra:
         planes = [style[..., c].astype(np.float64) for c in range(3)]
         squares = sum(plane * plane for plane in planes)
         if style_guide is not None:
-            guide = style_guide.astype(np.float64)
-            planes.append(guide)
-            self.guide_box = _box_sums(guide * guide, block)
+            guide = _guide_planes(style_guide)
+            planes.extend(guide)
+            self.guide_box = sum(_box_sums(plane * plane, block) for plane in guide)
             self.guide_box_max = float(self.guide_box.max())
-        self.spec = sfft.rfft2(np.stack(planes))  # colour channels, then the guide
+        self.spec = sfft.rfft2(np.stack(planes))  # colour channels, then the guide's
         self.spec_sq = sfft.rfft2(squares)
         self._mask_terms: dict[bytes, tuple[np.ndarray, float]] = {}
         # Kernels padded to the style's width, then their row spectra padded to its height: the
@@ -149,9 +151,9 @@ class _StyleSpectra:
             position_terms.append((overlap_scale, term))
             magnitude += overlap_scale * largest
         if guide_scale:
-            guide = guide_template.astype(np.float64)
+            guide = _guide_planes(guide_template)
             constant += guide_scale * float((guide * guide).sum())
-            kernels.append(guide * (-2.0 * guide_scale))
+            kernels.extend(guide * (-2.0 * guide_scale))
             position_terms.append((guide_scale, self.guide_box))
             magnitude += guide_scale * self.guide_box_max
         spectra = self._spectra(np.stack(kernels))
@@ -167,6 +169,12 @@ class _StyleSpectra:
         magnitude += constant
         np.maximum(err, 0.0, out=err)  # the true value is >= 0; round-off can dip below
         return err, magnitude
+
+
+def _guide_planes(guide: np.ndarray) -> np.ndarray:
+    """(C, H, W) float64 planes of a guide given as (H, W) or (H, W, C)."""
+    guide = np.asarray(guide, np.float64)
+    return guide[None] if guide.ndim == 2 else np.moveaxis(guide, -1, 0)
 
 
 def _box_sums(image: np.ndarray, block: int) -> np.ndarray:
@@ -194,10 +202,14 @@ def _check_block(block, style: np.ndarray, name: str = "block") -> None:
         )
 
 
-def _check_guide(guide, shape: tuple[int, int], name: str) -> np.ndarray:
+def _check_guide(guide, shape: tuple[int, ...], name: str, channels: int | None = None) -> np.ndarray:
+    """A guide of ``shape`` (H, W) with no channel axis or ``channels`` channels on a last axis
+    (None: either)."""
     guide = np.asarray(guide)
-    if guide.shape != shape:
-        raise ValueError(f"{name} must have shape {shape}, got {guide.shape}")
+    has = guide.shape[2] if guide.ndim == 3 else None
+    if guide.shape[:2] != tuple(shape[:2]) or guide.ndim not in (2, 3) or (channels is not None and has != channels):
+        want = tuple(shape[:2]) + (() if channels is None else (channels,))
+        raise ValueError(f"{name} must have shape {want}, got {guide.shape}")
     if not np.issubdtype(guide.dtype, np.floating) or not np.isfinite(guide).all():
         raise ValueError(f"{name} must hold finite floats (luminance)")
     return guide
@@ -248,7 +260,8 @@ def block_errors(
         if style_guide is None or guide_template is None:
             raise ValueError("guide_weight > 0 needs both style_guide and guide_template")
         style_guide = _check_guide(style_guide, style.shape[:2], "style_guide")
-        guide_template = _check_guide(guide_template, (block, block), "guide_template")
+        channels = style_guide.shape[2] if style_guide.ndim == 3 else None
+        guide_template = _check_guide(guide_template, (block, block), "guide_template", channels)
     count = int(mask.sum())
     if not count and not guided:
         raise ValueError("mask selects no pixel and there is no guide: nothing to compare")
@@ -378,14 +391,17 @@ def quilt(
     style_guide: np.ndarray | None = None,
     target_guide: np.ndarray | None = None,
     positions: list[tuple[int, int]] | None = None,
+    guard: SubjectGuard | None = None,
 ) -> np.ndarray:
     """(height, width, 3) float32 synthesised from ``style`` (H, W, 3) float32 in [0, 1].
 
-    ``style_guide`` (H, W) and ``target_guide`` (height, width) are luminance maps, used together
-    when ``config.guide_weight > 0`` (texture transfer: each block also matches the target's
-    luminance under it, the first block by the guide alone); with ``guide_weight == 0`` they are
-    checked but do not change the result. Beyond the output's edge (the last row and column of
-    blocks overhang it) the target guide repeats its edge pixels. ``positions``, when given, gets
+    ``style_guide`` (H, W) or (H, W, C) and ``target_guide`` (height, width) or (height, width, C)
+    are guide maps (a luminance, or C channels such as a colour), used together when
+    ``config.guide_weight > 0`` (texture transfer: each block also matches the target under it, the
+    first block by the guide alone); with ``guide_weight == 0`` they are checked but do not change
+    the result. Beyond the output's edge (the last row and column of blocks overhang it) the target
+    guide repeats its edge pixels. ``guard`` (``guard.SubjectGuard``) forbids the source positions
+    and the continued copies that would carry the style's subject. ``positions``, when given, gets
     the style position (y, x) of every block appended, in raster order. The result depends only
     on the arguments and the state of ``rng``.
     """
@@ -403,7 +419,8 @@ def quilt(
         raise ValueError("style_guide and target_guide go together: give both or neither")
     if style_guide is not None:
         style_guide = _check_guide(style_guide, style.shape[:2], "style_guide")
-        target_guide = _check_guide(target_guide, (height, width), "target_guide")
+        channels = style_guide.shape[2] if style_guide.ndim == 3 else None
+        target_guide = _check_guide(target_guide, (height, width), "target_guide", channels)
     guided = config.guide_weight > 0
     if guided and style_guide is None:
         raise ValueError("config.guide_weight > 0 needs style_guide and target_guide")
@@ -416,11 +433,12 @@ def quilt(
     style32 = style.astype(np.float32, copy=False)
     spectra = _StyleSpectra(style, block, style_guide if guided else None)
     if guided:
-        pad = ((0, canvas.shape[0] - height), (0, canvas.shape[1] - width))
+        pad = ((0, canvas.shape[0] - height), (0, canvas.shape[1] - width)) + ((0, 0),) * (target_guide.ndim - 2)
         target = np.pad(target_guide.astype(np.float64), pad, mode="edge")
     fraction = config.guide_fraction if guided else 0.0
 
     tone = _Tone(style, block) if config.balance > 0 else None
+    copies = _Copies(guard, block, step, spectra.valid) if guard is not None else None
     strips = np.zeros((2, block, block), bool)
     strips[0, :, :overlap] = True  # left
     strips[1, :overlap, :] = True  # top
@@ -436,7 +454,11 @@ def quilt(
                 err, magnitude = spectra.errors(window, mask, *_scales(fraction, count, block), guide_template)
                 if tone is not None:
                     err = err + config.balance * tone.penalty()
+                if copies is not None:
+                    err = copies.refuse(err, by, bx)
                 sy, sx = _choose(err, magnitude, config.tolerance, rng)
+            elif copies is not None:
+                sy, sx = copies.random_allowed(rng)
             else:
                 sy = int(rng.integers(spectra.valid[0]))
                 sx = int(rng.integers(spectra.valid[1]))
@@ -451,7 +473,67 @@ def quilt(
                 positions.append((sy, sx))
             if tone is not None:
                 tone.placed(sy, sx)
+            if copies is not None:
+                copies.placed(by, bx, sy, sx)
     return canvas[:height, :width].copy()
+
+
+class _Copies:
+    """The subject guard inside quilting: candidate positions the guard forbids, and continued
+    copies. A block placed at the source position that continues a neighbour's copy (the same
+    offset between canvas and style, within ``guard.tolerance``) extends that copy: each placed block
+    keeps the style region its copy has covered so far, and a continuation whose region would hold
+    a flagged window is refused."""
+
+    NEIGHBOURS = ((0, -1), (-1, 0), (-1, -1), (-1, 1))  # the placed blocks a new block overlaps
+
+    def __init__(self, guard: SubjectGuard, block: int, step: int, valid: tuple[int, int]) -> None:
+        self.guard = guard
+        self.block = block
+        self.step = step
+        self.valid = valid
+        self.forbidden = guard.forbidden(block, valid)
+        if self.forbidden.all():
+            raise ValueError("the subject guard forbids every block position; use a smaller block")
+        self.regions: dict[tuple[int, int], tuple[int, int, tuple[float, float, float, float]]] = {}
+
+    def _continuations(self, by: int, bx: int):
+        """(target position, region covered so far) of every placed neighbour the block overlaps."""
+        for dy, dx in self.NEIGHBOURS:
+            found = self.regions.get((by + dy, bx + dx))
+            if found is not None:
+                sy, sx, region = found
+                yield (sy - dy * self.step, sx - dx * self.step), region
+
+    def _near(self, target: tuple[int, int]) -> tuple[slice, slice]:
+        t = round(self.guard.tolerance)
+        ty, tx = target
+        return slice(max(0, ty - t), max(0, ty + t + 1)), slice(max(0, tx - t), max(0, tx + t + 1))
+
+    def refuse(self, err: np.ndarray, by: int, bx: int) -> np.ndarray:
+        err = np.where(self.forbidden, np.inf, err)
+        for (ty, tx), (top, left, bottom, right) in self._continuations(by, bx):
+            if not (-self.block < ty < self.valid[0] + self.block and -self.block < tx < self.valid[1] + self.block):
+                continue
+            grown = (min(top, ty), min(left, tx), max(bottom, ty + self.block), max(right, tx + self.block))
+            if self.guard.holds(*grown):
+                err[self._near((ty, tx))] = np.inf
+        if not np.isfinite(err).any():  # every continuation refused and nothing else left
+            err = np.where(self.forbidden, np.inf, 1.0)
+        return err
+
+    def random_allowed(self, rng: np.random.Generator) -> tuple[int, int]:
+        allowed = np.flatnonzero(~self.forbidden.ravel())
+        y, x = divmod(int(allowed[rng.integers(allowed.size)]), self.valid[1])
+        return y, x
+
+    def placed(self, by: int, bx: int, sy: int, sx: int) -> None:
+        top, left, bottom, right = float(sy), float(sx), float(sy + self.block), float(sx + self.block)
+        t = self.guard.tolerance
+        for (ty, tx), (rt, rl, rb, rr) in self._continuations(by, bx):
+            if abs(ty - sy) <= t and abs(tx - sx) <= t:  # it continues this neighbour's copy
+                top, left, bottom, right = min(top, rt), min(left, rl), max(bottom, rb), max(right, rr)
+        self.regions[(by, bx)] = (sy, sx, (top, left, bottom, right))
 
 
 class _Tone:

@@ -1,0 +1,205 @@
+"""Content leakage: how many whole copies of a style image's figures a texture shows.
+
+A planted style (``planted_styles``) is a field of marks with figures painted once. A method leaks
+when a figure comes back whole on an object. The detector is template matching: the figure's own
+pixels (its template, with the mask of where it covers the field) are compared with every place of
+an albedo view by normalised cross-correlation (NCC), at the size the figure has in that view (the
+view's pixel size is known, and so is the world size a method gives the style image) and at a few
+sizes and quarter turns around it; a copy is a local maximum of the NCC above ``THRESHOLD``.
+
+Views (``ortho_views``) are orthographic albedo renders of one object along the 14 chart
+directions of the painter (the 6 axes and the 8 cube diagonals), each with the painter's own
+upright plane basis, at a known world size per pixel; only surface that faces the view within 45
+degrees is kept (elsewhere the texture is seen foreshortened). A copy seen in two views (on a
+surface between two directions) counts once: detections are merged by their 3-D position.
+
+The detector is proven in the same run: the style pasted through the UVs and the triplanar
+projection must show the figures, and the plain field without figures must give no detection.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import fft as sfft
+
+from ..datatypes import MeshData
+from .imageops import resize
+
+#: NCC above which a match counts as a whole copy of a figure.
+THRESHOLD = 0.7
+#: Sizes tried around the expected one, and how much of a window must be on the object.
+SIZE_FACTORS = (0.84, 0.92, 1.0, 1.09, 1.19)
+COVERED = 0.9
+FACING = np.cos(np.radians(45.0))
+
+
+@dataclass
+class Match:
+    score: float
+    row: float  # centre, view pixels
+    col: float
+    size: float  # the template's larger side, view pixels
+
+
+def ncc_map(
+    image: np.ndarray, valid: np.ndarray, template: np.ndarray, mask: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """(NCC (H - h + 1, W - w + 1), share of the mask on valid pixels) of ``template`` (h, w, 3)
+    under ``mask`` (h, w) bool at every position of ``image`` (H, W, 3), one mean per channel,
+    pooled over the channels. Invalid pixels count as zero; positions whose window is not mostly
+    valid are not copies (their NCC is set to 0)."""
+    h, w = mask.shape
+    H, W = image.shape[:2]
+    if h > H or w > W:
+        return np.zeros((0, 0)), np.zeros((0, 0))
+    shape = (H + h, W + w)
+    m = mask.astype(np.float64)
+    n = float(m.sum())
+    v = valid.astype(np.float64)
+    img = np.where(valid[..., None], image, 0.0).astype(np.float64)
+
+    def corr(a: np.ndarray, kernel: np.ndarray) -> np.ndarray:
+        spec = sfft.rfft2(a, shape) * sfft.rfft2(kernel[::-1, ::-1], shape)
+        return sfft.irfft2(spec, shape)[h - 1 : H, w - 1 : W]
+
+    coverage = corr(v, m) / n
+    numerator = np.zeros((H - h + 1, W - w + 1))
+    variance = np.zeros_like(numerator)
+    t_energy = 0.0
+    for c in range(3):
+        t = template[..., c].astype(np.float64)
+        centred = m * (t - (m * t).sum() / n)
+        t_energy += float((centred * centred).sum())
+        numerator += corr(img[..., c], centred)
+        s1 = corr(img[..., c], m)
+        s2 = corr(img[..., c] ** 2, m)
+        variance += np.maximum(s2 - s1 * s1 / n, 0.0)
+    score = numerator / np.sqrt(np.maximum(variance * t_energy, 1e-12))
+    score[coverage < COVERED] = 0.0
+    return score, coverage
+
+
+def find_matches(
+    image: np.ndarray, valid: np.ndarray, template: np.ndarray, mask: np.ndarray, size: float, *, turns: bool
+) -> list[Match]:
+    """Copies of the template at about ``size`` view pixels (its larger side), upright or (with
+    ``turns``) turned by a quarter, half or three quarters, at most one per place."""
+    found: list[Match] = []
+    h0, w0 = mask.shape
+    for factor in SIZE_FACTORS:
+        scale = factor * size / max(h0, w0)
+        h, w = max(4, round(h0 * scale)), max(4, round(w0 * scale))
+        t = resize(template, h, w)
+        m = resize(mask.astype(np.float32)[..., None].repeat(3, 2), h, w)[..., 0] > 0.5
+        if m.sum() < 12:
+            continue
+        for k in range(4 if turns else 1):
+            tk, mk = np.rot90(t, k), np.rot90(m, k)
+            score, _ = ncc_map(image, valid, tk, mk)
+            if score.size == 0:
+                continue
+            for r, c in peaks(score, THRESHOLD, radius=max(2, min(mk.shape) // 2)):
+                found.append(Match(float(score[r, c]), r + mk.shape[0] / 2, c + mk.shape[1] / 2, max(h, w)))
+    return merge_matches(found, radius=0.5)
+
+
+def peaks(score: np.ndarray, threshold: float, *, radius: int) -> list[tuple[int, int]]:
+    """Local maxima of ``score`` above ``threshold`` (within ``radius``)."""
+    from scipy.ndimage import maximum_filter
+
+    top = maximum_filter(score, size=2 * radius + 1, mode="constant", cval=-np.inf)
+    rows, cols = np.nonzero((score >= threshold) & (score >= top))
+    return list(zip(rows.tolist(), cols.tolist(), strict=True))
+
+
+def merge_matches(matches: list[Match], *, radius: float) -> list[Match]:
+    """Best first, drop any match whose centre lies within ``radius`` of its size from a kept one."""
+    kept: list[Match] = []
+    for match in sorted(matches, key=lambda m: -m.score):
+        if all(np.hypot(match.row - k.row, match.col - k.col) > radius * max(match.size, k.size) for k in kept):
+            kept.append(match)
+    return kept
+
+
+# ------------------------------------------------------------------------------------ views
+
+
+@dataclass
+class OrthoView:
+    image: np.ndarray  # (H, W, 3) albedo
+    valid: np.ndarray  # (H, W) bool: on the object and facing the view
+    points: np.ndarray  # (H, W, 3) world position of each valid pixel (0 elsewhere)
+    pixel: float  # world units per pixel
+
+
+def ortho_views(mesh: MeshData, texture: np.ndarray, pixel: float, *, max_side: int = 1400) -> list[OrthoView]:
+    """Orthographic albedo views of ``mesh`` (with its UVs and ``texture``) along the painter's 14
+    chart directions, ``pixel`` world units per pixel (larger for an object that would need more
+    than ``max_side`` pixels)."""
+    from ..bake import sample_texture
+    from ..geometry.cameras import up_vector
+    from ..geometry.raycast import RayCaster
+    from ..painting.charts import chart_basis, chart_directions
+
+    caster = RayCaster(mesh)
+    points = np.asarray(mesh.points, np.float64)[np.unique(mesh.triangles)]
+    up = up_vector(mesh.up_axis)
+    views = []
+    uv = np.asarray(mesh.uv.corners, np.float32)
+    for direction in chart_directions(14):
+        u, v = chart_basis(direction, up)
+        s, t, depth = points @ u, points @ v, points @ direction
+        size = max(s.ptp(), t.ptp())
+        px = max(pixel, size / max_side)
+        cols = int(np.ceil(s.ptp() / px)) + 2
+        rows = int(np.ceil(t.ptp() / px)) + 2
+        cs = s.min() - px + (np.arange(cols) + 0.5) * px
+        rt = t.max() + px - (np.arange(rows) + 0.5) * px
+        grid_s, grid_t = np.meshgrid(cs, rt)
+        origins = (
+            grid_s.reshape(-1, 1) * u + grid_t.reshape(-1, 1) * v + (depth.max() + 1.0 * size + px) * direction
+        )
+        dirs = np.broadcast_to(-direction, origins.shape)
+        tri, bary = caster.intersect(origins, dirs)
+        hit = tri >= 0
+        facing = np.zeros_like(hit)
+        facing[hit] = caster.face_normals[tri[hit]] @ direction >= FACING
+        image = np.zeros((rows * cols, 3), np.float32)
+        world = np.zeros((rows * cols, 3))
+        if facing.any():
+            idx = tri[facing]
+            b = bary[facing].astype(np.float64)
+            c = uv[idx]
+            st = c[:, 0] + b[:, 0:1] * (c[:, 1] - c[:, 0]) + b[:, 1:2] * (c[:, 2] - c[:, 0])
+            image[facing] = sample_texture(np.asarray(texture, np.float32), st.astype(np.float32))
+            world[facing] = caster.corner0[idx] + b[:, :1] * caster.edge1[idx] + b[:, 1:] * caster.edge2[idx]
+            world[facing] += caster.centre
+        views.append(
+            OrthoView(image.reshape(rows, cols, 3), facing.reshape(rows, cols), world.reshape(rows, cols, 3), px)
+        )
+    return views
+
+
+def count_copies(
+    views: list[OrthoView], template: np.ndarray, mask: np.ndarray, world_size: float, *, turns: bool
+) -> list[tuple[float, np.ndarray]]:
+    """Whole copies of a figure (its template and mask, ``world_size`` world units across its larger
+    side on the object) in an object's views: (NCC, 3-D position) each, merged across views."""
+    found: list[tuple[float, np.ndarray]] = []
+    for view in views:
+        if not view.valid.any():
+            continue
+        size = world_size / view.pixel
+        if size < 8:
+            continue
+        for match in find_matches(view.image, view.valid, template, mask, size, turns=turns):
+            r = min(view.points.shape[0] - 1, max(0, round(match.row)))
+            c = min(view.points.shape[1] - 1, max(0, round(match.col)))
+            found.append((match.score, view.points[r, c]))
+    kept: list[tuple[float, np.ndarray]] = []
+    for score, where in sorted(found, key=lambda f: -f[0]):
+        if all(np.linalg.norm(where - k[1]) > 0.5 * world_size for k in kept):
+            kept.append((score, where))
+    return kept
