@@ -9,14 +9,22 @@ preset textures all of it in well under a minute on a CPU:
 - ``market.usda``: the Y-up root in centimetres (metersPerUnit 0.01), defaultPrim ``/Market``
   (kind assembly), a ``Looks`` scope of simple UsdPreviewSurface materials;
 - Counter: a bevelled table top and four legs in one mesh, with two ``materialBind`` GeomSubsets
-  (Top, Legs), each bound to its own material; faceVarying ``st``, not indexed;
-- Barrel: a bulged lathe with 24-sided cap n-gons; faceVarying ``st`` that is indexed;
-- Crate: a bevelled box whose UV set is called ``map1`` (indexed faceVarying), no material;
-- Vase and Bowl: lathes without UVs; Sign: a star prism whose caps are concave 10-gons, no UVs;
-- Apples: four instanceable Xforms referencing ``props/apple.usda`` (one mesh with UVs and a
+  (Top: pale limed wood, Legs: dark stained wood), each bound to its own material; faceVarying
+  ``st``, not indexed;
+- Barrel: a bulged lathe with 24-sided cap n-gons, brown oak; faceVarying ``st`` that is indexed;
+- Crate: a bevelled box of light pine whose UV set is called ``map1`` (indexed faceVarying);
+- Vase (terracotta) and Bowl (blue glaze): lathes without UVs; Sign: a star prism whose caps are
+  concave 10-gons on a post, no UVs and no material: a ``displayColor`` per face (a yellow star on a
+  dark post), as a layout artist's quick colours;
+- Apples: four instanceable Xforms referencing ``props/apple.usda`` (one mesh with UVs and a red
   material bound inside the prototype);
 - Lantern: referenced from ``props/lantern.usda``, a Z-up layer in inches (metersPerUnit 0.0254),
-  stood up and scaled to centimetres by its referencing Xform, as real pipelines do; no UVs.
+  stood up and scaled to centimetres by its referencing Xform, as real pipelines do; no UVs; black
+  iron.
+
+The looks are what set dressing has before it is restyled (colours in linear, as USD stores them):
+each prop its own, dark and light, warm and cool, so a painter that keeps each object's look can
+be seen to, and measured.
 
 Deterministic: rerunning writes byte-identical files. Every file goes through the project's atomic
 writer, so an interrupted run never leaves a half-written layer.
@@ -387,9 +395,12 @@ def build_market(stage: Usd.Stage) -> None:
     )
 
     UsdGeom.Scope.Define(stage, "/Market/Looks")
-    wood = author_material(stage, "/Market/Looks/Wood", (0.45, 0.3, 0.16))
-    paint = author_material(stage, "/Market/Looks/Paint", (0.15, 0.3, 0.45))
-    clay = author_material(stage, "/Market/Looks/Clay", (0.7, 0.42, 0.3))
+    limed = author_material(stage, "/Market/Looks/LimedWood", (0.66, 0.56, 0.40))
+    stained = author_material(stage, "/Market/Looks/StainedWood", (0.035, 0.02, 0.012))
+    oak = author_material(stage, "/Market/Looks/Oak", (0.24, 0.11, 0.035))
+    pine = author_material(stage, "/Market/Looks/Pine", (0.64, 0.50, 0.30))
+    terracotta = author_material(stage, "/Market/Looks/Terracotta", (0.55, 0.17, 0.07))
+    glaze = author_material(stage, "/Market/Looks/BlueGlaze", (0.04, 0.13, 0.32))
 
     # Counter: bevelled top + four legs, one mesh, one materialBind subset per part.
     component(stage, "/Market/Counter")
@@ -408,7 +419,7 @@ def build_market(stage: Usd.Stage) -> None:
     UsdShade.MaterialBindingAPI.Apply(counter.GetPrim())
     top_faces = list(ranges[0])
     leg_faces = [f for r in ranges[1:] for f in r]
-    for name, indices, material in (("Top", top_faces, wood), ("Legs", leg_faces, paint)):
+    for name, indices, material in (("Top", top_faces, limed), ("Legs", leg_faces, stained)):
         subset = UsdGeom.Subset.Define(stage, f"/Market/Counter/Counter/{name}")
         subset.CreateElementTypeAttr(UsdGeom.Tokens.face)
         subset.CreateIndicesAttr(Vt.IntArray(indices))
@@ -425,34 +436,38 @@ def build_market(stage: Usd.Stage) -> None:
     faces = side + caps
     barrel = author_mesh(stage, "/Market/Barrel/Barrel", points, faces)
     author_uvs(barrel, "st", cylinder_uvs(points, faces, n, len(side)), indexed=True)
-    bind(barrel.GetPrim(), wood)
+    bind(barrel.GetPrim(), oak)
 
     # Crate: a bevelled box with a UV set named map1 (as Maya writes it), indexed.
     component(stage, "/Market/Crate", (118.0, 0.0, 15.0), rotate_y=12.0)
     points, faces = bevelled_box((50.0, 36.0, 40.0), 2.5, (0.0, 18.0, 0.0))
     crate = author_mesh(stage, "/Market/Crate/Crate", points, faces)
     author_uvs(crate, "map1", cube_atlas(points, faces), indexed=True)
+    bind(crate.GetPrim(), pine)
 
     # Vase: an open lathe (thin wall, so double-sided), no UVs.
     component(stage, "/Market/Vase", (-55.0, TABLE_HEIGHT, -8.0))
     profile = [(0.0, 0.0), (5.0, 0.0), (8.5, 5.0), (10.0, 11.0), (8.0, 18.0), (4.2, 24.0), (3.6, 28.0), (5.2, 32.0)]
     points, faces = lathe(profile, 20)
-    bind(author_mesh(stage, "/Market/Vase/Vase", points, faces, double_sided=True).GetPrim(), clay)
+    bind(author_mesh(stage, "/Market/Vase/Vase", points, faces, double_sided=True).GetPrim(), terracotta)
 
     # Bowl: a closed lathe with a wall thickness (outside up to the rim, inside back down), no UVs.
     component(stage, "/Market/Bowl", (-15.0, TABLE_HEIGHT, 8.0))
     outside = [(0.0, 0.0), (6.0, 0.0), (6.5, 1.0), (11.5, 4.5), (14.5, 9.0)]
     inside = [(13.5, 9.0), (10.5, 5.2), (5.5, 2.0), (0.0, 1.5)]
     points, faces = lathe(outside + inside, 20)
-    bind(author_mesh(stage, "/Market/Bowl/Bowl", points, faces).GetPrim(), clay)
+    bind(author_mesh(stage, "/Market/Bowl/Bowl", points, faces).GetPrim(), glaze)
 
     # Sign: a star prism with concave 10-gon caps, on a post, standing on the crate; no UVs.
     component(stage, "/Market/Sign", (118.0, 36.0, 15.0), rotate_y=-20.0)
     post = bevelled_box((3.0, 30.0, 3.0), 0.5, (0.0, 15.0, 0.0))
     star_points, star_faces = star_prism(16.0, 7.0, 5, 3.0)
     star = (star_points + np.array([0.0, 44.0, 0.0]), star_faces)
-    points, faces, _ = merge([post, star])
-    author_mesh(stage, "/Market/Sign/Sign", points, faces)
+    points, faces, ranges = merge([post, star])
+    sign = author_mesh(stage, "/Market/Sign/Sign", points, faces)
+    colors = [(0.05, 0.035, 0.025)] * len(ranges[0]) + [(0.80, 0.55, 0.05)] * len(ranges[1])  # post, star
+    display = sign.CreateDisplayColorPrimvar(UsdGeom.Tokens.uniform)
+    display.Set(Vt.Vec3fArray([Gf.Vec3f(*c) for c in colors]))
 
     # Apples: instanceable references to one prototype asset.
     apples = UsdGeom.Xform.Define(stage, "/Market/Apples").GetPrim()

@@ -88,6 +88,7 @@ class RunSummary:
     usdz: str | None = None  # the packaged scene, with --usdz
     style_scale: float | None = None  # the style image's world width on every object (stage units)
     style_scale_source: str = ""
+    scene_look: dict[str, Any] | None = None  # what the scene showed before, summarised (albedo guide)
 
     @property
     def failed(self) -> list[str]:
@@ -102,6 +103,7 @@ class RunSummary:
             "guidance_description": self.guidance_description,
             "preset": self.preset,
             "style_scale": {"value": self.style_scale, "source": self.style_scale_source},
+            "scene_look": self.scene_look,
             "objects": [
                 {
                     "prim": o.prim,

@@ -113,24 +113,41 @@ def test_worker_processes_paint_the_same_bytes(scene, first, tmp_path):
         assert textures(out) == textures(single_out)
 
 
-def test_an_albedo_guide_reads_the_prims_old_look_and_redoes_what_changed(tmp_path):
+def test_the_albedo_guide_keeps_each_objects_look_and_redoes_the_scene_when_a_look_changes(tmp_path):
     from pxr import Gf, Sdf, Usd, UsdGeom, Vt
+
+    from styletex_usd.io.images import read_image_rgb
 
     path = write_scene(tmp_path / "scene" / "shot.usda", ["Crate", "Barrel"])
     stage = Usd.Stage.Open(str(path))
-    for name, color in (("Crate", (0.8, 0.1, 0.1)), ("Barrel", (0.1, 0.1, 0.8))):
+
+    def paint(name, color):
         primvar = UsdGeom.PrimvarsAPI(stage.GetPrimAtPath(f"/World/{name}")).CreatePrimvar(
             "displayColor", Sdf.ValueTypeNames.Color3fArray, "constant"
         )
         primvar.Set(Vt.Vec3fArray([Gf.Vec3f(*color)]))
+
+    paint("Crate", (0.8, 0.75, 0.7))  # pale
+    paint("Barrel", (0.02, 0.02, 0.03))  # near black
     stage.GetRootLayer().Save()
     out = tmp_path / "out"
-    first = stylize(path, out, "--content-guide", "albedo")
+    first = stylize(path, out)  # the albedo guide is the default
     assert all(o["status"] == "ok" for o in first["objects"])
-    # The Crate's old colour changes: only the Crate is painted again.
-    UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/World/Crate")).GetPrimvar("displayColor").Set(
-        Vt.Vec3fArray([Gf.Vec3f(0.2, 0.7, 0.2)])
-    )
+    assert first["scene_look"]["objects"] == 2 and not first["scene_look"]["flat"]
+    mean = {o["prim"]: float(read_image_rgb(Path(o["texture"][0])).mean()) for o in first["objects"]}
+    assert mean["/World/Barrel"] < mean["/World/Crate"] - 0.03  # the dark prop stays the darker one
+    assert all(o["cached"] for o in stylize(path, out)["objects"])  # nothing changed: nothing redone
+    # One prim's old look changes: the scene-wide look map changes, so every object is painted again.
+    paint("Crate", (0.2, 0.7, 0.2))
     stage.GetRootLayer().Save()
-    again = {o["prim"]: o["cached"] for o in stylize(path, out, "--content-guide", "albedo")["objects"]}
-    assert again == {"/World/Barrel": True, "/World/Crate": False}
+    again = stylize(path, out)
+    assert again["scene_look"]["identity"] != first["scene_look"]["identity"]
+    assert not any(o["cached"] for o in again["objects"])
+
+
+def test_a_flat_blockout_paints_without_a_guide(tmp_path):
+    path = write_scene(tmp_path / "scene" / "shot.usda", ["Crate", "Barrel"])  # no looks: mid grey
+    done = stylize(path, tmp_path / "out")
+    assert done["scene_look"]["flat"] is True
+    stylize(path, tmp_path / "none", "--content-guide", "none")
+    assert textures(tmp_path / "out") == textures(tmp_path / "none")

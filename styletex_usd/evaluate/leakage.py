@@ -158,9 +158,7 @@ def ortho_views(mesh: MeshData, texture: np.ndarray, pixel: float, *, max_side: 
         cs = s.min() - px + (np.arange(cols) + 0.5) * px
         rt = t.max() + px - (np.arange(rows) + 0.5) * px
         grid_s, grid_t = np.meshgrid(cs, rt)
-        origins = (
-            grid_s.reshape(-1, 1) * u + grid_t.reshape(-1, 1) * v + (depth.max() + 1.0 * size + px) * direction
-        )
+        origins = grid_s.reshape(-1, 1) * u + grid_t.reshape(-1, 1) * v + (depth.max() + 1.0 * size + px) * direction
         dirs = np.broadcast_to(-direction, origins.shape)
         tri, bary = caster.intersect(origins, dirs)
         hit = tri >= 0

@@ -137,6 +137,7 @@ def assemble(manifest_path: Path) -> RunSummary:
         skipped=[SkipRecord(s["prim"], s["reason"]) for s in manifest["skipped"]],
         style_scale=manifest.get("style_scale", {}).get("value"),
         style_scale_source=manifest.get("style_scale", {}).get("source", ""),
+        scene_look=manifest.get("scene_look"),
     )
     summary.seconds = time.perf_counter() - started
     return summary

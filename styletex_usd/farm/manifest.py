@@ -207,6 +207,8 @@ def write_plan(run: PreparedRun, tasks: int, *, cost_model: CostModel = CostMode
         "skipped": [{"prim": p, "reason": r} for p, r in run.skipped],
         # Settled here over the whole scene; every task derives the same (``run.choose_style_scale``).
         "style_scale": {"value": run.style_scale, "source": run.style_scale_source},
+        # Likewise what the whole scene showed before (the albedo guide's scene-wide look).
+        "scene_look": run.scene_look.summary() if run.scene_look is not None else None,
         "cost_model": {
             "unit": "triangle-iterations",
             "per_iteration": cost_model.per_iteration,

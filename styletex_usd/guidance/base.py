@@ -43,6 +43,7 @@ class PaintRequest:
     style_scale: float  # world units (stage units) the style image's width covers, scene-wide
     seed: int
     base_color: Any = None  # ``datatypes.BaseColor``: what the prim showed, when ``needs_base_color``
+    scene_look: Any = None  # ``painting.looks.SceneLook``: what the whole scene showed (``wants_scene_look``)
 
 
 @dataclass
@@ -120,6 +121,13 @@ class Guidance(ABC):
 
     def needs_base_color(self) -> bool:
         """Whether ``paint`` wants what each prim showed before (its ``PaintRequest.base_color``)."""
+        return False
+
+    @classmethod
+    def wants_scene_look(cls, config: PipelineConfig) -> bool:
+        """Whether a run with this preset settles what the whole scene showed before
+        (``PaintRequest.scene_look``), over the whole scan, before objects are split up. A class
+        method: a planner asks it without building the guidance."""
         return False
 
     def end_object(self) -> None:  # noqa: B027 - optional hook: most guidances hold no per-object state

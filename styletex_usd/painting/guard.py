@@ -69,15 +69,18 @@ MIN_ALLOWED = 0.25
 
 def fitted_guard(
     uniqueness: StyleUniqueness, shape: tuple[int, int], block: int, *, min_block: int
-) -> tuple[SubjectGuard, int]:
+) -> tuple[SubjectGuard | None, int]:
     """(guard, block) for a style painted at ``shape`` (height, width): the configured ``block``,
     made smaller while the guard forbids more than ``1 - MIN_ALLOWED`` of its positions (a style
-    whose subject fills most of it then gives smaller blocks, its brushwork)."""
+    whose subject fills most of it then gives smaller blocks, its brushwork). Flagged windows of
+    less than half the smallest block are left out: painted that small (a tiny texture), a subject
+    is a few pixels and shows nothing. None when even the smallest block has nowhere to go."""
     height, width = shape
     guard = SubjectGuard.for_style(uniqueness, width, tolerance=max(2.0, round(width / 64)))
+    guard.windows = guard.windows[guard.windows[:, 2] >= min_block / 2]
     while True:
         valid = (height - block + 1, width - block + 1)
         allowed = 1.0 - float(guard.forbidden(block, valid).mean())
         if allowed >= MIN_ALLOWED or block <= min_block:
-            return guard, block
+            return (guard if allowed > 0 else None), block
         block = max(min_block, int(block * 0.85))

@@ -39,7 +39,8 @@ from .resample import luminance, sample_bilinear, shrink
 from .seams import cut_between
 from .uniqueness import StyleUniqueness, analyse_style_cached
 
-#: (triangle (N,), barycentric (N, 2)) -> luminance (N,) in [0, 1] at those surface points.
+#: (triangle (N,), barycentric (N, 2)) -> luminance (N,) in [0, 1] at those surface points, or a
+#: colour guide (``looks.LookGuide``): (N, C) planes, with ``style_planes(style)`` giving the style's.
 Guide = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 #: The smallest quilting block, in painting pixels: below it a block holds no structure to match.
@@ -66,7 +67,7 @@ class PainterConfig:
     balance: float = 2.0  # tone balance of quilting: keeps the style's mix of marks and ground
     seam_band: float = 0.25  # half-width of the band where chart borders are cut, in blocks
     chart_tolerance: float = 0.1  # cosine a triangle gives up to join its neighbours' chart
-    content_guide: str = "none"  # "none", "albedo" or "shading": what steers dark and light marks
+    content_guide: str = "albedo"  # "none", "albedo" or "shading": what steers dark and light marks
     guide_weight: float = 2.0  # weight of the guide against matching the neighbours
     # Never copy what the style image shows once (its subject): blocks and continued copies that
     # would hold a window without a near twin are refused (uniqueness.py, guard.py).
@@ -150,19 +151,25 @@ def paint_texture(
 
     # 3. One canvas holding a rectangle per chart, with room around it for its neighbours' band.
     layout = CanvasLayout.build(points, texel_chart, bases, charts.count, density, margin=band + 2)
-    target_guide = style_guide = None
+    target_guide = style_guide = tone_target = None
     guide_values = guide(triangle, barycentric) if guide is not None else None
     if guide_values is not None and config.guide_weight > 0:
-        style_guide = luminance(painted_style)
-        target_guide = layout.splat(points, texel_chart, match_histogram(guide_values, style_guide))
+        if guide_values.ndim == 2:  # colours the style shows from a step back, compared as they are
+            style_guide = guide.style_planes(painted_style)
+            target_guide = layout.splat(points, texel_chart, guide_values)
+            tone_target = guide.tone(target_guide)
+        else:  # a luminance: asks for as much dark and light as the style has
+            style_guide = luminance(painted_style)
+            target_guide = layout.splat(points, texel_chart, match_histogram(guide_values, style_guide))
     quilt_config = QuiltConfig(
         block=block,
         overlap=config.overlap,
         tolerance=config.tolerance,
         feather=config.feather,
-        # A guide, matched to the style's histogram, already asks for the style's mix of dark and
-        # light; tone balance would fight where it puts them.
-        balance=config.balance if target_guide is None else 0.0,
+        # A luminance guide, matched to the style's histogram, already asks for the style's mix of
+        # dark and light; tone balance would fight where it puts them. A colour guide's tones are
+        # the scene's: tone balance keeps each object's blocks, on average, at the tone it asks for.
+        balance=config.balance if target_guide is None or tone_target is not None else 0.0,
         guide_weight=config.guide_weight if target_guide is not None else 0.0,
     )
     canvas = quilt(
@@ -174,6 +181,7 @@ def paint_texture(
         style_guide=style_guide,
         target_guide=target_guide,
         guard=guard,
+        tone_target=tone_target,
     )
 
     # 4. Each texel from its own chart's rectangle.
@@ -195,7 +203,8 @@ def paint_texture(
     if guard is not None:
         stats["guarded_windows"] = float(len(guard.windows))
     if guide_values is not None:
-        stats["guide_correlation"] = guide_correlation(colors, guide_values)
+        lightness = guide_values[:, 0] if guide_values.ndim == 2 else guide_values
+        stats["guide_correlation"] = guide_correlation(colors, lightness)
     # 6. Gutters.
     return Painting(pad_gutters(rgb, covered, padding), stats)
 
@@ -265,21 +274,26 @@ class CanvasLayout:
         return sample_bilinear(canvas, row, col)
 
     def splat(self, points: np.ndarray, chart: np.ndarray, values: np.ndarray) -> np.ndarray:
-        """A (height, width) map of per-point values on the canvas: the mean of the points landing
-        in each pixel, the nearest such pixel's value elsewhere."""
+        """A (height, width) map of per-point values (N,) on the canvas ((height, width, C) of (N, C)
+        values): the mean of the points landing in each pixel, the nearest such pixel's value
+        elsewhere."""
         from scipy.ndimage import distance_transform_edt
 
         row, col = self.pixel_of(points, chart)
         r = np.clip(np.round(row).astype(np.int64), 0, self.height - 1)
         c = np.clip(np.round(col).astype(np.int64), 0, self.width - 1)
-        total = np.zeros((self.height, self.width))
         count = np.zeros((self.height, self.width))
-        np.add.at(total, (r, c), values)
+        values = np.asarray(values, np.float64)
+        channels = values.reshape(len(values), -1)
+        total = np.zeros((self.height, self.width, channels.shape[1]))
+        for k in range(channels.shape[1]):
+            np.add.at(total[..., k], (r, c), channels[:, k])
         np.add.at(count, (r, c), 1.0)
         known = count > 0
-        out = np.where(known, total / np.maximum(count, 1), 0.0)
+        out = np.where(known[..., None], total / np.maximum(count, 1)[..., None], 0.0)
         _, (rows, cols) = distance_transform_edt(~known, return_indices=True)
-        return out[rows, cols].astype(np.float32)
+        out = out[rows, cols].astype(np.float32)
+        return out if values.ndim == 2 else out[..., 0]
 
 
 def plane_coordinates(points: np.ndarray, bases: np.ndarray, density: float) -> np.ndarray:

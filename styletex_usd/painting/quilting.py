@@ -392,6 +392,7 @@ def quilt(
     target_guide: np.ndarray | None = None,
     positions: list[tuple[int, int]] | None = None,
     guard: SubjectGuard | None = None,
+    tone_target: np.ndarray | None = None,
 ) -> np.ndarray:
     """(height, width, 3) float32 synthesised from ``style`` (H, W, 3) float32 in [0, 1].
 
@@ -400,8 +401,10 @@ def quilt(
     ``config.guide_weight > 0`` (texture transfer: each block also matches the target under it, the
     first block by the guide alone); with ``guide_weight == 0`` they are checked but do not change
     the result. Beyond the output's edge (the last row and column of blocks overhang it) the target
-    guide repeats its edge pixels. ``guard`` (``guard.SubjectGuard``) forbids the source positions
-    and the continued copies that would carry the style's subject. ``positions``, when given, gets
+    guide repeats its edge pixels. ``tone_target`` (height, width), a luminance, is what tone
+    balance steers the blocks towards instead of the style's mean tone. ``guard``
+    (``guard.SubjectGuard``) forbids the source positions and the continued copies that would carry
+    the style's subject. ``positions``, when given, gets
     the style position (y, x) of every block appended, in raster order. The result depends only
     on the arguments and the state of ``rng``.
     """
@@ -437,7 +440,15 @@ def quilt(
         target = np.pad(target_guide.astype(np.float64), pad, mode="edge")
     fraction = config.guide_fraction if guided else 0.0
 
-    tone = _Tone(style, block) if config.balance > 0 else None
+    tone = None
+    if config.balance > 0:
+        local = None
+        if tone_target is not None:
+            pad = ((0, canvas.shape[0] - height), (0, canvas.shape[1] - width))
+            local = np.pad(
+                _check_guide(tone_target, (height, width), "tone_target", None).astype(np.float64), pad, "edge"
+            )
+        tone = _Tone(style, block, local)
     copies = _Copies(guard, block, step, spectra.valid) if guard is not None else None
     strips = np.zeros((2, block, block), bool)
     strips[0, :, :overlap] = True  # left
@@ -453,7 +464,7 @@ def quilt(
             if count or guided:
                 err, magnitude = spectra.errors(window, mask, *_scales(fraction, count, block), guide_template)
                 if tone is not None:
-                    err = err + config.balance * tone.penalty()
+                    err = err + config.balance * tone.penalty(y, x)
                 if copies is not None:
                     err = copies.refuse(err, by, bx)
                 sy, sx = _choose(err, magnitude, config.tolerance, rng)
@@ -472,7 +483,7 @@ def quilt(
             if positions is not None:
                 positions.append((sy, sx))
             if tone is not None:
-                tone.placed(sy, sx)
+                tone.placed(sy, sx, y, x)
             if copies is not None:
                 copies.placed(by, bx, sy, sx)
     return canvas[:height, :width].copy()
@@ -538,22 +549,38 @@ class _Copies:
 
 class _Tone:
     """The tone-balance term: each candidate's squared distance, in mean luminance, from the tone
-    that would bring the blocks placed so far back to the style's mean tone."""
+    that would bring the blocks placed so far back to the wanted tone: the style's mean, or with a
+    ``target`` map (canvas-sized luminance) the target's mean under each block, so an object's
+    blocks keep, on average, the tone its guide asks for."""
 
-    def __init__(self, style: np.ndarray, block: int) -> None:
+    def __init__(self, style: np.ndarray, block: int, target: np.ndarray | None = None) -> None:
         lum = style.astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+        self.block = block
         self.means = _box_sums(lum, block) / (block * block)  # (valid rows, valid cols)
-        self.target = float(self.means.mean())
-        self.total = 0.0
+        self.mean = float(self.means.mean())
+        self.target = target
+        self.total = 0.0  # mean tones of the blocks placed so far, summed
+        self.wanted_total = 0.0  # and what was wanted under them
         self.count = 0
 
-    def penalty(self) -> np.ndarray:
-        drift = self.total / self.count - self.target if self.count else 0.0
-        wanted = self.target - drift
-        return (self.means - wanted) ** 2
+    def wanted(self, y: int, x: int) -> float:
+        if self.target is None:
+            return self.mean
+        return float(self.target[y : y + self.block, x : x + self.block].mean())
 
-    def placed(self, y: int, x: int) -> None:
-        self.total += float(self.means[y, x])
+    def penalty(self, y: int, x: int) -> np.ndarray:
+        if not self.count:
+            drift = 0.0
+        elif self.target is None:
+            drift = self.total / self.count - self.mean
+        else:
+            drift = (self.total - self.wanted_total) / self.count
+        return (self.means - (self.wanted(y, x) - drift)) ** 2
+
+    def placed(self, sy: int, sx: int, y: int, x: int) -> None:
+        self.total += float(self.means[sy, sx])
+        if self.target is not None:
+            self.wanted_total += self.wanted(y, x)
         self.count += 1
 
 

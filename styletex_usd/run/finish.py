@@ -30,6 +30,7 @@ def finish_run(run: PreparedRun, results: list[ObjectResult]) -> RunSummary:
         skipped=[SkipRecord(p, r) for p, r in run.skipped],
         style_scale=run.style_scale,
         style_scale_source=run.style_scale_source,
+        scene_look=run.scene_look.summary() if run.scene_look is not None else None,
     )
     if run.options.preview:
         summary.preview = write_run_previews(run, Path(summary.output_layer), results)

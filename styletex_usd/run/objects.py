@@ -56,6 +56,7 @@ def stylize_object(
                 reporter=reporter,
                 style_scale=run.style_scale,
                 base_color=base_color_of(run, mesh),
+                scene_look=run.scene_look,
             )
         result.style = str(setting.style_path)
         result.material = run.materials[mesh.prim_path]
@@ -77,9 +78,12 @@ def object_key_of(run: PreparedRun, mesh: MeshData) -> str:
     guidance = run.load_guidance()
     identity = guidance.identity()
     if guidance.paints_texture:
-        # A painting depends on the scene-wide scale and, with an albedo guide, on the prim's old look.
+        # A painting depends on the scene-wide scale and, with an albedo guide, on the prim's old look
+        # and on what the whole scene looked like (the scene-wide look map).
         base = base_color_of(run, mesh)
-        identity = {**identity, "painting": {"style_scale": run.style_scale, "base_color": base and base.identity}}
+        look = run.scene_look.identity if run.scene_look is not None else None
+        painting = {"style_scale": run.style_scale, "base_color": base and base.identity, "scene_look": look}
+        identity = {**identity, "painting": painting}
     return object_key(mesh, style, setting.prompts, run.config, identity, seed=run.options.seed, version=__version__)
 
 
@@ -159,6 +163,7 @@ def texture_object(
     reporter: Reporter,
     style_scale: float = 1.0,
     base_color=None,
+    scene_look=None,
 ) -> ObjectResult:
     """Optimise and bake (or, for a painting guidance, paint) one object's texture into ``folder``;
     return its (unsaved) result."""
@@ -179,6 +184,7 @@ def texture_object(
             style_scale=style_scale,
             seed=seed,
             base_color=base_color,
+            scene_look=scene_look,
         )
         painted = guidance.paint(request)
         rgb, steps, nonfinite = painted.rgb, 0, 0

@@ -54,6 +54,9 @@ class PreparedRun:
     # The style image's world-space width on every object, and where it came from.
     style_scale: float = 1.0
     style_scale_source: str = ""
+    # What the whole scene showed before (``painting.looks.SceneLook``), when the guidance paints
+    # with it: settled over the whole scan like the style scale.
+    scene_look: Any = None
     local: _ProcessState = field(default_factory=_ProcessState, repr=False, compare=False)
 
     def __getstate__(self) -> dict[str, Any]:
@@ -135,6 +138,22 @@ def choose_style_scale(objects: list[MeshData], given: float | None) -> tuple[fl
     return float(np.median(sizes)), f"median size of the {len(sizes)} objects"
 
 
+def settle_scene_look(config: PipelineConfig, stage, objects: list[MeshData], time, base_colors: dict):
+    """What every object of the scan showed before (``painting.looks.scene_look``), when the
+    preset's guidance paints with it (else None). ``base_colors`` gets each prim's old albedo, read
+    once here."""
+    from ..guidance.registry import GUIDANCES
+
+    if not GUIDANCES.find(config.guidance).wants_scene_look(config):
+        return None
+    from ..painting.looks import scene_look
+    from ..scene.base_color import read_base_color
+
+    for mesh in objects:
+        base_colors[mesh.prim_path] = read_base_color(stage, mesh, time)
+    return scene_look([(mesh, base_colors[mesh.prim_path]) for mesh in objects])
+
+
 def prepare_run(
     options: StylizeOptions, reporter: Reporter | None = None, *, load_guidance: bool = True
 ) -> PreparedRun:
@@ -168,6 +187,8 @@ def prepare_run(
     # Settled over every object of the scan, before a farm task keeps its own: every task of a plan
     # then paints at the scale a one-machine run would.
     style_scale, style_scale_source = choose_style_scale(objects, options.style_scale)
+    base_colors: dict[str, Any] = {}
+    scene_look = settle_scene_look(config, stage, objects, options.time, base_colors)
     if options.only_prims is not None:
         wanted = set(options.only_prims)
         objects = [m for m in objects if m.prim_path in wanted]
@@ -203,9 +224,13 @@ def prepare_run(
         materials={m.prim_path: material_path_for(stage, m.prim_path) for m in objects},
         style_scale=style_scale,
         style_scale_source=style_scale_source,
+        scene_look=scene_look,
         local=_ProcessState(stage),
     )
+    run.local.base_colors.update(base_colors)
     reporter.info(f"style scale: {style_scale:.4g} scene units per style image width ({style_scale_source})")
+    if scene_look is not None:
+        reporter.info(f"scene look: {scene_look.describe()}")
 
     # 4. The guidance (its models are checked before anything is written), the output folder, and
     # one style feature per distinct style.
