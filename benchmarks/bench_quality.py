@@ -31,7 +31,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 DEFAULT_SCENE = ROOT / "examples" / "scenes" / "market" / "market.usda"
-DEFAULT_STYLES = "ink,mosaic,impasto,strokes,tiles,hatching"
+DEFAULT_STYLES = "ink,mosaic,impasto,strokes,tiles,hatching,dots,dry_brush,woodcut"
 MEASURES = ("patch", "orient", "gradient", "palette", "seam", "ghost", "repeat")
 STRUCTURE = ("patch", "orient", "gradient")
 
@@ -43,7 +43,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE)
     parser.add_argument("--preset", default="preview")
     parser.add_argument("--styles", default=DEFAULT_STYLES, help="style names (or image paths), comma-separated")
-    parser.add_argument("--methods", default=",".join(METHODS), help=f"of {', '.join(METHODS)}")
+    parser.add_argument("--methods", default="default,previous,pasted,triplanar", help=f"of {', '.join(METHODS)}")
     parser.add_argument("--views", type=int, default=4, help="held-out views per object")
     parser.add_argument("--view-size", type=int, default=256, help="pixels of a held-out view's side")
     parser.add_argument("--supersample", type=int, default=2, help="rays per view pixel along each axis")
@@ -91,14 +91,15 @@ def texture_method(method: str, args, meshes, style: np.ndarray, style_path: Pat
     overrides = dict(resolution=args.resolution, iterations=args.iterations)
     if method in M.STYLIZE_METHODS:
         guidance = M.STYLIZE_METHODS[method]
-        out = M.stylize_folder(folder, args.preset, guidance, **overrides)
+        preset = M.method_preset(method, args.preset, args.workdir)
+        out = M.stylize_folder(folder, preset, guidance, **overrides)
         if out not in cache:  # another method resolved to the same configuration: its run is this one
             cache[out] = M.run_stylize(
                 args.scene,
                 style_path,
                 content,
                 out,
-                preset=args.preset,
+                preset=preset,
                 guidance=guidance,
                 seed=args.seed,
                 workers=args.workers,
@@ -176,6 +177,45 @@ def measure(textured, style: np.ndarray, args, cache: ViewCache) -> tuple[dict[s
     return means, per_object, scales
 
 
+class Looks:
+    """Each object's old albedo (``scene.base_color``), read once, and the looks measures of a
+    method's textures against it (``evaluate/looks.py``)."""
+
+    def __init__(self, scene: Path, meshes) -> None:
+        from styletex_usd.run import choose_style_scale
+        from styletex_usd.scene.base_color import read_base_color
+        from styletex_usd.scene.extract import scan_stage
+        from styletex_usd.scene.stage_io import open_stage
+
+        stage = open_stage(scene)
+        self.style_scale, _ = choose_style_scale(scan_stage(stage).objects, None)
+        self.bases = {m.prim_path: read_base_color(stage, m) for m in meshes}
+
+    def measure(self, textured, seed: int) -> dict:
+        from styletex_usd.evaluate.looks import object_look, rank_correlation
+
+        looks = [
+            object_look(t.mesh, self.bases.get(t.mesh.prim_path), t.texture, radius=self.style_scale / 8, seed=seed)
+            for t in textured
+        ]
+        return {
+            "rank": rank_correlation([o.old for o in looks], [o.new for o in looks]),
+            "inside": {o.prim: o.inside for o in looks if o.inside is not None},
+            "objects": {o.prim: {"old": o.old, "new": o.new} for o in looks},
+        }
+
+
+def format_looks(rows: list[dict]) -> str:
+    inside = sorted({p for r in rows for p in r["looks"]["inside"]})
+    names = [p.rsplit("/", 1)[-1] for p in inside]
+    head = f"{'style':10s} {'method':19s} {'rank':>6s} " + " ".join(f"{n:>9s}" for n in names)
+    lines = ["each object keeps its look (rank: across objects >= 0.8; per object with two looks: >= 0.5)", head]
+    for r in rows:
+        cells = " ".join(f"{r['looks']['inside'].get(p, math.nan):9.2f}" for p in inside)
+        lines.append(f"{r['style']:10s} {r['method']:19s} {r['looks']['rank']:6.2f} {cells}")
+    return "\n".join(lines)
+
+
 def write_picture(path: Path, title: str, style: np.ndarray, rows: list[tuple], cache: ViewCache, size: int) -> None:
     """One PNG: per method a row of the style image, the whole scene and a view of each object."""
     from styletex_usd.evaluate.pictures import grid, on_background
@@ -227,8 +267,9 @@ def main(argv: list[str] | None = None) -> int:
     meshes = M.scene_meshes(args.scene)
     if not meshes:
         raise SystemExit(f"{args.scene}: no mesh to texture")
-    rows, ratios = [], {}
+    rows, ratios, against = [], {}, {}
     views = ViewCache(args)
+    looks = Looks(args.scene, meshes)
     for style_name in args.styles:
         style_path = style_file(style_name, args.workdir, args.style_size, args.seed)
         style = read_image_rgb(style_path)
@@ -247,6 +288,7 @@ def main(argv: list[str] | None = None) -> int:
             row = dict(style=style_name, method=method, **values, style_scale=scale, objects=len(textured))
             row["object_scales"] = {t.mesh.prim_path: s for t, s in zip(textured, scales, strict=True)}
             row.update(texture_s=t1 - t0, measure_s=t2 - t1, failed=failed)
+            row["looks"] = looks.measure(textured, args.seed)
             rows.append(row)
             picture.append((method, textured, per_object))
             print(
@@ -255,12 +297,22 @@ def main(argv: list[str] | None = None) -> int:
         by_method = {r["method"]: r for r in rows if r["style"] == style_name}
         if "default" in by_method and "pasted" in by_method:
             ratios[style_name] = {m: by_method["default"][m] / max(by_method["pasted"][m], 1e-9) for m in STRUCTURE}
+        if "default" in by_method and "previous" in by_method:
+            d, p = by_method["default"], by_method["previous"]
+            against[style_name] = {m: d[m] / p[m] if p[m] > 0 else (1.0 if d[m] <= 0 else math.inf) for m in MEASURES}
         if args.pictures is not None:
             title = f"{style_name}: held-out views, albedo only (preset {args.preset})"
             write_picture(
                 args.pictures / f"{Path(style_name).stem}.png", title, style, picture, views, args.picture_size
             )
     print(format_table(rows, ratios))
+    if against:
+        print("\ndefault / previous (the painter before the subject guard and the look guide), every measure:")
+        print(f"{'style':10s} " + " ".join(f"{m:>8s}" for m in MEASURES))
+        for style, ratio in against.items():
+            print(f"{style:10s} " + " ".join(f"{ratio[m]:8.2f}" for m in MEASURES))
+    print()
+    print(format_looks(rows))
     total = time.perf_counter() - started
     print(f"\n{len(rows)} style x method rows in {total:.1f} s (preset {args.preset}, {args.views} views per object)")
     if args.json is not None:
@@ -272,6 +324,7 @@ def main(argv: list[str] | None = None) -> int:
             "view_size": args.view_size,
             "rows": rows,
             "default_over_pasted": ratios,
+            "default_over_previous": against,
             "seconds": total,
         }
         args.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")

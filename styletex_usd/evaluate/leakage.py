@@ -43,61 +43,94 @@ class Match:
     size: float  # the template's larger side, view pixels
 
 
-def ncc_map(
-    image: np.ndarray, valid: np.ndarray, template: np.ndarray, mask: np.ndarray
-) -> tuple[np.ndarray, np.ndarray]:
-    """(NCC (H - h + 1, W - w + 1), share of the mask on valid pixels) of ``template`` (h, w, 3)
-    under ``mask`` (h, w) bool at every position of ``image`` (H, W, 3), one mean per channel,
-    pooled over the channels. Invalid pixels count as zero; positions whose window is not mostly
-    valid are not copies (their NCC is set to 0)."""
-    h, w = mask.shape
-    H, W = image.shape[:2]
-    if h > H or w > W:
-        return np.zeros((0, 0)), np.zeros((0, 0))
-    shape = (H + h, W + w)
-    m = mask.astype(np.float64)
-    n = float(m.sum())
-    v = valid.astype(np.float64)
-    img = np.where(valid[..., None], image, 0.0).astype(np.float64)
+class ViewSpectra:
+    """The spectra of one view's channels, computed once for every template matched against it."""
 
-    def corr(a: np.ndarray, kernel: np.ndarray) -> np.ndarray:
-        spec = sfft.rfft2(a, shape) * sfft.rfft2(kernel[::-1, ::-1], shape)
-        return sfft.irfft2(spec, shape)[h - 1 : H, w - 1 : W]
+    def __init__(self, image: np.ndarray, valid: np.ndarray, largest: int) -> None:
+        self.shape = tuple(sfft.next_fast_len(n + largest, real=True) for n in image.shape[:2])
+        self.size = image.shape[:2]
+        img = np.where(valid[..., None], image, 0.0).astype(np.float64)
+        self.valid = sfft.rfft2(valid.astype(np.float64), self.shape)
+        self.channels = [sfft.rfft2(img[..., c], self.shape) for c in range(3)]
+        self.squares = sfft.rfft2((img * img).sum(axis=-1), self.shape)
 
-    coverage = corr(v, m) / n
-    numerator = np.zeros((H - h + 1, W - w + 1))
-    variance = np.zeros_like(numerator)
-    t_energy = 0.0
-    for c in range(3):
-        t = template[..., c].astype(np.float64)
-        centred = m * (t - (m * t).sum() / n)
-        t_energy += float((centred * centred).sum())
-        numerator += corr(img[..., c], centred)
-        s1 = corr(img[..., c], m)
-        s2 = corr(img[..., c] ** 2, m)
-        variance += np.maximum(s2 - s1 * s1 / n, 0.0)
-    score = numerator / np.sqrt(np.maximum(variance * t_energy, 1e-12))
-    score[coverage < COVERED] = 0.0
-    return score, coverage
+    def _corr(self, spectrum: np.ndarray, kernel_spectrum: np.ndarray, h: int, w: int) -> np.ndarray:
+        H, W = self.size
+        return sfft.irfft2(spectrum * kernel_spectrum, self.shape)[h - 1 : H, w - 1 : W]
+
+    def ncc(self, template: np.ndarray, mask: np.ndarray) -> np.ndarray:
+        """NCC (H - h + 1, W - w + 1) of ``template`` (h, w, 3) under ``mask`` (h, w) bool at every
+        position, one mean per channel, pooled over the channels; 0 where the window is not
+        mostly on valid pixels."""
+        h, w = mask.shape
+        H, W = self.size
+        if h > H or w > W:
+            return np.zeros((0, 0))
+        m = mask.astype(np.float64)
+        n = float(m.sum())
+        flip = m[::-1, ::-1]
+        mask_spec = sfft.rfft2(flip, self.shape)
+        coverage = self._corr(self.valid, mask_spec, h, w) / n
+        numerator_spec = 0.0
+        t_energy = 0.0
+        s1_squared = 0.0
+        for c in range(3):
+            t = template[..., c].astype(np.float64)
+            centred = m * (t - (m * t).sum() / n)
+            t_energy += float((centred * centred).sum())
+            numerator_spec = numerator_spec + self.channels[c] * sfft.rfft2(centred[::-1, ::-1], self.shape)
+            s1 = self._corr(self.channels[c], mask_spec, h, w)
+            s1_squared = s1_squared + s1 * s1
+        numerator = sfft.irfft2(numerator_spec, self.shape)[h - 1 : H, w - 1 : W]
+        variance = np.maximum(self._corr(self.squares, mask_spec, h, w) - s1_squared / n, 0.0)
+        score = numerator / np.sqrt(np.maximum(variance * t_energy, 1e-12))
+        score[coverage < COVERED] = 0.0
+        return score
+
+
+def ncc_map(image: np.ndarray, valid: np.ndarray, template: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """NCC of ``template`` under ``mask`` at every position of ``image`` (see ``ViewSpectra.ncc``)."""
+    return ViewSpectra(image, valid, max(mask.shape)).ncc(template, mask)
+
+
+def orientations(turns: bool, mirror: bool) -> list[tuple[int, bool]]:
+    """(quarter turns, mirrored) of the template to try."""
+    return [(k, f) for f in ((False, True) if mirror else (False,)) for k in (range(4) if turns else (0,))]
 
 
 def find_matches(
-    image: np.ndarray, valid: np.ndarray, template: np.ndarray, mask: np.ndarray, size: float, *, turns: bool
+    image: np.ndarray,
+    valid: np.ndarray,
+    template: np.ndarray,
+    mask: np.ndarray,
+    size: float,
+    *,
+    turns: bool = False,
+    mirror: bool = False,
+    factors=SIZE_FACTORS,
+    aspects=(1.0,),
+    spectra: ViewSpectra | None = None,
 ) -> list[Match]:
-    """Copies of the template at about ``size`` view pixels (its larger side), upright or (with
-    ``turns``) turned by a quarter, half or three quarters, at most one per place."""
+    """Copies of the template at about ``size`` view pixels (its larger side), at most one per place;
+    with ``turns`` also turned by quarters, with ``mirror`` also mirrored, and stretched to each of
+    ``aspects`` (width over height, for a surface that shows the style unevenly)."""
     found: list[Match] = []
     h0, w0 = mask.shape
-    for factor in SIZE_FACTORS:
+    largest = int(np.ceil(max(factors) * size * np.sqrt(max(max(aspects), 1 / min(aspects))))) + 2
+    spectra = spectra or ViewSpectra(image, valid, largest)
+    for factor, aspect in ((f, a) for f in factors for a in aspects):
         scale = factor * size / max(h0, w0)
-        h, w = max(4, round(h0 * scale)), max(4, round(w0 * scale))
+        h = max(4, round(h0 * scale / np.sqrt(aspect)))
+        w = max(4, round(w0 * scale * np.sqrt(aspect)))
         t = resize(template, h, w)
         m = resize(mask.astype(np.float32)[..., None].repeat(3, 2), h, w)[..., 0] > 0.5
         if m.sum() < 12:
             continue
-        for k in range(4 if turns else 1):
+        for k, flipped in orientations(turns, mirror):
             tk, mk = np.rot90(t, k), np.rot90(m, k)
-            score, _ = ncc_map(image, valid, tk, mk)
+            if flipped:
+                tk, mk = tk[:, ::-1], mk[:, ::-1]
+            score = spectra.ncc(tk, mk)
             if score.size == 0:
                 continue
             for r, c in peaks(score, THRESHOLD, radius=max(2, min(mk.shape) // 2)):
@@ -109,6 +142,8 @@ def peaks(score: np.ndarray, threshold: float, *, radius: int) -> list[tuple[int
     """Local maxima of ``score`` above ``threshold`` (within ``radius``)."""
     from scipy.ndimage import maximum_filter
 
+    if not (score >= threshold).any():
+        return []
     top = maximum_filter(score, size=2 * radius + 1, mode="constant", cval=-np.inf)
     rows, cols = np.nonzero((score >= threshold) & (score >= top))
     return list(zip(rows.tolist(), cols.tolist(), strict=True))
@@ -151,10 +186,10 @@ def ortho_views(mesh: MeshData, texture: np.ndarray, pixel: float, *, max_side: 
     for direction in chart_directions(14):
         u, v = chart_basis(direction, up)
         s, t, depth = points @ u, points @ v, points @ direction
-        size = max(s.ptp(), t.ptp())
+        size = max(np.ptp(s), np.ptp(t))
         px = max(pixel, size / max_side)
-        cols = int(np.ceil(s.ptp() / px)) + 2
-        rows = int(np.ceil(t.ptp() / px)) + 2
+        cols = int(np.ceil(np.ptp(s) / px)) + 2
+        rows = int(np.ceil(np.ptp(t) / px)) + 2
         cs = s.min() - px + (np.arange(cols) + 0.5) * px
         rt = t.max() + px - (np.arange(rows) + 0.5) * px
         grid_s, grid_t = np.meshgrid(cs, rt)
@@ -181,7 +216,15 @@ def ortho_views(mesh: MeshData, texture: np.ndarray, pixel: float, *, max_side: 
 
 
 def count_copies(
-    views: list[OrthoView], template: np.ndarray, mask: np.ndarray, world_size: float, *, turns: bool
+    views: list[OrthoView],
+    template: np.ndarray,
+    mask: np.ndarray,
+    world_size: float,
+    *,
+    turns: bool = False,
+    mirror: bool = False,
+    factors=SIZE_FACTORS,
+    aspects=(1.0,),
 ) -> list[tuple[float, np.ndarray]]:
     """Whole copies of a figure (its template and mask, ``world_size`` world units across its larger
     side on the object) in an object's views: (NCC, 3-D position) each, merged across views."""
@@ -192,7 +235,10 @@ def count_copies(
         size = world_size / view.pixel
         if size < 8:
             continue
-        for match in find_matches(view.image, view.valid, template, mask, size, turns=turns):
+        matches = find_matches(
+            view.image, view.valid, template, mask, size, turns=turns, mirror=mirror, factors=factors, aspects=aspects
+        )
+        for match in matches:
             r = min(view.points.shape[0] - 1, max(0, round(match.row)))
             c = min(view.points.shape[1] - 1, max(0, round(match.col)))
             found.append((match.score, view.points[r, c]))

@@ -10,6 +10,10 @@ way, so the views of every method are rendered through the UVs a USD client woul
   configuration (``stylize-<guidance>-<hash>``), so two methods that resolve to the same
   configuration share one run, and a rerun resumes (stylize reuses every object whose content key
   still matches).
+- ``previous``: ``default`` with the quilting painter as it was before it kept each object's look
+  and guarded the style's subject (``content_guide = "none"``, ``subject_guard = false``): the
+  baseline the default is measured against. It runs through a preset derived from the given one
+  (``derived_preset``), written into the work folder.
 - ``pasted``: the style image itself, resized to the bake resolution, as each object's texture
   through its UVs: the style's marks intact but cut at every UV island border.
 - ``triplanar``: the style image projected along the three world axes and blended with weights
@@ -40,8 +44,10 @@ from ..results import ObjectResult
 from ..uv_raster import rasterize_uv
 from .imageops import resize
 
-STYLIZE_METHODS = {"default": None, "sliced-wasserstein": "embedded"}  # method -> guidance override
-METHODS = ("default", "sliced-wasserstein", "pasted", "triplanar")
+STYLIZE_METHODS = {"default": None, "previous": None, "sliced-wasserstein": "embedded"}  # -> guidance override
+METHODS = ("default", "previous", "sliced-wasserstein", "pasted", "triplanar")
+#: Preset changes per method (``derived_preset``), by guidance table.
+PRESET_CHANGES = {"previous": {"quilting": {"content_guide": "none", "subject_guard": False}}}
 CREASE_DEGREES = 40.0  # faces meeting at a sharper angle keep their own shading normals
 
 
@@ -78,6 +84,52 @@ def scene_meshes(scene: Path, *, include: list[str] | None = None, exclude: list
 
 
 # ------------------------------------------------------------------------------------ stylize
+
+
+def method_preset(method: str, preset: str, workdir: Path) -> str:
+    """The preset a stylize method runs: ``preset`` itself, or one derived from it."""
+    changes = PRESET_CHANGES.get(method)
+    return preset if changes is None else str(derived_preset(preset, changes, Path(workdir), method))
+
+
+def derived_preset(preset: str, changes: dict, workdir: Path, label: str) -> Path:
+    """A copy of ``preset`` (a name or a .toml path) with ``changes`` ({guidance table: {key: value}})
+    applied, written as ``workdir/presets/<name>-<label>.toml``."""
+    import tomllib
+
+    from ..config import load_preset
+
+    source = Path(load_preset(preset).source)
+    data = tomllib.loads(source.read_text(encoding="utf-8"))
+    for table, values in changes.items():
+        data.setdefault("guidance", {}).setdefault(table, {}).update(values)
+    data["name"] = f"{data['name']}-{label}"
+    path = Path(workdir) / "presets" / f"{data['name']}.toml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    text = _toml(data)
+    if not path.is_file() or path.read_text(encoding="utf-8") != text:
+        path.write_text(text, encoding="utf-8")
+    return path
+
+
+def _toml(data: dict, prefix: str = "") -> str:
+    """TOML text of a preset's tables (strings, numbers, booleans and lists of them)."""
+
+    def value(v) -> str:
+        if isinstance(v, bool):
+            return "true" if v else "false"
+        if isinstance(v, str):
+            return json.dumps(v)
+        if isinstance(v, list | tuple):
+            return "[" + ", ".join(value(x) for x in v) + "]"
+        return repr(v)
+
+    lines = [f"{k} = {value(v)}" for k, v in data.items() if not isinstance(v, dict)]
+    for k, v in data.items():
+        if isinstance(v, dict):
+            name = f"{prefix}{k}"
+            lines += ["", f"[{name}]", _toml(v, name + ".").strip()]
+    return "\n".join(line for line in lines) + "\n"
 
 
 def stylize_config(preset: str, guidance: str | None, *, resolution: int | None = None, iterations: int | None = None):

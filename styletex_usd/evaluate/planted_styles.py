@@ -68,6 +68,10 @@ class PlantedStyle:
     field: str  # the generator of the field of marks
     description: str
 
+    @property
+    def figure_names(self) -> list[str]:
+        return [f.name for f in self.figures]
+
 
 def planted_style(name: str, *, size: int = DEFAULT_SIZE, seed: int = 0, plain: bool = False) -> PlantedStyle:
     """The planted style ``name`` (one of ``PLANTED_NAMES``), or its plain field of marks."""
@@ -256,7 +260,7 @@ def signature(fraction: float) -> Callable:
     return make
 
 
-def rings(fraction: float, where=None) -> Callable:
+def rings(fraction: float, where=None, name: str = "rings") -> Callable:
     def make(image, size, rng) -> Figure:
         side = fraction * size
 
@@ -267,12 +271,12 @@ def rings(fraction: float, where=None) -> Callable:
             dot = _disc(x, y, c, c, 0.06 * w)
             return [(outer, [0.95, 0.85, 0.30]), (inner, [0.10, 0.10, 0.12]), (dot, [0.85, 0.15, 0.12])]
 
-        return _place(image, size, rng, "rings", side, side, draw, where)
+        return _place(image, size, rng, name, side, side, draw, where)
 
     return make
 
 
-def star(fraction: float, colour=(0.98, 0.80, 0.15), where=None) -> Callable:
+def star(fraction: float, colour=(0.98, 0.80, 0.15), where=None, name: str = "star") -> Callable:
     def make(image, size, rng) -> Figure:
         side = fraction * size
 
@@ -282,7 +286,7 @@ def star(fraction: float, colour=(0.98, 0.80, 0.15), where=None) -> Callable:
             middle = _disc(x, y, c, c * 1.05, 0.08 * w)
             return [(shape, list(colour)), (middle, [0.75, 0.18, 0.10])]
 
-        return _place(image, size, rng, "star", side, side, draw, where)
+        return _place(image, size, rng, name, side, side, draw, where)
 
     return make
 
@@ -330,12 +334,15 @@ PLANTS: dict[str, tuple[str, str, list[Callable]]] = {
     "rings_tiles": (
         "tiles",
         "rings (0.15 and 0.3) over tiles and grout",
-        [rings(0.15, where=(0.1, 0.85)), rings(0.3, where=(0.7, 0.25))],
+        [rings(0.15, where=(0.1, 0.85), name="small rings"), rings(0.3, where=(0.7, 0.25), name="large rings")],
     ),
     "stars_dots": (
         "dots",
         "stars (0.12 and 0.2) over dots",
-        [star(0.12, where=(0.8, 0.15)), star(0.2, colour=(0.30, 0.70, 0.35), where=(0.25, 0.7))],
+        [
+            star(0.12, where=(0.8, 0.15), name="yellow star"),
+            star(0.2, colour=(0.30, 0.70, 0.35), where=(0.25, 0.7), name="green star"),
+        ],
     ),
     "letters_strokes": (
         "strokes",

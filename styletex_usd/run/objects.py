@@ -89,15 +89,17 @@ def object_key_of(run: PreparedRun, mesh: MeshData) -> str:
 
 def base_color_of(run: PreparedRun, mesh: MeshData):
     """What the prim showed before (``scene.base_color``), when the guidance paints with it; read
-    once per process and object."""
+    once per process and object. Its colours are per triangle of ``mesh``: a cleaned mesh (fewer
+    triangles, ``clean_mesh``) gets them read for its own triangles."""
     if not run.load_guidance().needs_base_color():
         return None
     cache = run.local.base_colors
-    if mesh.prim_path not in cache:
+    key = (mesh.prim_path, mesh.triangle_count)
+    if key not in cache:
         from ..scene.base_color import read_base_color
 
-        cache[mesh.prim_path] = read_base_color(run.stage(), mesh, run.options.time)
-    return cache[mesh.prim_path]
+        cache[key] = read_base_color(run.stage(), mesh, run.options.time)
+    return cache[key]
 
 
 def reusable_result(run: PreparedRun, mesh: MeshData, key: str) -> ObjectResult | None:

@@ -33,7 +33,7 @@ class _ProcessState:
         self.stage = stage
         self.guidance: Guidance | None = None
         self.features: dict[StyleKey, Any] = {}
-        self.base_colors: dict[str, Any] = {}  # per prim, for painting guidances
+        self.base_colors: dict[tuple[str, int], Any] = {}  # per (prim, triangles), for painting guidances
 
 
 @dataclass
@@ -141,7 +141,7 @@ def choose_style_scale(objects: list[MeshData], given: float | None) -> tuple[fl
 def settle_scene_look(config: PipelineConfig, stage, objects: list[MeshData], time, base_colors: dict):
     """What every object of the scan showed before (``painting.looks.scene_look``), when the
     preset's guidance paints with it (else None). ``base_colors`` gets each prim's old albedo, read
-    once here."""
+    once here, keyed as ``run.objects.base_color_of`` keys it."""
     from ..guidance.registry import GUIDANCES
 
     if not GUIDANCES.find(config.guidance).wants_scene_look(config):
@@ -150,8 +150,8 @@ def settle_scene_look(config: PipelineConfig, stage, objects: list[MeshData], ti
     from ..scene.base_color import read_base_color
 
     for mesh in objects:
-        base_colors[mesh.prim_path] = read_base_color(stage, mesh, time)
-    return scene_look([(mesh, base_colors[mesh.prim_path]) for mesh in objects])
+        base_colors[(mesh.prim_path, mesh.triangle_count)] = read_base_color(stage, mesh, time)
+    return scene_look([(mesh, base_colors[(mesh.prim_path, mesh.triangle_count)]) for mesh in objects])
 
 
 def prepare_run(
