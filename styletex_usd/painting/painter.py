@@ -72,6 +72,9 @@ class PainterConfig:
     # Never copy what the style image shows once (its subject): blocks and continued copies that
     # would hold a window without a near twin are refused (uniqueness.py, guard.py).
     subject_guard: bool = True
+    # Uniform usage: a source place copied before costs this share of a good match more per copy. Off:
+    # an object that asks for the style's rarest tone has to reuse the few places that have it.
+    usage: float = 0.0
 
     def __post_init__(self) -> None:
         chart_directions(self.directions)  # raises on a count it does not know
@@ -89,6 +92,8 @@ class PainterConfig:
             raise ValueError(f"content_guide = {self.content_guide!r}: choose one of {', '.join(CONTENT_GUIDES)}")
         if self.guide_weight < 0:
             raise ValueError(f"guide_weight = {self.guide_weight}: give 0 or more")
+        if self.usage < 0:
+            raise ValueError(f"usage = {self.usage}: give 0 (no usage term) or more")
 
 
 CONTENT_GUIDES = ("none", "albedo", "shading")
@@ -171,6 +176,7 @@ def paint_texture(
         # the scene's: tone balance keeps each object's blocks, on average, at the tone it asks for.
         balance=config.balance if target_guide is None or tone_target is not None else 0.0,
         guide_weight=config.guide_weight if target_guide is not None else 0.0,
+        usage=config.usage,
     )
     canvas = quilt(
         painted_style,

@@ -48,6 +48,10 @@ class QuiltConfig:
     # Without it, a style of marks on a plain ground drifts to bare ground: a plain block always
     # matches a plain overlap best, so one plain block begets the next.
     balance: float = 0.0
+    # Uniform usage: weight of a term that makes a source place already copied from cost more (per
+    # earlier copy, this share of a good candidate's error: the 1st percentile), so no one region is
+    # copied over and over.
+    usage: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.block, Integral) or isinstance(self.block, bool) or self.block < 4:
@@ -62,6 +66,8 @@ class QuiltConfig:
             raise ValueError(f"QuiltConfig.guide_weight must be a finite number >= 0, got {self.guide_weight!r}")
         if not _is_real(self.balance) or self.balance < 0:
             raise ValueError(f"QuiltConfig.balance must be a finite number >= 0, got {self.balance!r}")
+        if not _is_real(self.usage) or self.usage < 0:
+            raise ValueError(f"QuiltConfig.usage must be a finite number >= 0, got {self.usage!r}")
 
     @property
     def overlap_px(self) -> int:
@@ -450,6 +456,8 @@ def quilt(
             )
         tone = _Tone(style, block, local)
     copies = _Copies(guard, block, step, spectra.valid) if guard is not None else None
+    uses = np.zeros(spectra.valid) if config.usage > 0 else None
+    near = max(1, block // 3)  # copies from within this many pixels of each other count as one place
     strips = np.zeros((2, block, block), bool)
     strips[0, :, :overlap] = True  # left
     strips[1, :overlap, :] = True  # top
@@ -465,6 +473,8 @@ def quilt(
                 err, magnitude = spectra.errors(window, mask, *_scales(fraction, count, block), guide_template)
                 if tone is not None:
                     err = err + config.balance * tone.penalty(y, x)
+                if uses is not None and uses.any():
+                    err = err + (config.usage * _good(err)) * uses
                 if copies is not None:
                     err = copies.refuse(err, by, bx)
                 sy, sx = _choose(err, magnitude, config.tolerance, rng)
@@ -486,7 +496,18 @@ def quilt(
                 tone.placed(sy, sx, y, x)
             if copies is not None:
                 copies.placed(by, bx, sy, sx)
+            if uses is not None:
+                uses[max(0, sy - near) : sy + near + 1, max(0, sx - near) : sx + near + 1] += 1.0
     return canvas[:height, :width].copy()
+
+
+def _good(err: np.ndarray) -> float:
+    """The error of a good candidate: the 1st percentile of ``err`` (finite values)."""
+    flat = err[np.isfinite(err)].ravel()
+    if not flat.size:
+        return 0.0
+    k = flat.size // 100
+    return float(np.partition(flat, k)[k])
 
 
 class _Copies:
