@@ -1,12 +1,24 @@
-"""How strongly a content guide steers the painting: per guide, the correlation between the painted
-texture's luminance and the guide's, over the texels of every object of the example scene.
+"""How a content guide steers the painting: per guide, whether each object keeps its own look, and
+how much of the guide maps the painting follows (a benchmark, not a test; weights-free, CPU).
 
     python benchmarks/bench_content_guide.py [--style examples/styles/ink.png] [--resolution 256]
+        [--blockout]
 
-Rows: the painting made with no guide, with the albedo guide (each prim's old look) and with the
-shading guide (its geometry under a fixed light); columns: the correlation with each guide map, the
-mean over objects (objects whose guide is flat, such as one constant colour, are left out of that
-guide's mean). The no-guide row is the baseline: what chance gives.
+Every object of the example scene is painted straight by the painter (``paint_texture``) with no
+guide, with the albedo guide (each object's old look mapped scene-wide onto the style, what a run
+does by default: ``painting/looks.py``) and with the shading guide (its geometry under a fixed
+light). Columns:
+
+- rank: across objects, the rank correlation of old mean lightness with new mean lightness
+  (``evaluate/looks.py``; 1: every object keeps its place from dark to light);
+- per object whose old look varies (the Counter's pale top and dark legs, the Sign's yellow star on
+  a dark post): the correlation of the new lightness, low-passed on the surface, with the old;
+- shading: the correlation, over texels, of the painted luminance with the shading map (the mean
+  over objects): how much the form reads through the painting.
+
+``--blockout`` paints the scene as a grey blockout would be (every object one mid grey): the albedo
+guide then has nothing to keep apart and paints as no guide does, and the shading guide shows what
+painting the form in would do.
 """
 
 from __future__ import annotations
@@ -23,12 +35,15 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def main(argv: list[str] | None = None) -> int:
+    from styletex_usd.evaluate.looks import object_look, rank_correlation
     from styletex_usd.geometry.clean import clean_mesh
     from styletex_usd.geometry.uv_unwrap import ensure_uvs
     from styletex_usd.io.images import read_image_rgb
-    from styletex_usd.painting.guides import albedo_guide, shading_guide
+    from styletex_usd.painting.guides import shading_guide
+    from styletex_usd.painting.looks import LookGuide, LookMap, scene_look
     from styletex_usd.painting.painter import PainterConfig, paint_texture
     from styletex_usd.painting.resample import luminance
+    from styletex_usd.parallel import one_thread
     from styletex_usd.run import choose_style_scale
     from styletex_usd.scene.base_color import read_base_color
     from styletex_usd.scene.extract import scan_stage
@@ -39,45 +54,60 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene", type=Path, default=ROOT / "examples" / "scenes" / "market" / "market.usda")
     parser.add_argument("--style", type=Path, default=ROOT / "examples" / "styles" / "ink.png")
     parser.add_argument("--resolution", type=int, default=256)
-    parser.add_argument("--guide-weight", type=float, default=PainterConfig().guide_weight)
+    parser.add_argument("--blockout", action="store_true", help="every object one mid grey")
     args = parser.parse_args(argv)
 
     stage = open_stage(args.scene)
-    objects = scan_stage(stage).objects
+    objects = [ensure_uvs(clean_mesh(m)) for m in scan_stage(stage).objects]
     scale, _ = choose_style_scale(objects, None)
     style = read_image_rgb(args.style)
-    base = PainterConfig(guide_weight=args.guide_weight)
-    rows = {name: {"albedo": [], "shading": []} for name in ("none", "albedo", "shading")}
+    bases = {m.prim_path: None if args.blockout else read_base_color(stage, m) for m in objects}
+    look = scene_look([(m, bases[m.prim_path]) for m in objects])
+    look_map = LookMap.build(look, style)
+    base = PainterConfig()
+    rows = {}
     started = time.perf_counter()
-    for mesh in objects:
-        mesh = ensure_uvs(clean_mesh(mesh))
-        guides = {"albedo": albedo_guide(read_base_color(stage, mesh)), "shading": shading_guide(mesh)}
-        raster = rasterize_uv(mesh.uv.corners, args.resolution)
-        tri, bary = raster.triangle[raster.covered], raster.barycentric[raster.covered]
-        maps = {name: guide(tri, bary) for name, guide in guides.items()}
-        for painted_with in rows:
+    with one_thread():
+        for painted_with in ("none", "albedo", "shading"):
             config = replace(base, content_guide=painted_with)
-            painting = paint_texture(
-                mesh,
-                style,
-                style_scale=scale,
-                resolution=args.resolution,
-                padding=2,
-                config=config,
-                seed=0,
-                guide=guides.get(painted_with),
-            )
-            lum = luminance(painting.rgb[raster.covered])
-            for name, values in maps.items():
-                if np.std(values) > 1e-6 and np.std(lum) > 1e-6:
-                    rows[painted_with][name].append(float(np.corrcoef(lum, values)[0, 1]))
-    print(f"market scene, {len(objects)} objects, style {args.style.name}, guide weight {args.guide_weight}")
-    print(f"({time.perf_counter() - started:.0f} s)\n")
-    print("| painted with | corr. with albedo | objects | corr. with shading | objects |")
-    print("|---|---|---|---|---|")
-    for name, values in rows.items():
-        a, s = values["albedo"], values["shading"]
-        print(f"| {name} | {np.mean(a):.2f} | {len(a)} | {np.mean(s):.2f} | {len(s)} |")
+            looks, shading = [], []
+            for mesh in objects:
+                old = bases[mesh.prim_path]
+                guide = None
+                if painted_with == "albedo" and old is not None and not look.flat:
+                    guide = LookGuide(look_map, old)
+                elif painted_with == "shading":
+                    guide = shading_guide(mesh)
+                painting = paint_texture(
+                    mesh,
+                    style,
+                    style_scale=scale,
+                    resolution=args.resolution,
+                    padding=2,
+                    config=config,
+                    seed=0,
+                    guide=guide,
+                )
+                looks.append(object_look(mesh, old, painting.rgb, radius=scale / 8))
+                raster = rasterize_uv(mesh.uv.corners, args.resolution)
+                tri, bary = raster.triangle[raster.covered], raster.barycentric[raster.covered]
+                light = shading_guide(mesh)(tri, bary)
+                lum = luminance(painting.rgb[raster.covered])
+                if np.std(light) > 1e-6 and np.std(lum) > 1e-6:
+                    shading.append(float(np.corrcoef(lum, light)[0, 1]))
+            rows[painted_with] = (looks, shading)
+    what = "grey blockout of the market" if args.blockout else "market"
+    took = time.perf_counter() - started
+    print(f"{what} scene, {len(objects)} objects, style {args.style.name} ({took:.0f} s)")
+    print(f"scene look: {look.describe()}\n")
+    inside = [o.prim for o in rows["none"][0] if o.inside is not None]
+    names = [p.rsplit("/", 1)[-1] for p in inside]
+    print("| painted with | rank (old vs new lightness, across objects) | " + " | ".join(names) + " | shading |")
+    print("|---|---|" + "---|" * len(names) + "---|")
+    for name, (looks, shading) in rows.items():
+        rank = rank_correlation([o.old for o in looks], [o.new for o in looks])
+        cells = [f"{next(o.inside for o in looks if o.prim == p):.2f}" for p in inside]
+        print(f"| {name} | {rank:.2f} | " + " | ".join(cells) + f" | {np.mean(shading):.2f} |")
     return 0
 
 

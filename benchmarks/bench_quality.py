@@ -56,10 +56,26 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--json", type=Path, default=None, help="write every number here")
     parser.add_argument("--pictures", type=Path, default=None, help="one PNG per style into this folder")
     parser.add_argument("--picture-size", type=int, default=160, help="pixels of a picture tile's side")
+    parser.add_argument(
+        "--variant",
+        action="append",
+        default=[],
+        metavar="NAME:KEY=VALUE,...",
+        help="one more method: the preset with [guidance.quilting] options changed (for tuning)",
+    )
     args = parser.parse_args(argv)
+    args.variants = {}
+    for spec in args.variant:
+        name, _, changes = spec.partition(":")
+        values = {}
+        for item in filter(None, changes.split(",")):
+            key, _, value = item.partition("=")
+            values[key] = json.loads(value) if value not in ("none", "albedo", "shading") else value
+        args.variants[name] = {"quilting": values}
     args.styles = [s for s in args.styles.split(",") if s]
     args.methods = [m for m in args.methods.split(",") if m]
-    unknown = sorted(set(args.methods) - set(METHODS))
+    args.methods += [v for v in args.variants if v not in args.methods]
+    unknown = sorted(set(args.methods) - set(METHODS) - set(args.variants))
     if unknown:
         parser.error(f"--methods: unknown {', '.join(unknown)}; choose from {', '.join(METHODS)}")
     return args
@@ -89,9 +105,12 @@ def texture_method(method: str, args, meshes, style: np.ndarray, style_path: Pat
     from styletex_usd.evaluate import methods as M
 
     overrides = dict(resolution=args.resolution, iterations=args.iterations)
-    if method in M.STYLIZE_METHODS:
-        guidance = M.STYLIZE_METHODS[method]
-        preset = M.method_preset(method, args.preset, args.workdir)
+    if method in M.STYLIZE_METHODS or method in args.variants:
+        guidance = M.STYLIZE_METHODS.get(method)
+        if method in args.variants:
+            preset = str(M.derived_preset(args.preset, args.variants[method], args.workdir, method))
+        else:
+            preset = M.method_preset(method, args.preset, args.workdir)
         out = M.stylize_folder(folder, preset, guidance, **overrides)
         if out not in cache:  # another method resolved to the same configuration: its run is this one
             cache[out] = M.run_stylize(

@@ -198,14 +198,17 @@ class LookMap:
         return out
 
     def _matched(self, values, rank, style_sorted, follow, even: float = 0.0) -> np.ndarray:
+        """Values matched rank for rank onto ``style_sorted`` (with ``even``, partly spread evenly
+        over its range instead), then drawn towards the style's median by ``strength`` and
+        ``follow``."""
         r = np.interp(values, *rank)
-        r = 0.5 + self.strength * follow * (r - 0.5)
         ranks = (np.arange(len(style_sorted)) + 0.5) / len(style_sorted)
         matched = np.interp(r, ranks, style_sorted)
         if even:
             lo, hi = np.interp([ENDS, 1 - ENDS], ranks, style_sorted)
             matched = (1 - even) * matched + even * (lo + r * (hi - lo))
-        return matched
+        centre = float(np.interp(0.5, ranks, style_sorted))
+        return centre + self.strength * follow * (matched - centre)
 
 
 def low_passed_lab(rgb: np.ndarray) -> np.ndarray:

@@ -72,6 +72,9 @@ class PainterConfig:
     # Never copy what the style image shows once (its subject): blocks and continued copies that
     # would hold a window without a near twin are refused (uniqueness.py, guard.py).
     subject_guard: bool = True
+    # How far the look guide spreads the objects' tones over the style's range (1: the scene's darkest
+    # surface asks for the style's darkest tone; less keeps every object nearer the style's own mix).
+    look_strength: float = 1.0
     # Uniform usage: a source place copied before costs this share of a good match more per copy. Off:
     # an object that asks for the style's rarest tone has to reuse the few places that have it.
     usage: float = 0.0
@@ -92,6 +95,8 @@ class PainterConfig:
             raise ValueError(f"content_guide = {self.content_guide!r}: choose one of {', '.join(CONTENT_GUIDES)}")
         if self.guide_weight < 0:
             raise ValueError(f"guide_weight = {self.guide_weight}: give 0 or more")
+        if not 0.0 <= self.look_strength <= 1.0:
+            raise ValueError(f"look_strength = {self.look_strength}: give a fraction in [0, 1]")
         if self.usage < 0:
             raise ValueError(f"usage = {self.usage}: give 0 (no usage term) or more")
 
