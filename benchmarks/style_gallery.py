@@ -1,11 +1,15 @@
 """Per style, one picture: the style image beside the example scene textured with it, rendered by
 Blender (its own USD importer, Cycles on the CPU), as an artist opening the output would see it.
 
-    python benchmarks/style_gallery.py --out docs/img [--styles ink,mosaic,...] [--preset preview]
+    python benchmarks/style_gallery.py --out docs/img [--styles ink,mosaic,...,sun_house] [--preset preview]
+        [--scene SCENE] [--content-guide none|albedo|shading] [--suffix -blockout] [--before]
 
+Styles are the benchmark's (``evaluate/procedural_styles.py``), the planted paintings with a subject
+(``evaluate/planted_styles.py``: what they show once must not appear on the props) or image paths.
 Needs ``.venv-blender`` (the README's test command makes it) or ``--blender PYTHON``. Each style is
 one `styletex-usd stylize` run (kept in ``--workdir``, so a rerun resumes), then one render; the
-picture is ``OUT/<style>.png``: the style image on the left, the render on the right, one height.
+picture is ``OUT/<style><suffix>.png``: the style image on the left, the render on the right, one
+height. ``--before`` adds the scene as it was (its own materials) between them.
 """
 
 from __future__ import annotations
@@ -23,9 +27,27 @@ ROOT = Path(__file__).resolve().parents[1]
 SCENE = ROOT / "examples" / "scenes" / "market" / "market.usda"
 
 
+def style_image_of(name: str) -> np.ndarray:
+    from styletex_usd.evaluate.planted_styles import PLANTED_NAMES, planted_style
+    from styletex_usd.evaluate.procedural_styles import style_image
+
+    return planted_style(name).image if name in PLANTED_NAMES else style_image(name)
+
+
+def render(args, layer: str, path: Path) -> float:
+    started = time.perf_counter()
+    command = [str(args.blender), str(ROOT / "benchmarks" / "blender_render.py"), layer, str(path)]
+    command += ["--size", str(args.size * 2), "--samples", str(args.samples)]
+    done = subprocess.run(command, capture_output=True, text=True)
+    if done.returncode != 0:
+        print(done.stdout[-2000:], done.stderr[-2000:], file=sys.stderr)
+        raise SystemExit(1)
+    return time.perf_counter() - started
+
+
 def main(argv: list[str] | None = None) -> int:
-    from styletex_usd.evaluate.procedural_styles import STYLE_NAMES, style_content, style_image
-    from styletex_usd.io.images import write_texture
+    from styletex_usd.evaluate.procedural_styles import STYLE_NAMES, style_content
+    from styletex_usd.io.images import read_image_rgb, write_texture
     from styletex_usd.preview import fit_height
     from styletex_usd.run import StylizeOptions, stylize
 
@@ -34,6 +56,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--styles", default=",".join(STYLE_NAMES))
     parser.add_argument("--preset", default="default")
     parser.add_argument("--scene", type=Path, default=SCENE)
+    parser.add_argument("--content-guide", default=None, help="as stylize's --content-guide (default: the preset's)")
+    parser.add_argument("--suffix", default="", help="appended to each picture's name")
+    parser.add_argument("--before", action="store_true", help="also show the scene as it was, rendered")
     parser.add_argument("--workdir", type=Path, default=Path(tempfile.gettempdir()) / "styletex-gallery")
     parser.add_argument("--blender", type=Path, default=ROOT / ".venv-blender" / "bin" / "python")
     parser.add_argument("--size", type=int, default=360, help="picture height, pixels")
@@ -41,44 +66,36 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
 
     args.out.mkdir(parents=True, exist_ok=True)
-    print(f"{'style':<10} {'stylize s':>9} {'render s':>8}  picture")
+    gap = np.full((args.size, 8, 3), 1.0, np.float32)
+    before = None
+    if args.before:
+        path = args.workdir / f"{args.scene.stem}{args.suffix}-before.png"
+        render(args, str(args.scene), path)
+        before = fit_height(read_image_rgb(path), args.size)
+    print(f"{'style':<18} {'stylize s':>9} {'render s':>8}  picture")
     for name in args.styles.split(","):
-        style = style_image(name)
+        style = style_image_of(name)
         style_path = args.workdir / "styles" / f"{name}.png"
         write_texture(style_path, style, "png")
         started = time.perf_counter()
         summary = stylize(
             StylizeOptions(
                 scene=args.scene,
-                output_dir=args.workdir / name,
+                output_dir=args.workdir / f"{name}{args.suffix}",
                 style=style_path,
                 style_content=style_content(name),
                 preset=args.preset,
+                content_guide=args.content_guide,
             )
         )
         painted = time.perf_counter() - started
-        render = args.workdir / f"{name}-render.png"
-        started = time.perf_counter()
-        command = [
-            str(args.blender),
-            str(ROOT / "benchmarks" / "blender_render.py"),
-            summary.output_layer,
-            str(render),
-        ]
-        command += ["--size", str(args.size * 2), "--samples", str(args.samples)]
-        done = subprocess.run(command, capture_output=True, text=True)
-        if done.returncode != 0:
-            print(done.stdout[-2000:], done.stderr[-2000:], file=sys.stderr)
-            return 1
-        rendered = time.perf_counter() - started
-        from styletex_usd.io.images import read_image_rgb
-
-        view = fit_height(read_image_rgb(render), args.size)
-        gap = np.full((args.size, 8, 3), 1.0, np.float32)
-        picture = np.concatenate([fit_height(style, args.size), gap, view], axis=1)
-        path = args.out / f"{name}.png"
-        write_texture(path, picture, "png")
-        print(f"{name:<10} {painted:>9.1f} {rendered:>8.1f}  {path}")
+        shot = args.workdir / f"{name}{args.suffix}-render.png"
+        rendered = render(args, summary.output_layer, shot)
+        view = fit_height(read_image_rgb(shot), args.size)
+        parts = [fit_height(style, args.size), gap] + ([before, gap] if before is not None else []) + [view]
+        path = args.out / f"{name}{args.suffix}.png"
+        write_texture(path, np.concatenate(parts, axis=1), "png")
+        print(f"{name:<18} {painted:>9.1f} {rendered:>8.1f}  {path}")
     return 0
 
 

@@ -1,6 +1,7 @@
 """Generate the bundled example scene: a small market stall, built procedurally with pxr.
 
     python examples/make_example_scene.py [OUTDIR]     (default: examples/scenes/market)
+    python examples/make_example_scene.py --blockout OUTDIR    (every prop one flat grey)
 
 The scene is the project's own (no third-party data) and is made to exercise what real set
 dressing throws at the tool, while staying small (about two thousand triangles) so that the preview
@@ -297,13 +298,24 @@ def author_uvs(mesh: UsdGeom.Mesh, name: str, corners: list[np.ndarray], *, inde
         primvar.Set(Vt.Vec2fArray.FromNumpy(flat))
 
 
+#: A grey blockout (``generate(..., blockout=True)``): every look is this one grey (UsdPreviewSurface's
+#: default diffuseColor, linear), as a layout scene is before set dressing has its looks.
+BLOCKOUT_GREY = (0.18, 0.18, 0.18)
+_blockout = False
+
+
+def look(color: tuple[float, float, float]) -> tuple[float, float, float]:
+    """A prop's colour, or the blockout grey."""
+    return BLOCKOUT_GREY if _blockout else color
+
+
 def author_material(
     stage: Usd.Stage, path: str, color: tuple[float, float, float], roughness: float = 0.7
 ) -> UsdShade.Material:
     material = UsdShade.Material.Define(stage, path)
     shader = UsdShade.Shader.Define(stage, f"{path}/Surface")
     shader.CreateIdAttr("UsdPreviewSurface")
-    shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*color))
+    shader.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(*look(color)))
     shader.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(roughness)
     shader.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
     material.CreateSurfaceOutput().ConnectToSource(shader.ConnectableAPI(), "surface")
@@ -467,7 +479,7 @@ def build_market(stage: Usd.Stage) -> None:
     sign = author_mesh(stage, "/Market/Sign/Sign", points, faces)
     colors = [(0.05, 0.035, 0.025)] * len(ranges[0]) + [(0.80, 0.55, 0.05)] * len(ranges[1])  # post, star
     display = sign.CreateDisplayColorPrimvar(UsdGeom.Tokens.uniform)
-    display.Set(Vt.Vec3fArray([Gf.Vec3f(*c) for c in colors]))
+    display.Set(Vt.Vec3fArray([Gf.Vec3f(*look(c)) for c in colors]))
 
     # Apples: instanceable references to one prototype asset.
     apples = UsdGeom.Xform.Define(stage, "/Market/Apples").GetPrim()
@@ -487,8 +499,18 @@ def build_market(stage: Usd.Stage) -> None:
     Usd.ModelAPI(lantern.GetPrim()).SetKind(Kind.Tokens.component)
 
 
-def generate(out_dir: Path = DEFAULT_OUT) -> list[Path]:
-    """Write the scene into ``out_dir``; returns the files written (root layer first)."""
+def generate(out_dir: Path = DEFAULT_OUT, *, blockout: bool = False) -> list[Path]:
+    """Write the scene into ``out_dir``; returns the files written (root layer first). With
+    ``blockout``, every prop has one flat grey look (for pictures of what the painter does then)."""
+    global _blockout
+    _blockout = blockout
+    try:
+        return _generate(Path(out_dir))
+    finally:
+        _blockout = False
+
+
+def _generate(out_dir: Path) -> list[Path]:
     out_dir = Path(out_dir)
     written = [out_dir / ROOT_NAME, out_dir / "props" / "apple.usda", out_dir / "props" / "lantern.usda"]
     # Props first: the root layer's references resolve against them while it is authored.
@@ -499,8 +521,12 @@ def generate(out_dir: Path = DEFAULT_OUT) -> list[Path]:
 
 
 def main(argv: list[str]) -> int:
+    blockout = "--blockout" in argv
+    argv = [a for a in argv if a != "--blockout"]
     out_dir = Path(argv[1]) if len(argv) > 1 else DEFAULT_OUT
-    for path in generate(out_dir):
+    if blockout and len(argv) < 2:
+        raise SystemExit("--blockout writes a variant: give an OUTDIR other than the committed scene's")
+    for path in generate(out_dir, blockout=blockout):
         print(path)
     return 0
 
