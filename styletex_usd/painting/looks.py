@@ -14,10 +14,10 @@ the style:
    back (the style low-passed, so a block is asked for a tone its marks make on average, not for a
    flat colour, which only bare paper would match):
 
-   - lightness rank for rank: the scene's area-weighted rank of a colour's lightness goes to the
-     style's lightness at that rank, drawn towards the middle by ``strength`` (1: the scene's
-     darkest surface asks for the style's darkest; less keeps every object's painting nearer the
-     style's own mix of marks while keeping the objects in order);
+   - lightness by rank: the scene's area-weighted rank of a colour's lightness, spread evenly over
+     the low-passed style's lightness range (its 10th to 90th percentile), drawn towards the
+     style's median by ``strength`` (1: the scene's darkest surface asks for the style's dark end;
+     less keeps every object's painting nearer the style's own mix while keeping them in order);
    - hue along the principal axes of the style's colours (a*b*): the scene's colours projected on
      each axis, rank for rank onto the style's spread along it, as far as the scene spreads along
      that axis at all (a scene of greys asks for no hue).
@@ -44,8 +44,12 @@ SAMPLES_PER_OBJECT = 256
 FLAT_SPREAD = 1.5
 #: Hue follows the scene along a style axis in full once the scene spreads this much along it.
 HUE_SPREAD = 6.0
+#: Lightness targets are spread evenly (EVEN = 1) over the low-passed style's lightness between its
+#: ENDS and 1 - ENDS quantiles: the darkest and palest tenths of a style at a block's size are flat
+#: black or bare paper, which only the few blocks that are all of it match (repeated blocks, no marks).
 EVEN = 1.0
-ENDS = 0.02
+ENDS = 0.1
+#: Hue weighs this much of lightness in the guide.
 HUE_WEIGHT = 0.5
 #: The low-pass of the style that guides are compared with: a Gaussian of this fraction of its width.
 LOW_PASS = 0.04
