@@ -15,7 +15,7 @@ the style:
    flat colour, which only bare paper would match):
 
    - lightness by rank: the scene's area-weighted rank of a colour's lightness, spread evenly over
-     the low-passed style's lightness range (its 10th to 90th percentile), drawn towards the
+     the low-passed style's lightness range (its 2nd to 98th percentile), drawn towards the
      style's median by ``strength`` (1: the scene's darkest surface asks for the style's dark end;
      less keeps every object's painting nearer the style's own mix while keeping them in order);
    - hue along the principal axes of the style's colours (a*b*): the scene's colours projected on
@@ -45,10 +45,11 @@ FLAT_SPREAD = 1.5
 #: Hue follows the scene along a style axis in full once the scene spreads this much along it.
 HUE_SPREAD = 6.0
 #: Lightness targets are spread evenly (EVEN = 1) over the low-passed style's lightness between its
-#: ENDS and 1 - ENDS quantiles: the darkest and palest tenths of a style at a block's size are flat
-#: black or bare paper, which only the few blocks that are all of it match (repeated blocks, no marks).
+#: ENDS and 1 - ENDS quantiles. Measured on the 9 styles at preview: 0.02 keeps the rank correlation
+#: of the objects' lightness over 0.8 for 8 of them, 0.1 (which spares woodcut's flat black and white
+#: extremes, so fewer repeated blocks) for 6.
 EVEN = 1.0
-ENDS = 0.1
+ENDS = 0.02
 #: Hue weighs this much of lightness in the guide.
 HUE_WEIGHT = 0.5
 #: The low-pass of the style that guides are compared with: a Gaussian of this fraction of its width.
