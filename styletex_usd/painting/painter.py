@@ -33,11 +33,14 @@ from ..geometry.cameras import up_vector
 from ..geometry.texture_layout import TextureLayout
 from ..uv_raster import pad_gutters, rasterize_uv, surface_points
 from .charts import Charts, assign_charts, chart_basis, chart_directions, triangle_neighbours, welded_triangles
+from .guard import fitted_guard
 from .quilting import QuiltConfig, quilt
 from .resample import luminance, sample_bilinear, shrink
 from .seams import cut_between
+from .uniqueness import StyleUniqueness, analyse_style_cached
 
-#: (triangle (N,), barycentric (N, 2)) -> luminance (N,) in [0, 1] at those surface points.
+#: (triangle (N,), barycentric (N, 2)) -> luminance (N,) in [0, 1] at those surface points, or a
+#: colour guide (``looks.LookGuide``): (N, C) planes, with ``style_planes(style)`` giving the style's.
 Guide = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 #: The smallest quilting block, in painting pixels: below it a block holds no structure to match.
@@ -64,8 +67,17 @@ class PainterConfig:
     balance: float = 2.0  # tone balance of quilting: keeps the style's mix of marks and ground
     seam_band: float = 0.25  # half-width of the band where chart borders are cut, in blocks
     chart_tolerance: float = 0.1  # cosine a triangle gives up to join its neighbours' chart
-    content_guide: str = "none"  # "none", "albedo" or "shading": what steers dark and light marks
+    content_guide: str = "albedo"  # "none", "albedo" or "shading": what steers dark and light marks
     guide_weight: float = 2.0  # weight of the guide against matching the neighbours
+    # Never copy what the style image shows once (its subject): blocks and continued copies that
+    # would hold a window without a near twin are refused (uniqueness.py, guard.py).
+    subject_guard: bool = True
+    # How far the look guide spreads the objects' tones over the style's range (1: the scene's darkest
+    # surface asks for the style's darkest tone; less keeps every object nearer the style's own mix).
+    look_strength: float = 1.0
+    # Uniform usage: a source place copied before costs this share of a good match more per copy. Off:
+    # an object that asks for the style's rarest tone has to reuse the few places that have it.
+    usage: float = 0.0
 
     def __post_init__(self) -> None:
         chart_directions(self.directions)  # raises on a count it does not know
@@ -83,6 +95,10 @@ class PainterConfig:
             raise ValueError(f"content_guide = {self.content_guide!r}: choose one of {', '.join(CONTENT_GUIDES)}")
         if self.guide_weight < 0:
             raise ValueError(f"guide_weight = {self.guide_weight}: give 0 or more")
+        if not 0.0 <= self.look_strength <= 1.0:
+            raise ValueError(f"look_strength = {self.look_strength}: give a fraction in [0, 1]")
+        if self.usage < 0:
+            raise ValueError(f"usage = {self.usage}: give 0 (no usage term) or more")
 
 
 CONTENT_GUIDES = ("none", "albedo", "shading")
@@ -110,12 +126,14 @@ def paint_texture(
     config: PainterConfig,
     seed: int,
     guide: Guide | None = None,
+    uniqueness: StyleUniqueness | None = None,
     texture_layout: TextureLayout | None = None,
 ) -> Painting:
     """The object's texture(s), painted from ``style`` ((H, W, 3) float32 sRGB) whose width covers
     ``style_scale`` world units: one ``resolution``^2 texture through ``mesh.uv``, or the textures
     of ``texture_layout`` (one per UDIM tile, each at its own size; a "tiled" layout gets one
-    tileable painting, ``tileable.paint_tileable``)."""
+    tileable painting, ``tileable.paint_tileable``). ``uniqueness`` is the style's
+    ``analyse_style`` (computed here when the subject guard is on and it is not given)."""
     if mesh.uv is None:
         raise MeshError(f"<{mesh.prim_path}>: cannot paint without UVs; run ensure_uvs first.")
     if not style_scale > 0:
@@ -123,7 +141,9 @@ def paint_texture(
     if texture_layout is not None and texture_layout.kind == "tiled":
         from .tileable import paint_tileable
 
-        return paint_tileable(style, style_scale=style_scale, layout=texture_layout, config=config, seed=seed)
+        return paint_tileable(
+            style, style_scale=style_scale, layout=texture_layout, config=config, seed=seed, uniqueness=uniqueness
+        )
     rng = np.random.default_rng(seed)
 
     # 1. Texels and their surface points, over every texture of the layout.
@@ -141,26 +161,37 @@ def paint_texture(
     painted_style = shrink(style, density / style_density) if density < style_density else style
     block = max(MIN_BLOCK, round(config.block * painted_style.shape[1]))
     block = min(block, *painted_style.shape[:2])
+    guard = None
+    if config.subject_guard:
+        uniqueness = uniqueness if uniqueness is not None else analyse_style_cached(style)
+        guard, block = fitted_guard(uniqueness, painted_style.shape[:2], block, min_block=MIN_BLOCK)
     band = config.seam_band * block  # painting pixels
     texel_chart = charts.chart[triangle]
     bases = chart_bases(charts, up_vector(mesh.up_axis))
 
     # 3. One canvas holding a rectangle per chart, with room around it for its neighbours' band.
     layout = CanvasLayout.build(points, texel_chart, bases, charts.count, density, margin=band + 2)
-    target_guide = style_guide = None
+    target_guide = style_guide = tone_target = None
     guide_values = guide(triangle, barycentric) if guide is not None else None
     if guide_values is not None and config.guide_weight > 0:
-        style_guide = luminance(painted_style)
-        target_guide = layout.splat(points, texel_chart, match_histogram(guide_values, style_guide))
+        if guide_values.ndim == 2:  # colours the style shows from a step back, compared as they are
+            style_guide = guide.style_planes(painted_style)
+            target_guide = layout.splat(points, texel_chart, guide_values)
+            tone_target = guide.tone(target_guide)
+        else:  # a luminance: asks for as much dark and light as the style has
+            style_guide = luminance(painted_style)
+            target_guide = layout.splat(points, texel_chart, match_histogram(guide_values, style_guide))
     quilt_config = QuiltConfig(
         block=block,
         overlap=config.overlap,
         tolerance=config.tolerance,
         feather=config.feather,
-        # A guide, matched to the style's histogram, already asks for the style's mix of dark and
-        # light; tone balance would fight where it puts them.
-        balance=config.balance if target_guide is None else 0.0,
+        # A luminance guide, matched to the style's histogram, already asks for the style's mix of
+        # dark and light; tone balance would fight where it puts them. A colour guide's tones are
+        # the scene's: tone balance keeps each object's blocks, on average, at the tone it asks for.
+        balance=config.balance if target_guide is None or tone_target is not None else 0.0,
         guide_weight=config.guide_weight if target_guide is not None else 0.0,
+        usage=config.usage,
     )
     canvas = quilt(
         painted_style,
@@ -170,6 +201,8 @@ def paint_texture(
         rng,
         style_guide=style_guide,
         target_guide=target_guide,
+        guard=guard,
+        tone_target=tone_target,
     )
 
     # 4. Each texel from its own chart's rectangle.
@@ -187,8 +220,11 @@ def paint_texture(
         "block": float(block),
         "cut_borders": float(cuts),
     }
+    if guard is not None:
+        stats["guarded_windows"] = float(len(guard.windows))
     if guide_values is not None:
-        stats["guide_correlation"] = guide_correlation(colors, guide_values)
+        lightness = guide_values[:, 0] if guide_values.ndim == 2 else guide_values
+        stats["guide_correlation"] = guide_correlation(colors, lightness)
     # 6. Gutters, texture by texture. The per-texel surface data goes first: a 4096^2 texture's is
     # about a gigabyte, which the gutter fill would otherwise add to.
     del triangle, barycentric, points, texel_chart, canvas
@@ -329,21 +365,26 @@ class CanvasLayout:
         return out
 
     def splat(self, points: np.ndarray, chart: np.ndarray, values: np.ndarray) -> np.ndarray:
-        """A (height, width) map of per-point values on the canvas: the mean of the points landing
-        in each pixel, the nearest such pixel's value elsewhere."""
+        """A (height, width) map of per-point values (N,) on the canvas ((height, width, C) of (N, C)
+        values): the mean of the points landing in each pixel, the nearest such pixel's value
+        elsewhere."""
         from scipy.ndimage import distance_transform_edt
 
         row, col = self.pixel_of(points, chart)
         r = np.clip(np.round(row).astype(np.int64), 0, self.height - 1)
         c = np.clip(np.round(col).astype(np.int64), 0, self.width - 1)
-        total = np.zeros((self.height, self.width))
         count = np.zeros((self.height, self.width))
-        np.add.at(total, (r, c), values)
+        values = np.asarray(values, np.float64)
+        channels = values.reshape(len(values), -1)
+        total = np.zeros((self.height, self.width, channels.shape[1]))
+        for k in range(channels.shape[1]):
+            np.add.at(total[..., k], (r, c), channels[:, k])
         np.add.at(count, (r, c), 1.0)
         known = count > 0
-        out = np.where(known, total / np.maximum(count, 1), 0.0)
+        out = np.where(known[..., None], total / np.maximum(count, 1)[..., None], 0.0)
         _, (rows, cols) = distance_transform_edt(~known, return_indices=True)
-        return out[rows, cols].astype(np.float32)
+        out = out[rows, cols].astype(np.float32)
+        return out if values.ndim == 2 else out[..., 0]
 
 
 def plane_coordinates(points: np.ndarray, bases: np.ndarray, density: float) -> np.ndarray:

@@ -15,6 +15,10 @@ The piece is made in two steps, without changing quilting itself:
 
 The texture is the piece read at its texel centres with wrap-around (bilinear). n is rounded, so one
 repeat holds the piece stretched by at most half a block's step over its width (a few per cent).
+
+The subject guard applies as on every other object (``guard.fitted_guard``): quilting's blocks keep
+it whole, and the re-placed blocks of step 2 never come from a source position it forbids, so a
+ground plane shows the style's marks and never its subject.
 """
 
 from __future__ import annotations
@@ -23,15 +27,21 @@ import numpy as np
 from scipy import ndimage
 
 from ..geometry.texture_layout import TextureLayout
+from .guard import SubjectGuard, fitted_guard
 from .quilting import QuiltConfig, block_errors, cut_mask, quilt
 from .resample import shrink
+from .uniqueness import analyse_style_cached
 
 #: Blocks across one repeat at least: fewer and the wrapped last blocks would overlap the first ones.
 MIN_BLOCKS = 3
 
 
-def paint_tileable(style: np.ndarray, *, style_scale: float, layout: TextureLayout, config, seed: int):
-    """The one texture of a "tiled" layout (``config`` is the painter's ``PainterConfig``)."""
+def paint_tileable(
+    style: np.ndarray, *, style_scale: float, layout: TextureLayout, config, seed: int, uniqueness=None
+):
+    """The one texture of a "tiled" layout (``config`` is the painter's ``PainterConfig``;
+    ``uniqueness`` the style's ``analyse_style``, computed here when the guard is on and it is not
+    given)."""
     from .painter import MIN_BLOCK, Painting
 
     tile = layout.tiles[0]
@@ -41,12 +51,16 @@ def paint_tileable(style: np.ndarray, *, style_scale: float, layout: TextureLayo
     density = min(style_density, config.style_pixels / style_scale, config.texel_fraction * side / repeat)
     painted = shrink(style, density / style_density) if density < style_density else style
     block = min(max(MIN_BLOCK, round(config.block * painted.shape[1])), *painted.shape[:2])
+    guard = None
+    if config.subject_guard:
+        uniqueness = uniqueness if uniqueness is not None else analyse_style_cached(style)
+        guard, block = fitted_guard(uniqueness, painted.shape[:2], block, min_block=MIN_BLOCK)
     quilt_config = QuiltConfig(
         block=block, overlap=config.overlap, tolerance=config.tolerance, feather=config.feather, balance=config.balance
     )
     step = block - quilt_config.overlap_px
     blocks = max(MIN_BLOCKS, round(repeat * density / step))
-    piece = periodic_quilt(painted, blocks, quilt_config, rng)
+    piece = periodic_quilt(painted, blocks, quilt_config, rng, guard=guard)
     rgb = sample_periodic(piece, side)
     stats = {
         "charts": 0.0,
@@ -56,18 +70,25 @@ def paint_tileable(style: np.ndarray, *, style_scale: float, layout: TextureLayo
         "period_px": float(piece.shape[0]),
         "repeat": float(repeat),
     }
+    if guard is not None:
+        stats["guarded_windows"] = float(len(guard.windows))
     return Painting(rgb, stats)
 
 
-def periodic_quilt(style: np.ndarray, blocks: int, config: QuiltConfig, rng: np.random.Generator) -> np.ndarray:
+def periodic_quilt(
+    style: np.ndarray, blocks: int, config: QuiltConfig, rng: np.random.Generator, *, guard: SubjectGuard | None = None
+) -> np.ndarray:
     """(P, P, 3) float32, P = ``blocks`` quilting steps, whose right edge continues into its left
-    and its bottom into its top (see the module docstring)."""
+    and its bottom into its top (see the module docstring); no block from a position ``guard``
+    forbids."""
     if blocks < 2:
         raise ValueError(f"blocks = {blocks}: a periodic piece needs 2 or more blocks across")
     block, overlap = config.block, config.overlap_px
     step = block - overlap
     period = blocks * step
-    piece = quilt(style, period + overlap, period + overlap, config, rng)[:period, :period].copy()
+    piece = quilt(style, period + overlap, period + overlap, config, rng, guard=guard)[:period, :period].copy()
+    valid = (style.shape[0] - block + 1, style.shape[1] - block + 1)
+    forbidden = guard.forbidden(block, valid) if guard is not None else None
     last = blocks - 1
     # The last row (its blocks left to right, the corner excepted), then the last column, top to bottom.
     sites = [(last, bx) for bx in range(last)] + [(by, last) for by in range(blocks)]
@@ -82,13 +103,14 @@ def periodic_quilt(style: np.ndarray, blocks: int, config: QuiltConfig, rng: np.
         }
         if by == last and bx == 0:
             sides["left"] = False  # its left neighbour (the corner) is placed after it
-        _place(piece, style, rows, cols, sides, config, rng)
+        _place(piece, style, rows, cols, sides, config, rng, forbidden)
     return piece
 
 
-def _place(piece, style, rows, cols, sides, config: QuiltConfig, rng) -> None:
+def _place(piece, style, rows, cols, sides, config: QuiltConfig, rng, forbidden=None) -> None:
     """Choose and paste one block at ``rows`` x ``cols`` of ``piece`` (indices taken modulo the
-    period) agreeing with the pixels on each side in ``sides``."""
+    period) agreeing with the pixels on each side in ``sides``, never from a ``forbidden`` source
+    position."""
     block, overlap = config.block, config.overlap_px
     window = piece[np.ix_(rows, cols)]
     mask = np.zeros((block, block), bool)
@@ -97,6 +119,8 @@ def _place(piece, style, rows, cols, sides, config: QuiltConfig, rng) -> None:
     mask[:, block - overlap :] |= sides["right"]
     mask[block - overlap :, :] |= sides["bottom"]
     err = block_errors(style, window, mask)
+    if forbidden is not None:
+        err[forbidden] = np.inf
     best = float(err.min())
     choices = np.flatnonzero(err.ravel() <= best * (1.0 + config.tolerance) + 1e-12)
     sy, sx = divmod(int(choices[rng.integers(choices.size)]), err.shape[1])

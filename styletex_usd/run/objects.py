@@ -63,6 +63,7 @@ def stylize_object(
                 texel_density=run.texel_density.value,
                 tile_world=run.tile_world,
                 uv_names=run.uv_names.get(mesh.prim_path),
+                scene_look=run.scene_look,
             )
         result.style = str(setting.style_path)
         result.material = run.materials[mesh.prim_path]
@@ -132,6 +133,7 @@ def texture_object(
     texel_density: float = 1.0,
     tile_world: float = 1.0,
     uv_names: tuple[str, str] | None = None,
+    scene_look=None,
 ) -> ObjectResult:
     """Optimise and bake (or, for a painting guidance, paint) one object's texture(s) into
     ``folder``, sized to ``texel_density`` (``texels.layout_object``); return its (unsaved) result."""
@@ -152,6 +154,7 @@ def texture_object(
             seed=seed,
             base_color=base_color,
             layout=layout,
+            scene_look=scene_look,
         )
         painted = guidance.paint(request)
         images, steps, nonfinite = painted.tiles or [painted.rgb], 0, 0

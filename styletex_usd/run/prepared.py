@@ -35,7 +35,7 @@ class _ProcessState:
         self.stage = stage
         self.guidance: Guidance | None = None
         self.features: dict[StyleKey, Any] = {}
-        self.base_colors: dict[str, Any] = {}  # per prim, for painting guidances
+        self.base_colors: dict[tuple[str, int], Any] = {}  # per (prim, triangles), for painting guidances
         self.shared_key_inputs: dict[str, str] | None = None  # the key parts every object shares
 
 
@@ -61,6 +61,9 @@ class PreparedRun:
     texel_density: TexelDensity = field(default_factory=lambda: TexelDensity(1.0, ""))
     # Per prim: the primvar names of new UV sets (xatlas, other), never one the input authored.
     uv_names: dict[str, tuple[str, str]] = field(default_factory=dict)
+    # What the whole scene showed before (``painting.looks.SceneLook``), when the guidance paints
+    # with it: settled over the whole scan like the style scale.
+    scene_look: Any = None
     local: _ProcessState = field(default_factory=_ProcessState, repr=False, compare=False)
 
     def __getstate__(self) -> dict[str, Any]:
@@ -177,6 +180,22 @@ def texel_density_of(objects: list[MeshData], config: PipelineConfig, given: flo
     )
 
 
+def settle_scene_look(config: PipelineConfig, stage, objects: list[MeshData], time, base_colors: dict):
+    """What every object of the scan showed before (``painting.looks.scene_look``), when the
+    preset's guidance paints with it (else None). ``base_colors`` gets each prim's old albedo, read
+    once here, keyed as ``run.objects.base_color_of`` keys it."""
+    from ..guidance.registry import GUIDANCES
+
+    if not GUIDANCES.find(config.guidance).wants_scene_look(config):
+        return None
+    from ..painting.looks import scene_look
+    from ..scene.base_color import read_base_color
+
+    for mesh in objects:
+        base_colors[(mesh.prim_path, mesh.triangle_count)] = read_base_color(stage, mesh, time)
+    return scene_look([(mesh, base_colors[(mesh.prim_path, mesh.triangle_count)]) for mesh in objects])
+
+
 def prepare_run(
     options: StylizeOptions, reporter: Reporter | None = None, *, load_guidance: bool = True, check: bool = False
 ) -> PreparedRun:
@@ -212,6 +231,8 @@ def prepare_run(
     # then paints at the scale a one-machine run would.
     style_scale, style_scale_source = choose_style_scale(objects, options.style_scale)
     texel_density = texel_density_of(objects, config, options.texel_density, style_scale)
+    base_colors: dict[tuple[str, int], Any] = {}
+    scene_look = settle_scene_look(config, stage, objects, options.time, base_colors)
     if options.only_prims is not None:
         wanted = set(options.only_prims)
         objects = [m for m in objects if m.prim_path in wanted]
@@ -249,10 +270,14 @@ def prepare_run(
         style_scale_source=style_scale_source,
         texel_density=texel_density,
         uv_names={m.prim_path: new_uv_names(stage, m.prim_path) for m in objects},
+        scene_look=scene_look,
         local=_ProcessState(stage),
     )
+    run.local.base_colors.update(base_colors)
     reporter.info(f"style scale: {style_scale:.4g} scene units per style image width ({style_scale_source})")
     reporter.info(texel_density.describe())
+    if scene_look is not None:
+        reporter.info(f"scene look: {scene_look.describe()}")
 
     # 4. The guidance (its models are checked before anything is written), the output folder, and
     # one style feature per distinct style.

@@ -48,6 +48,7 @@ REASON_WORDS = {
     "scale": "the style scale changed",
     "texels": "the texel density changed",
     "look": "its old look changed",
+    "scene_look": "the scene's old look changed (the albedo guide maps it scene-wide)",
 }
 
 
@@ -84,9 +85,11 @@ def key_inputs_of(run: PreparedRun, mesh: MeshData) -> dict[str, str]:
     # Every texture is sized to the scene's texel density, and a new UV set gets the run's name for it.
     scene = {"texels": {"density": run.texel_density.value, "uv_names": run.uv_names.get(mesh.prim_path)}}
     if guidance.paints_texture:
-        # A painting depends on the scene-wide scale and, with an albedo guide, on the prim's old look.
+        # A painting depends on the scene-wide scale and, with an albedo guide, on the prim's old look
+        # and on what the whole scene looked like (the scene-wide look map).
         base = base_color_of(run, mesh)
-        scene |= {"scale": run.style_scale, "look": base and base.identity}
+        scene_look = run.scene_look.identity if run.scene_look is not None else None
+        scene |= {"scale": run.style_scale, "look": base and base.identity, "scene_look": scene_look}
     if run.local.shared_key_inputs is None:  # the same for every object of the run: once per process
         run.local.shared_key_inputs = run_key_inputs(
             run.config, guidance.identity(), seed=run.options.seed, version=__version__
@@ -106,15 +109,17 @@ def key_inputs_of(run: PreparedRun, mesh: MeshData) -> dict[str, str]:
 
 def base_color_of(run: PreparedRun, mesh: MeshData):
     """What the prim showed before (``scene.base_color``), when the guidance paints with it; read
-    once per process and object."""
+    once per process and object. Its colours are per triangle of ``mesh``: a cleaned mesh (fewer
+    triangles, ``clean_mesh``) gets them read for its own triangles."""
     if not run.load_guidance().needs_base_color():
         return None
     cache = run.local.base_colors
-    if mesh.prim_path not in cache:
+    key = (mesh.prim_path, mesh.triangle_count)
+    if key not in cache:
         from ..scene.base_color import read_base_color
 
-        cache[mesh.prim_path] = read_base_color(run.stage(), mesh, run.options.time)
-    return cache[mesh.prim_path]
+        cache[key] = read_base_color(run.stage(), mesh, run.options.time)
+    return cache[key]
 
 
 def decide(run: PreparedRun, mesh: MeshData, *, cache: str = "use") -> Decision:
