@@ -39,9 +39,10 @@ def main(argv: list[str] | None = None) -> int:
     from styletex_usd.geometry.clean import clean_mesh
     from styletex_usd.geometry.uv_unwrap import ensure_uvs
     from styletex_usd.io.images import read_image_rgb
+    from styletex_usd.painting.config import PainterConfig
     from styletex_usd.painting.guides import shading_guide
     from styletex_usd.painting.looks import LookGuide, LookMap, scene_look
-    from styletex_usd.painting.painter import PainterConfig, paint_texture
+    from styletex_usd.painting.painter import paint_texture
     from styletex_usd.painting.resample import luminance
     from styletex_usd.parallel import one_thread
     from styletex_usd.run import choose_style_scale

@@ -9,8 +9,9 @@ import pytest
 from _meshes import unit_quad
 
 from styletex_usd.datatypes import BaseColor
+from styletex_usd.painting.config import PainterConfig
 from styletex_usd.painting.looks import LookGuide, LookMap, SceneLook, rank_function, scene_look
-from styletex_usd.painting.painter import PainterConfig, paint_texture
+from styletex_usd.painting.painter import paint_texture
 from styletex_usd.painting.resample import srgb_to_lab
 
 

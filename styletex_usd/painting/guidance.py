@@ -16,7 +16,7 @@ import numpy as np
 from ..config import PipelineConfig, config_from_options
 from ..guidance.base import Guidance, Painted, PaintRequest
 from ..guidance.registry import GUIDANCES
-from .painter import PainterConfig, paint_texture
+from .config import PainterConfig
 from .uniqueness import StyleUniqueness, analyse_style
 
 #: Bumped whenever the painter's output for the same inputs changes (cached results are then redone).
@@ -94,6 +94,7 @@ class QuiltingGuidance(Guidance):
     def paint(self, request: PaintRequest) -> Painted:
         from .guides import shading_guide
         from .looks import LookGuide, scene_look
+        from .painter import paint_texture  # the FFT and max-flow machinery: only when painting
 
         style = request.style_feature
         if not isinstance(style, PaintStyle):  # an image, as callers outside a run may give

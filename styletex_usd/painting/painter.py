@@ -33,6 +33,7 @@ from ..geometry.cameras import up_vector
 from ..geometry.texture_layout import TextureLayout
 from ..uv_raster import pad_gutters, rasterize_uv, surface_points
 from .charts import Charts, assign_charts, chart_basis, chart_directions, triangle_neighbours, welded_triangles
+from .config import PainterConfig
 from .guard import fitted_guard
 from .quilting import QuiltConfig, quilt
 from .resample import luminance, sample_bilinear, shrink
@@ -45,63 +46,6 @@ Guide = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
 #: The smallest quilting block, in painting pixels: below it a block holds no structure to match.
 MIN_BLOCK = 6
-
-
-@dataclass(frozen=True)
-class PainterConfig:
-    """The ``[guidance.quilting]`` table of a preset."""
-
-    directions: int = 14  # chart directions: 6, 14 or 26 (charts.py)
-    # The style is painted at most this many pixels across its width (it is shrunk first when larger):
-    # the cost of quilting grows with the style's area, and finer detail than this rarely reaches a
-    # texel of a scene's texture anyway.
-    style_pixels: int = 256
-    # Painting pixels per texel, at most: below 1 the painting is read magnified (bilinear) on objects
-    # whose texels are finer than the style's own pixels would need, for a cost that falls with its
-    # square (preview: 0.5).
-    texel_fraction: float = 1.0
-    block: float = 0.25  # quilting block side, as a fraction of the style image's width
-    overlap: float = 0.25  # of the block
-    tolerance: float = 0.1  # blocks within (1 + tolerance) of the best match are drawn at random
-    feather: int = 1  # pixels blended across each quilting cut
-    balance: float = 2.0  # tone balance of quilting: keeps the style's mix of marks and ground
-    seam_band: float = 0.25  # half-width of the band where chart borders are cut, in blocks
-    chart_tolerance: float = 0.1  # cosine a triangle gives up to join its neighbours' chart
-    content_guide: str = "albedo"  # "none", "albedo" or "shading": what steers dark and light marks
-    guide_weight: float = 2.0  # weight of the guide against matching the neighbours
-    # Never copy what the style image shows once (its subject): blocks and continued copies that
-    # would hold a window without a near twin are refused (uniqueness.py, guard.py).
-    subject_guard: bool = True
-    # How far the look guide spreads the objects' tones over the style's range (1: the scene's darkest
-    # surface asks for the style's darkest tone; less keeps every object nearer the style's own mix).
-    look_strength: float = 1.0
-    # Uniform usage: a source place copied before costs this share of a good match more per copy. Off:
-    # an object that asks for the style's rarest tone has to reuse the few places that have it.
-    usage: float = 0.0
-
-    def __post_init__(self) -> None:
-        chart_directions(self.directions)  # raises on a count it does not know
-        if not 0.0 < self.block <= 1.0:
-            raise ValueError(f"block = {self.block}: give a fraction of the style width in (0, 1]")
-        if not 0.0 < self.overlap < 0.5:
-            raise ValueError(f"overlap = {self.overlap}: give a fraction of the block in (0, 0.5)")
-        if self.style_pixels < 16:
-            raise ValueError(f"style_pixels = {self.style_pixels}: give 16 or more")
-        if not 0.0 < self.texel_fraction <= 1.0:
-            raise ValueError(f"texel_fraction = {self.texel_fraction}: give a fraction in (0, 1]")
-        if self.seam_band < 0:
-            raise ValueError(f"seam_band = {self.seam_band}: give 0 (hard chart borders) or more")
-        if self.content_guide not in CONTENT_GUIDES:
-            raise ValueError(f"content_guide = {self.content_guide!r}: choose one of {', '.join(CONTENT_GUIDES)}")
-        if self.guide_weight < 0:
-            raise ValueError(f"guide_weight = {self.guide_weight}: give 0 or more")
-        if not 0.0 <= self.look_strength <= 1.0:
-            raise ValueError(f"look_strength = {self.look_strength}: give a fraction in [0, 1]")
-        if self.usage < 0:
-            raise ValueError(f"usage = {self.usage}: give 0 (no usage term) or more")
-
-
-CONTENT_GUIDES = ("none", "albedo", "shading")
 
 
 @dataclass

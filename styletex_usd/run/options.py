@@ -108,7 +108,7 @@ def check_options(options: StylizeOptions) -> PipelineConfig:
 
 def with_content_guide(config: PipelineConfig, guide: str) -> PipelineConfig:
     """The preset with ``--content-guide`` applied: an option of the painting guidance only."""
-    from ..painting.painter import CONTENT_GUIDES
+    from ..painting.config import CONTENT_GUIDES
 
     if guide not in CONTENT_GUIDES:
         raise UsageError(f"--content-guide {guide}: choose one of {', '.join(CONTENT_GUIDES)}.")
