@@ -180,7 +180,9 @@ def test_every_ok_object_renders_with_its_new_material(market):
 
 def test_failed_results_leave_their_prims_as_they_were(market):
     out = Usd.Stage.Open(str(market["layer"]))
-    assert bound(out.GetPrimAtPath("/Market/Bowl/Bowl")) == "/Market/Looks/Clay"
+    before = bound(market["stage"].GetPrimAtPath("/Market/Bowl/Bowl"))
+    assert before.startswith("/Market/Looks/")  # the bowl has a look of its own in the input
+    assert bound(out.GetPrimAtPath("/Market/Bowl/Bowl")) == before
     assert not out.GetPrimAtPath(material_path_for(market["stage"], "/Market/Bowl/Bowl"))
 
 
