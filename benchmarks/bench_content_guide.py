@@ -103,12 +103,15 @@ def main(argv: list[str] | None = None) -> int:
     print(f"scene look: {look.describe()}\n")
     inside = [o.prim for o in rows["none"][0] if o.inside is not None]
     names = [p.rsplit("/", 1)[-1] for p in inside]
-    print("| painted with | rank (old vs new lightness, across objects) | " + " | ".join(names) + " | shading |")
+    head = "| painted with | rank (old vs new lightness, across objects) | "
+    print(head + "".join(f"{n} | " for n in names) + "shading |")
     print("|---|---|" + "---|" * len(names) + "---|")
     for name, (looks, shading) in rows.items():
         rank = rank_correlation([o.old for o in looks], [o.new for o in looks])
         cells = [f"{next(o.inside for o in looks if o.prim == p):.2f}" for p in inside]
-        print(f"| {name} | {rank:.2f} | " + " | ".join(cells) + f" | {np.mean(shading):.2f} |")
+        # One flat old look has no order to keep: the rank is undefined there, not a failure.
+        rank_cell = "-" if np.isnan(rank) else f"{rank:.2f}"
+        print(f"| {name} | {rank_cell} | " + "".join(f"{c} | " for c in cells) + f"{np.mean(shading):.2f} |")
     return 0
 
 
