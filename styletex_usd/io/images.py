@@ -139,6 +139,20 @@ def read_image_rgb(path: Path, *, max_side: int | None = None) -> np.ndarray:
     return np.clip(out, 0.0, 1.0).astype(np.float32)
 
 
+def is_linear_image(path: Path) -> bool:
+    """Whether ``read_image_rgb`` takes the file's values as linear (and so encodes them to sRGB):
+    for a reader told otherwise by a colour space the scene names. InputError if unreadable."""
+    import OpenImageIO as oiio
+
+    inp = oiio.ImageInput.open(str(path))
+    if inp is None:
+        raise InputError(f"@{path}@: not a readable image ({_oiio_error(oiio)}); re-export it as PNG or JPEG.")
+    try:
+        return _is_linear(str(inp.spec().getattribute("oiio:ColorSpace") or ""), inp.format_name())
+    finally:
+        inp.close()
+
+
 def _over_white_srgb(pixels: np.ndarray, spec, *, linear: bool, unassociated: bool) -> np.ndarray:
     rgb, alpha = _split_channels(pixels, spec)
     rgb = np.nan_to_num(rgb, nan=0.0, posinf=1.0, neginf=0.0)

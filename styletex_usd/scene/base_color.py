@@ -38,13 +38,15 @@ from pxr import Ar, Tf, Usd, UsdGeom, UsdShade
 
 from ..datatypes import BaseColor, MeshData
 from ..errors import InputError
-from ..io.images import linear_to_srgb, read_image_rgb, srgb_to_linear
+from ..io.images import is_linear_image, linear_to_srgb, read_image_rgb, srgb_to_linear
+from .look_source import DISPLAY, PREVIEW, MaterialLook, material_look
+from .mtlx_graph import MtlxLook
 from .primvars import flatten_to_corners, primvar_elements
 
 MAX_TEXTURE_SIDE = 2048
 PREVIEW_DIFFUSE_DEFAULT = (0.18, 0.18, 0.18)  # UsdPreviewSurface's diffuseColor fallback (linear)
 # Bumped whenever the same scene would give other colours, so keys built on an identity change too.
-IDENTITY_VERSION = "styletex-base-color/1"
+IDENTITY_VERSION = "styletex-base-color/2"  # 2: MaterialX materials are read
 _CHANNELS = ("rgb", "r", "g", "b")
 _MAX_ST_NODES = 8  # UsdTransform2d nodes followed before a chain is taken for a cycle
 
@@ -66,6 +68,7 @@ class _StSource:
     varname: str | None
     constant: tuple[float, float] = (0.0, 0.0)
     transforms: tuple[_StTransform, ...] = ()
+    affine: tuple[float, ...] | None = None  # a MaterialX uv map (a, b, c, d, e, f), after the transforms
 
 
 @dataclass(frozen=True)
@@ -78,6 +81,7 @@ class _TextureNode:
     scale: tuple[float, ...]
     bias: tuple[float, ...]
     st: _StSource
+    encoding: str = ""  # "srgb" / "linear" as a MaterialX colour space says; "": the file decides
 
 
 @dataclass
@@ -91,6 +95,7 @@ class _Look:
     texture_label: str = ""  # how the fallback colour reads in a message: "diffuseColor", ...
     display: bool = False
     note: str = ""  # why displayColor is used although a material is bound
+    digest: str = ""  # sha256 of the .mtlx file the look was read from
 
 
 @dataclass
@@ -172,13 +177,14 @@ class _Reader:
             textured[group.triangles] = group.textured
         source = " + ".join(dict.fromkeys(group.description for group in groups))
         parts = [b"colors", _array_bytes(corner_colors)]
+        parts += [digest.encode() for digest in dict.fromkeys(g.look.digest for g in groups) if digest]
         if loaded is None:
             return BaseColor(source=source, identity=_identity(parts), corner_colors=corner_colors)
         node = loaded.node
         parts += [
             b"texture",
             loaded.file_sha256.encode(),
-            f"{node.channel} {node.scale} {node.bias} {MAX_TEXTURE_SIDE}".encode(),
+            f"{node.channel} {node.scale} {node.bias} {node.encoding} {MAX_TEXTURE_SIDE}".encode(),
             _array_bytes(loaded.corners),
             _array_bytes(textured),
         ]
@@ -195,23 +201,23 @@ class _Reader:
 
     def _groups(self) -> list[_Group]:
         """One group per material (or none), in the order of their first triangle."""
-        keys: dict[str, int] = {}
-        materials: list[object] = []
+        keys: dict[tuple[str, str], int] = {}
+        materials: list[MaterialLook] = []
 
-        def index_of(material) -> int:
-            key = str(material.GetPath()) if material else ""
-            if key not in keys:
-                keys[key] = len(materials)
-                materials.append(material if material else None)
-            return keys[key]
+        def index_of(prim) -> int:
+            choice = material_look(self.stage, prim, self.t)
+            if choice.key not in keys:
+                keys[choice.key] = len(materials)
+                materials.append(choice)
+            return keys[choice.key]
 
-        owner = np.full(self.mesh.triangle_count, index_of(self._bound(self.prim)), dtype=np.int64)
+        owner = np.full(self.mesh.triangle_count, index_of(self.prim), dtype=np.int64)
         for subset in self.mesh.subsets:
             if subset.family != UsdShade.Tokens.materialBind:
                 continue
             subset_prim = self.stage.GetPrimAtPath(subset.path)
             if subset_prim and subset.triangles.size:
-                owner[subset.triangles] = index_of(self._bound(subset_prim))
+                owner[subset.triangles] = index_of(subset_prim)
 
         first = {}
         for index in np.unique(owner):
@@ -223,11 +229,6 @@ class _Reader:
         for group in groups:
             self._settle(group)
         return groups
-
-    @staticmethod
-    def _bound(prim):
-        material, _ = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()
-        return material if material and material.GetPrim().IsValid() else None
 
     def _settle(self, group: _Group) -> None:
         """The group's colours and description, a texture aside (``_choose_texture`` decides those)."""
@@ -272,18 +273,38 @@ class _Reader:
 
     # -- one material -----------------------------------------------------------------------------
 
-    def _look(self, material) -> _Look:
-        if material is None:
-            return _Look("displayColor", display=True)
-        path = material.GetPath()
+    def _look(self, choice: MaterialLook) -> _Look:
+        if choice.origin == DISPLAY:
+            return _Look("displayColor", display=True, note=choice.note, digest=choice.mtlx_sha256)
+        if choice.origin != PREVIEW:
+            return self._mtlx(choice.origin, choice.mtlx, choice.mtlx_sha256)
         try:
-            shader = _preview_surface(material)
-            if shader is None:
-                return _Look("displayColor", display=True, note=f"<{path}> has no UsdPreviewSurface")
-            return self._diffuse(shader)
+            return self._diffuse(choice.preview)
         except Tf.ErrorException as exc:  # a broken network is the scene's problem, not ours
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-            return _Look("displayColor", display=True, note=f"<{path}> could not be read: {first}")
+            return _Look("displayColor", display=True, note=f"<{choice.material}> could not be read: {first}")
+
+    @staticmethod
+    def _mtlx(origin: str, look: MtlxLook, digest: str) -> _Look:
+        """A MaterialX surface's look: its colour times its weight, or its image through its uv map."""
+        fallback = _srgb([c * s for c, s in zip(look.color, look.scale, strict=True)])
+        note = f"; {look.note}" if look.note else ""
+        if look.texture is None:
+            what = "constant" if look.authored else "default"
+            return _Look(f"{origin}: base colour ({what}{note})", color=fallback, digest=digest)
+        texture = look.texture
+        uv = texture.uv
+        node = _TextureNode(
+            asset=texture.asset,
+            resolved=texture.resolved,
+            channel="rgb",
+            scale=look.scale,
+            bias=(0.0, 0.0, 0.0),
+            st=_StSource(texture.varname, affine=None if uv.is_identity() else (uv.a, uv.b, uv.c, uv.d, uv.e, uv.f)),
+            encoding=texture.encoding,
+        )
+        label = f"{origin}: base colour"
+        return _Look(f"{label} texture @{texture.asset}@{note}", fallback, node, texture_label=label, digest=digest)
 
     def _diffuse(self, shader) -> _Look:
         diffuse = shader.GetInput("diffuseColor")
@@ -396,6 +417,10 @@ class _Reader:
         try:
             data = path.read_bytes()
             image = read_image_rgb(path, max_side=MAX_TEXTURE_SIDE)
+            if node.encoding and (node.encoding == "linear") != is_linear_image(path):
+                # The colour space names the encoding; read_image_rgb went by the file's metadata.
+                image = linear_to_srgb(image) if node.encoding == "linear" else srgb_to_linear(image)
+                image = np.clip(image, 0.0, 1.0).astype(np.float32)
         except (OSError, InputError):
             return "unreadable"
         return _LoadedTexture(
@@ -419,6 +444,10 @@ class _Reader:
             corners = self._flatten(values, interpolation)
         for transform in st.transforms:
             corners = _apply_transform2d(corners, transform)
+        if st.affine is not None:
+            a, b, c, d, e, f_ = st.affine
+            s, t = corners[..., 0], corners[..., 1]
+            corners = np.stack([a * s + b * t + c, d * s + e * t + f_], axis=-1)
         if not np.isfinite(corners).all():
             return f"has st (primvar '{st.varname}') holding NaN or infinite values"
         return corners.astype(np.float32)
@@ -458,14 +487,6 @@ class _Reader:
     def _flatten(self, values: np.ndarray, interpolation: str) -> np.ndarray:
         mesh = self.mesh
         return flatten_to_corners(values, interpolation, mesh.triangles, mesh.corner_face_vertex, mesh.triangle_face)
-
-
-def _preview_surface(material):
-    """The material's UsdPreviewSurface surface shader, or None."""
-    shader, _, _ = material.ComputeSurfaceSource()
-    if shader and shader.GetShaderId() == "UsdPreviewSurface":
-        return shader
-    return None
 
 
 def _input_value(shader, name: str, time_code):
