@@ -21,6 +21,13 @@ matched there by normalised cross-correlation at the size the method gives it (`
 The table gives, per planted style and method, the copies of each figure over all objects. The
 detector is proven in the same run: ``pasted`` and ``triplanar`` must find the figures, and the
 plain field must give no detection with any method (no false copies).
+
+A painting (an image path in ``--styles``, or ``--paintings DIR`` for every painting of that folder
+with recorded subjects) is counted the same way: its subjects are the boxes recorded in
+``styletex_usd/evaluate/painting_subjects.py``, each matched whole (the box's pixels) at the size the
+method paints it. A painting has no plain field; ``pasted`` and ``triplanar`` prove the detector on
+its subjects as on the planted figures (a subject larger than any face the projection shows it on
+whole cannot be found; the proof line names what was not).
 """
 
 from __future__ import annotations
@@ -51,7 +58,10 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE)
     parser.add_argument("--preset", default="preview")
-    parser.add_argument("--styles", default=",".join(PLANTED_NAMES))
+    parser.add_argument("--styles", default=",".join(PLANTED_NAMES), help="planted styles, or painting paths")
+    parser.add_argument(
+        "--paintings", type=Path, default=None, help="also every painting with recorded subjects in this folder"
+    )
     parser.add_argument("--methods", default="default,previous,pasted,triplanar")
     parser.add_argument("--style-size", type=int, default=512)
     parser.add_argument("--seed", type=int, default=0)
@@ -61,15 +71,28 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--pictures", type=Path, default=None, help="one PNG per planted style into this folder")
     parser.add_argument("--picture-size", type=int, default=160)
     args = parser.parse_args(argv)
+    from styletex_usd.evaluate.painting_subjects import PAINTING_SUBJECTS
+
     args.styles = [s for s in args.styles.split(",") if s]
+    if args.paintings is not None:
+        args.styles += [str(args.paintings / n) for n in PAINTING_SUBJECTS if (args.paintings / n).is_file()]
     args.methods = [m for m in args.methods.split(",") if m]
-    unknown = sorted(set(args.styles) - set(PLANTED_NAMES))
+    unknown = sorted(s for s in set(args.styles) - set(PLANTED_NAMES) if not _is_painting(s))
     if unknown:
-        parser.error(f"--styles: unknown {', '.join(unknown)}; choose from {', '.join(PLANTED_NAMES)}")
+        parser.error(
+            f"--styles: unknown {', '.join(unknown)}; choose from {', '.join(PLANTED_NAMES)}"
+            " or give a painting with recorded subjects"
+        )
     known = (*QUILTING, *PROOF)
     if set(args.methods) - set(known):
         parser.error(f"--methods: choose from {', '.join(known)}")
     return args
+
+
+def _is_painting(style: str) -> bool:
+    from styletex_usd.evaluate.painting_subjects import painting_subjects
+
+    return Path(style).is_file() and bool(painting_subjects(style))
 
 
 def texture(method: str, args, meshes, image: np.ndarray, path: Path, folder: Path):
@@ -104,8 +127,7 @@ def count_object(method: str, textured, figures, world_width: float, style_image
     """Copies of each figure on one object."""
     from styletex_usd.evaluate.leakage import count_copies, ortho_views
 
-    width = style_image.shape[1]
-    sizes = {f.name: f.size_fraction(width) * world_width for f in figures}
+    sizes = {f.name: f.size_in(style_image) * world_width for f in figures}
     pixel = min(sizes.values()) / TEMPLATE_PX
     views = ortho_views(textured.mesh, textured.texture, pixel)
     counts = {}
@@ -165,16 +187,28 @@ def main(argv: list[str] | None = None) -> int:
     tri_width = M.triplanar_width(meshes)
     resolution = M.stylize_config(args.preset, None).bake.resolution
     rows = []
-    for name in args.styles:
-        planted = planted_style(name, size=args.style_size, seed=args.seed)
-        plain = planted_style(name, size=args.style_size, seed=args.seed, plain=True)
+    shown = {}  # per style, its figures (planted) or subjects (painting)
+    for style_arg in args.styles:
+        if _is_painting(style_arg):
+            name = Path(style_arg).stem
+            planted = painting_style(Path(style_arg))
+            fields = (("painting", planted),)
+        else:
+            name = style_arg
+            planted = planted_style(name, size=args.style_size, seed=args.seed)
+            plain = planted_style(name, size=args.style_size, seed=args.seed, plain=True)
+            fields = (("planted", planted), ("plain", plain))
+        shown[name] = planted
         pictures = []
-        for field, style in (("planted", planted), ("plain", plain)):
-            path = args.workdir / "styles" / f"{name}-{field}-{args.style_size}-seed{args.seed}.png"
-            if not path.is_file():
-                write_texture(path, style.image, "png")
+        for field, style in fields:
+            if field == "painting":
+                path = Path(style_arg)
+            else:
+                path = args.workdir / "styles" / f"{name}-{field}-{args.style_size}-seed{args.seed}.png"
+                if not path.is_file():
+                    write_texture(path, style.image, "png")
             image = read_image_rgb(path)  # exactly what the methods read
-            methods = args.methods if field == "planted" else [m for m in args.methods if m != "previous"]
+            methods = args.methods if field != "plain" else [m for m in args.methods if m != "previous"]
             for method in methods:
                 t0 = time.perf_counter()
                 results = texture(method, args, meshes, image, path, args.workdir / name / field)
@@ -202,15 +236,18 @@ def main(argv: list[str] | None = None) -> int:
             write_pictures(args, name, planted, pictures)
     print(format_table(rows))
     default_total = sum(r["total"] for r in rows if r["method"] == "default" and r["field"] == "planted")
+    painting_total = sum(r["total"] for r in rows if r["method"] == "default" and r["field"] == "painting")
     plain_total = sum(r["total"] for r in rows if r["field"] == "plain")
-    proof = {}  # per planted figure: copies the proof methods found (must be > 0)
-    for s in args.styles:
-        for f in planted_style(s, size=args.style_size, seed=args.seed).figure_names:
-            shown = [r for r in rows if r["method"] in PROOF and r["style"] == s and r["field"] == "planted"]
-            proof[f"{s}: {f}"] = int(sum(r["copies"][f] for r in shown))
+    proof = {}  # per planted figure or painting subject: copies the proof methods found (must be > 0)
+    for s, style in shown.items():
+        for f in style.figure_names:
+            proving = [r for r in rows if r["method"] in PROOF and r["style"] == s and r["field"] != "plain"]
+            proof[f"{s}: {f}"] = int(sum(r["copies"][f] for r in proving))
     print(
         f"\ndefault: {default_total} copies on the planted styles (target 0); plain fields: {plain_total} (must be 0)"
     )
+    if any(r["field"] == "painting" for r in rows):
+        print(f"default: {painting_total} copies of the paintings' subjects (target 0)")
     missed = [k for k, v in proof.items() if v == 0]
     seen = "every figure" if not missed else f"all but {', '.join(missed)}"
     print(f"pasted and triplanar show {seen} (the detector sees what is there)")
@@ -224,6 +261,21 @@ def main(argv: list[str] | None = None) -> int:
         report["detector_proof"] = proof
         args.json.write_text(json.dumps(report, indent=2, default=_plain) + "\n", encoding="utf-8")
     return 0 if math.isfinite(total) else 1
+
+
+def painting_style(path: Path):
+    """A painting as the bench counts it: its image and its recorded subjects as figures."""
+    from styletex_usd.evaluate.painting_subjects import painting_subjects
+    from styletex_usd.evaluate.planted_styles import PlantedStyle
+    from styletex_usd.io.images import read_image_rgb
+
+    return PlantedStyle(
+        name=path.stem,
+        image=read_image_rgb(path),
+        figures=painting_subjects(path),
+        field="painting",
+        description=f"{path.name}, its subjects ({', '.join(s.name for s in painting_subjects(path))})",
+    )
 
 
 def _plain(value):

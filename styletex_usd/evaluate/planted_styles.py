@@ -48,6 +48,10 @@ class Figure:
         """The figure's larger side as a fraction of the image width."""
         return max(self.height, self.width) / image_width
 
+    def size_in(self, image: np.ndarray) -> float:
+        """The figure's larger side as a fraction of ``image``'s width (as ``Subject.size_in``)."""
+        return self.size_fraction(image.shape[1])
+
     def template(self, image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(crop (h, w, 3), mask (h, w) bool): the image's pixels in the figure's box, and where the
         figure covers them grown by a rim of the field around it (a figure is its shape against
