@@ -72,11 +72,11 @@ def write_previews(
     the scene sheet). Objects without an ok result get no sheet of their own. ``styles`` maps a
     prim to the (H, W, 3) sRGB style image it was textured from, shown beside its views."""
     styles = styles or {}
-    from pxr import Usd
+    from .scene.stage_io import open_output_stage
 
     config = config or PreviewConfig()
     folder = Path(folder)
-    stage = Usd.Stage.Open(str(layer_path))
+    stage = open_output_stage(layer_path)  # repeats none of the input's diagnostics
     by_prim = {r.prim: r for r in results}
     drawables = {}
     for mesh in sorted(objects, key=lambda m: m.prim_path):

@@ -14,7 +14,11 @@ from ..errors import EXIT_INTERNAL, StyleTexError
 @contextlib.contextmanager
 def handle_errors(out: Output, debug: bool) -> Iterator[None]:
     """Print a StyleTexError as one line and exit with its code; anything else is a bug: one line
-    too, exit 3, with the traceback only under --debug."""
+    too, exit 3, with the traceback only under --debug (which also shows USD's own diagnostics)."""
+    if debug:
+        from ..scene.stage_io import echo_usd_diagnostics
+
+        echo_usd_diagnostics()
     try:
         yield
     except StyleTexError as exc:

@@ -44,6 +44,7 @@ from dataclasses import dataclass, field
 
 from ..errors import OutputError
 from ..results import ObjectResult
+from .stage_io import captured_usd_diagnostics
 
 CLASSES_NAME = "StyleTexInstances"
 LOOKS_NAME = "StyleTexLooks"
@@ -129,7 +130,8 @@ def plan_instancing(stage, results: list[ObjectResult], *, scope: str, author_lo
 
     layer = Sdf.Layer.CreateAnonymous("styletex-instancing.usda")
     layer.subLayerPaths.append(stage.GetRootLayer().identifier)
-    composed = Usd.Stage.Open(layer, Usd.Stage.LoadAll)  # recomposes as the layer changes
+    with captured_usd_diagnostics():  # what USD says of the input was said when it was opened
+        composed = Usd.Stage.Open(layer, Usd.Stage.LoadAll)  # recomposes as the layer changes
 
     def class_path(proto: _Prototype) -> Sdf.Path:
         return Sdf.Path(scope).AppendChild(proto.name)

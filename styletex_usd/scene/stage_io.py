@@ -4,6 +4,12 @@ USD prints warnings (unresolved sublayers, references) straight to the process's
 ``Tf.ErrorException`` with multi-line C++ locations. Neither should reach a user: errors become an
 :class:`InputError` naming the file and the fix, warnings are collected and handed to the scan. The
 stage is never saved, nor any of its layers.
+
+References to ``.mtlx`` files are said once, in one line, not one warning each: a USD build without
+the MaterialX file format plug-in (PyPI's usd-core) cannot compose them, and ``scene.mtlx_files``
+reads their materials instead. The run's own output stage (previews) is opened by
+:func:`open_output_stage`, which repeats nothing the input's opening said. ``--debug``
+(:func:`echo_usd_diagnostics`) also shows USD's own text wherever it is captured.
 """
 
 from __future__ import annotations
@@ -24,6 +30,9 @@ USD_SUFFIXES = (".usd", ".usda", ".usdc", ".usdz")
 # Warnings gathered while opening, keyed by the stage's root layer identifier, read by scan_stage.
 # Kept beside the stage rather than on it: Usd.Stage objects take no new Python attributes.
 _open_warnings: dict[str, list[str]] = {}
+_echo = {"usd": False}  # --debug: captured USD text goes to stderr as well
+_MTLX_ASSET = re.compile(r"Could not open asset @([^@]+?\.mtlx)@", re.IGNORECASE)
+_SHOWN_FILES = 3  # .mtlx files the note names before "..."
 
 register_schema()
 
@@ -57,12 +66,59 @@ def open_stage(path: Path) -> Usd.Stage:  # noqa: F821 - pxr is imported lazily
             f"scene @{path}@ cannot be read as USD ({reason}); check that the file is a "
             "complete, uncorrupted USD layer."
         )
-    warnings = [f"composition: {error}" for error in _composition_errors(stage)]
-    # Anything else USD printed while opening (and not already covered) is kept too, one line each.
-    for line in captured.lines():
-        add_usd_warning(warnings, usd_error_summary(line))
-    _open_warnings[stage.GetRootLayer().identifier] = warnings
+    _open_warnings[stage.GetRootLayer().identifier] = _warnings_of(stage, captured.lines(), path.resolve().parent)
     return stage
+
+
+def _warnings_of(stage, printed: list[str], scene_dir: Path) -> list[str]:
+    """Composition errors, then anything else USD printed (not already covered), one line each; the
+    .mtlx references it could not compose as one note, first."""
+    mtlx_files: dict[str, None] = {}
+    warnings = [f"composition: {error}" for error in _composition_errors(stage) if not _is_mtlx(error, mtlx_files)]
+    for line in printed:
+        if not _is_mtlx(line, mtlx_files):
+            add_usd_warning(warnings, usd_error_summary(line))
+    if mtlx_files:
+        warnings.insert(0, _mtlx_note(list(mtlx_files), scene_dir))
+    return warnings
+
+
+def open_output_stage(layer_path: Path):
+    """The run's own output layer composed over its input, for reading (previews): whatever USD says
+    while opening it was said when the input was opened, so it is not repeated (--debug shows it)."""
+    from pxr import Usd
+
+    with captured_usd_diagnostics():
+        return Usd.Stage.Open(str(layer_path))
+
+
+def echo_usd_diagnostics(on: bool = True) -> None:
+    """``--debug``: USD's own text, captured around every stage opening, is written to stderr too."""
+    _echo["usd"] = on
+
+
+def _is_mtlx(text: str, files: dict[str, None]) -> bool:
+    """Whether a diagnostic is a .mtlx reference USD could not compose (noting the file)."""
+    found = _MTLX_ASSET.findall(str(text))
+    for file in found:
+        files[file] = None
+    return bool(found)
+
+
+def _mtlx_note(files: list[str], scene_dir: Path) -> str:
+    shown = []
+    for file in files[:_SHOWN_FILES]:
+        try:
+            shown.append(os.path.relpath(file, scene_dir))
+        except ValueError:  # another drive
+            shown.append(file)
+    more = ", ..." if len(files) > _SHOWN_FILES else ""
+    one = len(files) == 1
+    count = f"{len(files)} MaterialX file{' is' if one else 's are'} referenced"
+    return (
+        f"{count} ({', '.join(shown)}{more}); this USD build cannot compose {'it' if one else 'them'}, "
+        f"so {'its' if one else 'their'} materials are read with MaterialX"
+    )
 
 
 def stage_warnings(stage) -> list[str]:
@@ -70,7 +126,8 @@ def stage_warnings(stage) -> list[str]:
     known = _open_warnings.get(stage.GetRootLayer().identifier)
     if known is not None:
         return list(known)
-    return [f"composition: {error}" for error in _composition_errors(stage)]
+    root = stage.GetRootLayer().realPath
+    return _warnings_of(stage, [], Path(root).parent if root else Path.cwd())
 
 
 def _composition_errors(stage) -> list[str]:
@@ -152,3 +209,6 @@ def captured_usd_diagnostics() -> Iterator[_Captured]:
             os.close(saved)
             sink.seek(0)
             captured.text = sink.read().decode("utf-8", errors="replace")
+            if _echo["usd"] and captured.text and sys.__stderr__ is not None:
+                sys.__stderr__.write(captured.text)
+                sys.__stderr__.flush()

@@ -68,6 +68,7 @@ from ..io.atomic import atomic_path
 from ..naming import prim_slug
 from ..results import ObjectResult, results_digest
 from .instancing import classes_scope_path, copy_into, instance_material_path, is_instanced, plan_instancing
+from .stage_io import captured_usd_diagnostics
 
 MATERIAL_PREFIX = "StyleTex_"
 MAX_NAME = 63  # what Blender keeps of an imported name (its IDs hold 63 bytes)
@@ -212,7 +213,8 @@ def write_output_layer(
         if plan is not None:
             copy_into(plan, layer)
         _restore_overs(stage, layer, looks)
-        layer.subLayerPaths.append(relative_asset_path(scene_path, anchor))
+        with captured_usd_diagnostics():  # ``out`` recomposes over the input: said when it was opened
+            layer.subLayerPaths.append(relative_asset_path(scene_path, anchor))
         if not layer.Save():
             raise OutputError(f"cannot write the output layer @{layer_path}@: check free space and permissions.")
         del out, layer
