@@ -53,7 +53,7 @@ def inspect_command(
             prompt_template=prompt,
             style_prompt=style_prompt,
         )
-        report = scan_report(scan, settings)
+        report = scan_report(scan, settings, looks=old_looks(stage, scan.objects, time))
         if json_out:
             out.print_json(json.dumps(report, indent=2))
         else:
@@ -106,6 +106,29 @@ def object_settings(
     return rows
 
 
+def old_looks(stage, objects, time) -> dict[str, dict[str, Any]]:
+    """Where each object's old look comes from (its material's surface, displayColor, none) and the
+    texture it reads, for the mesh and each of its material subsets; what ``stylize`` guides by."""
+    from pxr import Usd
+
+    from ..scene.look_source import describe
+
+    time_code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
+    looks: dict[str, dict[str, Any]] = {}
+    for mesh in objects:
+        for path in [mesh.prim_path, *(s.path for s in mesh.subsets if s.family == "materialBind")]:
+            prim = stage.GetPrimAtPath(path)
+            if prim:
+                looks[path] = describe(stage, prim, time_code)
+    return looks
+
+
+def look_label(look: dict[str, Any] | None) -> str:
+    if not look:
+        return "-"
+    return look["source"] + (f"\n{look['texture']}" if look.get("texture") else "")
+
+
 def uv_label(mesh) -> str:
     return f"{mesh.uv.name} ({mesh.uv.interpolation})" if mesh.uv is not None else "none: xatlas"
 
@@ -115,8 +138,9 @@ def subset_triangles(subset) -> int:
     return int(count) if count is not None else int(subset.triangles.size)
 
 
-def scan_report(scan, settings: dict[str, dict[str, Any]]) -> dict[str, Any]:
+def scan_report(scan, settings: dict[str, dict[str, Any]], looks: dict | None = None) -> dict[str, Any]:
     """The --json object: objects, skipped, invalid, warnings, up_axis, meters_per_unit."""
+    looks = looks or {}
     objects = []
     for mesh in scan.objects:
         objects.append(
@@ -132,9 +156,12 @@ def scan_report(scan, settings: dict[str, dict[str, Any]]) -> dict[str, Any]:
                 "instance_roots": list(mesh.instance_roots),
                 "prototype": mesh.prototype_key,
                 "subsets": [
-                    {"path": s.path, "family": s.family, "triangles": subset_triangles(s)} for s in mesh.subsets
+                    {"path": s.path, "family": s.family, "triangles": subset_triangles(s)}
+                    | ({"look": looks[s.path]} if s.path in looks else {})
+                    for s in mesh.subsets
                 ],
                 "bound_material": mesh.bound_material,
+                "look": looks.get(mesh.prim_path),
                 "double_sided": mesh.double_sided,
                 **settings.get(mesh.prim_path, {}),
                 "warnings": list(mesh.warnings),
@@ -160,7 +187,7 @@ def print_report(out, report: dict[str, Any]) -> None:
         f"metersPerUnit {report['meters_per_unit']:g})",
         title_justify="left",
     )
-    for column in ("prim", "tris", "UV", "instancing", "bind subsets", "bound material", "prompt"):
+    for column in ("prim", "tris", "UV", "instancing", "bind subsets", "bound material", "old look", "prompt"):
         table.add_column(column, overflow="fold")
     for row in objects:
         if row["instanced"]:
@@ -182,6 +209,7 @@ def print_report(out, report: dict[str, Any]) -> None:
             Text(instancing),
             Text(subsets),
             Text(row["bound_material"] or "-"),
+            Text("\n".join([look_label(row.get("look"))] + [look_label(s.get("look")) for s in binds])),
             Text(prompt),
         )
     out.console.print(table)

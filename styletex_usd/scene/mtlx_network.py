@@ -25,7 +25,7 @@ def network_look(material, time_code) -> MtlxLook | str | None:
     if not output or not output.HasConnectedSource():
         return None
     try:
-        shader, _, _ = material.ComputeSurfaceSource([RENDER_CONTEXT])
+        shader, _, _ = material.ComputeSurfaceSource(RENDER_CONTEXT)
         if not shader:
             return f"<{material.GetPath()}> has an mtlx surface that reaches no shader"
         return surface_look(UsdNode(shader, time_code))
