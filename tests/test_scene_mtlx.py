@@ -101,10 +101,9 @@ def test_place2d_and_arithmetic_uv_nodes():
 
     class Place:
         category, path = "place2d", "place"
-        values = {"pivot": (0.5, 0.5), "scale": (2.0, 4.0), "rotate": 90.0, "offset": (0.1, 0.2)}
 
         def value(self, name):
-            return self.values.get(name)
+            return {"pivot": (0.5, 0.5), "scale": (2.0, 4.0), "rotate": 90.0, "offset": (0.1, 0.2)}.get(name)
 
     m = _place2d(Place())
     s, t = 0.9, 0.3
