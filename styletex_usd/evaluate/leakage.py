@@ -167,12 +167,24 @@ class OrthoView:
     valid: np.ndarray  # (H, W) bool: on the object and facing the view
     points: np.ndarray  # (H, W, 3) world position of each valid pixel (0 elsewhere)
     pixel: float  # world units per pixel
+    normals: np.ndarray | None = None  # (H, W, 3) shading normal of each valid pixel, when asked for
 
 
-def ortho_views(mesh: MeshData, texture: np.ndarray, pixel: float, *, max_side: int = 1400) -> list[OrthoView]:
+def ortho_views(
+    mesh: MeshData,
+    texture: np.ndarray,
+    pixel: float,
+    *,
+    max_side: int = 1400,
+    nearest_only: bool = False,
+    normals: bool = False,
+) -> list[OrthoView]:
     """Orthographic albedo views of ``mesh`` (with its UVs and ``texture``) along the painter's 14
     chart directions, ``pixel`` world units per pixel (larger for an object that would need more
-    than ``max_side`` pixels)."""
+    than ``max_side`` pixels). With ``nearest_only`` a view keeps only the faces whose normal is
+    nearest its direction among the 14 (the painter's chart of a face, before its clean-ups): every
+    surface point is then in one view at most, seen along the direction its chart was painted. With
+    ``normals`` each view also holds the shading normals (``methods.corner_normals``) of its pixels."""
     from ..bake import sample_texture
     from ..geometry.cameras import up_vector
     from ..geometry.raycast import RayCaster
@@ -183,7 +195,13 @@ def ortho_views(mesh: MeshData, texture: np.ndarray, pixel: float, *, max_side: 
     up = up_vector(mesh.up_axis)
     views = []
     uv = np.asarray(mesh.uv.corners, np.float32)
-    for direction in chart_directions(14):
+    directions = chart_directions(14)
+    nearest = np.argmax(caster.face_normals @ directions.T, axis=1)
+    if normals:
+        from .methods import corner_normals
+
+        corner = corner_normals(mesh)
+    for index, direction in enumerate(directions):
         u, v = chart_basis(direction, up)
         s, t, depth = points @ u, points @ v, points @ direction
         size = max(np.ptp(s), np.ptp(t))
@@ -199,8 +217,11 @@ def ortho_views(mesh: MeshData, texture: np.ndarray, pixel: float, *, max_side: 
         hit = tri >= 0
         facing = np.zeros_like(hit)
         facing[hit] = caster.face_normals[tri[hit]] @ direction >= FACING
+        if nearest_only:
+            facing[hit] &= nearest[tri[hit]] == index
         image = np.zeros((rows * cols, 3), np.float32)
         world = np.zeros((rows * cols, 3))
+        shading = np.zeros((rows * cols, 3)) if normals else None
         if facing.any():
             idx = tri[facing]
             b = bary[facing].astype(np.float64)
@@ -209,8 +230,18 @@ def ortho_views(mesh: MeshData, texture: np.ndarray, pixel: float, *, max_side: 
             image[facing] = sample_texture(np.asarray(texture, np.float32), st.astype(np.float32))
             world[facing] = caster.corner0[idx] + b[:, :1] * caster.edge1[idx] + b[:, 1:] * caster.edge2[idx]
             world[facing] += caster.centre
+            if normals:
+                w = np.concatenate([1.0 - b.sum(axis=1, keepdims=True), b], axis=1)
+                n = np.einsum("nk,nkd->nd", w, corner[idx])
+                shading[facing] = n / np.maximum(np.linalg.norm(n, axis=1, keepdims=True), 1e-12)
         views.append(
-            OrthoView(image.reshape(rows, cols, 3), facing.reshape(rows, cols), world.reshape(rows, cols, 3), px)
+            OrthoView(
+                image.reshape(rows, cols, 3),
+                facing.reshape(rows, cols),
+                world.reshape(rows, cols, 3),
+                px,
+                None if shading is None else shading.reshape(rows, cols, 3),
+            )
         )
     return views
 
