@@ -5,12 +5,15 @@ Each triangle shows what a UsdPreviewSurface renderer would give it:
 1. its material: a ``materialBind`` GeomSubset's bound material for the subset's triangles, the
    mesh's bound material (``ComputeBoundMaterial``: inherited and collection bindings included)
    elsewhere;
-2. that material's surface shader (the universal render context), when it is a UsdPreviewSurface:
-   its ``diffuseColor`` value, the schema's default (0.18 grey) when none is authored, or a
-   ``UsdUVTexture`` connected to it (``rgb`` or one of ``r``/``g``/``b``; ``scale`` and ``bias``
-   applied in linear, as the texture node does; st from a ``UsdPrimvarReader_float2``, optionally
-   through ``UsdTransform2d`` nodes, that names a primvar of the mesh);
-3. without a material, or with one whose surface is not a UsdPreviewSurface: ``displayColor``
+2. that material read through the surface ``look_source.material_look`` chooses: a UsdPreviewSurface
+   (the universal render context): its ``diffuseColor`` value, the schema's default (0.18 grey) when
+   none is authored, or a ``UsdUVTexture`` connected to it (``rgb`` or one of ``r``/``g``/``b``;
+   ``scale`` and ``bias`` applied in linear, as the texture node does; st from a
+   ``UsdPrimvarReader_float2``, optionally through ``UsdTransform2d`` nodes, that names a primvar
+   of the mesh); or a MaterialX surface, in USD or in a ``.mtlx`` file USD could not compose
+   (``mtlx_graph``): its base colour times its weight, or its image through its uv map, the image
+   decoded as its colour space says;
+3. without a material, or with one neither surface can be read from: ``displayColor``
    (any interpolation, indexed or not, a constant one inherited from an ancestor included);
 4. with none of those: nothing, ``BaseColor.NONE_GREY`` ("none").
 
