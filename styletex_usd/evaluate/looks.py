@@ -8,6 +8,11 @@ scene.
   points of its surface, between the old lightness and the new lightness low-passed on the surface
   (averaged over the points within ``radius`` in 3-D, an eighth of the style scale by default: the
   tone the marks make there from a step back, not the marks themselves).
+- Structure, for the same objects (``structure_correlation``): the Pearson correlation over the
+  same points of the old lightness with the new lightness as it is, marks and all. Points are
+  uniform over the surface, so this is the area-weighted correlation: a prop whose old texture had
+  planks, a checker or a label scores high when that pattern still shows under the style's marks,
+  0 when the new texture ignores it.
 
 Lightness is CIELAB L* of the sRGB values. Points are drawn uniformly over the surface (area
 weighted) with a seeded generator, and the texture is read at their UVs as a renderer would.
@@ -35,6 +40,7 @@ class ObjectLook:
     new: float  # mean L* of the new texture
     old_spread: float  # standard deviation of the old L* over the surface
     inside: float | None  # correlation of the low-passed new L* with the old inside the object
+    structure: float | None = None  # correlation of the new L* as it is with the old
 
 
 def surface_points(mesh: MeshData, count: int, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -65,13 +71,42 @@ def object_look(
     new_rgb = sample_texture(np.asarray(texture, np.float32), st)
     old = srgb_to_lab(old_rgb)[:, 0].astype(np.float64)
     new = srgb_to_lab(new_rgb)[:, 0].astype(np.float64)
-    inside = None
+    inside = structure = None
     if old.std() > VARIES:
         tree = cKDTree(position)
         neighbours = tree.query_ball_point(position, radius)
         smooth = np.array([new[n].mean() for n in neighbours])
-        inside = float(np.corrcoef(old, smooth)[0, 1]) if smooth.std() > 1e-09 else 0.0
-    return ObjectLook(mesh.prim_path, float(old.mean()), float(new.mean()), float(old.std()), inside)
+        inside = _correlation(old, smooth)
+        structure = _correlation(old, new)
+    return ObjectLook(mesh.prim_path, float(old.mean()), float(new.mean()), float(old.std()), inside, structure)
+
+
+def _correlation(a: np.ndarray, b: np.ndarray) -> float:
+    return float(np.corrcoef(a, b)[0, 1]) if a.std() > 1e-09 and b.std() > 1e-09 else 0.0
+
+
+def structure_correlation(
+    mesh: MeshData, base_color: BaseColor | None, texture: np.ndarray, *, samples: int = SAMPLES, seed: int = 0
+) -> float:
+    """The area-weighted Pearson correlation, over ``samples`` uniform points of the surface, of
+    the old lightness (``base_color``: what the prim showed, its texture read through its own UVs)
+    with the new texture's lightness as it is (read through ``mesh``'s UVs). 1: the new texture is
+    the old pattern, light where it was light; 0: no trace of it."""
+    old, new = old_and_new(mesh, base_color, texture, samples=samples, seed=seed)
+    return _correlation(old, new)
+
+
+def old_and_new(
+    mesh: MeshData, base_color: BaseColor | None, texture: np.ndarray, *, samples: int = SAMPLES, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
+    """(old L*, new L*) at ``samples`` uniform surface points."""
+    tri, bary, _ = surface_points(mesh, samples, seed)
+    old_rgb = np.full((len(tri), 3), BaseColor.NONE_GREY) if base_color is None else base_color.color_at(tri, bary)
+    corners = np.asarray(mesh.uv.corners, np.float64)[tri]
+    w = np.stack([1.0 - bary[:, 0] - bary[:, 1], bary[:, 0], bary[:, 1]], axis=1)
+    st = np.einsum("nk,nkc->nc", w, corners).astype(np.float32)
+    new_rgb = sample_texture(np.asarray(texture, np.float32), st)
+    return srgb_to_lab(old_rgb)[:, 0].astype(np.float64), srgb_to_lab(new_rgb)[:, 0].astype(np.float64)
 
 
 def rank_correlation(a, b) -> float:
