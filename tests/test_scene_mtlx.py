@@ -181,3 +181,31 @@ def test_a_stage_without_mtlx_reads_as_before(tmp_path):
     (_, base), *_ = looks(stage).values()
     assert base.source == "diffuseColor (constant)"
     assert np.allclose(base.corner_colors, srgb((0.5, 0.25, 0.1)), atol=1e-4)
+
+
+def test_open_pbr_in_a_material_that_references_its_own_mtlx(tmp_path):
+    """A reference on the bound material itself (``@x.mtlx@</MaterialX/Materials/M_Red>``), to an
+    OpenPBR surface: base_color x base_weight."""
+    import MaterialX as mx
+    from pxr import UsdGeom
+
+    from styletex_usd.scene.stage_io import captured_usd_diagnostics
+
+    doc = mx.createDocument()
+    shader = doc.addNode("open_pbr_surface", "SR_red", "surfaceshader")
+    shader.setInputValue("base_weight", 0.5, "float")
+    shader.addInput("base_color", "color3").setValue(mx.Color3(1.0, 0.2, 0.0))
+    doc.addMaterialNode("M_Red", shader)
+    mx.writeToXmlFile(doc, str(tmp_path / "red.mtlx"))
+    stage = Usd.Stage.CreateInMemory()
+    mesh = UsdGeom.Mesh.Define(stage, "/Red")
+    mesh.CreatePointsAttr([(0, 0, 0), (1, 0, 0), (0, 1, 0)])
+    mesh.CreateFaceVertexCountsAttr([3])
+    mesh.CreateFaceVertexIndicesAttr([0, 1, 2])
+    material = UsdShade.Material.Define(stage, "/Looks/Paint")
+    with captured_usd_diagnostics():
+        material.GetPrim().GetReferences().AddReference(str(tmp_path / "red.mtlx"), "/MaterialX/Materials/M_Red")
+    UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(material)
+    (_, base), *_ = looks(stage).values()
+    assert base.source.startswith("red.mtlx: M_Red: base colour (constant)"), base.source
+    assert np.allclose(base.corner_colors, srgb((0.5, 0.1, 0.0)), atol=1e-4)
