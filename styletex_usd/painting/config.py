@@ -44,6 +44,12 @@ class PainterConfig:
     # Uniform usage: a source place copied before costs this share of a good match more per copy. Off:
     # an object that asks for the style's rarest tone has to reuse the few places that have it.
     usage: float = 0.0
+    # Under a colour guide, quilt the style's brushwork without its tones and take the tone from the
+    # object's look (brushwork.py): every place of the style can then serve every object.
+    brushwork: bool = True
+    # Even coverage of the style by the blocks copied (quilting.QuiltConfig.coverage); with the
+    # brushwork split it no longer fights the look guide, since any place serves any tone.
+    coverage: float = 0.0
 
     def __post_init__(self) -> None:
         chart_directions(self.directions)  # raises on a count it does not know
@@ -63,5 +69,7 @@ class PainterConfig:
             raise ValueError(f"guide_weight = {self.guide_weight}: give 0 or more")
         if not 0.0 <= self.look_strength <= 1.0:
             raise ValueError(f"look_strength = {self.look_strength}: give a fraction in [0, 1]")
+        if self.coverage < 0:
+            raise ValueError(f"coverage = {self.coverage}: give 0 (no coverage term) or more")
         if self.usage < 0:
             raise ValueError(f"usage = {self.usage}: give 0 (no usage term) or more")

@@ -32,6 +32,7 @@ from ..errors import MeshError
 from ..geometry.cameras import up_vector
 from ..geometry.texture_layout import TextureLayout
 from ..uv_raster import pad_gutters, rasterize_uv, surface_points
+from .brushwork import LAB_UNIT, StyleLayers, compose
 from .charts import Charts, assign_charts, chart_basis, chart_directions, triangle_neighbours, welded_triangles
 from .config import PainterConfig
 from .guard import fitted_guard
@@ -115,39 +116,17 @@ def paint_texture(
 
     # 3. One canvas holding a rectangle per chart, with room around it for its neighbours' band.
     layout = CanvasLayout.build(points, texel_chart, bases, charts.count, density, margin=band + 2)
-    target_guide = style_guide = tone_target = None
     guide_values = guide(triangle, barycentric) if guide is not None else None
-    if guide_values is not None and config.guide_weight > 0:
-        if guide_values.ndim == 2:  # colours the style shows from a step back, compared as they are
-            style_guide = guide.style_planes(painted_style)
-            target_guide = layout.splat(points, texel_chart, guide_values)
-            tone_target = guide.tone(target_guide)
-        else:  # a luminance: asks for as much dark and light as the style has
-            style_guide = luminance(painted_style)
-            target_guide = layout.splat(points, texel_chart, match_histogram(guide_values, style_guide))
-    quilt_config = QuiltConfig(
-        block=block,
-        overlap=config.overlap,
-        tolerance=config.tolerance,
-        feather=config.feather,
-        # A luminance guide, matched to the style's histogram, already asks for the style's mix of
-        # dark and light; tone balance would fight where it puts them. A colour guide's tones are
-        # the scene's: tone balance keeps each object's blocks, on average, at the tone it asks for.
-        balance=config.balance if target_guide is None or tone_target is not None else 0.0,
-        guide_weight=config.guide_weight if target_guide is not None else 0.0,
-        usage=config.usage,
-    )
-    canvas = quilt(
-        painted_style,
-        layout.height,
-        layout.width,
-        quilt_config,
-        rng,
-        style_guide=style_guide,
-        target_guide=target_guide,
-        guard=guard,
-        tone_target=tone_target,
-    )
+    colour_guide = guide_values is not None and guide_values.ndim == 2 and config.guide_weight > 0
+    palette = None  # the brushwork canvas holds brushwork and tone until each texel is snapped
+    if colour_guide and config.brushwork:
+        canvas, palette = paint_brushwork(
+            painted_style, layout, points, texel_chart, guide, guide_values, block, config, rng, guard
+        )
+    else:
+        canvas = paint_as_painted(
+            painted_style, layout, points, texel_chart, guide, guide_values, block, config, rng, guard
+        )
 
     # 4. Each texel from its own chart's rectangle.
     colors = layout.sample(canvas, points, texel_chart)
@@ -156,6 +135,8 @@ def paint_texture(
     cuts = 0
     if band > 0 and charts.count > 1:
         cuts = cut_chart_borders(colors, canvas, layout, points, texel_chart, charts, welded, band / density, density)
+    if palette is not None:  # every texel becomes the style's own colour nearest to what it reads
+        colors = palette.nearest(compose(colors[:, :3], colors[:, 3:] * LAB_UNIT))
 
     stats = {
         "charts": float(charts.count),
@@ -175,6 +156,69 @@ def paint_texture(
     texels.keep_coverage_only()
     tiles = texels.padded(np.clip(colors, 0.0, 1.0, out=colors), padding)
     return Painting(tiles[0], stats, tiles)
+
+
+def paint_as_painted(style, layout, points, texel_chart, guide, guide_values, block, config, rng, guard) -> np.ndarray:
+    """Step 3 with the style's own pixels: blocks are matched and copied as painted, a content guide
+    steering which ones go where (texture transfer)."""
+    target_guide = style_guide = tone_target = None
+    if guide_values is not None and config.guide_weight > 0:
+        if guide_values.ndim == 2:  # colours the style shows from a step back, compared as they are
+            style_guide = guide.style_planes(style)
+            target_guide = layout.splat(points, texel_chart, guide_values)
+            tone_target = guide.tone(target_guide)
+        else:  # a luminance: asks for as much dark and light as the style has
+            style_guide = luminance(style)
+            target_guide = layout.splat(points, texel_chart, match_histogram(guide_values, style_guide))
+    quilt_config = QuiltConfig(
+        block=block,
+        overlap=config.overlap,
+        tolerance=config.tolerance,
+        feather=config.feather,
+        # A luminance guide, matched to the style's histogram, already asks for the style's mix of
+        # dark and light; tone balance would fight where it puts them. A colour guide's tones are
+        # the scene's: tone balance keeps each object's blocks, on average, at the tone it asks for.
+        balance=config.balance if target_guide is None or tone_target is not None else 0.0,
+        guide_weight=config.guide_weight if target_guide is not None else 0.0,
+        usage=config.usage,
+    )
+    return quilt(
+        style,
+        layout.height,
+        layout.width,
+        quilt_config,
+        rng,
+        style_guide=style_guide,
+        target_guide=target_guide,
+        guard=guard,
+        tone_target=tone_target,
+    )
+
+
+def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, block, config, rng, guard):
+    """Step 3 with the style split into brushwork and tone (``brushwork.py``): quilting matches and
+    copies the brushwork alone, so any place of the style can serve any object; the object's look
+    (the colour guide, CIELAB) gives the tone under it; each pixel is then the style's own colour
+    nearest to the sum (done per texel by the caller: the canvas and the ``Palette`` are returned)."""
+    layers = StyleLayers.split(style, block)
+    quilt_config = QuiltConfig(
+        block=block,
+        overlap=config.overlap,
+        tolerance=config.tolerance,
+        feather=config.feather,
+        # How busy the marks are, kept at the style's own mix: without it quiet places, which match
+        # a quiet overlap best, would spread.
+        balance=config.balance,
+        usage=config.usage,
+        coverage=config.coverage,
+    )
+    work = quilt(
+        layers.brushwork, layout.height, layout.width, quilt_config, rng, guard=guard, balance_plane=layers.energy
+    )
+    target = layout.splat(points, texel_chart, guide_values / guide.look_map.weights)
+    # The canvas carries the brushwork and the tone asked for under it; both are read per texel
+    # (and cut at chart borders) before they are composed.
+    return np.concatenate([work, target / LAB_UNIT], axis=-1), layers.palette
 
 
 @dataclass

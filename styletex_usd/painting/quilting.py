@@ -52,6 +52,11 @@ class QuiltConfig:
     # earlier copy, this share of a good candidate's error: the 1st percentile), so no one region is
     # copied over and over.
     usage: float = 0.0
+    # Even coverage: weight of a term that makes a candidate cost more the more often the style
+    # pixels under it have been copied already (relative to the average pixel, times a good
+    # candidate's error), so copies spread over the whole style, its edges included (after StyLit's
+    # and LazyFluids' uniform patch usage).
+    coverage: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.block, Integral) or isinstance(self.block, bool) or self.block < 4:
@@ -68,6 +73,8 @@ class QuiltConfig:
             raise ValueError(f"QuiltConfig.balance must be a finite number >= 0, got {self.balance!r}")
         if not _is_real(self.usage) or self.usage < 0:
             raise ValueError(f"QuiltConfig.usage must be a finite number >= 0, got {self.usage!r}")
+        if not _is_real(self.coverage) or self.coverage < 0:
+            raise ValueError(f"QuiltConfig.coverage must be a finite number >= 0, got {self.coverage!r}")
 
     @property
     def overlap_px(self) -> int:
@@ -97,7 +104,8 @@ class _StyleSpectra:
         self.shape = (height, width)
         self.block = block
         self.valid = (height - block + 1, width - block + 1)
-        planes = [style[..., c].astype(np.float64) for c in range(3)]
+        self.channels = style.shape[2]
+        planes = [style[..., c].astype(np.float64) for c in range(self.channels)]
         squares = sum(plane * plane for plane in planes)
         if style_guide is not None:
             guide = _guide_planes(style_guide)
@@ -147,7 +155,7 @@ class _StyleSpectra:
         kernels = []
         constant = magnitude = 0.0
         position_terms = []
-        first = 0 if overlap_scale else 3  # the first style spectrum the kernels pair with
+        first = 0 if overlap_scale else self.channels  # the first style spectrum the kernels pair with
         if overlap_scale:
             weights = mask.astype(np.float64)
             masked = np.moveaxis(template.astype(np.float64), -1, 0) * weights
@@ -193,8 +201,8 @@ def _box_sums(image: np.ndarray, block: int) -> np.ndarray:
 
 def _check_style(style) -> np.ndarray:
     style = np.asarray(style)
-    if style.ndim != 3 or style.shape[2] != 3:
-        raise ValueError(f"style must be an (H, W, 3) image, got shape {style.shape}")
+    if style.ndim != 3 or not 1 <= style.shape[2] <= 8:
+        raise ValueError(f"style must be an (H, W, C) image with 1 to 8 channels, got shape {style.shape}")
     if not np.issubdtype(style.dtype, np.floating) or not np.isfinite(style).all():
         raise ValueError("style must hold finite floats (colours in [0, 1])")
     return style
@@ -224,8 +232,8 @@ def _check_guide(guide, shape: tuple[int, ...], name: str, channels: int | None 
 def _check_template(template, mask, style: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     template = np.asarray(template)
     mask = np.asarray(mask)
-    if template.ndim != 3 or template.shape[0] != template.shape[1] or template.shape[2] != 3:
-        raise ValueError(f"template must be a square (b, b, 3) block, got shape {template.shape}")
+    if template.ndim != 3 or template.shape[0] != template.shape[1] or template.shape[2] != style.shape[2]:
+        raise ValueError(f"template must be a square (b, b, {style.shape[2]}) block, got shape {template.shape}")
     if not np.issubdtype(template.dtype, np.floating) or not np.isfinite(template).all():
         raise ValueError("template must hold finite floats")
     if mask.shape != template.shape[:2] or mask.dtype != bool:
@@ -273,14 +281,14 @@ def block_errors(
         raise ValueError("mask selects no pixel and there is no guide: nothing to compare")
     spectra = _StyleSpectra(style, block, style_guide if guided else None)
     fraction = guide_weight / (1.0 + guide_weight)
-    return spectra.errors(template, mask, *_scales(fraction, count, block), guide_template)[0]
+    return spectra.errors(template, mask, *_scales(fraction, count, block, style.shape[2]), guide_template)[0]
 
 
-def _scales(fraction: float, count: int, block: int) -> tuple[float, float]:
+def _scales(fraction: float, count: int, block: int, channels: int) -> tuple[float, float]:
     """(overlap, guide) multipliers of the raw SSDs: each term becomes a per-pixel mean."""
     if not count:
         return 0.0, 1.0 / (block * block)
-    return (1.0 - fraction) / (3 * count), fraction / (block * block)
+    return (1.0 - fraction) / (channels * count), fraction / (block * block)
 
 
 def _dynamic_program(cost: np.ndarray) -> np.ndarray:
@@ -399,6 +407,7 @@ def quilt(
     positions: list[tuple[int, int]] | None = None,
     guard: SubjectGuard | None = None,
     tone_target: np.ndarray | None = None,
+    balance_plane: np.ndarray | None = None,
 ) -> np.ndarray:
     """(height, width, 3) float32 synthesised from ``style`` (H, W, 3) float32 in [0, 1].
 
@@ -408,7 +417,9 @@ def quilt(
     first block by the guide alone); with ``guide_weight == 0`` they are checked but do not change
     the result. Beyond the output's edge (the last row and column of blocks overhang it) the target
     guide repeats its edge pixels. ``tone_target`` (height, width), a luminance, is what tone
-    balance steers the blocks towards instead of the style's mean tone. ``guard``
+    balance steers the blocks towards instead of the style's mean tone. ``balance_plane`` (H, W)
+    replaces the style's luminance as what tone balance keeps at the style's own mean (for brushwork
+    without its tones: how busy the marks are). ``guard``
     (``guard.SubjectGuard``) forbids the source positions and the continued copies that would carry
     the style's subject. ``positions``, when given, gets
     the style position (y, x) of every block appended, in raster order. The result depends only
@@ -438,7 +449,7 @@ def quilt(
     step = block - overlap
     rows = max(1, -(-(height - overlap) // step))
     cols = max(1, -(-(width - overlap) // step))
-    canvas = np.zeros((rows * step + overlap, cols * step + overlap, 3), np.float32)
+    canvas = np.zeros((rows * step + overlap, cols * step + overlap, style.shape[2]), np.float32)
     style32 = style.astype(np.float32, copy=False)
     spectra = _StyleSpectra(style, block, style_guide if guided else None)
     if guided:
@@ -454,9 +465,13 @@ def quilt(
             local = np.pad(
                 _check_guide(tone_target, (height, width), "tone_target", None).astype(np.float64), pad, "edge"
             )
-        tone = _Tone(style, block, local)
+        plane = None
+        if balance_plane is not None:
+            plane = _check_guide(balance_plane, style.shape[:2], "balance_plane", None)
+        tone = _Tone(style, block, local, plane)
     copies = _Copies(guard, block, step, spectra.valid) if guard is not None else None
     uses = np.zeros(spectra.valid) if config.usage > 0 else None
+    covered = _Coverage(style.shape[:2], block) if config.coverage > 0 else None
     near = max(1, block // 3)  # copies from within this many pixels of each other count as one place
     strips = np.zeros((2, block, block), bool)
     strips[0, :, :overlap] = True  # left
@@ -470,11 +485,14 @@ def quilt(
             count = int(mask.sum())
             guide_template = target[y : y + block, x : x + block] if guided else None
             if count or guided:
-                err, magnitude = spectra.errors(window, mask, *_scales(fraction, count, block), guide_template)
+                scales = _scales(fraction, count, block, spectra.channels)
+                err, magnitude = spectra.errors(window, mask, *scales, guide_template)
                 if tone is not None:
                     err = err + config.balance * tone.penalty(y, x)
                 if uses is not None and uses.any():
                     err = err + (config.usage * _good(err)) * uses
+                if covered is not None and covered.count:
+                    err = err + (config.coverage * _good(err)) * covered.penalty()
                 if copies is not None:
                     err = copies.refuse(err, by, bx)
                 sy, sx = _choose(err, magnitude, config.tolerance, rng)
@@ -496,6 +514,8 @@ def quilt(
                 tone.placed(sy, sx, y, x)
             if copies is not None:
                 copies.placed(by, bx, sy, sx)
+            if covered is not None:
+                covered.placed(sy, sx)
             if uses is not None:
                 uses[max(0, sy - near) : sy + near + 1, max(0, sx - near) : sx + near + 1] += 1.0
     return canvas[:height, :width].copy()
@@ -508,6 +528,37 @@ def _good(err: np.ndarray) -> float:
         return 0.0
     k = flat.size // 100
     return float(np.partition(flat, k)[k])
+
+
+class _Coverage:
+    """How often each style pixel has been copied, and what that makes each block position cost:
+    the mean count under its block, over the mean count of a pixel, less the least such cost (so the
+    term only ranks positions, it never adds to every error alike).
+
+    The count under every position is kept up to date as blocks are placed: a block copied from
+    (sy, sx) adds, at position (py, px), the area the two blocks share, ``(b - |py - sy|)+ *
+    (b - |px - sx|)+``."""
+
+    def __init__(self, shape: tuple[int, int], block: int) -> None:
+        self.block = block
+        self.valid = (shape[0] - block + 1, shape[1] - block + 1)
+        self.under = np.zeros(self.valid)  # pixel copies under each position's block, summed
+        self.pixels = shape[0] * shape[1]
+        self.count = 0
+
+    def penalty(self) -> np.ndarray:
+        mean_count = self.count * self.block * self.block / self.pixels
+        under = self.under / (self.block * self.block)
+        return (under - under.min()) / max(mean_count, 1e-12)
+
+    def placed(self, sy: int, sx: int) -> None:
+        b = self.block
+        rows = np.arange(max(0, sy - b + 1), min(self.valid[0], sy + b))
+        cols = np.arange(max(0, sx - b + 1), min(self.valid[1], sx + b))
+        self.under[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1] += np.outer(
+            b - np.abs(rows - sy), b - np.abs(cols - sx)
+        )
+        self.count += 1
 
 
 class _Copies:
@@ -574,8 +625,13 @@ class _Tone:
     ``target`` map (canvas-sized luminance) the target's mean under each block, so an object's
     blocks keep, on average, the tone its guide asks for."""
 
-    def __init__(self, style: np.ndarray, block: int, target: np.ndarray | None = None) -> None:
-        lum = style.astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+    def __init__(
+        self, style: np.ndarray, block: int, target: np.ndarray | None = None, plane: np.ndarray | None = None
+    ) -> None:
+        if plane is not None:
+            lum = np.asarray(plane, np.float64)
+        else:
+            lum = style[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
         self.block = block
         self.means = _box_sums(lum, block) / (block * block)  # (valid rows, valid cols)
         self.mean = float(self.means.mean())
