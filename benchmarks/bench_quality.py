@@ -52,6 +52,15 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--iterations", type=int, default=None, help="stylize iterations (default: the preset's)")
     parser.add_argument("--workers", type=int, default=None, help="stylize worker processes (default: the cores)")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument(
+        "--measures",
+        default="held-out,painted",
+        help="held-out: the measures of held-out views (and the pictures); painted: vocabulary, lattice and reuse"
+        " in orthographic views at the painted scale (the looks table always)",
+    )
+    parser.add_argument(
+        "--paintings", type=Path, default=None, help="also every painting with recorded subjects in this folder"
+    )
     parser.add_argument("--workdir", type=Path, default=ROOT / "out" / "bench_quality")
     parser.add_argument("--json", type=Path, default=None, help="write every number here")
     parser.add_argument("--pictures", type=Path, default=None, help="one PNG per style into this folder")
@@ -72,7 +81,14 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
             key, _, value = item.partition("=")
             values[key] = json.loads(value) if value not in ("none", "albedo", "shading") else value
         args.variants[name] = {"quilting": values}
+    from styletex_usd.evaluate.painting_subjects import PAINTING_SUBJECTS
+
     args.styles = [s for s in args.styles.split(",") if s]
+    if args.paintings is not None:
+        args.styles += [str(args.paintings / n) for n in PAINTING_SUBJECTS if (args.paintings / n).is_file()]
+    args.measures = {m for m in args.measures.split(",") if m}
+    if args.measures - {"held-out", "painted"}:
+        parser.error("--measures: choose from held-out, painted")
     args.methods = [m for m in args.methods.split(",") if m]
     args.methods += [v for v in args.variants if v not in args.methods]
     unknown = sorted(set(args.methods) - set(METHODS) - set(args.variants))
@@ -220,6 +236,7 @@ class Looks:
         return {
             "rank": rank_correlation([o.old for o in looks], [o.new for o in looks]),
             "inside": {o.prim: o.inside for o in looks if o.inside is not None},
+            "structure": {o.prim: o.structure for o in looks if o.structure is not None},
             "objects": {o.prim: {"old": o.old, "new": o.new} for o in looks},
         }
 
@@ -232,6 +249,10 @@ def format_looks(rows: list[dict]) -> str:
     for r in rows:
         cells = " ".join(f"{r['looks']['inside'].get(p, math.nan):9.2f}" for p in inside)
         lines.append(f"{r['style']:10s} {r['method']:19s} {r['looks']['rank']:6.2f} {cells}")
+    lines += ["", "structure: old and new lightness correlated over each varying prop's surface (>= 0.5)", head]
+    for r in rows:
+        cells = " ".join(f"{r['looks']['structure'].get(p, math.nan):9.2f}" for p in inside)
+        lines.append(f"{r['style']:10s} {r['method']:19s} {'':6s} {cells}")
     return "\n".join(lines)
 
 
@@ -275,6 +296,51 @@ def format_table(rows: list[dict], ratios: dict[str, dict[str, float]]) -> str:
     return "\n".join(lines)
 
 
+def painted_bench(args, style: np.ndarray, style_path: Path, looks, meshes):
+    """The painted-scale measures of one style (``evaluate/painted.py``)."""
+    from styletex_usd.evaluate import methods as M
+    from styletex_usd.evaluate.painted import PaintedBench
+
+    config = M.stylize_config(args.preset, None, resolution=args.resolution, iterations=args.iterations)
+    return PaintedBench(
+        style,
+        style_path,
+        style_scale=looks.style_scale,
+        triplanar_width=M.triplanar_width(meshes),
+        quilting=config.guidance_options.get("quilting", {}),
+    )
+
+
+def painted_table(style: str, painted, by_method: dict[str, dict]) -> list[dict]:
+    """The style's rows of the painted-scale table: the painting's own, the projection, each method."""
+    from styletex_usd.evaluate.painted import painted_ratios
+
+    reference = painted.reference()
+    own = dict(style=style, method="painting", scene=reference["scene"], peak_max=reference["peak"])
+    own.update(reuse_max=reference["reuse"], large_evenness_min=math.nan, reference=reference)
+    ratios = painted_ratios(by_method, reference)
+    rows = [own] + ([by_method["projection"]] if "projection" in by_method else [])
+    for method, row in by_method.items():
+        if method != "projection":
+            rows.append({**row, "ratios": ratios.get(method, {})})
+    return rows
+
+
+def format_seconds(rows: list[dict]) -> str:
+    """Seconds per measure and method, summed over styles."""
+    totals: dict[str, dict[str, float]] = {}
+    for r in rows:
+        t = totals.setdefault(r["method"], {})
+        t["held-out"] = t.get("held-out", 0.0) + r["measure_s"]
+        t["looks"] = t.get("looks", 0.0) + r.get("looks_s", 0.0)
+        for k, v in r.get("painted_s", {}).items():
+            t[k] = t.get(k, 0.0) + v
+    lines = ["\nseconds per measure (all styles): " + ", ".join(totals and next(iter(totals.values())).keys())]
+    for method, t in totals.items():
+        lines.append(f"{method:19s} " + "  ".join(f"{k} {v:.1f}" for k, v in t.items()))
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     from styletex_usd.evaluate import methods as M
     from styletex_usd.evaluate.procedural_styles import style_content
@@ -286,7 +352,7 @@ def main(argv: list[str] | None = None) -> int:
     meshes = M.scene_meshes(args.scene)
     if not meshes:
         raise SystemExit(f"{args.scene}: no mesh to texture")
-    rows, ratios, against = [], {}, {}
+    rows, ratios, against, painted_rows = [], {}, {}, []
     views = ViewCache(args)
     looks = Looks(args.scene, meshes)
     for style_name in args.styles:
@@ -295,24 +361,41 @@ def main(argv: list[str] | None = None) -> int:
         folder = args.workdir / Path(style_name).stem
         cache: dict = {}
         picture = []
+        painted = painted_bench(args, style, style_path, looks, meshes) if "painted" in args.measures else None
+        painted_style: dict[str, dict] = {}
         for method in args.methods:
             t0 = time.perf_counter()
             results = texture_method(method, args, meshes, style, style_path, style_content(style_name), folder, cache)
             textured = M.load_textured(meshes, results)
             t1 = time.perf_counter()
-            values, per_object, scales = measure(textured, style, args, views)
+            if "held-out" in args.measures:
+                values, per_object, scales = measure(textured, style, args, views)
+            else:
+                values, per_object, scales = dict.fromkeys(MEASURES, math.nan), [], [math.nan] * len(textured)
             t2 = time.perf_counter()
+            if painted is not None:
+                stem = Path(style_name).stem
+                painted_style[method] = dict(style=stem, method=method, **painted.measure(method, textured))
+                if "projection" not in painted_style and method in ("default", args.methods[-1]):
+                    p = painted.measure("projection", textured, projected=True)
+                    painted_style["projection"] = dict(style=stem, method="projection", **p)
             failed = [r.prim for r in results if r.status != "ok"]
             scale = float(np.median(scales)) if scales else math.nan
             row = dict(style=style_name, method=method, **values, style_scale=scale, objects=len(textured))
             row["object_scales"] = {t.mesh.prim_path: s for t, s in zip(textured, scales, strict=True)}
             row.update(texture_s=t1 - t0, measure_s=t2 - t1, failed=failed)
+            t3 = time.perf_counter()
             row["looks"] = looks.measure(textured, args.seed)
+            row["looks_s"] = time.perf_counter() - t3
+            if method in painted_style:
+                row["painted_s"] = painted_style[method]["seconds"]
             rows.append(row)
             picture.append((method, textured, per_object))
             print(
                 f"{style_name} / {method}: textured in {t1 - t0:.1f} s, measured in {t2 - t1:.1f} s", file=sys.stderr
             )
+        if painted is not None:
+            painted_rows += painted_table(Path(style_name).stem, painted, painted_style)
         by_method = {r["method"]: r for r in rows if r["style"] == style_name}
         if "default" in by_method and "pasted" in by_method:
             ratios[style_name] = {m: by_method["default"][m] / max(by_method["pasted"][m], 1e-9) for m in STRUCTURE}
@@ -330,8 +413,16 @@ def main(argv: list[str] | None = None) -> int:
         print(f"{'style':10s} " + " ".join(f"{m:>8s}" for m in MEASURES))
         for style, ratio in against.items():
             print(f"{style:10s} " + " ".join(f"{ratio[m]:8.2f}" for m in MEASURES))
+    if painted_rows:
+        from styletex_usd.evaluate.painted import format_objects, format_painted
+
+        print()
+        print(format_painted(painted_rows))
+        print()
+        print(format_objects(painted_rows))
     print()
     print(format_looks(rows))
+    print(format_seconds(rows))
     total = time.perf_counter() - started
     print(f"\n{len(rows)} style x method rows in {total:.1f} s (preset {args.preset}, {args.views} views per object)")
     if args.json is not None:
@@ -344,6 +435,7 @@ def main(argv: list[str] | None = None) -> int:
             "rows": rows,
             "default_over_pasted": ratios,
             "default_over_previous": against,
+            "painted": painted_rows,
             "seconds": total,
         }
         args.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")

@@ -204,3 +204,120 @@ def reference_summary(ref: StyleReference) -> dict:
         "crop_px": ref.side,
         "mark_radius_px": ref.radius,
     }
+
+
+# ------------------------------------------------------------------------------------ a benchmark's table
+
+STYLIZE = ("default", "previous", "sliced-wasserstein")
+
+
+class PaintedBench:
+    """The painted-scale measures of every method of one style, and the style's reference rows:
+    ``painting`` (the painted style read as a view of itself) and ``projection`` (the painted style
+    projected triplanar at the painter's own scale on every object, rendered directly). Every method
+    reads an object at the painted width the default run paints it at (``painted_width`` of that
+    run's texel density), or, before any stylize run, at the style's own capped width."""
+
+    def __init__(self, style: np.ndarray, style_path, *, style_scale: float, triplanar_width: float, quilting: dict):
+        from .painting_subjects import painting_subjects
+
+        self.style = np.asarray(style, np.float32)
+        self.subjects = painting_subjects(style_path)
+        self.style_scale = style_scale
+        self.triplanar_width = triplanar_width
+        self.quilting = quilting
+        self.widths: dict[str, int] = {}  # prim -> painted width, from the first stylize method
+
+    def _width(self, method: str, textured) -> int:
+        prim = textured.mesh.prim_path
+        if method in STYLIZE and prim not in self.widths:
+            self.widths[prim] = self._painted(object_density(textured))
+        return self.widths.get(prim, self._painted(None))
+
+    def _painted(self, density: float | None) -> int:
+        return painted_width(self.style.shape, self.style_scale, self.quilting, density)
+
+    def _ref(self, width: int) -> StyleReference:
+        return style_reference(self.style, width, self.subjects)
+
+    def measure(self, method: str, textured: list, *, projected: bool = False) -> dict:
+        """One row: ``summary`` of the method's objects (``projected``: of the projection row)."""
+        objects, widths = [], []
+        for t in textured:
+            width = self._width("default" if projected else method, t)
+            widths.append(width)
+            world = (
+                self.style_scale if projected else style_world_width(method, t, self.style_scale, self.triplanar_width)
+            )
+            objects.append(measure_object(t, self._ref(width), world / width, projected=projected))
+        ref = self._ref(int(np.median(widths)) if widths else self._painted(None))
+        out = summary(objects, ref)
+        out["painted_px"] = {o.prim: w for o, w in zip(objects, widths, strict=True)}
+        return out
+
+    def reference(self) -> dict:
+        widths = list(self.widths.values()) or [self._painted(None)]
+        return reference_summary(self._ref(int(np.median(widths))))
+
+
+def painted_ratios(rows: dict[str, dict], reference: dict) -> dict[str, dict[str, float]]:
+    """Per method of one style: its largest lattice peak and reuse over the painting's own and over
+    the projection's (``rows`` by method, the ``projection`` row among them)."""
+    projection = rows.get("projection")
+    out = {}
+    for method, row in rows.items():
+        if method == "projection":
+            continue
+        r = {"peak/own": row["peak_max"] / reference["peak"] if reference["peak"] > 0 else math.inf}
+        if projection is not None:
+            r["peak/projection"] = row["peak_max"] / max(projection["peak_max"], 1e-9)
+            r["reuse/projection"] = row["reuse_max"] / max(projection["reuse_max"], 1e-9)
+        out[method] = r
+    return out
+
+
+def format_painted(table: list[dict]) -> str:
+    """The painted-scale table: a row per style and method (and per style its reference rows)."""
+    head = (
+        f"{'style':14s} {'method':12s} {'even':>5s} {'busy8':>5s} {'low½':>5s} {'top3':>5s} {'subj':>5s}"
+        f" {'prop≥':>5s} {'peak':>5s} {'p/own':>5s} {'p/prj':>5s} {'reuse':>5s} {'r/prj':>5s}"
+    )
+    lines = [
+        "painted-scale measures: vocabulary over the style's 8x8 grid without its subject's cells (even: evenness,",
+        "busy8: share of the busiest eighth of the cells, low½ / top3: of the lower half / the top three rows, subj:",
+        "share of matches in subject cells, prop≥: lowest evenness of a prop over a tenth of the surface); lattice",
+        "(peak: the largest per-object median off-centre ACF peak; p/own, p/prj: over the painting's own and the",
+        "projection's); reuse (the largest per-object; r/prj: over the projection's)",
+        head,
+        "-" * len(head),
+    ]
+
+    def f(v) -> str:
+        return f"{v:5.2f}" if isinstance(v, int | float) and math.isfinite(v) else "    -"
+
+    for row in table:
+        s = row["scene"]
+        ratio = row.get("ratios", {})
+        lines.append(
+            f"{row['style'][:14]:14s} {row['method'][:12]:12s} {f(s['evenness'])} {f(s['busiest'])}"
+            f" {f(s['lower_half'])} {f(s['top_rows'])} {f(s['subject'])} {f(row.get('large_evenness_min'))}"
+            f" {f(row.get('peak_max'))}"
+            f" {f(ratio.get('peak/own'))} {f(ratio.get('peak/projection'))} {f(row.get('reuse_max'))}"
+            f" {f(ratio.get('reuse/projection'))}"
+        )
+    return "\n".join(lines)
+
+
+def format_objects(table: list[dict]) -> str:
+    """Per object of each row: evenness, lattice peak and reuse."""
+    lines = ["per object: evenness / lattice peak / reuse (props over a tenth of the surface marked *)"]
+    for row in table:
+        if "objects" not in row:
+            continue
+        cells = []
+        for prim, o in row["objects"].items():
+            mark = "*" if o["surface_share"] > LARGE_PROP else ""
+            name = prim.rsplit("/", 1)[-1]
+            cells.append(f"{name}{mark} {o['evenness']:.2f}/{o['peak']:.2f}/{o['reuse']:.1f}")
+        lines.append(f"{row['style'][:14]:14s} {row['method'][:12]:12s} " + "  ".join(cells))
+    return "\n".join(lines)
