@@ -37,6 +37,12 @@ def test_the_benchmark_measures_pasted_and_triplanar_on_a_tiny_scene(tmp_path, c
             assert math.isfinite(row[measure]) and row[measure] >= 0.0, (row["method"], measure)
     # The style pasted through the boxes' UVs is cut at every edge of a face.
     assert rows[0]["seam"] > 0.0
+    # The painted-scale table: the painting's own row, the projection's, one per method.
+    painted = json.loads(report.read_text(encoding="utf-8"))["painted"]
+    assert [r["method"] for r in painted] == ["painting", "projection", "pasted", "triplanar"]
+    for row in painted:
+        assert 0.0 < row["scene"]["evenness"] <= 1.0 and math.isfinite(row["reuse_max"]), row["method"]
+    assert "painted-scale measures" in table and "structure" in table
     import OpenImageIO as oiio
 
     image = oiio.ImageInput.open(str(pictures / "dots.png"))

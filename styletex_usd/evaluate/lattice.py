@@ -22,6 +22,7 @@ measured the same way (``style_peak``) are the reference a texture is read besid
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 from scipy import fft as sfft
@@ -105,7 +106,10 @@ def mark_radius(style: np.ndarray, side: int) -> float:
     if not pieces:
         return MIN_RADIUS
     acfs = np.stack([autocorrelation(lum, m) for lum, m in pieces])
-    profile = radial_profile(np.nanmedian(acfs, axis=0))
+    with warnings.catch_warnings():  # shifts no crop overlaps enough stay NaN
+        warnings.simplefilter("ignore", RuntimeWarning)
+        median = np.nanmedian(acfs, axis=0)
+    profile = radial_profile(median)
     below = np.nonzero(profile < MARK_LEVEL)[0]
     return float(max(MIN_RADIUS, below[0] if len(below) else side / 2))
 

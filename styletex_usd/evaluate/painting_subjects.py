@@ -7,10 +7,11 @@ at the size the method paints it, as it counts the planted styles' figures; the 
 a painter that keeps the subject out cannot draw on them.
 
 Boxes are ``(left, top, right, bottom)`` in fractions of the image's width and height, drawn by eye
-on the images of ``../shared/styles/paintings/`` (whose ``SOURCES.md`` names what is content in
-each) and checked on an overlay (``benchmarks/painting_subjects.py --overlay DIR`` draws them).
-A box holds the whole subject with a little of what is around it: the template a copy is matched
-with is the box's pixels, subject and surroundings alike, as a copy carries both.
+on the four public-domain paintings of the shared styles folder (``styles/paintings``, whose
+``SOURCES.md`` names what is content in each) and checked on an overlay
+(``benchmarks/painting_subjects.py --overlay DIR`` draws them). A box holds the whole subject with
+a little of what is around it: the template a copy is matched with is the box's pixels, subject and
+surroundings alike, as a copy carries both.
 """
 
 from __future__ import annotations
@@ -47,7 +48,7 @@ class Subject:
         return max(bottom - top, right - left) / width
 
 
-#: File name (as in ``../shared/styles/paintings/``) -> its subjects.
+#: File name (as in the shared ``styles/paintings`` folder) -> its subjects.
 PAINTING_SUBJECTS: dict[str, tuple[Subject, ...]] = {
     "starry_night.jpg": (
         Subject("cypress", (0.11, 0.0, 0.37, 1.0)),

@@ -151,6 +151,8 @@ class StylePatchIndex:
 
 def patch_contrast(patches: np.ndarray) -> np.ndarray:
     """Standard deviation of each patch's luminance (rows laid out as (3, p, p))."""
+    if not len(patches):
+        return np.zeros(0, np.float32)
     p = patches.reshape(len(patches), 3, -1)
     lum = p[:, 0] * 0.2126 + p[:, 1] * 0.7152 + p[:, 2] * 0.0722
     return lum.std(axis=1)
