@@ -27,6 +27,9 @@ from . import lattice, vocabulary
 from .imageops import resize
 
 LARGE_PROP = 0.1  # a prop whose surface is more than this share of the scene's is checked on its own
+#: The scene's largest lattice peak counts objects with at least this many crops: the median over a
+#: few crops is noise (a random field's crops spread 0-0.45), and a lattice shows on a large surface.
+MIN_CROPS = 16
 
 
 def painted_width(style_shape, style_scale: float, quilting: dict, density: float | None) -> int:
@@ -178,7 +181,7 @@ def summary(objects: list[ObjectPainted], ref: StyleReference) -> dict:
         entry["shares"] = (o.usage.counts(cells) / max(1, len(o.usage.centres))).round(4).tolist()
         per_object[o.prim] = entry
     large = [e["evenness"] for e in per_object.values() if e["surface_share"] > LARGE_PROP]
-    peaks = [o.peak for o in objects if math.isfinite(o.peak)]
+    peaks = [o.peak for o in objects if math.isfinite(o.peak) and o.crops >= MIN_CROPS]
     reuses = [o.reuse["reuse"] for o in objects if math.isfinite(o.reuse["reuse"])]
     seconds = {k: sum(o.seconds.get(k, 0.0) for o in objects) for k in ("views", "vocabulary", "lattice")}
     return {
