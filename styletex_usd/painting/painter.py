@@ -121,7 +121,17 @@ def paint_texture(
     palette = None  # the brushwork canvas holds brushwork and tone until each texel is snapped
     if colour_guide and config.brushwork:
         canvas, palette = paint_brushwork(
-            painted_style, layout, points, texel_chart, guide, guide_values, block, config, rng, guard
+            painted_style,
+            layout,
+            points,
+            texel_chart,
+            guide,
+            guide_values,
+            block,
+            config,
+            rng,
+            guard,
+            uniqueness if guard is not None else None,
         )
     else:
         canvas = paint_as_painted(
@@ -195,7 +205,7 @@ def paint_as_painted(style, layout, points, texel_chart, guide, guide_values, bl
     )
 
 
-def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, block, config, rng, guard):
+def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, block, config, rng, guard, uniqueness):
     """Step 3 with the style split into brushwork and tone (``brushwork.py``): quilting matches and
     copies the brushwork alone, so any place of the style can serve any object; the object's look
     (the colour guide, CIELAB) gives the tone under it; each pixel is then the style's own colour
@@ -212,8 +222,16 @@ def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, blo
         usage=config.usage,
         coverage=config.coverage,
     )
+    rare = uniqueness.rarity(*style.shape[:2]) if uniqueness is not None else None
     work = quilt(
-        layers.brushwork, layout.height, layout.width, quilt_config, rng, guard=guard, balance_plane=layers.energy
+        layers.brushwork,
+        layout.height,
+        layout.width,
+        quilt_config,
+        rng,
+        guard=guard,
+        balance_plane=layers.energy,
+        rare=rare,
     )
     target = layout.splat(points, texel_chart, guide_values / guide.look_map.weights)
     # The canvas carries the brushwork and the tone asked for under it; both are read per texel

@@ -33,6 +33,8 @@ from .guard import SubjectGuard
 # formula) count as ties: float64 FFT round-off is ~1e-15 of those terms, so exact matches, which
 # periodic styles have many of, are all kept instead of whichever one the round-off favours.
 _TIE = 1e-9
+#: A wholly rare place costs, in the coverage term, as if copied this many times the average already.
+RARE_COST = 2.0
 
 
 @dataclass(frozen=True)
@@ -408,6 +410,7 @@ def quilt(
     guard: SubjectGuard | None = None,
     tone_target: np.ndarray | None = None,
     balance_plane: np.ndarray | None = None,
+    rare: np.ndarray | None = None,
 ) -> np.ndarray:
     """(height, width, 3) float32 synthesised from ``style`` (H, W, 3) float32 in [0, 1].
 
@@ -419,7 +422,8 @@ def quilt(
     guide repeats its edge pixels. ``tone_target`` (height, width), a luminance, is what tone
     balance steers the blocks towards instead of the style's mean tone. ``balance_plane`` (H, W)
     replaces the style's luminance as what tone balance keeps at the style's own mean (for brushwork
-    without its tones: how busy the marks are). ``guard``
+    without its tones: how busy the marks are). ``rare`` (H, W) in [0, 1] marks places of the style
+    the coverage term steers away from (what it shows once, in part). ``guard``
     (``guard.SubjectGuard``) forbids the source positions and the continued copies that would carry
     the style's subject. ``positions``, when given, gets
     the style position (y, x) of every block appended, in raster order. The result depends only
@@ -471,7 +475,9 @@ def quilt(
         tone = _Tone(style, block, local, plane)
     copies = _Copies(guard, block, step, spectra.valid) if guard is not None else None
     uses = np.zeros(spectra.valid) if config.usage > 0 else None
-    covered = _Coverage(style.shape[:2], block) if config.coverage > 0 else None
+    if rare is not None:
+        rare = _check_guide(rare, style.shape[:2], "rare", None)
+    covered = _Coverage(style.shape[:2], block, rare) if config.coverage > 0 else None
     near = max(1, block // 3)  # copies from within this many pixels of each other count as one place
     strips = np.zeros((2, block, block), bool)
     strips[0, :, :overlap] = True  # left
@@ -539,8 +545,11 @@ class _Coverage:
     (sy, sx) adds, at position (py, px), the area the two blocks share, ``(b - |py - sy|)+ *
     (b - |px - sx|)+``."""
 
-    def __init__(self, shape: tuple[int, int], block: int) -> None:
+    def __init__(self, shape: tuple[int, int], block: int, rare: np.ndarray | None = None) -> None:
         self.block = block
+        # Rare places (``uniqueness.StyleUniqueness.rarity``) count as copied this many times the
+        # average already, so an even use of the style does not seek out what it shows once.
+        self.rare = None if rare is None else RARE_COST * _box_sums(np.asarray(rare, np.float64), block) / block**2
         self.valid = (shape[0] - block + 1, shape[1] - block + 1)
         self.under = np.zeros(self.valid)  # pixel copies under each position's block, summed
         self.pixels = shape[0] * shape[1]
@@ -548,8 +557,10 @@ class _Coverage:
 
     def penalty(self) -> np.ndarray:
         mean_count = self.count * self.block * self.block / self.pixels
-        under = self.under / (self.block * self.block)
-        return (under - under.min()) / max(mean_count, 1e-12)
+        under = self.under / (self.block * self.block) / max(mean_count, 1e-12)
+        if self.rare is not None:
+            under = under + self.rare
+        return under - under.min()
 
     def placed(self, sy: int, sx: int) -> None:
         b = self.block

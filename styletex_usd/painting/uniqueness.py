@@ -37,6 +37,11 @@ from .resample import shrink, srgb_to_lab
 
 #: Window sides, as fractions of the style image's width, judged by their uniqueness alone.
 SCALES = (1 / 16, 1 / 10, 1 / 8, 1 / 6, 1 / 4)
+#: Rarity (``StyleUniqueness.rarity``): window sizes it reads, and the uniqueness (a window's twin
+#: distance over the image's median) at which a pixel starts to count as rare and is wholly so.
+RARITY_SCALES = (1 / 10, 1 / 8, 1 / 6)
+RARITY_FROM = 1.2
+RARITY_TO = 1.8
 #: A twin this close (RMS per value, colours in [0, 1]) is an exact one.
 EXACT = 0.01
 #: Smaller sides where a window also needs colours of its own to be flagged.
@@ -77,6 +82,34 @@ class StyleUniqueness:
         out = np.zeros((height, width), bool)
         for top, left, side in self.windows_at(width):
             out[int(top) : int(np.ceil(top + side)), int(left) : int(np.ceil(left + side))] = True
+        return out
+
+    def rarity(self, height: int, width: int) -> np.ndarray:
+        """(height, width) float32 in [0, 1]: how far each pixel of the image (at that size) lies in
+        windows without near twins, 0 for a pixel whose every window is ordinary (uniqueness up to
+        ``RARITY_FROM``), 1 from ``RARITY_TO``: the mean uniqueness of the windows covering it, at
+        the most unusual of the sizes of ``RARITY_SCALES``. Flagged windows are the few above the
+        image's own 99th percentile; this also marks what is merely unusual, which an even use of
+        the style should not seek out."""
+        out = np.zeros((height, width), np.float32)
+        factor = self.width / width  # analysis pixels per pixel
+        for scale, z in self.scores.items():
+            if not any(abs(scale - s) < 1e-9 for s in RARITY_SCALES):
+                continue
+            step = scale * self.width / 4  # the window grid's step; a window spans 4 steps
+            # The mean uniqueness of the (up to) 4 x 4 windows that cover each grid cell.
+            padded = np.pad(z, ((3, 0), (3, 0)))
+            counts = np.pad(np.ones_like(z), ((3, 0), (3, 0)))
+            total, number = np.zeros_like(z), np.zeros_like(z)
+            for dy in range(4):
+                for dx in range(4):
+                    total += padded[3 - dy : 3 - dy + z.shape[0], 3 - dx : 3 - dx + z.shape[1]]
+                    number += counts[3 - dy : 3 - dy + z.shape[0], 3 - dx : 3 - dx + z.shape[1]]
+            covering = total / number
+            rows = np.minimum((np.arange(height) * factor / step).astype(np.int64), z.shape[0] - 1)
+            cols = np.minimum((np.arange(width) * factor / step).astype(np.int64), z.shape[1] - 1)
+            level = np.clip((covering[np.ix_(rows, cols)] - RARITY_FROM) / (RARITY_TO - RARITY_FROM), 0.0, 1.0)
+            np.maximum(out, level.astype(np.float32), out=out)
         return out
 
 
