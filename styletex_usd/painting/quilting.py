@@ -55,7 +55,7 @@ class QuiltConfig:
     # copied over and over.
     usage: float = 0.0
     # Even coverage: weight of a term that makes a candidate cost more the more often the style
-    # pixels under it have been copied already (relative to the average pixel, times a good
+    # pixels under it have been copied already (relative to the average pixel, times a typical
     # candidate's error), so copies spread over the whole style, its edges included (after StyLit's
     # and LazyFluids' uniform patch usage).
     coverage: float = 0.0
@@ -498,7 +498,7 @@ def quilt(
                 if uses is not None and uses.any():
                     err = err + (config.usage * _good(err)) * uses
                 if covered is not None and covered.count:
-                    err = err + (config.coverage * _good(err)) * covered.penalty()
+                    err = err + (config.coverage * _typical(err)) * covered.penalty()
                 if copies is not None:
                     err = copies.refuse(err, by, bx)
                 sy, sx = _choose(err, magnitude, config.tolerance, rng)
@@ -534,6 +534,15 @@ def _good(err: np.ndarray) -> float:
         return 0.0
     k = flat.size // 100
     return float(np.partition(flat, k)[k])
+
+
+def _typical(err: np.ndarray) -> float:
+    """The error of a typical candidate: the median of ``err`` (finite values). Unlike the best
+    ones' error it does not vanish for a style with exact repeats (a periodic or flat region)."""
+    flat = err[np.isfinite(err)].ravel()
+    if not flat.size:
+        return 0.0
+    return float(np.partition(flat, flat.size // 2)[flat.size // 2])
 
 
 class _Coverage:
