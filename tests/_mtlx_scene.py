@@ -9,6 +9,7 @@ board's material a UsdPreviewSurface too (a flat grey: the network says more).
 
 from __future__ import annotations
 
+import gc
 from pathlib import Path
 
 import numpy as np
@@ -34,6 +35,13 @@ def checker(side: int = 128, checks: int = CHECKS) -> np.ndarray:
 
 
 def write_mtlx_scene(folder: Path, *, native: bool = False) -> Path:
+    # This USD cannot compose the .mtlx reference and says so at every recomposition while the layer
+    # is authored: kept off stderr, since the tests check what the tool itself prints.
+    with captured_usd_diagnostics():
+        return _write_scene(folder, native=native)
+
+
+def _write_scene(folder: Path, *, native: bool) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "textures").mkdir(exist_ok=True)
     write_texture(folder / "textures" / "checker.png", checker(), "png")
@@ -48,8 +56,7 @@ def write_mtlx_scene(folder: Path, *, native: bool = False) -> Path:
     else:
         write_mtlx_document(folder / "props.mtlx")
         scope = UsdGeom.Scope.Define(stage, "/Props/Materials")
-        with captured_usd_diagnostics():  # this USD cannot compose it: the tests check what the tool says
-            scope.GetPrim().GetReferences().AddReference("./props.mtlx", Sdf.Path("/MaterialX/Materials"))
+        scope.GetPrim().GetReferences().AddReference("./props.mtlx", Sdf.Path("/MaterialX/Materials"))
 
     board = _grid(stage, "/Props/Board", size=2.0, cells=16)
     _bind(board.GetPrim(), "/Props/Materials/M_Checker")
@@ -67,6 +74,8 @@ def write_mtlx_scene(folder: Path, *, native: bool = False) -> Path:
                 rel.SetTargets([Sdf.Path(f"/Props/Materials/M_{variant}")])
         variants.SetVariantSelection(selection)
     stage.GetRootLayer().Save()
+    del stage
+    gc.collect()  # the authoring stage goes now, not during a test that watches stderr
     return path
 
 

@@ -26,6 +26,15 @@ def no_echo():
     stage_io.echo_usd_diagnostics(False)
 
 
+def test_debug_shows_usd_text_for_that_command_only(tmp_path, capfd):
+    scene = write_mtlx_scene(tmp_path)
+    done = CliRunner().invoke(app, ["inspect", str(scene), "--json", "--debug"])
+    assert done.exit_code == 0, done.output
+    assert "Could not open asset" in capfd.readouterr().err
+    stage_io.open_stage(scene)  # the next opening in this process is quiet again
+    assert capfd.readouterr().err == ""
+
+
 def test_one_note_and_nothing_on_stderr(tmp_path, capfd):
     scene = write_mtlx_scene(tmp_path)
     warnings = scan_stage(stage_io.open_stage(scene)).warnings

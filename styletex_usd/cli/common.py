@@ -38,3 +38,6 @@ def handle_errors(out: Output, debug: bool) -> Iterator[None]:
         what = " ".join(str(exc).split())  # one line, whatever the exception says
         out.error(f"internal error: {type(exc).__name__}: {what} ({hint} and report it)")
         raise typer.Exit(EXIT_INTERNAL) from None
+    finally:
+        if debug:  # a command run in-process (tests, an embedding tool) leaves the next one quiet
+            echo_usd_diagnostics(False)
