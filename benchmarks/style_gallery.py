@@ -30,7 +30,10 @@ SCENE = ROOT / "examples" / "scenes" / "market" / "market.usda"
 def style_image_of(name: str) -> np.ndarray:
     from styletex_usd.evaluate.planted_styles import PLANTED_NAMES, planted_style
     from styletex_usd.evaluate.procedural_styles import style_image
+    from styletex_usd.io.images import read_image_rgb
 
+    if Path(name).is_file():  # a painting or any image of the user's
+        return read_image_rgb(Path(name))
     return planted_style(name).image if name in PLANTED_NAMES else style_image(name)
 
 
@@ -73,8 +76,9 @@ def main(argv: list[str] | None = None) -> int:
         render(args, str(args.scene), path)
         before = fit_height(read_image_rgb(path), args.size)
     print(f"{'style':<18} {'stylize s':>9} {'render s':>8}  picture")
-    for name in args.styles.split(","):
-        style = style_image_of(name)
+    for entry in args.styles.split(","):
+        style = style_image_of(entry)
+        name = Path(entry).stem if Path(entry).is_file() else entry
         style_path = args.workdir / "styles" / f"{name}.png"
         write_texture(style_path, style, "png")
         started = time.perf_counter()

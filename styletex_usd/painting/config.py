@@ -50,6 +50,10 @@ class PainterConfig:
     # Even coverage of the style by the blocks copied (quilting.QuiltConfig.coverage); with the
     # brushwork split it no longer fights the look guide, since any place serves any tone.
     coverage: float = 0.0
+    # With the brushwork split: the share of each texel's tone that the object's look gives (1: all
+    # of it); the rest comes from where its brushwork was copied, so an object keeps some of the
+    # style's own light and colour changes.
+    look_tone: float = 1.0
 
     def __post_init__(self) -> None:
         chart_directions(self.directions)  # raises on a count it does not know
@@ -69,6 +73,8 @@ class PainterConfig:
             raise ValueError(f"guide_weight = {self.guide_weight}: give 0 or more")
         if not 0.0 <= self.look_strength <= 1.0:
             raise ValueError(f"look_strength = {self.look_strength}: give a fraction in [0, 1]")
+        if not 0.0 <= self.look_tone <= 1.0:
+            raise ValueError(f"look_tone = {self.look_tone}: give a fraction in [0, 1]")
         if self.coverage < 0:
             raise ValueError(f"coverage = {self.coverage}: give 0 (no coverage term) or more")
         if self.usage < 0:

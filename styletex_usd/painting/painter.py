@@ -45,6 +45,9 @@ from .uniqueness import StyleUniqueness, analyse_style_cached
 #: colour guide (``looks.LookGuide``): (N, C) planes, with ``style_planes(style)`` giving the style's.
 Guide = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
+#: Weight of the source's own tone, against its brushwork, in quilting's match when part of the tone
+#: travels with the brushwork (``look_tone`` < 1): enough to keep neighbouring blocks of one tone.
+TONE_MATCH = 0.5
 #: The smallest quilting block, in painting pixels: below it a block holds no structure to match.
 MIN_BLOCK = 6
 
@@ -223,8 +226,12 @@ def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, blo
         coverage=config.coverage,
     )
     rare = uniqueness.rarity(*style.shape[:2]) if uniqueness is not None else None
+    share = config.look_tone
+    planes = layers.brushwork
+    if share < 1.0:  # the source's own tone travels with its brushwork, weighed lightly in the match
+        planes = np.concatenate([planes, layers.tone * (TONE_MATCH / LAB_UNIT)], axis=-1)
     work = quilt(
-        layers.brushwork,
+        planes,
         layout.height,
         layout.width,
         quilt_config,
@@ -234,9 +241,12 @@ def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, blo
         rare=rare,
     )
     target = layout.splat(points, texel_chart, guide_values / guide.look_map.weights)
-    # The canvas carries the brushwork and the tone asked for under it; both are read per texel
-    # (and cut at chart borders) before they are composed.
-    return np.concatenate([work, target / LAB_UNIT], axis=-1), layers.palette
+    tone = share * target
+    if share < 1.0:
+        tone += (1.0 - share) * (work[..., 3:] * (LAB_UNIT / TONE_MATCH))
+    # The canvas carries the brushwork and the tone under it; both are read per texel (and cut at
+    # chart borders) before they are composed.
+    return np.concatenate([work[..., :3], tone / LAB_UNIT], axis=-1), layers.palette
 
 
 @dataclass
