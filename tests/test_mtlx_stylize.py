@@ -1,5 +1,7 @@
 """A production-style asset whose looks live in MaterialX keeps them under a painting: the checker
-board keeps its checker (area-weighted correlation of old and new lightness over its surface), the
+board keeps its checker (area-weighted correlation of old and new lightness over its surface, the
+new lightness low-passed on the surface at an eighth of the style scale, as ``evaluate/looks.py``
+measures an object whose old look varies: the tone the marks make from a step back), the
 piece on the Black variant comes out darker than its White twin, the run says the .mtlx references
 once, and editing the texture the .mtlx names makes the board stale."""
 
@@ -35,22 +37,27 @@ def painting() -> Path:
     return PAINTING
 
 
-def lightness(scene: Path, layer: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def lightness(scene: Path, layer: Path, radius: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per object, old and new L* at the same 4000 area-weighted points of its surface (the new look
-    read from the output layer's own material, as any client would)."""
+    read from the output layer's own material, as any client would; averaged over the points within
+    ``radius``)."""
+    from scipy.spatial import cKDTree
+
     old_stage, new_stage = open_stage(scene), open_stage(layer)
     new_meshes = {mesh.prim_path: mesh for mesh in scan_stage(new_stage).objects}
     out = {}
     for mesh in scan_stage(old_stage).objects:
         old, new = read_base_color(old_stage, mesh), read_base_color(new_stage, new_meshes[mesh.prim_path])
         assert new.texture is not None, new.source
-        tri, bary, _ = surface_points(mesh, 4000, seed=0)
-        out[mesh.prim_path] = (srgb_to_lab(old.color_at(tri, bary))[:, 0], srgb_to_lab(new.color_at(tri, bary))[:, 0])
+        tri, bary, position = surface_points(mesh, 4000, seed=0)
+        new_l = srgb_to_lab(new.color_at(tri, bary))[:, 0]
+        smooth = np.array([new_l[near].mean() for near in cKDTree(position).query_ball_point(position, radius)])
+        out[mesh.prim_path] = (srgb_to_lab(old.color_at(tri, bary))[:, 0], smooth)
     return out
 
 
-def check_looks_kept(scene: Path, layer: Path) -> tuple[float, float, float]:
-    found = lightness(scene, layer)
+def check_looks_kept(scene: Path, summary: dict) -> tuple[float, float, float]:
+    found = lightness(scene, Path(summary["output_layer"]), summary["style_scale"]["value"] / 8)
     old, new = found["/Props/Board"]
     correlation = float(np.corrcoef(old, new)[0, 1])
     dark, light = found["/Props/PieceDark/Geo"][1].mean(), found["/Props/PieceLight/Geo"][1].mean()
@@ -74,7 +81,7 @@ def test_mtlx_file_asset_keeps_its_looks_and_says_it_once(tmp_path, painting):
     assert "Warning: in" not in done.stderr  # none of USD's own text, previews included
     summary = json.loads(done.stdout)
     assert summary["preview"], summary  # the contact sheets opened the output stage
-    check_looks_kept(scene, Path(summary["output_layer"]))
+    check_looks_kept(scene, summary)
 
     checked = subprocess.run([*cli, *args, "--check"], capture_output=True, text=True, timeout=120)
     assert checked.returncode == 0, checked.stderr
@@ -89,4 +96,4 @@ def test_usd_native_network_asset_keeps_its_looks(tmp_path, painting):
     args = ["stylize", str(scene), "--style", str(painting), "--preset", "preview", "-o", str(out), "--json"]
     done = CliRunner().invoke(app, args)
     assert done.exit_code == 0, done.output
-    check_looks_kept(scene, Path(json.loads(done.stdout)["output_layer"]))
+    check_looks_kept(scene, json.loads(done.stdout))
