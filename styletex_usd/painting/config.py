@@ -54,6 +54,8 @@ class PainterConfig:
     # of it); the rest comes from where its brushwork was copied, so an object keeps some of the
     # style's own light and colour changes.
     look_tone: float = 1.0
+    # The same for lightness alone (what keeps a prop's old pattern, a checker or planks, legible).
+    look_lightness: float = 1.0
 
     def __post_init__(self) -> None:
         chart_directions(self.directions)  # raises on a count it does not know
@@ -73,6 +75,8 @@ class PainterConfig:
             raise ValueError(f"guide_weight = {self.guide_weight}: give 0 or more")
         if not 0.0 <= self.look_strength <= 1.0:
             raise ValueError(f"look_strength = {self.look_strength}: give a fraction in [0, 1]")
+        if not 0.0 <= self.look_lightness <= 1.0:
+            raise ValueError(f"look_lightness = {self.look_lightness}: give a fraction in [0, 1]")
         if not 0.0 <= self.look_tone <= 1.0:
             raise ValueError(f"look_tone = {self.look_tone}: give a fraction in [0, 1]")
         if self.coverage < 0:

@@ -228,7 +228,7 @@ def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, blo
     rare = uniqueness.rarity(*style.shape[:2]) if uniqueness is not None else None
     share = config.look_tone
     planes = layers.brushwork
-    if share < 1.0:  # the source's own tone travels with its brushwork, weighed lightly in the match
+    if min(share, config.look_lightness) < 1.0:  # the source's tone travels with its brushwork
         planes = np.concatenate([planes, layers.tone * (TONE_MATCH / LAB_UNIT)], axis=-1)
     work = quilt(
         planes,
@@ -241,9 +241,13 @@ def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, blo
         rare=rare,
     )
     target = layout.splat(points, texel_chart, guide_values / guide.look_map.weights)
-    tone = share * target
-    if share < 1.0:
-        tone += (1.0 - share) * (work[..., 3:] * (LAB_UNIT / TONE_MATCH))
+    # Lightness and colour each partly from the look (each object keeps its tones and the structure
+    # of its old texture) and partly from the source (a flat-coloured prop still shows the
+    # painting's own changes of light and colour).
+    shares = np.array([config.look_lightness, share, share], np.float32)
+    tone = shares * target
+    if shares.min() < 1.0:
+        tone += (1.0 - shares) * (work[..., 3:] * (LAB_UNIT / TONE_MATCH))
     # The canvas carries the brushwork and the tone under it; both are read per texel (and cut at
     # chart borders) before they are composed.
     return np.concatenate([work[..., :3], tone / LAB_UNIT], axis=-1), layers.palette
