@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import OutputError
-from .atomic import _FILE_MODE, atomic_path, write_text_atomic
+from .atomic import _FILE_MODE, TMP_PREFIX, atomic_path, write_text_atomic
 
 LAYOUT = "v1"
 ENTRY_FILE = "entry.json"
@@ -53,6 +53,11 @@ class CacheEntry:
     files: dict[str, str]  # file name -> sha256
 
 
+def _made_by_init(path: Path) -> bool:
+    """What a cache's set-up writes before its marker is in place (its temporaries, ``tmp``)."""
+    return path.name == "tmp" or path.name.startswith(TMP_PREFIX)
+
+
 class ResultCache:
     """One cache folder. Cheap to make: nothing is created until the first publish."""
 
@@ -63,17 +68,21 @@ class ResultCache:
         """Create the folder (marked as a cache) and prove it writable, before any work: a one-line
         OutputError else. A folder that holds other things and no marker is refused."""
         try:
-            if self.root.is_dir() and not self.is_cache() and any(self.root.iterdir()):
+            if self.root.is_dir() and not self.is_cache() and any(not _made_by_init(p) for p in self.root.iterdir()):
                 raise OutputError(
                     f"--cache @{self.root}@ holds files and is not a styletex-usd cache; give an empty or "
                     "new folder, or one that --cache made."
                 )
-            (self.root / "tmp").mkdir(parents=True, exist_ok=True)
-            probe = Path(tempfile.mkdtemp(prefix="probe-", dir=self.root / "tmp"))
-            probe.rmdir()
+            # The marker first: another run starting on the same new folder at the same moment then
+            # finds a cache, or only what this one's set-up makes (which it accepts), never a foreign
+            # folder.
+            self.root.mkdir(parents=True, exist_ok=True)
             if not self.is_cache():
                 marker = json.dumps({"tool": "styletex-usd", "layout": LAYOUT}, indent=2) + "\n"
                 write_text_atomic(self.root / MARKER_FILE, marker)
+            (self.root / "tmp").mkdir(exist_ok=True)
+            probe = Path(tempfile.mkdtemp(prefix="probe-", dir=self.root / "tmp"))
+            probe.rmdir()
         except OSError as exc:
             raise OutputError(
                 f"--cache @{self.root}@ is not a writable folder ({exc.strerror or exc}); fix its permissions, "
