@@ -12,10 +12,11 @@ Here the style, in CIELAB, is split into
 - ``tone``: the style seen from a block's distance (a Gaussian of ``TONE_SIGMA`` blocks), and
 - ``brushwork``: the style minus its tone, the marks themselves with their local contrast and colour;
 
-quilting matches and copies the brushwork alone (so every place of the painting outside its subject
-can serve every object), the object's look gives the tone (``looks.LookMap``: its old colour mapped
-onto the style's tones scene-wide), and every pixel of the sum is then replaced by the painting's own
-colour nearest to it (``Palette``): no colour appears that the painting does not have.
+quilting matches and copies the brushwork (so every place of the painting outside its subject can
+serve every object) with its own tone carried along, the object's look moves that tone
+(``looks.LookMap``: its old colour mapped onto the style's tones scene-wide, less the scene's median
+look), and every pixel of the sum is then replaced by the painting's own colour nearest to it
+(``Palette``): no colour appears that the painting does not have.
 """
 
 from __future__ import annotations

@@ -50,11 +50,11 @@ class PainterConfig:
     # Even coverage of the style by the blocks copied (quilting.QuiltConfig.coverage); with the
     # brushwork split it no longer fights the look guide, since any place serves any tone.
     coverage: float = 0.0
-    # With the brushwork split: the share of each texel's tone that the object's look gives (1: all
-    # of it); the rest comes from where its brushwork was copied, so an object keeps some of the
-    # style's own light and colour changes.
+    # With the brushwork split, each texel's tone is the style's own where its brushwork came from,
+    # moved by the object's look (its old colour mapped onto the style, less where the scene's median
+    # look goes): this share of that move in a* and b* ...
     look_tone: float = 1.0
-    # The same for lightness alone (what keeps a prop's old pattern, a checker or planks, legible).
+    # ... and this share in lightness (what keeps a prop's old pattern, a checker or planks, legible).
     look_lightness: float = 1.0
 
     def __post_init__(self) -> None:

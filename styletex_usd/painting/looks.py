@@ -185,6 +185,12 @@ class LookMap:
             unit=unit,
         )
 
+    def neutral(self) -> np.ndarray:
+        """(3,) CIELAB: where the scene's median look goes (the style's median lightness from a step
+        back, its mean a*b*): a look there asks for no change of the style's own tones."""
+        ranks = (np.arange(len(self.style_lightness)) + 0.5) / len(self.style_lightness)
+        return np.array([float(np.interp(0.5, ranks, self.style_lightness)), *self.centre], np.float32)
+
     @property
     def weights(self) -> np.ndarray:
         """(3,) guide planes per CIELAB unit: lightness first, hue at ``HUE_WEIGHT`` of it."""

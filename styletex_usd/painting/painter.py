@@ -16,8 +16,11 @@ at ``style_pixels`` across its width, or the texture's, if that is coarser: the 
 first (an area filter), so marks thinner than a texel blend into the colour they give from afar
 instead of aliasing.
 
-An optional content guide (a luminance per surface point: the object's old albedo, or its shading)
-steers where the style's dark and light marks go, by the guide term of quilting (texture transfer).
+An optional content guide keeps each object's look. The default, the object's old colours mapped
+onto the style scene-wide (``looks.LookGuide``), moves the tones of the style's brushwork
+(``paint_brushwork``: any place of the style then serves any object); a luminance guide (its
+shading) steers where the style's dark and light marks go by the guide term of quilting (texture
+transfer, ``paint_as_painted``).
 """
 
 from __future__ import annotations
@@ -210,9 +213,9 @@ def paint_as_painted(style, layout, points, texel_chart, guide, guide_values, bl
 
 def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, block, config, rng, guard, uniqueness):
     """Step 3 with the style split into brushwork and tone (``brushwork.py``): quilting matches and
-    copies the brushwork alone, so any place of the style can serve any object; the object's look
-    (the colour guide, CIELAB) gives the tone under it; each pixel is then the style's own colour
-    nearest to the sum (done per texel by the caller: the canvas and the ``Palette`` are returned)."""
+    copies the brushwork, so any place of the style can serve any object; the object's look (the
+    colour guide, CIELAB) moves the tone under it; each pixel is then the style's own colour nearest
+    to the sum (done per texel by the caller: the canvas and the ``Palette`` are returned)."""
     layers = StyleLayers.split(style, block)
     quilt_config = QuiltConfig(
         block=block,
@@ -226,10 +229,9 @@ def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, blo
         coverage=config.coverage,
     )
     rare = uniqueness.rarity(*style.shape[:2]) if uniqueness is not None else None
-    share = config.look_tone
-    planes = layers.brushwork
-    if min(share, config.look_lightness) < 1.0:  # the source's tone travels with its brushwork
-        planes = np.concatenate([planes, layers.tone * (TONE_MATCH / LAB_UNIT)], axis=-1)
+    # The source's own tone travels with its brushwork (weighed lightly in the match, so neighbouring
+    # blocks keep one tone); the object's look is added to it (below).
+    planes = np.concatenate([layers.brushwork, layers.tone * (TONE_MATCH / LAB_UNIT)], axis=-1)
     work = quilt(
         planes,
         layout.height,
@@ -240,14 +242,14 @@ def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, blo
         balance_plane=layers.energy,
         rare=rare,
     )
+    # Each texel's tone is the style's own where its brushwork came from, moved by the object's look:
+    # how far its old colour, mapped onto the style's tones and hues, lies from where the scene's
+    # median look goes (``look_lightness`` of it in lightness, ``look_tone`` in a*b*). A prop keeps
+    # its place among the scene's looks and the pattern of its old texture, and still shows the
+    # painting's own changes of light and colour, so its patches stay the painting's.
     target = layout.splat(points, texel_chart, guide_values / guide.look_map.weights)
-    # Lightness and colour each partly from the look (each object keeps its tones and the structure
-    # of its old texture) and partly from the source (a flat-coloured prop still shows the
-    # painting's own changes of light and colour).
-    shares = np.array([config.look_lightness, share, share], np.float32)
-    tone = shares * target
-    if shares.min() < 1.0:
-        tone += (1.0 - shares) * (work[..., 3:] * (LAB_UNIT / TONE_MATCH))
+    shares = np.array([config.look_lightness, config.look_tone, config.look_tone], np.float32)
+    tone = work[..., 3:] * (LAB_UNIT / TONE_MATCH) + shares * (target - guide.look_map.neutral())
     # The canvas carries the brushwork and the tone under it; both are read per texel (and cut at
     # chart borders) before they are composed.
     return np.concatenate([work[..., :3], tone / LAB_UNIT], axis=-1), layers.palette
