@@ -15,7 +15,8 @@ from styletex_usd.painting.brushwork import Palette, StyleLayers, compose
 from styletex_usd.painting.config import PainterConfig
 from styletex_usd.painting.looks import LookGuide, LookMap, scene_look
 from styletex_usd.painting.painter import paint_texture
-from styletex_usd.painting.quilting import QuiltConfig, _box_sums, _Coverage, quilt
+from styletex_usd.painting.quilt_terms import Coverage, box_sums
+from styletex_usd.painting.quilting import QuiltConfig, quilt
 from styletex_usd.painting.resample import srgb_to_lab
 from styletex_usd.painting.uniqueness import analyse_style
 
@@ -73,17 +74,17 @@ def test_palette_gives_the_painting_colour_nearest_by_weighted_cielab():
 
 def test_coverage_keeps_the_count_under_every_block_position():
     rng = np.random.default_rng(1)
-    coverage = _Coverage((40, 60), 9)
+    coverage = Coverage((40, 60), 9)
     counts = np.zeros((40, 60))
     for _ in range(40):
         sy, sx = int(rng.integers(32)), int(rng.integers(52))
         coverage.placed(sy, sx)
         counts[sy : sy + 9, sx : sx + 9] += 1
-    np.testing.assert_allclose(coverage.under, _box_sums(counts, 9))
+    np.testing.assert_allclose(coverage.under, box_sums(counts, 9))
     penalty = coverage.penalty()
     assert penalty.min() == 0.0
     assert np.unravel_index(penalty.argmax(), penalty.shape) == np.unravel_index(
-        _box_sums(counts, 9).argmax(), penalty.shape
+        box_sums(counts, 9).argmax(), penalty.shape
     )
 
 

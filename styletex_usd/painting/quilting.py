@@ -25,16 +25,15 @@ from numbers import Integral, Real
 
 import numpy as np
 from scipy import fft as sfft
-from scipy import ndimage
 
 from .guard import SubjectGuard
+from .quilt_cuts import blend_cut, cut_mask, l_cut_paths, min_cut_path  # noqa: F401 (public here too)
+from .quilt_terms import Copies, Coverage, Tone, box_sums, good_error, typical_error
 
 # Candidates this close to the best (relative to the size of the terms that cancel in the FFT
 # formula) count as ties: float64 FFT round-off is ~1e-15 of those terms, so exact matches, which
 # periodic styles have many of, are all kept instead of whichever one the round-off favours.
 _TIE = 1e-9
-#: A wholly rare place costs, in the coverage term, as if copied this many times the average already.
-RARE_COST = 2.0
 
 
 @dataclass(frozen=True)
@@ -112,7 +111,7 @@ class _StyleSpectra:
         if style_guide is not None:
             guide = _guide_planes(style_guide)
             planes.extend(guide)
-            self.guide_box = sum(_box_sums(plane * plane, block) for plane in guide)
+            self.guide_box = sum(box_sums(plane * plane, block) for plane in guide)
             self.guide_box_max = float(self.guide_box.max())
         self.spec = sfft.rfft2(np.stack(planes))  # colour channels, then the guide's
         self.spec_sq = sfft.rfft2(squares)
@@ -191,14 +190,6 @@ def _guide_planes(guide: np.ndarray) -> np.ndarray:
     """(C, H, W) float64 planes of a guide given as (H, W) or (H, W, C)."""
     guide = np.asarray(guide, np.float64)
     return guide[None] if guide.ndim == 2 else np.moveaxis(guide, -1, 0)
-
-
-def _box_sums(image: np.ndarray, block: int) -> np.ndarray:
-    """Sum of ``image`` over every block x block window, for each window's top-left corner."""
-    integral = np.zeros((image.shape[0] + 1, image.shape[1] + 1))
-    integral[1:, 1:] = image.cumsum(0).cumsum(1)
-    inner = integral[block:, block:] - integral[:-block, block:]
-    return inner - integral[block:, :-block] + integral[:-block, :-block]
 
 
 def _check_style(style) -> np.ndarray:
@@ -293,103 +284,6 @@ def _scales(fraction: float, count: int, block: int, channels: int) -> tuple[flo
     return (1.0 - fraction) / (channels * count), fraction / (block * block)
 
 
-def _dynamic_program(cost: np.ndarray) -> np.ndarray:
-    """Cumulative cost of the cheapest 8-connected path from row 0 down to each cell, for a stack
-    of (rows, cols) arrays at once."""
-    n, rows, cols = cost.shape
-    # Infinite side columns stand for "no such step", so each row is three whole-row operations.
-    total = np.full((n, rows, cols + 2), np.inf)
-    total[:, 0, 1:-1] = cost[:, 0]
-    best = np.empty((n, cols))
-    for r in range(1, rows):
-        previous = total[:, r - 1]
-        np.minimum(previous[:, :-2], previous[:, 2:], out=best)
-        np.minimum(best, previous[:, 1:-1], out=best)
-        np.add(cost[:, r], best, out=total[:, r, 1:-1])
-    return total[:, :, 1:-1]
-
-
-def _trace(total: np.ndarray, row: int, col: int) -> np.ndarray:
-    """Columns of the cheapest path ending at (row, col), for rows 0..row, read back from the
-    cumulative costs; ties go to the straight step, then the left one."""
-    rows = total[: row + 1].tolist()  # a few dozen scalar steps: Python lists beat numpy indexing
-    last = len(rows[0]) - 1
-    path = [0] * (row + 1)
-    path[row] = col
-    for r in range(row, 0, -1):
-        above = rows[r - 1]
-        best = col
-        if col > 0 and above[col - 1] < above[best]:
-            best = col - 1
-        if col < last and above[col + 1] < above[best]:
-            best = col + 1
-        col = path[r - 1] = best
-    return np.array(path, np.int64)
-
-
-def min_cut_path(cost: np.ndarray) -> np.ndarray:
-    """The cheapest top-to-bottom path through ``cost`` (rows, cols): one column per row, moving at
-    most one column between rows; returns the column of each row (int64, length rows)."""
-    cost = np.asarray(cost, np.float64)
-    if cost.ndim != 2 or cost.size == 0:
-        raise ValueError(f"cost must be a non-empty 2-D array, got shape {cost.shape}")
-    if not np.isfinite(cost).all():
-        raise ValueError("cost must be finite")
-    total = _dynamic_program(cost[None])[0]
-    return _trace(total, cost.shape[0] - 1, int(total[-1].argmin()))
-
-
-def l_cut_paths(error: np.ndarray, overlap: int) -> tuple[int, int, np.ndarray, np.ndarray]:
-    """The cheapest L-shaped cut through the overlap of a block overlapped on its left and top.
-
-    ``error`` is (b, b) (only its left ``overlap`` columns and top ``overlap`` rows are read). The
-    cut is a vertical path down the left strip and a horizontal path along the top strip that meet
-    at a pixel (i, j) of the corner square; the meeting pixel is counted once. Returns (i, j,
-    vertical, horizontal): ``vertical[k]`` is the column of row i + k, ``horizontal[k]`` the row of
-    column j + k.
-    """
-    error = np.asarray(error, np.float64)
-    block = error.shape[0] if error.ndim == 2 else 0
-    if error.ndim != 2 or error.shape[1] != block or not 1 <= overlap <= block:
-        raise ValueError(f"error must be square (b, b) with 1 <= overlap <= b, got {error.shape} and {overlap}")
-    # Both paths are grown from the far edge of their strip (bottom rows, right columns) towards the
-    # corner, so each corner cell knows the cheapest way out in both directions.
-    strips = np.stack([error[::-1, :overlap], error[:overlap, ::-1].T])
-    total = _dynamic_program(strips)
-    down = total[0, ::-1][:overlap, :overlap]  # down[i, j]: cheapest path from (i, j) to the bottom
-    right = total[1, ::-1][:overlap, :overlap].T  # right[i, j]: from (i, j) to the right edge
-    meet = down + right - error[:overlap, :overlap]
-    i, j = (int(k) for k in np.unravel_index(meet.argmin(), meet.shape))
-    vertical = _trace(total[0], block - 1 - i, j)[::-1].copy()
-    horizontal = _trace(total[1], block - 1 - j, i)[::-1].copy()
-    return i, j, vertical, horizontal
-
-
-def cut_mask(error: np.ndarray, overlap: int, *, left: bool, top: bool) -> np.ndarray:
-    """(b, b) bool: True where the new block's pixel is kept, False where the canvas's stays.
-
-    A pixel is new when it lies on or beyond the cut: right of the vertical path and below the
-    horizontal one (each extended straight past the meeting point), so every pixel of the overlap
-    is taken whole from one side.
-    """
-    error = np.asarray(error, np.float64)
-    block = error.shape[0]
-    column_limit = np.zeros(block, np.int64)  # new where col >= column_limit[row]
-    row_limit = np.zeros(block, np.int64)  # new where row >= row_limit[col]
-    if left and top:
-        i, j, vertical, horizontal = l_cut_paths(error, overlap)
-        column_limit[:i] = j
-        column_limit[i:] = vertical
-        row_limit[:j] = i
-        row_limit[j:] = horizontal
-    elif left:
-        column_limit[:] = min_cut_path(error[:, :overlap])
-    elif top:
-        row_limit[:] = min_cut_path(error[:overlap, :].T)
-    index = np.arange(block)
-    return (index[None, :] >= column_limit[:, None]) & (index[:, None] >= row_limit[None, :])
-
-
 def _choose(err: np.ndarray, magnitude: float, tolerance: float, rng: np.random.Generator) -> tuple[int, int]:
     best = float(err.min())
     flat = np.flatnonzero(err.ravel() <= best * (1.0 + tolerance) + _TIE * magnitude)
@@ -472,12 +366,12 @@ def quilt(
         plane = None
         if balance_plane is not None:
             plane = _check_guide(balance_plane, style.shape[:2], "balance_plane", None)
-        tone = _Tone(style, block, local, plane)
-    copies = _Copies(guard, block, step, spectra.valid) if guard is not None else None
+        tone = Tone(style, block, local, plane)
+    copies = Copies(guard, block, step, spectra.valid) if guard is not None else None
     uses = np.zeros(spectra.valid) if config.usage > 0 else None
     if rare is not None:
         rare = _check_guide(rare, style.shape[:2], "rare", None)
-    covered = _Coverage(style.shape[:2], block, rare) if config.coverage > 0 else None
+    covered = Coverage(style.shape[:2], block, rare) if config.coverage > 0 else None
     near = max(1, block // 3)  # copies from within this many pixels of each other count as one place
     strips = np.zeros((2, block, block), bool)
     strips[0, :, :overlap] = True  # left
@@ -496,9 +390,9 @@ def quilt(
                 if tone is not None:
                     err = err + config.balance * tone.penalty(y, x)
                 if uses is not None and uses.any():
-                    err = err + (config.usage * _good(err)) * uses
+                    err = err + (config.usage * good_error(err)) * uses
                 if covered is not None and covered.count:
-                    err = err + (config.coverage * _typical(err)) * covered.penalty()
+                    err = err + (config.coverage * typical_error(err)) * covered.penalty()
                 if copies is not None:
                     err = copies.refuse(err, by, bx)
                 sy, sx = _choose(err, magnitude, config.tolerance, rng)
@@ -511,7 +405,7 @@ def quilt(
             if count:
                 diff = window.astype(np.float64) - new
                 keep_new = cut_mask((diff * diff).sum(-1), overlap, left=left, top=top)
-                window[...] = _blend(window, new, keep_new, mask, config.feather)
+                window[...] = blend_cut(window, new, keep_new, mask, config.feather)
             else:
                 window[...] = new
             if positions is not None:
@@ -525,170 +419,3 @@ def quilt(
             if uses is not None:
                 uses[max(0, sy - near) : sy + near + 1, max(0, sx - near) : sx + near + 1] += 1.0
     return canvas[:height, :width].copy()
-
-
-def _good(err: np.ndarray) -> float:
-    """The error of a good candidate: the 1st percentile of ``err`` (finite values)."""
-    flat = err[np.isfinite(err)].ravel()
-    if not flat.size:
-        return 0.0
-    k = flat.size // 100
-    return float(np.partition(flat, k)[k])
-
-
-def _typical(err: np.ndarray) -> float:
-    """The error of a typical candidate: the median of ``err`` (finite values). Unlike the best
-    ones' error it does not vanish for a style with exact repeats (a periodic or flat region)."""
-    flat = err[np.isfinite(err)].ravel()
-    if not flat.size:
-        return 0.0
-    return float(np.partition(flat, flat.size // 2)[flat.size // 2])
-
-
-class _Coverage:
-    """How often each style pixel has been copied, and what that makes each block position cost:
-    the mean count under its block, over the mean count of a pixel, less the least such cost (so the
-    term only ranks positions, it never adds to every error alike).
-
-    The count under every position is kept up to date as blocks are placed: a block copied from
-    (sy, sx) adds, at position (py, px), the area the two blocks share, ``(b - |py - sy|)+ *
-    (b - |px - sx|)+``."""
-
-    def __init__(self, shape: tuple[int, int], block: int, rare: np.ndarray | None = None) -> None:
-        self.block = block
-        # Rare places (``uniqueness.StyleUniqueness.rarity``) count as copied this many times the
-        # average already, so an even use of the style does not seek out what it shows once.
-        self.rare = None if rare is None else RARE_COST * _box_sums(np.asarray(rare, np.float64), block) / block**2
-        self.valid = (shape[0] - block + 1, shape[1] - block + 1)
-        self.under = np.zeros(self.valid)  # pixel copies under each position's block, summed
-        self.pixels = shape[0] * shape[1]
-        self.count = 0
-
-    def penalty(self) -> np.ndarray:
-        mean_count = self.count * self.block * self.block / self.pixels
-        under = self.under / (self.block * self.block) / max(mean_count, 1e-12)
-        if self.rare is not None:
-            under = under + self.rare
-        return under - under.min()
-
-    def placed(self, sy: int, sx: int) -> None:
-        b = self.block
-        rows = np.arange(max(0, sy - b + 1), min(self.valid[0], sy + b))
-        cols = np.arange(max(0, sx - b + 1), min(self.valid[1], sx + b))
-        self.under[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1] += np.outer(
-            b - np.abs(rows - sy), b - np.abs(cols - sx)
-        )
-        self.count += 1
-
-
-class _Copies:
-    """The subject guard inside quilting: candidate positions the guard forbids, and continued
-    copies. A block placed at the source position that continues a neighbour's copy (the same
-    offset between canvas and style, within ``guard.tolerance``) extends that copy: each placed block
-    keeps the style region its copy has covered so far, and a continuation whose region would hold
-    a flagged window is refused."""
-
-    NEIGHBOURS = ((0, -1), (-1, 0), (-1, -1), (-1, 1))  # the placed blocks a new block overlaps
-
-    def __init__(self, guard: SubjectGuard, block: int, step: int, valid: tuple[int, int]) -> None:
-        self.guard = guard
-        self.block = block
-        self.step = step
-        self.valid = valid
-        self.forbidden = guard.forbidden(block, valid)
-        if self.forbidden.all():
-            raise ValueError("the subject guard forbids every block position; use a smaller block")
-        self.regions: dict[tuple[int, int], tuple[int, int, tuple[float, float, float, float]]] = {}
-
-    def _continuations(self, by: int, bx: int):
-        """(target position, region covered so far) of every placed neighbour the block overlaps."""
-        for dy, dx in self.NEIGHBOURS:
-            found = self.regions.get((by + dy, bx + dx))
-            if found is not None:
-                sy, sx, region = found
-                yield (sy - dy * self.step, sx - dx * self.step), region
-
-    def _near(self, target: tuple[int, int]) -> tuple[slice, slice]:
-        t = round(self.guard.tolerance)
-        ty, tx = target
-        return slice(max(0, ty - t), max(0, ty + t + 1)), slice(max(0, tx - t), max(0, tx + t + 1))
-
-    def refuse(self, err: np.ndarray, by: int, bx: int) -> np.ndarray:
-        err = np.where(self.forbidden, np.inf, err)
-        for (ty, tx), (top, left, bottom, right) in self._continuations(by, bx):
-            if not (-self.block < ty < self.valid[0] + self.block and -self.block < tx < self.valid[1] + self.block):
-                continue
-            grown = (min(top, ty), min(left, tx), max(bottom, ty + self.block), max(right, tx + self.block))
-            if self.guard.holds(*grown):
-                err[self._near((ty, tx))] = np.inf
-        if not np.isfinite(err).any():  # every continuation refused and nothing else left
-            err = np.where(self.forbidden, np.inf, 1.0)
-        return err
-
-    def random_allowed(self, rng: np.random.Generator) -> tuple[int, int]:
-        allowed = np.flatnonzero(~self.forbidden.ravel())
-        y, x = divmod(int(allowed[rng.integers(allowed.size)]), self.valid[1])
-        return y, x
-
-    def placed(self, by: int, bx: int, sy: int, sx: int) -> None:
-        top, left, bottom, right = float(sy), float(sx), float(sy + self.block), float(sx + self.block)
-        t = self.guard.tolerance
-        for (ty, tx), (rt, rl, rb, rr) in self._continuations(by, bx):
-            if abs(ty - sy) <= t and abs(tx - sx) <= t:  # it continues this neighbour's copy
-                top, left, bottom, right = min(top, rt), min(left, rl), max(bottom, rb), max(right, rr)
-        self.regions[(by, bx)] = (sy, sx, (top, left, bottom, right))
-
-
-class _Tone:
-    """The tone-balance term: each candidate's squared distance, in mean luminance, from the tone
-    that would bring the blocks placed so far back to the wanted tone: the style's mean, or with a
-    ``target`` map (canvas-sized luminance) the target's mean under each block, so an object's
-    blocks keep, on average, the tone its guide asks for."""
-
-    def __init__(
-        self, style: np.ndarray, block: int, target: np.ndarray | None = None, plane: np.ndarray | None = None
-    ) -> None:
-        if plane is not None:
-            lum = np.asarray(plane, np.float64)
-        else:
-            lum = style[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
-        self.block = block
-        self.means = _box_sums(lum, block) / (block * block)  # (valid rows, valid cols)
-        self.mean = float(self.means.mean())
-        self.target = target
-        self.total = 0.0  # mean tones of the blocks placed so far, summed
-        self.wanted_total = 0.0  # and what was wanted under them
-        self.count = 0
-
-    def wanted(self, y: int, x: int) -> float:
-        if self.target is None:
-            return self.mean
-        return float(self.target[y : y + self.block, x : x + self.block].mean())
-
-    def penalty(self, y: int, x: int) -> np.ndarray:
-        if not self.count:
-            drift = 0.0
-        elif self.target is None:
-            drift = self.total / self.count - self.mean
-        else:
-            drift = (self.total - self.wanted_total) / self.count
-        return (self.means - (self.wanted(y, x) - drift)) ** 2
-
-    def placed(self, sy: int, sx: int, y: int, x: int) -> None:
-        self.total += float(self.means[sy, sx])
-        if self.target is not None:
-            self.wanted_total += self.wanted(y, x)
-        self.count += 1
-
-
-def _blend(old: np.ndarray, new: np.ndarray, keep_new: np.ndarray, filled: np.ndarray, feather: int) -> np.ndarray:
-    """The block's pixels after the cut: old beyond it, new on it and past it, and with ``feather``
-    the first ``feather`` new pixels from the cut mixed with the old ones linearly, only where old
-    pixels exist."""
-    if not feather or keep_new.all():
-        return np.where(keep_new[..., None], new, old)
-    distance = ndimage.distance_transform_edt(keep_new)  # to the nearest old pixel; 0 on old ones
-    alpha = np.minimum(1.0, distance / (feather + 1)).astype(np.float32)
-    alpha[~filled] = 1.0
-    mixed = alpha[..., None] * new + (1.0 - alpha[..., None]) * old
-    return np.where((alpha == 1.0)[..., None], new, mixed)
