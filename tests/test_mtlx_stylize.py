@@ -1,7 +1,6 @@
 """A production-style asset whose looks live in MaterialX keeps them under a painting: the checker
 board keeps its checker (area-weighted correlation of old and new lightness over its surface, the
-new lightness low-passed on the surface at an eighth of the style scale, as ``evaluate/looks.py``
-measures an object whose old look varies: the tone the marks make from a step back), the
+new lightness as it is, marks and all, as ``evaluate/looks.structure_correlation`` measures it), the
 piece on the Black variant comes out darker than its White twin, the run says the .mtlx references
 once, and editing the texture the .mtlx names makes the board stale."""
 
@@ -37,27 +36,22 @@ def painting() -> Path:
     return PAINTING
 
 
-def lightness(scene: Path, layer: Path, radius: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+def lightness(scene: Path, layer: Path) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Per object, old and new L* at the same 4000 area-weighted points of its surface (the new look
-    read from the output layer's own material, as any client would; averaged over the points within
-    ``radius``)."""
-    from scipy.spatial import cKDTree
-
+    read from the output layer's own material, as any client would)."""
     old_stage, new_stage = open_stage(scene), open_stage(layer)
     new_meshes = {mesh.prim_path: mesh for mesh in scan_stage(new_stage).objects}
     out = {}
     for mesh in scan_stage(old_stage).objects:
         old, new = read_base_color(old_stage, mesh), read_base_color(new_stage, new_meshes[mesh.prim_path])
         assert new.texture is not None, new.source
-        tri, bary, position = surface_points(mesh, 4000, seed=0)
-        new_l = srgb_to_lab(new.color_at(tri, bary))[:, 0]
-        smooth = np.array([new_l[near].mean() for near in cKDTree(position).query_ball_point(position, radius)])
-        out[mesh.prim_path] = (srgb_to_lab(old.color_at(tri, bary))[:, 0], smooth)
+        tri, bary, _ = surface_points(mesh, 4000, seed=0)
+        out[mesh.prim_path] = (srgb_to_lab(old.color_at(tri, bary))[:, 0], srgb_to_lab(new.color_at(tri, bary))[:, 0])
     return out
 
 
 def check_looks_kept(scene: Path, summary: dict) -> tuple[float, float, float]:
-    found = lightness(scene, Path(summary["output_layer"]), summary["style_scale"]["value"] / 8)
+    found = lightness(scene, Path(summary["output_layer"]))
     old, new = found["/Props/Board"]
     correlation = float(np.corrcoef(old, new)[0, 1])
     dark, light = found["/Props/PieceDark/Geo"][1].mean(), found["/Props/PieceLight/Geo"][1].mean()
