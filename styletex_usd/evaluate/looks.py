@@ -63,14 +63,7 @@ def object_look(
     """One object's old and new lightness (``mesh`` with the UVs ``texture`` is read through)."""
     from scipy.spatial import cKDTree
 
-    tri, bary, position = surface_points(mesh, SAMPLES, seed)
-    old_rgb = np.full((len(tri), 3), BaseColor.NONE_GREY) if base_color is None else base_color.color_at(tri, bary)
-    corners = np.asarray(mesh.uv.corners, np.float64)[tri]
-    w = np.stack([1.0 - bary[:, 0] - bary[:, 1], bary[:, 0], bary[:, 1]], axis=1)
-    st = np.einsum("nk,nkc->nc", w, corners).astype(np.float32)
-    new_rgb = sample_texture(np.asarray(texture, np.float32), st)
-    old = srgb_to_lab(old_rgb)[:, 0].astype(np.float64)
-    new = srgb_to_lab(new_rgb)[:, 0].astype(np.float64)
+    old, new, position = _lightness_at_points(mesh, base_color, texture, SAMPLES, seed)
     inside = structure = None
     if old.std() > VARIES:
         tree = cKDTree(position)
@@ -100,13 +93,23 @@ def old_and_new(
     mesh: MeshData, base_color: BaseColor | None, texture: np.ndarray, *, samples: int = SAMPLES, seed: int = 0
 ) -> tuple[np.ndarray, np.ndarray]:
     """(old L*, new L*) at ``samples`` uniform surface points."""
-    tri, bary, _ = surface_points(mesh, samples, seed)
+    old, new, _ = _lightness_at_points(mesh, base_color, texture, samples, seed)
+    return old, new
+
+
+def _lightness_at_points(
+    mesh: MeshData, base_color: BaseColor | None, texture: np.ndarray, samples: int, seed: int
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(old L*, new L*, world position) at ``samples`` uniform surface points: the old look as the
+    prim showed it, the new texture read through ``mesh``'s UVs."""
+    tri, bary, position = surface_points(mesh, samples, seed)
     old_rgb = np.full((len(tri), 3), BaseColor.NONE_GREY) if base_color is None else base_color.color_at(tri, bary)
     corners = np.asarray(mesh.uv.corners, np.float64)[tri]
     w = np.stack([1.0 - bary[:, 0] - bary[:, 1], bary[:, 0], bary[:, 1]], axis=1)
     st = np.einsum("nk,nkc->nc", w, corners).astype(np.float32)
     new_rgb = sample_texture(np.asarray(texture, np.float32), st)
-    return srgb_to_lab(old_rgb)[:, 0].astype(np.float64), srgb_to_lab(new_rgb)[:, 0].astype(np.float64)
+    old = srgb_to_lab(old_rgb)[:, 0].astype(np.float64)
+    return old, srgb_to_lab(new_rgb)[:, 0].astype(np.float64), position
 
 
 def rank_correlation(a, b) -> float:
