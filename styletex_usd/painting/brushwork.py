@@ -94,9 +94,6 @@ class Palette:
         self.rgb = flat_rgb[first]
         self._tree = cKDTree(self.lab * LIGHTNESS_WEIGHT)
 
-    def __len__(self) -> int:
-        return len(self.lab)
-
     def nearest(self, lab: np.ndarray) -> np.ndarray:
         """(..., 3) float32 sRGB: for each CIELAB colour, the painting's own colour nearest to it.
 

@@ -44,8 +44,9 @@ class PainterConfig:
     # Uniform usage: a source place copied before costs this share of a good match more per copy. Off:
     # an object that asks for the style's rarest tone has to reuse the few places that have it.
     usage: float = 0.0
-    # Under a colour guide, quilt the style's brushwork without its tones and take the tone from the
-    # object's look (brushwork.py): every place of the style can then serve every object.
+    # Under a colour guide, quilt the style's brushwork with its tones set aside and let the object's
+    # look move the tone it was copied with (brushwork.py): every place of the style can then serve
+    # every object.
     brushwork: bool = True
     # Even coverage of the style by the blocks copied (quilting.QuiltConfig.coverage); with the
     # brushwork split it no longer fights the look guide, since any place serves any tone.

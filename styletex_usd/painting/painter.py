@@ -48,8 +48,8 @@ from .uniqueness import StyleUniqueness, analyse_style_cached
 #: colour guide (``looks.LookGuide``): (N, C) planes, with ``style_planes(style)`` giving the style's.
 Guide = Callable[[np.ndarray, np.ndarray], np.ndarray]
 
-#: Weight of the source's own tone, against its brushwork, in quilting's match when part of the tone
-#: travels with the brushwork (``look_tone`` < 1): enough to keep neighbouring blocks of one tone.
+#: Weight of the source's own tone, which travels with its brushwork, against the brushwork in
+#: quilting's match: enough to keep neighbouring blocks of one tone.
 TONE_MATCH = 0.5
 #: The smallest quilting block, in painting pixels: below it a block holds no structure to match.
 MIN_BLOCK = 6
