@@ -97,3 +97,10 @@ def uv_sphere(rings: int = 24, segments: int = 48, radius: float = 1.0, *, with_
 
         mesh = ensure_uvs(mesh)
     return mesh
+
+
+def shifted_quad(offset: float = 0.0, side: float = 1.0):
+    """``unit_quad`` scaled to ``side`` and moved ``offset`` along x."""
+    mesh = unit_quad()
+    mesh.points = mesh.points * (side / 2.0) + np.array([offset, 0.0, 0.0])
+    return mesh

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _meshes import unit_quad
+from _meshes import shifted_quad as quad
 
 from styletex_usd.datatypes import BaseColor
 from styletex_usd.painting.brushwork import Palette, StyleLayers, compose
@@ -19,12 +19,6 @@ from styletex_usd.painting.quilt_terms import Coverage, box_sums
 from styletex_usd.painting.quilting import QuiltConfig, quilt
 from styletex_usd.painting.resample import srgb_to_lab
 from styletex_usd.painting.uniqueness import analyse_style
-
-
-def quad(offset=0.0, side=1.0):
-    mesh = unit_quad()
-    mesh.points = mesh.points * (side / 2.0) + np.array([offset, 0.0, 0.0])
-    return mesh
 
 
 def two_region_style(size: int = 96, seed: int = 0) -> np.ndarray:

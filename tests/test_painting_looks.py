@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _meshes import unit_quad
+from _meshes import shifted_quad as quad
 
 from styletex_usd.datatypes import BaseColor
 from styletex_usd.painting.config import PainterConfig
@@ -18,12 +18,6 @@ from styletex_usd.painting.resample import srgb_to_lab
 def flat(rgb, mesh) -> BaseColor:
     corners = np.broadcast_to(np.asarray(rgb, np.float32), (mesh.triangle_count, 3, 3)).copy()
     return BaseColor(source="test", identity=str(rgb), corner_colors=corners)
-
-
-def quad(offset=0.0, side=1.0):
-    mesh = unit_quad()
-    mesh.points = mesh.points * (side / 2.0) + np.array([offset, 0.0, 0.0])
-    return mesh
 
 
 def red_green_blobs(size=128, seed=0):
