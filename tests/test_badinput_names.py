@@ -142,3 +142,62 @@ def test_a_style_path_from_a_usd_attribute_is_read_where_it_resolves_and_nothing
     (record,) = json.loads(result.stdout)["objects"]
     assert Path(record["style"]).resolve() == moss.resolve()
     assert {k: v for k, v in tree_digest(tmp_path).items() if not k.startswith("shots/out/")} == around
+
+
+LONG_PATHS = [
+    "/Root/Scene/Objects/Object__Elefant_Monochord_Play/Body/ElefantWithMonochord",
+    "/Root/Scene/Objects/Object__Elefant_Monochord_Play/Body/ElefantWithMonochord_Strings",
+    "/Root/Scene/Objects/Object__Elefant_Monochord_Play/Body/AntWithMonochord",
+]
+
+
+def test_short_slugs_and_material_names_are_what_they_always_were():
+    """Folders and materials of prims whose path fits keep their names: a rerun reuses them."""
+    import hashlib
+
+    from styletex_usd.scene.write_layer import material_name
+
+    digest = hashlib.sha1(b"/World/Props/Barrel_01").hexdigest()[:10]
+    assert prim_slug("/World/Props/Barrel_01") == f"World__Props__Barrel_01-{digest}"
+    assert material_name("/World/Props/Barrel_01") == f"StyleTex_World__Props__Barrel_01_{digest}"
+
+
+def test_a_long_path_keeps_its_front_and_the_prims_own_name_and_loses_its_middle():
+    from pxr import Sdf
+
+    from styletex_usd.scene.write_layer import material_name
+
+    slugs = [prim_slug(p) for p in LONG_PATHS]
+    names = [material_name(p) for p in LONG_PATHS]
+    for path, slug, name in zip(LONG_PATHS, slugs, names, strict=True):
+        leaf = path.rsplit("/", 1)[1]
+        readable = slug.rsplit("-", 1)[0]
+        assert readable.startswith("Root--") and readable.endswith(f"__{leaf}"), slug  # the middle went
+        assert name.startswith("StyleTex_Root___") and f"_{leaf}_" in name, name
+        assert len(slug) <= 59 and len(name) <= 63 and Sdf.Path.IsValidIdentifier(name)
+        assert_safe_file_name(slug)
+    # Names that differ only in the leaf differ in what a person reads, not only in the hash.
+    assert len({s.rsplit("-", 1)[0] for s in slugs}) == len(slugs)
+    assert len({n.rsplit("_", 1)[0] for n in names}) == len(names)
+    # A leaf too long to fit whole keeps its start and its end.
+    leaf = "Elefant_Monochord_Play_" + "x" * 60 + "_LeftEar"
+    slug = prim_slug(f"/World/{leaf}")
+    assert slug.startswith("Elefant_Monochord_Play") and "--" in slug and slug.rsplit("-", 1)[0].endswith("_LeftEar")
+    assert 50 <= len(slug) <= 59
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(st.text(alphabet="abcXYZ_-09.", min_size=1, max_size=30), min_size=1, max_size=12))
+def test_readable_names_fit_keep_the_leaf_and_are_stable(parts):
+    from styletex_usd.naming import readable_path
+    from styletex_usd.scene.write_layer import material_name
+
+    path = "/" + "/".join(parts)
+    slug = prim_slug(path)
+    assert_safe_file_name(slug) and len(slug) <= 59
+    assert prim_slug(path) == slug and material_name(path) == material_name(path)
+    name = material_name(path)
+    assert len(name) <= 63 and re.fullmatch(r"StyleTex_[A-Za-z0-9_]+", name)
+    leaf = re.sub(r"[^A-Za-z0-9_-]+", "_", parts[-1]).strip("_-")
+    if leaf and len(leaf) <= 48:
+        assert readable_path(path, 48).endswith(leaf)

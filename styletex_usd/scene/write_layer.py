@@ -116,10 +116,14 @@ def material_name(prim_path: str) -> str:
     """A valid USD prim name, unique and stable per prim: prim names cannot hold '-' nor start
     with a digit, so the slug's '-' becomes '_' and the name starts with ``StyleTex_``. Uniqueness
     comes from the slug's hash of the full path, which the substitution does not touch. At most
-    63 characters: Blender cuts longer names, hash and all, when it imports the materials."""
-    readable, digest = prim_slug(prim_path).rsplit("-", 1)
+    63 characters: Blender cuts longer names, hash and all, when it imports the materials. A long
+    path loses its middle (``___`` marks where), never the prim's own name where that fits
+    (``naming.readable_path``), so two long names still read apart."""
+    from ..naming import readable_path
+
+    digest = prim_slug(prim_path).rsplit("-", 1)[1]
     room = MAX_NAME - len(MATERIAL_PREFIX) - len(digest) - 1
-    readable = readable[-room:].lstrip("_.-") or "prim"
+    readable = readable_path(prim_path, room, elision="___")
     return MATERIAL_PREFIX + re.sub(r"[^A-Za-z0-9_]", "_", f"{readable}_{digest}")
 
 
