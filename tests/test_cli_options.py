@@ -116,3 +116,39 @@ def test_a_value_outside_a_closed_set_is_one_line_before_any_work(tmp_path: Path
     assert result.exit_code == 2, result.output
     assert [row for row in result.stderr.splitlines() if row.strip()] == [line]
     assert not out.exists()
+
+
+def test_options_the_preset_sets_show_every_presets_real_value():
+    """``--help`` says what each shipped preset gives an option it sets (not a stale word), the
+    default preset's first; the values are those the validated presets load to."""
+    from styletex_usd.cli.options import FORMATS
+    from styletex_usd.config import available_presets, load_preset
+
+    presets = {name: load_preset(name) for name in available_presets()}
+    default = presets["default"]
+    wanted = {
+        "--guidance": lambda c: c.guidance,
+        "--resolution": lambda c: c.bake.resolution,
+        "--iterations": lambda c: c.optimize.iterations,
+        "--format": lambda c: next(flag for flag, formats in FORMATS.items() if formats == c.bake.formats),
+        "--uv-repack": lambda c: c.bake.uv_repack,
+        "--content-guide": lambda c: c.guidance_options["quilting"].get("content_guide", "albedo"),
+    }
+    for words in ("stylize", "plan"):
+        params = {p.opts[0]: p for p in typer.main.get_command(app).commands[words].params}
+        shown = {flag: str(p.show_default) for flag, p in params.items() if "preset's" in str(p.show_default)}
+        assert set(wanted) <= set(shown), sorted(shown)
+        for flag, pick in wanted.items():
+            text = shown[flag]
+            users = [n for n, c in presets.items() if flag != "--content-guide" or c.guidance == "quilting"]
+            assert text.startswith(f"the preset's: {pick(default)} ("), (flag, text)
+            for name in users:
+                value = str(pick(presets[name]))
+                entry = re.search(rf"(?:: |, |\) ){re.escape(value)} \(([^)]*)\)", text)
+                assert entry and (name in entry.group(1).split(", ") or entry.group(1) == "every preset"), (
+                    flag,
+                    name,
+                    value,
+                    text,
+                )
+    assert "albedo (default, preview)" in help_text("stylize") and "(the preset's (none))" not in help_text("stylize")

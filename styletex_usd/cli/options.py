@@ -28,7 +28,59 @@ def choices(names) -> str:
     return "[" + "|".join(names) + "]"
 
 
-PRESET_DEFAULT = "the preset's"
+def _shipped_presets() -> list[tuple[str, dict | None]]:
+    """(name, TOML table or None when unreadable) of every preset under ``pipelines/``, the default
+    preset first; read once (no validation: fast)."""
+    global _PRESETS
+    if _PRESETS is None:
+        import tomllib
+
+        from ..paths import PIPELINES_DIR
+
+        _PRESETS = []
+        for path in sorted(PIPELINES_DIR.glob("*.toml"), key=lambda p: (p.stem != "default", p.stem)):
+            try:
+                _PRESETS.append((path.stem, tomllib.loads(path.read_text(encoding="utf-8"))))
+            except (OSError, ValueError):
+                _PRESETS.append((path.stem, None))  # reported when it is used, not by --help
+    return _PRESETS
+
+
+_PRESETS: list[tuple[str, dict | None]] | None = None
+
+
+def preset_values(pick, *, applies=lambda data: True) -> str:
+    """What the shipped presets give an option, for its ``--help``: ``the preset's: 1024 (default),
+    512 (preview), ...``, one entry per value, the default preset's first. ``pick`` reads the value
+    from a preset's TOML table; ``applies`` leaves out presets where the option does nothing."""
+    by_value: dict[str, list[str]] = {}
+    presets = _shipped_presets()
+    for name, data in presets:
+        try:
+            if data is not None and applies(data):
+                by_value.setdefault(str(pick(data)), []).append(name)
+        except (KeyError, TypeError, AttributeError):
+            continue
+    if not by_value:
+        return "the preset's"
+    if len(by_value) == 1 and len(next(iter(by_value.values()))) == len(presets) > 1:
+        return f"the preset's: {next(iter(by_value))} (every preset)"
+    return "the preset's: " + ", ".join(f"{value} ({', '.join(users)})" for value, users in by_value.items())
+
+
+def _preset_format(data) -> str:
+    written = tuple(data.get("bake", {}).get("formats", ["png"]))
+    return next((flag for flag, formats in FORMATS.items() if formats == written), "+".join(written))
+
+
+def _quilting(data) -> bool:
+    return data.get("guidance", {}).get("name") == "quilting"
+
+
+def _content_guide(data) -> str:
+    # What the quilting painter's own config falls back to when a preset names none.
+    return data["guidance"].get("quilting", {}).get("content_guide", "albedo")
+
 
 # -- what to read -----------------------------------------------------------------------------------
 Scene = Annotated[
@@ -80,16 +132,26 @@ Guidance = Annotated[
         "-g",
         help="Which guidance styles the textures (the README compares them).",
         metavar=choices(guidance_choices()),
-        show_default=PRESET_DEFAULT,
+        show_default=preset_values(lambda d: d["guidance"]["name"]),
     ),
 ]
 Resolution = Annotated[
     int | None,
-    typer.Option("--resolution", "-r", help="Texture size in texels.", show_default=PRESET_DEFAULT),
+    typer.Option(
+        "--resolution",
+        "-r",
+        help="Texture size in texels.",
+        show_default=preset_values(lambda d: d["bake"]["resolution"]),
+    ),
 ]
 Iterations = Annotated[
     int | None,
-    typer.Option("--iterations", "-n", help="Optimisation steps per object.", show_default=PRESET_DEFAULT),
+    typer.Option(
+        "--iterations",
+        "-n",
+        help="Optimisation steps per object.",
+        show_default=preset_values(lambda d: d["optimize"]["iterations"]),
+    ),
 ]
 Format = Annotated[
     str | None,
@@ -97,7 +159,7 @@ Format = Annotated[
         "--format",
         help="png (8-bit sRGB), exr (half float, linear), both, or tx (png + a tiled, MIP-mapped .tx).",
         metavar=choices(FORMATS),
-        show_default=PRESET_DEFAULT,
+        show_default=preset_values(_preset_format),
     ),
 ]
 Seed = Annotated[int, typer.Option("--seed", help="Random seed: the same seed gives the same result.")]
@@ -176,7 +238,7 @@ UVRepack = Annotated[
             " untouched): auto when they use little of their square."
         ),
         metavar=choices(UV_REPACK_CHOICES),
-        show_default="the preset's (auto)",
+        show_default=preset_values(lambda d: d.get("bake", {}).get("uv_repack", "auto")),
     ),
 ]
 CONTENT_GUIDE_CHOICES = ("none", "albedo", "shading")
@@ -189,7 +251,7 @@ ContentGuide = Annotated[
             " old look; shading, its geometry lit from a fixed light; none."
         ),
         metavar=choices(CONTENT_GUIDE_CHOICES),
-        show_default="the preset's (none)",
+        show_default=preset_values(_content_guide, applies=_quilting),
     ),
 ]
 Workers = Annotated[
