@@ -180,7 +180,10 @@ def finish(out: Output, summary: RunSummary, *, json_out: bool) -> int:
     import json
 
     from ..errors import EXIT_OK, EXIT_SOME_FAILED
+    from ..run.reporting import uv_fallback_lines
 
+    for line in uv_fallback_lines(summary.objects):  # each object's own words are in --json
+        out.info(line)
     if json_out:
         out.print_json(json.dumps(summary.to_json(), indent=2))
     elif not out.quiet:
