@@ -31,8 +31,10 @@ def test_json_lists_uvs_and_the_mesh_without_uvs() -> None:
     report = inspect_json(str(TEXCOORD), "--style", "styles/ink_wash.png")
     assert set(report) >= {"objects", "skipped", "invalid", "warnings", "up_axis", "meters_per_unit"}
     labels = {o["prim"]: o["uv_label"] for o in report["objects"]}
-    assert labels.pop("/Asset/Scenes/Scene/BackPlane/BackPlaneMesh/submesh") == "none: xatlas"
+    assert labels.pop("/Asset/Scenes/Scene/BackPlane/BackPlaneMesh/submesh") == "none: xatlas, new primvars:st"
     assert set(labels.values()) == {"st0 (vertex)"}
+    back = next(o for o in report["objects"] if o["prim"].endswith("/BackPlaneMesh/submesh"))
+    assert back["uv"] is None and back["uv_unused"] == [] and back["new_uv"] == {"source": "xatlas", "primvar": "st"}
     first = report["objects"][0]
     assert first["triangles"] == 2 and first["prompt"].endswith("ink wash style")
     assert first["bound_material"].startswith("/Asset/Materials/")

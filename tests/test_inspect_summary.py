@@ -133,14 +133,17 @@ def test_real_scenes_read_alike(monkeypatch, path: Path):
     assert as_data(extract.scan_stage(stage, geometry=False)) == as_data(full_read(monkeypatch, stage))
 
 
-def test_inspecting_a_sound_scene_imports_no_numpy(tmp_path):
+def test_scanning_a_sound_scene_imports_no_numpy(tmp_path):
+    """The scan ``inspect`` runs first needs no numpy; only telling whether a UV set's islands
+    overlap reads the triangles (``test_cli_told``)."""
     from _farm_scene import write_scene
 
     scene = write_scene(tmp_path / "props.usda", ["Crate", "Barrel", "Lamp"])
     code = (
-        "import sys\nfrom typer.testing import CliRunner\nfrom styletex_usd.cli.main import app\n"
-        f"done = CliRunner().invoke(app, ['inspect', {str(scene)!r}, '--style', 'ink.png', '--json'])\n"
-        "assert done.exit_code == 0, done.output\nassert '\"Crate\"' in done.stdout\n"
+        "import sys\nfrom styletex_usd.scene.extract import scan_stage\n"
+        "from styletex_usd.scene.stage_io import open_stage\n"
+        f"scan = scan_stage(open_stage({str(scene)!r}), geometry=False)\n"
+        "assert [m.name for m in scan.objects] == ['Crate', 'Barrel', 'Lamp'], scan.objects\n"
         "print('numpy' in sys.modules)\n"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)

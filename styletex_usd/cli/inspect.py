@@ -24,11 +24,13 @@ def inspect_command(
     prompt: opt.Prompt = "{name}, {style}",
     style_prompt: opt.StylePrompt = None,
     style_content: opt.StyleContent = "",
+    verbose: opt.Verbose = False,
     json_out: opt.Json = False,
     debug: opt.Debug = False,
 ) -> None:
-    """List every mesh of SCENE the tool would texture (triangles, UVs, instancing, subsets, material,
-    prompt) and every prim it would skip, with the reason."""
+    """List every mesh of SCENE the tool would texture (triangles, UVs and the ones it will not use,
+    instancing, subsets, material, prompt) and what it would skip, with the reason (one row per
+    reason and count; every prim with --verbose or --json)."""
     from ..console import make_output
     from .common import handle_errors
 
@@ -53,11 +55,16 @@ def inspect_command(
             prompt_template=prompt,
             style_prompt=style_prompt,
         )
-        report = scan_report(scan, settings, looks=old_looks(stage, scan.objects, time))
+        report = scan_report(
+            scan,
+            settings,
+            looks=old_looks(stage, scan.objects, time),
+            uvs=uv_verdicts(stage, scan.objects, uv_name=uv, time=time),
+        )
         if json_out:
             out.print_json(json.dumps(report, indent=2))
         else:
-            print_report(out, report)
+            print_report(out, report, verbose=verbose)
 
 
 def object_settings(
@@ -129,8 +136,113 @@ def look_label(look: dict[str, Any] | None) -> str:
     return look["source"] + (f"\n{look['texture']}" if look.get("texture") else "")
 
 
-def uv_label(mesh) -> str:
-    return f"{mesh.uv.name} ({mesh.uv.interpolation})" if mesh.uv is not None else "none: xatlas"
+def uv_verdicts(stage, objects, *, uv_name: str | None, time) -> dict[str, dict[str, Any]]:
+    """Per mesh, what ``stylize`` does with its UV sets: the set it textures through (``uv``, None
+    when it can use none), every UV set it leaves unused and why (``uv_unused``: the one it reads
+    when that is unusable, at the scan or, overlapping islands, on the triangles; and any other set,
+    which it never reads without --uv), and the set it makes instead (``new_uv``: xatlas UVs and the
+    primvar the output layer writes them as, ``scene.write_layer.new_uv_names``)."""
+    from ..scene.primvars import uv_candidates
+    from ..scene.write_layer import new_uv_names
+
+    verdicts: dict[str, dict[str, Any]] = {}
+    checked: dict[bytes, str | None] = {}  # one check per distinct mesh and UV set (duplicated props)
+    for mesh in objects:
+        prim = stage.GetPrimAtPath(mesh.prim_path)
+        candidates = uv_candidates(prim) if prim else []
+        uv = None if mesh.uv is None else {"name": mesh.uv.name, "interpolation": mesh.uv.interpolation}
+        unused: list[dict[str, str]] = []
+        if uv is None:
+            rejected = _rejected_at_scan(mesh)
+            if rejected is not None:
+                unused.append(rejected)
+        else:
+            key = _uv_key(prim, uv["name"], time)
+            if key not in checked:
+                checked[key] = _layout_problem(stage, mesh.prim_path, uv_name, time)
+            problem = checked[key]
+            if problem is not None:
+                unused.append(_unused(uv["name"], uv["interpolation"], problem))
+                uv = None
+        read = unused[0]["name"] if unused else (uv["name"] if uv else None)
+        for candidate in candidates:
+            if candidate.name != read:
+                which = f", '{read}'" if read else ""
+                reason = f"not read: stylize reads one UV set{which}; --uv {candidate.name} reads this one"
+                unused.append(_unused(candidate.name, str(candidate.primvar.GetInterpolation()), reason, "not read"))
+        new_uv = None if uv is not None else {"source": "xatlas", "primvar": new_uv_names(stage, mesh.prim_path)[0]}
+        verdicts[mesh.prim_path] = {"uv": uv, "uv_unused": unused, "new_uv": new_uv}
+    return verdicts
+
+
+def _unused(name: str, interpolation: str, reason: str, kind: str | None = None) -> dict[str, str]:
+    from ..run.reporting import uv_problem_kind
+
+    return {"name": name, "interpolation": interpolation, "reason": reason, "kind": kind or uv_problem_kind(reason)}
+
+
+def _rejected_at_scan(mesh) -> dict[str, str] | None:
+    """The UV set the scan read and refused (NaN, all zero, a wrong element count...), from the
+    warning ``scene.primvars.read_uv_set`` gave it."""
+    prefix = f"<{mesh.prim_path}> UV primvar '"
+    for warning in mesh.warnings:
+        if warning.startswith(prefix):
+            name, _, rest = warning[len(prefix) :].partition("' (")
+            interpolation, _, problem = rest.partition(") ")
+            return _unused(name, interpolation, problem.removesuffix("; using automatic UVs"))
+    return None
+
+
+def _uv_key(prim, uv_name: str, time) -> bytes:
+    """A digest of what ``uv_problem`` reads of a mesh: its points, faces and UV set (values,
+    indices, interpolation), read raw; meshes alike in all of them share one verdict."""
+    import hashlib
+
+    from pxr import Usd
+
+    time_code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
+    digest = hashlib.sha1(uv_name.encode("utf-8"))
+    names = ("points", "faceVertexCounts", "faceVertexIndices", f"primvars:{uv_name}", f"primvars:{uv_name}:indices")
+    for name in names:
+        attr = prim.GetAttribute(name)
+        value = attr.Get(time_code) if attr else None
+        try:
+            digest.update(memoryview(value).tobytes() if value is not None else b"-")
+        except TypeError:  # not an array of plain numbers: the check itself says what it is
+            digest.update(repr(value).encode("utf-8"))
+        digest.update(b"|")
+    uv = prim.GetAttribute(f"primvars:{uv_name}")
+    digest.update(str(uv.GetMetadata("interpolation") if uv else "").encode("utf-8"))
+    return digest.digest()
+
+
+def _layout_problem(stage, prim_path: str, uv_name: str | None, time) -> str | None:
+    """Why stylize will not texture through the mesh's UV set when it lays its texture out
+    (``geometry.uv_unwrap.uv_problem``: overlapping islands, repeating UVs, zero area), read on the
+    mesh's triangles as stylize reads them; None when it will."""
+    from ..errors import MeshError
+    from ..geometry.clean import clean_mesh
+    from ..geometry.uv_unwrap import uv_problem
+    from ..scene.extract import read_mesh
+
+    try:
+        mesh = read_mesh(stage, prim_path, uv_name=uv_name, time=time)
+        if mesh is None or mesh.uv is None:
+            return None
+        return uv_problem(clean_mesh(mesh))
+    except MeshError:
+        return None  # a mesh stylize cannot read is listed as invalid already
+
+
+def uv_label(mesh, verdict: dict[str, Any] | None = None) -> str:
+    """The UV set stylize textures through, or the new one it writes: ``st (faceVarying)``,
+    ``xatlas, new primvars:st_styletex``."""
+    if verdict is None:
+        return f"{mesh.uv.name} ({mesh.uv.interpolation})" if mesh.uv is not None else "none: xatlas"
+    if verdict["uv"] is not None:
+        return f"{verdict['uv']['name']} ({verdict['uv']['interpolation']})"
+    new = f"xatlas, new primvars:{verdict['new_uv']['primvar']}"
+    return new if verdict["uv_unused"] else f"none: {new}"
 
 
 def subset_triangles(subset) -> int:
@@ -138,20 +250,29 @@ def subset_triangles(subset) -> int:
     return int(count) if count is not None else int(subset.triangles.size)
 
 
-def scan_report(scan, settings: dict[str, dict[str, Any]], looks: dict | None = None) -> dict[str, Any]:
-    """The --json object: objects, skipped, invalid, warnings, up_axis, meters_per_unit."""
+def scan_report(
+    scan, settings: dict[str, dict[str, Any]], looks: dict | None = None, uvs: dict | None = None
+) -> dict[str, Any]:
+    """The --json object: objects (one dict per mesh), skipped (every prim), skipped_summary (one
+    entry per reason; instance proxies: one per prototype), invalid, warnings, up_axis,
+    meters_per_unit."""
     looks = looks or {}
+    uvs = uvs or {}
     objects = []
     for mesh in scan.objects:
+        verdict = uvs.get(mesh.prim_path)
+        usable = mesh.uv is not None and (verdict is None or verdict["uv"] is not None)
         objects.append(
             {
                 "prim": mesh.prim_path,
                 "name": mesh.name,
                 "triangles": mesh.triangle_count,
-                "uv": None
-                if mesh.uv is None
-                else {"name": mesh.uv.name, "interpolation": mesh.uv.interpolation, "source": mesh.uv.source},
-                "uv_label": uv_label(mesh),
+                "uv": {"name": mesh.uv.name, "interpolation": mesh.uv.interpolation, "source": mesh.uv.source}
+                if usable
+                else None,
+                "uv_label": uv_label(mesh, verdict),
+                "uv_unused": verdict["uv_unused"] if verdict else [],
+                "new_uv": verdict["new_uv"] if verdict else None,
                 "instanced": mesh.instanced,
                 "instance_roots": list(mesh.instance_roots),
                 "prototype": mesh.prototype_key,
@@ -170,6 +291,7 @@ def scan_report(scan, settings: dict[str, dict[str, Any]], looks: dict | None = 
     return {
         "objects": objects,
         "skipped": [{"prim": p, "reason": r} for p, r in scan.skipped],
+        "skipped_summary": skipped_summary(scan),
         "invalid": [{"prim": p, "error": e} for p, e in scan.invalid],
         "warnings": list(scan.warnings),
         "up_axis": scan.up_axis,
@@ -177,7 +299,70 @@ def scan_report(scan, settings: dict[str, dict[str, Any]], looks: dict | None = 
     }
 
 
-def print_report(out, report: dict[str, Any]) -> None:
+#: How many prims a summary row of skipped prims names (the rest: --verbose or --json).
+NAMED_PER_ROW = 3
+
+
+def skipped_summary(scan) -> list[dict[str, Any]]:
+    """The skipped prims, one entry per reason with a count and the first few prims: one scene of a
+    hundred thousand instances of one prop says so in one entry. The instance proxies of one
+    prototype, skipped because the prototype is textured once, are one entry whatever mesh of it
+    they show: ``{"label": "412 instance proxies of </World/Teapot_0>", "reason": "textured once
+    through </World/Teapot_0/Body>", "count": 412, "prims": [...], "prototype": ...,
+    "textured_through": [...]}``."""
+    through = {  # the reason the scan gives the proxies of each instanced mesh (scene.extract)
+        f"instance proxy: textured through its prototype via <{mesh.prim_path}>": mesh
+        for mesh in scan.objects
+        if mesh.instanced
+    }
+    groups: dict[tuple[str, str], dict[str, Any]] = {}
+    for path, reason in scan.skipped:
+        mesh = through.get(reason)
+        if mesh is not None:
+            first = mesh.instance_roots[0] if mesh.instance_roots else mesh.prim_path
+            group = groups.setdefault(
+                ("prototype", first),
+                {"reason": "", "count": 0, "prims": [], "prototype": first, "textured_through": []},
+            )
+            if mesh.prim_path not in group["textured_through"]:
+                group["textured_through"].append(mesh.prim_path)
+        else:
+            group = groups.setdefault(("reason", reason), {"reason": reason, "count": 0, "prims": []})
+        group["count"] += 1
+        if len(group["prims"]) < NAMED_PER_ROW:
+            group["prims"].append(path)
+    summary = []
+    for group in groups.values():
+        count = group["count"]
+        if "prototype" in group:
+            meshes = group["textured_through"]
+            what = "instance proxy" if count == 1 else "instance proxies"
+            group["label"] = f"{count:,} {what} of <{group['prototype']}>"
+            group["reason"] = (
+                f"textured once through <{meshes[0]}>"
+                if len(meshes) == 1
+                else f"textured once through its {len(meshes)} meshes: "
+                + ", ".join(f"<{m}>" for m in meshes[:NAMED_PER_ROW])
+                + (", ..." if len(meshes) > NAMED_PER_ROW else "")
+            )
+        elif count == 1:
+            group["label"] = group["prims"][0]
+        else:
+            named = ", ".join(group["prims"]) + (", ..." if count > len(group["prims"]) else "")
+            group["label"] = f"{count:,} prims: {named}"
+        summary.append({"label": group.pop("label"), **group})
+    return summary
+
+
+def uv_cell(row: dict[str, Any]) -> str:
+    """The table's UV column: the set used (or the new one), then each set left unused and why."""
+    lines = [row["uv_label"]]
+    for unused in row.get("uv_unused", []):
+        lines.append(f"not used: {unused['name']} ({unused['interpolation']}): {unused['reason']}")
+    return "\n".join(lines)
+
+
+def print_report(out, report: dict[str, Any], *, verbose: bool = False) -> None:
     from rich.table import Table
     from rich.text import Text
 
@@ -205,7 +390,7 @@ def print_report(out, report: dict[str, Any]) -> None:
         table.add_row(
             Text(row["prim"]),
             str(row["triangles"]),
-            Text(row["uv_label"]),
+            Text(uv_cell(row)),
             Text(instancing),
             Text(subsets),
             Text(row["bound_material"] or "-"),
@@ -215,11 +400,18 @@ def print_report(out, report: dict[str, Any]) -> None:
     out.console.print(table)
 
     if report["skipped"]:
-        skipped = Table(title=f"{len(report['skipped'])} skipped", title_justify="left")
+        count = len(report["skipped"])
+        rows = [(r["prim"], r["reason"]) for r in report["skipped"]]
+        title = f"{count:,} skipped"
+        if not verbose:
+            rows = [(g["label"], g["reason"]) for g in report["skipped_summary"]]
+            if len(rows) < count:
+                title += f" (one row per reason; --verbose lists all {count:,})"
+        skipped = Table(title=title, title_justify="left")
         skipped.add_column("prim", overflow="fold")
         skipped.add_column("reason", overflow="fold")
-        for row in report["skipped"]:
-            skipped.add_row(Text(row["prim"]), Text(row["reason"]))
+        for prim, reason in rows:
+            skipped.add_row(Text(prim), Text(reason))
         out.console.print(skipped)
     if report["invalid"]:
         invalid = Table(title=f"{len(report['invalid'])} invalid (would fail)", title_justify="left")

@@ -289,6 +289,14 @@ Json = Annotated[
     bool, typer.Option("--json", help="Print the result as one JSON object on stdout (messages stay on stderr).")
 ]
 Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="Only warnings and errors.")]
+Verbose = Annotated[
+    bool,
+    typer.Option(
+        "--verbose",
+        "-v",
+        help="List every skipped prim on its own row (by default: one row per reason, with a count).",
+    ),
+]
 Debug = Annotated[bool, typer.Option("--debug", help="Show tracebacks.")]
 
 # -- farms ------------------------------------------------------------------------------------------

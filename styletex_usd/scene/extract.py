@@ -170,6 +170,21 @@ def scan_stage(
     return scan
 
 
+def read_mesh(stage, prim_path: str, *, uv_name: str | None = None, time: float | None = None) -> MeshData | None:
+    """The mesh at ``prim_path`` (an instance proxy too) read whole, as ``stylize`` reads it:
+    triangulated, its UV set flattened to corners. None when it is empty or invalid (``scan_stage``
+    says why). ``inspect`` reads a mesh this way to tell whether its UV set is one ``stylize`` can
+    texture through (overlapping islands are only seen on the triangles)."""
+    time_code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
+    scratch = Scan(
+        up_axis=str(UsdGeom.GetStageUpAxis(stage)), meters_per_unit=float(UsdGeom.GetStageMetersPerUnit(stage))
+    )
+    prim = stage.GetPrimAtPath(prim_path)
+    if not prim or not prim.IsA(UsdGeom.Mesh):
+        return None
+    return _MeshReader(time_code, UsdGeom.XformCache(time_code), uv_name, scratch).read(prim)
+
+
 def _state_of(prim, parent: _State, time_code) -> _State:
     """Visibility and purpose of ``prim`` from its parent's, as UsdGeom computes them but
     incrementally: invisible is inherited; purpose follows ``Imageable.ComputePurposeInfo`` (the
