@@ -143,7 +143,6 @@ def uv_verdicts(stage, objects, *, uv_name: str | None, time) -> dict[str, dict[
     which it never reads without --uv), and the set it makes instead (``new_uv``: xatlas UVs and the
     primvar the output layer writes them as, ``scene.write_layer.new_uv_names``)."""
     from ..scene.primvars import uv_candidates
-    from ..scene.write_layer import new_uv_names
 
     verdicts: dict[str, dict[str, Any]] = {}
     checked: dict[bytes, str | None] = {}  # one check per distinct mesh and UV set (duplicated props)
@@ -170,7 +169,11 @@ def uv_verdicts(stage, objects, *, uv_name: str | None, time) -> dict[str, dict[
                 which = f", '{read}'" if read else ""
                 reason = f"not read: stylize reads one UV set{which}; --uv {candidate.name} reads this one"
                 unused.append(_unused(candidate.name, str(candidate.primvar.GetInterpolation()), reason, "not read"))
-        new_uv = None if uv is not None else {"source": "xatlas", "primvar": new_uv_names(stage, mesh.prim_path)[0]}
+        new_uv = None
+        if uv is None:
+            from ..scene.write_layer import new_uv_names  # only then: it imports numpy and more
+
+            new_uv = {"source": "xatlas", "primvar": new_uv_names(stage, mesh.prim_path)[0]}
         verdicts[mesh.prim_path] = {"uv": uv, "uv_unused": unused, "new_uv": new_uv}
     return verdicts
 
