@@ -249,10 +249,17 @@ def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, blo
     # painting's own changes of light and colour, so its patches stay the painting's.
     target = layout.splat(points, texel_chart, guide_values / guide.look_map.weights)
     shares = np.array([config.look_lightness, config.look_tone, config.look_tone], np.float32)
-    tone = work[..., 3:] * (LAB_UNIT / TONE_MATCH) + shares * (target - guide.look_map.neutral())
     # The canvas carries the brushwork and the tone under it; both are read per texel (and cut at
-    # chart borders) before they are composed.
-    return np.concatenate([work[..., :3], tone / LAB_UNIT], axis=-1), layers.palette
+    # chart borders) before they are composed. The tone is written over the quilted one, in place
+    # (float32 steps, in the order ``tone * unit + shares * (target - neutral)``, then ``/ LAB_UNIT``).
+    tone = work[..., 3:]
+    tone *= LAB_UNIT / TONE_MATCH
+    target -= guide.look_map.neutral()
+    target *= shares
+    tone += target
+    del target
+    tone /= LAB_UNIT
+    return work, layers.palette
 
 
 @dataclass
@@ -395,17 +402,23 @@ class CanvasLayout:
         row, col = self.pixel_of(points, chart)
         r = np.clip(np.round(row).astype(np.int64), 0, self.height - 1)
         c = np.clip(np.round(col).astype(np.int64), 0, self.width - 1)
-        count = np.zeros((self.height, self.width))
-        values = np.asarray(values, np.float64)
+        del row, col
+        flat = r * self.width + c  # one pixel index per point: bincount sums them in order, as add.at did
+        del r, c
+        size = self.height * self.width
+        count = np.bincount(flat, minlength=size)
+        known = (count > 0).reshape(self.height, self.width)
+        values = np.asarray(values)
         channels = values.reshape(len(values), -1)
-        total = np.zeros((self.height, self.width, channels.shape[1]))
-        for k in range(channels.shape[1]):
-            np.add.at(total[..., k], (r, c), channels[:, k])
-        np.add.at(count, (r, c), 1.0)
-        known = count > 0
-        out = np.where(known[..., None], total / np.maximum(count, 1)[..., None], 0.0)
-        _, (rows, cols) = distance_transform_edt(~known, return_indices=True)
-        out = out[rows, cols].astype(np.float32)
+        # Which known pixel is nearest to each pixel (indices only: the distances are not needed).
+        rows, cols = distance_transform_edt(~known, return_distances=False, return_indices=True)
+        nearest = (rows.astype(np.int64) * self.width + cols).reshape(-1)
+        del rows, cols
+        out = np.empty((self.height, self.width, channels.shape[1]), np.float32)
+        for k in range(channels.shape[1]):  # one float64 plane at a time
+            mean = np.bincount(flat, np.asarray(channels[:, k], np.float64), minlength=size)
+            mean /= np.maximum(count, 1)
+            out[..., k] = mean[nearest].reshape(self.height, self.width)
         return out if values.ndim == 2 else out[..., 0]
 
 

@@ -418,4 +418,4 @@ def quilt(
                 covered.placed(sy, sx)
             if uses is not None:
                 uses[max(0, sy - near) : sy + near + 1, max(0, sx - near) : sx + near + 1] += 1.0
-    return canvas[:height, :width].copy()
+    return canvas[:height, :width]  # a view: no second canvas-sized copy
