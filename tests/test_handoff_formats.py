@@ -18,6 +18,7 @@ from _paths import EXAMPLES_DIR
 from pxr import Usd
 
 from styletex_usd.io.images import write_texture
+from styletex_usd.scene.material_edit import base_color_texture
 from styletex_usd.scene.validate import new_errors
 
 pytestmark = pytest.mark.slow
@@ -27,12 +28,13 @@ pytestmark = pytest.mark.slow
 OPEN_ALONE = r"""
 import json, sys
 from pxr import Sdf, Usd, UsdGeom, UsdShade, UsdUtils
+from styletex_usd.scene.material_edit import base_color_texture
 stage = Usd.Stage.Open(sys.argv[1])
 meshes = []
 for prim in Usd.PrimRange.Stage(stage, Usd.TraverseInstanceProxies(Usd.PrimDefaultPredicate)):
     if prim.IsA(UsdGeom.Mesh):
         material = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()[0]
-        texture = UsdShade.Shader(stage.GetPrimAtPath(material.GetPath().AppendChild("BaseColorTexture")))
+        texture = base_color_texture(material)
         value = texture.GetInput("file").Get()
         meshes.append({"prim": str(prim.GetPath()), "material": material.GetPath().name, "file": value.path,
                        "resolved": value.resolvedPath, "space": texture.GetInput("sourceColorSpace").Get()})
@@ -134,7 +136,7 @@ def test_a_preset_points_the_material_at_the_tx_and_the_package_still_holds_png(
     from pxr import UsdShade
 
     for obj in summary["objects"]:
-        texture = UsdShade.Shader(output.GetPrimAtPath(f"{obj['material']}/BaseColorTexture"))
+        texture = base_color_texture(UsdShade.Material(output.GetPrimAtPath(obj["material"])))
         assert texture.GetInput("file").Get().path.endswith("/basecolor.tx")
         assert texture.GetInput("sourceColorSpace").Get() == "sRGB"
         assert output.GetPrimAtPath(obj["material"]).GetAttribute("styletex:basecolorExr").Get().path.endswith(".exr")

@@ -94,7 +94,10 @@ def test_every_visible_mesh_and_instance_proxy_shows_its_new_material(run):
         direct = UsdShade.MaterialBindingAPI(mesh).GetDirectBinding().GetMaterialPath()
         assert direct == material.GetPath(), mesh.GetPath()
         for subset in UsdShade.MaterialBindingAPI(mesh).GetMaterialBindSubsets():
-            assert UsdShade.MaterialBindingAPI(subset.GetPrim()).ComputeBoundMaterial()[0].GetPath() == direct
+            # Its own edit of its own old material, made for the same object (or the mesh's).
+            subset_material = UsdShade.MaterialBindingAPI(subset.GetPrim()).ComputeBoundMaterial()[0]
+            made_for = subset_material.GetPrim().GetCustomDataByKey("styletex:sourcePrim")
+            assert made_for == material.GetPrim().GetCustomDataByKey("styletex:sourcePrim"), subset.GetPath()
         if mesh.IsInstanceProxy():
             # In the prototype, seen under this instance.
             assert material.GetPath().GetParentPath() == innermost_instance(mesh).GetPath().AppendChild(LOOKS_NAME)

@@ -17,6 +17,7 @@ from pxr import Sdf, Usd, UsdGeom, UsdShade
 
 from styletex_usd.evaluate.measures import palette_check
 from styletex_usd.io.images import read_image_rgb
+from styletex_usd.scene.material_edit import base_color_texture
 from styletex_usd.uv_raster import rasterize_uv
 
 pytestmark = pytest.mark.slow  # real runs of the tool
@@ -71,7 +72,7 @@ def test_udim_tiles_are_written_bound_through_udim_and_packaged(tmp_path, guidan
         assert image_side(path) == fence["texels"]["tiles"][str(tile)]["size"]
         assert read_image_rgb(Path(path)).std() > 0.02  # painted or baked, not left flat
     stage = Usd.Stage.Open(summary["output_layer"])
-    shader = UsdShade.Shader(stage.GetPrimAtPath(fence["material"] + "/BaseColorTexture"))
+    shader = base_color_texture(UsdShade.Material(stage.GetPrimAtPath(fence["material"])))
     asset = shader.GetInput("file").Get()
     assert asset.path.endswith("basecolor.<UDIM>.png") and UsdShade.UdimUtils.IsUdimIdentifier(asset.path)
     layer = Sdf.Layer.FindOrOpen(summary["output_layer"])
@@ -109,7 +110,7 @@ def test_a_huge_ground_repeats_one_tileable_painting_that_passes_the_palette_che
     np.testing.assert_array_equal(np.asarray(primvars.GetPrimvar("st").Get()), authored)  # untouched
     tiled = np.asarray(primvars.GetPrimvar("st_styletex").Get())
     assert np.ptp(tiled, axis=0) == pytest.approx([GROUND_SIZE / repeat] * 2, rel=1e-4)  # in repeats
-    shader = UsdShade.Shader(stage.GetPrimAtPath(ground["material"] + "/BaseColorTexture"))
+    shader = base_color_texture(UsdShade.Material(stage.GetPrimAtPath(ground["material"])))
     assert shader.GetInput("wrapS").Get() == shader.GetInput("wrapT").Get() == "repeat"
 
     style = read_image_rgb(STYLE_IMAGE)

@@ -154,14 +154,25 @@ def test_layer_sublayers_the_input_relatively_and_carries_root_metadata(market):
     assert used == ["apple.usda", "lantern.usda", "market.styletex.usda", "market.usda"]
 
 
+def _texture_file(stage, material_path: str) -> str:
+    """The file the material's surface reads its base colour from."""
+    surface, _, _ = UsdShade.Material(stage.GetPrimAtPath(material_path)).ComputeSurfaceSource()
+    source = surface.GetInput("diffuseColor").GetConnectedSources()[0][0].source
+    return UsdShade.Shader(source.GetPrim()).GetInput("file").Get().resolvedPath
+
+
 def test_every_ok_object_renders_with_its_new_material(market):
     out = Usd.Stage.Open(str(market["layer"]))
     for result in market["results"]:
         if result.status != "ok":
             continue
         assert bound(out.GetPrimAtPath(result.prim)) == result.material, result.prim
+        texture = _texture_file(out, result.material)
         for subset in result.subsets:
-            assert bound(out.GetPrimAtPath(subset)) == result.material, subset
+            # A subset of its own old material gets its own edit of it, reading the object's texture.
+            material = bound(out.GetPrimAtPath(subset))
+            assert material.rsplit("/", 1)[-1].startswith("StyleTex_"), subset
+            assert _texture_file(out, material) == texture, subset
     # Every instance's mesh (an instance proxy), not only the first, gets the apple material: one
     # material in the prototype, seen under each instance.
     apple = next(r for r in market["results"] if "Apple" in r.prim)
@@ -201,6 +212,7 @@ def shader_network(out: Usd.Stage, material_path: str):
 
 def test_texture_resolves_and_reader_reads_a_primvar_the_mesh_has(market):
     out = Usd.Stage.Open(str(market["layer"]))
+    scene = Usd.Stage.Open(str(market["scene"]))
     for result in market["results"]:
         if result.status != "ok":
             continue
@@ -212,7 +224,14 @@ def test_texture_resolves_and_reader_reads_a_primvar_the_mesh_has(market):
         expected = png[0] if png else result.texture[0]
         assert Path(file_value.resolvedPath).resolve() == Path(expected).resolve()
         assert texture.GetInput("sourceColorSpace").Get() == ("sRGB" if png else "raw")
-        assert surface.GetInput("roughness").Get() == 1.0 and surface.GetInput("metallic").Get() == 0.0
+        source = material.GetPrim().GetCustomDataByKey("styletex:sourceMaterial")
+        if source:  # an edit of the old material: every input but the base colour as it was
+            old_surface = UsdShade.Material(scene.GetPrimAtPath(source)).ComputeSurfaceSource()[0]
+            for old_input in old_surface.GetInputs():
+                if old_input.GetBaseName() != "diffuseColor":
+                    assert surface.GetInput(old_input.GetBaseName()).Get() == old_input.Get(), result.prim
+        else:  # nothing to keep: an unlit albedo
+            assert surface.GetInput("roughness").Get() == 1.0 and surface.GetInput("metallic").Get() == 0.0
         varname = reader.GetInput("varname").Get()
         assert varname == result.uv_primvar
         mesh_prim = out.GetPrimAtPath(result.prim)
@@ -392,8 +411,8 @@ def test_mini_scene_purpose_binding_and_a_new_uv_set_beside_the_rejected_st(mini
     np.testing.assert_array_equal(
         np.asarray(primvar.ComputeFlattened()), np.load(Path(plain.texture[0]).parent / "st.npy")
     )
-    reader = out.GetPrimAtPath(f"{plain.material}/TexCoordReader")
-    assert reader.GetAttribute("inputs:varname").Get() == "st_styletex"
+    _, _, _, reader = shader_network(out, plain.material)
+    assert reader.GetInput("varname").Get() == "st_styletex"
 
 
 def test_a_new_uv_set_never_takes_an_authored_primvar_name(mini):
@@ -424,7 +443,10 @@ def test_instance_layer_binds_the_mesh_and_its_subsets_inside_the_prototype(mini
         for name in ("Left", "Right"):
             subset = out.GetPrimAtPath(f"{root}/Geo/{name}")
             assert subset.IsInstanceProxy()
-            assert bound(subset) == expected  # the subsets' own red binding is overridden
+            # The subsets' own red binding is overridden by an edit of that red material.
+            material = out.GetPrimAtPath(bound(subset))
+            assert material.GetParent().GetPath() == out.GetPrimAtPath(expected).GetParent().GetPath()
+            assert material.GetCustomDataByKey("styletex:sourcePrim") == inst.prim
     assert len(out.GetPrototypes()) == 1
     assert new_errors(mini["stage"], out) == []
 
@@ -459,7 +481,8 @@ def test_mini_car_kit_asset_bindings_and_validation(tmp_path):
     for result in results:
         assert bound(out.GetPrimAtPath(result.prim)) == result.material
         for subset in result.subsets:
-            assert bound(out.GetPrimAtPath(subset)) == result.material
+            material = out.GetPrimAtPath(bound(out.GetPrimAtPath(subset)))
+            assert material.GetCustomDataByKey("styletex:sourcePrim") == result.prim
     assert new_errors(stage, out) == []
 
 

@@ -14,6 +14,7 @@ from pxr import Usd, UsdGeom, UsdShade
 from styletex_usd.io.images import write_texture
 from styletex_usd.naming import prim_slug
 from styletex_usd.results import ObjectResult
+from styletex_usd.scene.material_edit import base_color_texture
 from styletex_usd.scene.validate import new_errors
 from styletex_usd.scene.write_layer import material_path_for, write_output_layer
 
@@ -82,7 +83,7 @@ def test_every_scanned_mesh_renders_with_its_new_material(tmp_path, relative):
             assert UsdGeom.PrimvarsAPI(prim).HasPrimvar(result.uv_primvar), prim.GetPath()
         for subset in result.subsets:
             material, _ = UsdShade.MaterialBindingAPI(out.GetPrimAtPath(subset)).ComputeBoundMaterial()
-            assert str(material.GetPath()) == result.material, subset
-        shader = UsdShade.Shader(out.GetPrimAtPath(f"{result.material}/BaseColorTexture"))
+            assert material.GetPrim().GetCustomDataByKey("styletex:sourcePrim") == result.prim, subset
+        shader = base_color_texture(UsdShade.Material(out.GetPrimAtPath(result.material)))
         assert shader.GetInput("file").Get().resolvedPath, result.prim
     assert new_errors(stage, out) == []

@@ -54,9 +54,33 @@ def validate_stage(stage) -> list[str]:
 
 
 def new_errors(input_stage, output_stage) -> list[str]:
-    """Errors on ``output_stage`` that ``input_stage`` does not also have."""
+    """Errors on ``output_stage`` that ``input_stage`` does not also have. A new material that edits
+    an old one (``material_edit``) carries the old one's inputs as they were, problems included: a
+    problem at a site inside it counts as the old material's at the same site under the old path."""
     before = {p.key for p in validation_problems(input_stage)}
-    return [str(p) for p in validation_problems(output_stage) if p.key not in before]
+    return [
+        str(p)
+        for p in validation_problems(output_stage)
+        if p.key not in before and (p.identifier, _as_source_sites(output_stage, p.sites)) not in before
+    ]
+
+
+def _as_source_sites(stage, sites: tuple[str, ...]) -> tuple[str, ...]:
+    from pxr import Sdf
+
+    out = []
+    for site in sites:
+        path = Sdf.Path(site) if site.startswith("/") and Sdf.Path.IsValidPathString(site) else None
+        prim_path = path.GetPrimPath() if path is not None else None  # a layer's file name is no path
+        while prim_path is not None and prim_path.pathElementCount > 0:
+            prim = stage.GetPrimAtPath(prim_path)
+            source = prim.GetCustomDataByKey("styletex:sourceMaterial") if prim else None
+            if source:
+                site = str(path.ReplacePrefix(prim_path, Sdf.Path(source)))
+                break
+            prim_path = prim_path.GetParentPath()
+        out.append(site)
+    return tuple(sorted(out))
 
 
 def _site(site) -> str:

@@ -68,6 +68,7 @@ from ..io.atomic import atomic_path
 from ..naming import prim_slug
 from ..results import ObjectResult, results_digest
 from .instancing import classes_scope_path, copy_into, instance_material_path, is_instanced, plan_instancing
+from .material_edit import MaterialEdit, add_reference, author_edit, plan_edit
 from .stage_io import captured_usd_diagnostics
 
 MATERIAL_PREFIX = "StyleTex_"
@@ -187,7 +188,7 @@ def write_output_layer(
     if instanced:
 
         def author_look(composed, mesh_path, material_path, source, result):
-            _author_look(composed, mesh_path, material_path, source, result, anchor)
+            _author_look(composed, mesh_path, material_path, source, result, anchor, stage)
 
         plan = plan_instancing(
             stage, instanced, scope=classes_scope_path(looks), author_look=author_look, class_name=material_name
@@ -204,20 +205,27 @@ def write_output_layer(
         out = Usd.Stage.Open(layer, Usd.Stage.LoadNone)
         if plain:
             _define_looks_scope(stage, out, looks)
+        references: list[tuple[str, str]] = []  # (new material, old material): added once authored
         for result in plain:
             material_path = result.material or material_path_for(stage, result.prim)
             _check_material_path(material_path, looks, result.prim)
-            material = _author_material(out, material_path, result, anchor)
+            materials = _Materials(stage, out, result, anchor, references)
+            material = materials.get(stage.GetPrimAtPath(result.prim), material_path)
             for target in sorted(set(result.bind_targets)):
                 _bind_one(stage, out, target, material, result.prim)
             for subset in sorted(set(result.subsets)):
-                _bind_one(stage, out, subset, material, result.prim)
+                subset_material = materials.get(stage.GetPrimAtPath(subset), f"{looks}/{material_name(subset)}")
+                _bind_one(stage, out, subset, subset_material, result.prim)
             if result.uv_values:
                 _author_new_uvs(out, result.prim, stage.GetPrimAtPath(result.prim), result)
-        if plan is not None:
-            copy_into(plan, layer)
         _restore_overs(stage, layer, looks)
-        with captured_usd_diagnostics():  # ``out`` recomposes over the input: said when it was opened
+        # From here ``out`` recomposes with references to the input's materials, which it can only
+        # resolve once the input is sublayered (last): what USD says meanwhile is not the user's.
+        with captured_usd_diagnostics():
+            if plan is not None:
+                copy_into(plan, layer)
+            for material_path, source in references:
+                add_reference(layer, material_path, source)
             layer.subLayerPaths.append(relative_asset_path(scene_path, anchor))
         if not layer.Save():
             raise OutputError(f"cannot write the output layer @{layer_path}@: check free space and permissions.")
@@ -303,18 +311,56 @@ def udim_pattern(path: str) -> str:
     return str(Path(path).with_name(f"{match.group(1)}.<UDIM>{match.group(3)}"))
 
 
-def _author_material(out, material_path: str, result: ObjectResult, anchor: Path):
+class _Materials:
+    """The new materials of one result: one per old material among the mesh and its subsets (each
+    an edit of its old material, ``material_edit``), or a new UsdPreviewSurface where none can be
+    edited. ``references`` collects the (new, old) pairs whose internal reference is still to add."""
+
+    def __init__(self, stage, out, result: ObjectResult, anchor: Path, references: list | None) -> None:
+        self.stage, self.out, self.result, self.anchor = stage, out, result, anchor
+        self.references = references
+        self.made: dict[str, object] = {}  # old material (or "" for none) -> new material
+
+    def get(self, source_prim, material_path: str):
+        edit = plan_edit(self.stage, source_prim) if source_prim else "not in the scene"
+        key = edit.source if isinstance(edit, MaterialEdit) else ""
+        if key not in self.made:
+            self.made[key] = _author_material(
+                self.out, material_path, self.result, self.anchor, edit=edit, references=self.references
+            )
+        return self.made[key]
+
+
+def _author_material(
+    out, material_path: str, result: ObjectResult, anchor: Path, *, edit=None, references: list | None = None
+):
+    """The new material at ``material_path``: an edit of the old one when ``edit`` is a
+    ``MaterialEdit`` (its reference added at once on a composed stage, or queued on
+    ``references``), else a new UsdPreviewSurface reading the texture."""
     from pxr import Gf, Sdf, UsdShade
 
     texture, color_space, exr = _texture_choice(result)
     if not result.uv_primvar:
         raise OutputError(f"<{result.prim}>: its result names no UV primvar; rerun with --force to recompute it.")
+    if isinstance(edit, MaterialEdit):
+        file = relative_asset_path(texture, anchor)
+        material = author_edit(
+            out,
+            material_path,
+            edit,
+            file=file,
+            color_space=color_space,
+            uv_primvar=result.uv_primvar,
+            alpha=result.alpha,
+        )
+        _mark_material(material, result, exr, anchor)
+        if references is None:
+            add_reference(out.GetEditTarget().GetLayer(), material_path, edit.source)
+        else:
+            references.append((material_path, edit.source))
+        return material
     material = UsdShade.Material.Define(out, material_path)
-    material.GetPrim().SetCustomDataByKey("styletex:sourcePrim", result.prim)
-    material.GetPrim().SetCustomDataByKey("styletex:key", result.key)
-    if exr is not None:
-        attr = material.GetPrim().CreateAttribute(EXR_ATTRIBUTE, Sdf.ValueTypeNames.Asset, custom=True)
-        attr.Set(Sdf.AssetPath(relative_asset_path(exr, anchor)))
+    _mark_material(material, result, exr, anchor)
 
     reader = UsdShade.Shader.Define(out, f"{material_path}/TexCoordReader")
     reader.CreateIdAttr("UsdPrimvarReader_float2")
@@ -342,7 +388,20 @@ def _author_material(out, material_path: str, result: ObjectResult, anchor: Path
     return material
 
 
-def _author_look(out, mesh_path: str, material_path: str, source, result: ObjectResult, anchor: Path) -> None:
+def _mark_material(material, result: ObjectResult, exr: str | None, anchor: Path) -> None:
+    """What every new material records: the prim it was made for, its key, and the EXR master."""
+    from pxr import Sdf
+
+    material.GetPrim().SetCustomDataByKey("styletex:sourcePrim", result.prim)
+    material.GetPrim().SetCustomDataByKey("styletex:key", result.key)
+    if exr is not None:
+        attr = material.GetPrim().CreateAttribute(EXR_ATTRIBUTE, Sdf.ValueTypeNames.Asset, custom=True)
+        attr.Set(Sdf.AssetPath(relative_asset_path(exr, anchor)))
+
+
+def _author_look(
+    out, mesh_path: str, material_path: str, source, result: ObjectResult, anchor: Path, stage=None
+) -> None:
     """One instanced mesh's look in its class (``scene/instancing.py``; ``out`` is a stage whose
     edit target is the layer being planned): the material in the class, its binding on the mesh
     and subsets, new UVs. ``source`` is the mesh as seen through the first instance on the input
@@ -350,9 +409,10 @@ def _author_look(out, mesh_path: str, material_path: str, source, result: Object
     from pxr import Sdf, UsdGeom
 
     UsdGeom.Scope.Define(out, Sdf.Path(material_path).GetParentPath())
-    material = _author_material(out, material_path, result, anchor)
-    _bind_prim(out, mesh_path, source, material)
     stage = source.GetStage()
+    materials = _Materials(stage, out, result, anchor, None)
+    material = materials.get(source, material_path)
+    _bind_prim(out, mesh_path, source, material)
     for subset in sorted(set(result.subsets)):
         subset_source = stage.GetPrimAtPath(subset)
         if not subset_source or not Sdf.Path(subset).HasPrefix(source.GetPath()):
@@ -361,7 +421,10 @@ def _author_look(out, mesh_path: str, material_path: str, source, result: Object
                 "rerun with --force if the scene changed since it was textured."
             )
         relative = Sdf.Path(subset).MakeRelativePath(source.GetPath())
-        _bind_prim(out, Sdf.Path(mesh_path).AppendPath(relative), subset_source, material)
+        subset_path = str(Sdf.Path(material_path).GetParentPath().AppendChild(material_name(subset)))
+        _bind_prim(
+            out, Sdf.Path(mesh_path).AppendPath(relative), subset_source, materials.get(subset_source, subset_path)
+        )
     if result.uv_values:
         _author_new_uvs(out, mesh_path, source, result)
 
