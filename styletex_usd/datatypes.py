@@ -114,6 +114,10 @@ class BaseColor:
     texture: np.ndarray | None = None  # (H, W, 3) float32 sRGB, row 0 = top (t = 1)
     texture_uv: np.ndarray | None = None  # (F, 3, 2) float32 st per triangle corner (USD convention, t up)
     textured: np.ndarray | None = None  # (F,) bool: the triangles that read ``texture``; None = all
+    # A cut-out: the opacity the material reads from ``texture``'s own alpha (scale and bias applied),
+    # same size as ``texture``, and its opacityThreshold (0: blended, not cut).
+    alpha: np.ndarray | None = None  # (H, W) float32 in [0, 1]
+    opacity_threshold: float = 0.0
 
     def color_at(self, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
         """(N, 3) float32 sRGB at surface points given as triangle index (N,) and barycentric (N, 2)
@@ -134,6 +138,32 @@ class BaseColor:
             st = np.einsum("nk,nkc->nc", weights[use], self.texture_uv[tri[use]].astype(np.float64))
             out[use] = _bilinear_wrap(self.texture, st)
         return out.astype(np.float32)
+
+    def visibility_at(self, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
+        """(N,) float32 in [0, 1]: how much of each surface point the old material shows. 1 without a
+        cut-out; with one, the texture's alpha, or 0/1 against ``opacity_threshold`` when that is
+        above 0 (UsdPreviewSurface's masked mode). A transparent point is no part of the old look."""
+        import numpy as np
+
+        opacity = self.opacity_at(triangle, barycentric)
+        if self.opacity_threshold > 0.0:
+            return (opacity >= self.opacity_threshold).astype(np.float32)
+        return opacity
+
+    def opacity_at(self, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
+        """(N,) float32: the alpha the old material reads at each point (1 off the texture)."""
+        import numpy as np
+
+        tri = np.asarray(triangle, dtype=np.int64).reshape(-1)
+        out = np.ones(tri.size, dtype=np.float64)
+        if self.alpha is None or self.texture_uv is None:
+            return out.astype(np.float32)
+        uv = np.asarray(barycentric, dtype=np.float64).reshape(-1, 2)
+        weights = np.stack([1.0 - uv[:, 0] - uv[:, 1], uv[:, 0], uv[:, 1]], axis=1)
+        use = np.ones(tri.size, dtype=bool) if self.textured is None else self.textured[tri]
+        st = np.einsum("nk,nkc->nc", weights[use], self.texture_uv[tri[use]].astype(np.float64))
+        out[use] = _bilinear_wrap(self.alpha[..., None], st)[:, 0]
+        return np.clip(out, 0.0, 1.0).astype(np.float32)
 
 
 def _bilinear_wrap(texture: np.ndarray, st: np.ndarray) -> np.ndarray:

@@ -52,6 +52,9 @@ class ObjectResult:
     # How its texture was sized (``geometry.texture_layout.TextureLayout.describe``): size, achieved
     # texel density, what capped it, the layout ("single", "udim", "tiled") and where its UVs came from.
     texels: dict[str, Any] | None = None
+    # Whether the texture carries the old look's cut-out alpha (its fourth channel), which the
+    # material's opacity then reads in place of the old texture's.
+    alpha: bool = False
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)

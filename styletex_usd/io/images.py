@@ -139,6 +139,37 @@ def read_image_rgb(path: Path, *, max_side: int | None = None) -> np.ndarray:
     return np.clip(out, 0.0, 1.0).astype(np.float32)
 
 
+def read_image_alpha(path: Path, *, max_side: int | None = None) -> np.ndarray | None:
+    """The image's alpha as (H, W) float32 in [0, 1] (None when it has none), shrunk exactly as
+    ``read_image_rgb`` shrinks the colours, so the two line up texel for texel."""
+    import OpenImageIO as oiio
+
+    hints = oiio.ImageSpec()
+    hints.attribute("oiio:UnassociatedAlpha", 1)
+    inp = oiio.ImageInput.open(str(path), hints)
+    if inp is None:
+        raise InputError(f"@{path}@: not a readable image ({_oiio_error(oiio)}); re-export it as PNG or JPEG.")
+    try:
+        spec = inp.spec()
+        n = spec.nchannels
+        index = spec.alpha_channel if spec.alpha_channel >= 0 else (n - 1 if n in (2, 4) else -1)
+        if index < 0:
+            return None
+        raw = inp.read_image(0, 0, index, index + 1, oiio.FLOAT)
+        if raw is None or inp.has_error:
+            raise InputError(f"@{path}@: image data is truncated or corrupt; re-export it as PNG or JPEG.")
+    finally:
+        inp.close()
+    alpha = np.clip(np.nan_to_num(np.asarray(raw, np.float32).reshape(spec.height, spec.width), nan=1.0), 0.0, 1.0)
+    h, w = alpha.shape
+    if max_side is not None and max(h, w) > max_side:
+        scale = max_side / max(h, w)
+        new_h, new_w = max(1, round(h * scale)), max(1, round(w * scale))
+        alpha = area_weights(h, new_h, sparse=True) @ alpha
+        alpha = (area_weights(w, new_w, sparse=True) @ np.ascontiguousarray(alpha.T)).T
+    return np.ascontiguousarray(np.clip(alpha, 0.0, 1.0), dtype=np.float32)
+
+
 def is_linear_image(path: Path) -> bool:
     """Whether ``read_image_rgb`` takes the file's values as linear (and so encodes them to sRGB):
     for a reader told otherwise by a colour space the scene names. InputError if unreadable."""
@@ -215,7 +246,8 @@ def _oiio_error(oiio) -> str:
 
 
 def write_texture(path: Path, rgb: np.ndarray, fmt: str) -> None:
-    """Write (H, W, 3) sRGB floats (row 0 = top): ``"png"`` 8-bit sRGB, ``"exr"`` half linear,
+    """Write (H, W, 3) sRGB floats (row 0 = top), or (H, W, 4) with a straight alpha (a cut-out's
+    mask, kept from the old texture): ``"png"`` 8-bit sRGB, ``"exr"`` half linear,
     ``"tx"`` 8-bit sRGB tiled (64x64) with every MIP level down to 1x1 and periodic wrap modes (the
     material wraps "repeat"), the texture format OpenImageIO-based renderers (Arnold...) read
     without converting. PNG and EXR bytes depend only on the pixels; a ``.tx`` also carries the
@@ -224,13 +256,15 @@ def write_texture(path: Path, rgb: np.ndarray, fmt: str) -> None:
     Atomic: a reader sees no file or the whole file. OutputError names the file on any failure."""
     path = Path(path)
     rgb = np.asarray(rgb, dtype=np.float32)
-    if rgb.ndim != 3 or rgb.shape[2] != 3:
-        raise ValueError(f"write_texture wants (H, W, 3) colors, got {rgb.shape}")
+    if rgb.ndim != 3 or rgb.shape[2] not in (3, 4):
+        raise ValueError(f"write_texture wants (H, W, 3) colors or (H, W, 4) with alpha, got {rgb.shape}")
+    alpha = np.clip(rgb[..., 3:], 0.0, 1.0)  # straight (unassociated): a cut-out's mask, colours kept whole
+    rgb = np.clip(rgb[..., :3], 0.0, 1.0)
     if fmt in ("png", "tx"):
-        pixels = np.round(np.clip(rgb, 0.0, 1.0) * 255.0).astype(np.uint8)
+        pixels = np.round(np.concatenate([rgb, alpha], axis=2) * 255.0).astype(np.uint8)
         pixel_type, colorspace, extra = "uint8", SRGB_COLORSPACE, {}
     elif fmt == "exr":
-        pixels = srgb_to_linear(np.clip(rgb, 0.0, 1.0)).astype(np.float16)
+        pixels = np.concatenate([srgb_to_linear(rgb), alpha], axis=2).astype(np.float16)
         # An empty DateTime keeps OpenEXR's writer from stamping the clock into the header, so the
         # same texture is the same bytes (determinism, resume and farm checks compare bytes).
         pixel_type, colorspace, extra = "half", LINEAR_COLORSPACE, {"compression": "zip", "DateTime": ""}
@@ -257,6 +291,9 @@ def _write_oiio(tmp: Path, pixels: np.ndarray, pixel_type: str, colorspace: str,
     spec.attribute("oiio:ColorSpace", colorspace)
     for key, value in extra.items():
         spec.attribute(key, value)
+    if c == 4:
+        spec.alpha_channel = 3
+        spec.attribute("oiio:UnassociatedAlpha", 1)  # the colours are stored whole, not premultiplied
     out = oiio.ImageOutput.create(str(tmp))
     if out is None:
         raise OSError(f"no writer for {tmp.suffix}: {_oiio_error(oiio)}")
@@ -278,6 +315,8 @@ def _make_tx(tmp: Path, pixels: np.ndarray, colorspace: str) -> None:
     h, w, c = pixels.shape
     spec = oiio.ImageSpec(w, h, c, "uint8")
     spec.attribute("oiio:ColorSpace", colorspace)
+    if c == 4:
+        spec.alpha_channel = 3
     buf = oiio.ImageBuf(spec)
     if not buf.set_pixels(oiio.ROI(0, w, 0, h, 0, 1, 0, c), np.ascontiguousarray(pixels)):
         raise OSError(buf.geterror() or "cannot set pixels")

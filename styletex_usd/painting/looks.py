@@ -133,8 +133,12 @@ def scene_look(items: list[tuple[MeshData, BaseColor | None]], *, samples: int =
         s = np.sqrt(r1)
         bary = np.stack([s * (1 - r2), s * r2], axis=1)  # uniform over each triangle
         rgb = np.full((samples, 3), BaseColor.NONE_GREY) if base is None else base.color_at(tri, bary)
+        # A cut-out's transparent texels (a leaf card's background) are no part of what it shows.
+        seen = np.ones(samples) if base is None else base.visibility_at(tri, bary).astype(np.float64)
+        if not seen.any():
+            continue
         colours.append(srgb_to_lab(rgb))
-        weights.append(np.full(samples, total / samples))
+        weights.append(seen * (total / samples))
         count += 1
     if not colours:
         return SceneLook.from_samples(np.zeros((1, 3)), np.ones(1), 0)

@@ -137,7 +137,7 @@ def texture_object(
 ) -> ObjectResult:
     """Optimise and bake (or, for a painting guidance, paint) one object's texture(s) into
     ``folder``, sized to ``texel_density`` (``texels.layout_object``); return its (unsaved) result."""
-    from .texels import layout_object, new_uv_primvar, save_new_uvs, write_textures
+    from .texels import carry_alpha, layout_object, new_uv_primvar, save_new_uvs, write_textures
 
     mesh, layout = layout_object(
         mesh, config, density=texel_density, tileable=guidance.paints_texture, tile_world=tile_world
@@ -163,6 +163,7 @@ def texture_object(
             mesh, style_feature, prompts, config, guidance, seed, reporter, layout=layout
         )
 
+    images = carry_alpha(mesh, layout, images, base_color, config.bake.padding)
     textures = write_textures(folder, layout, images, config.bake.formats)
     uv_values = save_new_uvs(folder, mesh)
     return ObjectResult(
@@ -176,6 +177,7 @@ def texture_object(
         uv_primvar=new_uv_primvar(mesh, uv_names),
         uv_values=uv_values,
         texels=layout.describe(),
+        alpha=any(image.shape[-1] == 4 for image in images),
         bind_targets=list(mesh.instance_roots) if mesh.instanced else [mesh.prim_path],
         subsets=[s.path for s in mesh.subsets if s.family == "materialBind"],
         prompt=prompts.prompt,

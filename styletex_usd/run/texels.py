@@ -45,6 +45,27 @@ def write_textures(folder: Path, layout: TextureLayout, images: list[np.ndarray]
     return written
 
 
+def carry_alpha(mesh: MeshData, layout: TextureLayout, images: list[np.ndarray], base_color, padding: int):
+    """``images`` with the old look's cut-out alpha as a fourth channel, texel for texel through the
+    new UVs (gutters padded like the colours), so the new texture keeps the card's silhouette once
+    the material reads its alpha. As they are when the old look has no cut-out, and for a repeating
+    ("tiled") texture, which cannot hold one surface's mask."""
+    if base_color is None or getattr(base_color, "alpha", None) is None or layout.kind == "tiled":
+        return images
+    from ..uv_raster import pad_gutters, rasterize_uv
+
+    out = []
+    for tile, rgb in zip(layout.tiles, images, strict=True):
+        raster = rasterize_uv(layout.tile_corners(mesh, tile), tile.side)
+        covered = raster.covered
+        alpha = np.ones((tile.side, tile.side, 1), np.float32)
+        triangle = np.asarray(tile.triangles, np.int64)[raster.triangle[covered]]
+        alpha[covered, 0] = base_color.opacity_at(triangle, raster.barycentric[covered])
+        alpha = pad_gutters(alpha, covered, padding)
+        out.append(np.concatenate([np.asarray(rgb, np.float32)[..., :3], alpha], axis=2))
+    return out
+
+
 def is_new_uv_set(mesh: MeshData) -> bool:
     """Whether the material reads UVs the run made (xatlas, repacked, tiled) rather than authored ones."""
     return not mesh.uv.source.startswith("existing:")

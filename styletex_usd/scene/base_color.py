@@ -31,6 +31,7 @@ a node this reader does not know): a scene oddity never raises here; ``source`` 
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import math
 from dataclasses import dataclass
@@ -41,7 +42,7 @@ from pxr import Ar, Tf, Usd, UsdGeom, UsdShade
 
 from ..datatypes import BaseColor, MeshData
 from ..errors import InputError
-from ..io.images import is_linear_image, linear_to_srgb, read_image_rgb, srgb_to_linear
+from ..io.images import is_linear_image, linear_to_srgb, read_image_alpha, read_image_rgb, srgb_to_linear
 from .look_source import DISPLAY, PREVIEW, MaterialLook, material_look
 from .mtlx_graph import MtlxLook
 from .primvars import flatten_to_corners, primvar_elements
@@ -49,7 +50,7 @@ from .primvars import flatten_to_corners, primvar_elements
 MAX_TEXTURE_SIDE = 2048
 PREVIEW_DIFFUSE_DEFAULT = (0.18, 0.18, 0.18)  # UsdPreviewSurface's diffuseColor fallback (linear)
 # Bumped whenever the same scene would give other colours, so keys built on an identity change too.
-IDENTITY_VERSION = "styletex-base-color/2"  # 2: MaterialX materials are read
+IDENTITY_VERSION = "styletex-base-color/3"  # 2: MaterialX materials are read; 3: cut-outs' alpha
 _CHANNELS = ("rgb", "r", "g", "b")
 _MAX_ST_NODES = 8  # UsdTransform2d nodes followed before a chain is taken for a cycle
 
@@ -85,6 +86,11 @@ class _TextureNode:
     bias: tuple[float, ...]
     st: _StSource
     encoding: str = ""  # "srgb" / "linear" as a MaterialX colour space says; "": the file decides
+    # A cut-out: the surface's opacity reads this texture's alpha (times alpha_scale plus alpha_bias).
+    alpha: bool = False
+    alpha_scale: float = 1.0
+    alpha_bias: float = 0.0
+    opacity_threshold: float = 0.0
 
 
 @dataclass
@@ -107,6 +113,7 @@ class _LoadedTexture:
     image: np.ndarray  # (H, W, 3) float32 sRGB
     corners: np.ndarray  # (F, 3, 2) float32 st
     file_sha256: str
+    alpha: np.ndarray | None = None  # (H, W) float32 opacity, for a cut-out
 
 
 @dataclass
@@ -188,6 +195,7 @@ class _Reader:
             b"texture",
             loaded.file_sha256.encode(),
             f"{node.channel} {node.scale} {node.bias} {node.encoding} {MAX_TEXTURE_SIDE}".encode(),
+            f"alpha {node.alpha} {node.alpha_scale} {node.alpha_bias} {node.opacity_threshold}".encode(),
             _array_bytes(loaded.corners),
             _array_bytes(textured),
         ]
@@ -198,6 +206,8 @@ class _Reader:
             texture=loaded.image,
             texture_uv=loaded.corners,
             textured=None if textured.all() else textured,
+            alpha=loaded.alpha,
+            opacity_threshold=node.opacity_threshold if loaded.alpha is not None else 0.0,
         )
 
     # -- which material each triangle shows ------------------------------------------------------
@@ -342,7 +352,30 @@ class _Reader:
         node, problem = self._texture_node(upstream, name)
         if node is None:
             return _Look(f"{label} (texture <{upstream.GetPath()}> {problem})", color=fallback)
-        return _Look(f"diffuse texture @{node.asset}@", color=fallback, texture=node, texture_label=label)
+        node = self._cut_out(shader, upstream, node)
+        what = "diffuse texture, its alpha the opacity" if node.alpha else "diffuse texture"
+        return _Look(f"{what} @{node.asset}@", color=fallback, texture=node, texture_label=label)
+
+    def _cut_out(self, shader, texture, node: _TextureNode) -> _TextureNode:
+        """``node`` marked as a cut-out when the surface's opacity reads the same texture's alpha
+        (the usual export of a leaf, a fence, a decal), with that channel's scale and bias."""
+        opacity = shader.GetInput("opacity")
+        sources = opacity.GetValueProducingAttributes() if opacity else []
+        if not sources or sources[0].GetPrim().GetPath() != texture.GetPath():
+            return node
+        name, kind = UsdShade.Utils.GetBaseNameAndType(sources[0].GetName())
+        if kind != UsdShade.AttributeType.Output or name != "a":
+            return node
+        scale = _floats(_input_value(texture, "scale", self.t)) or (1.0, 1.0, 1.0, 1.0)
+        bias = _floats(_input_value(texture, "bias", self.t)) or (0.0, 0.0, 0.0, 0.0)
+        threshold = _floats(_input_value(shader, "opacityThreshold", self.t)) or (0.0,)
+        return dataclasses.replace(
+            node,
+            alpha=True,
+            alpha_scale=scale[3] if len(scale) > 3 else 1.0,
+            alpha_bias=bias[3] if len(bias) > 3 else 0.0,
+            opacity_threshold=float(min(max(threshold[0], 0.0), 1.0)),
+        )
 
     def _texture_node(self, texture, channel: str) -> tuple[_TextureNode | None, str]:
         asset = _input_value(texture, "file", self.t)
@@ -426,11 +459,20 @@ class _Reader:
                 image = np.clip(image, 0.0, 1.0).astype(np.float32)
         except (OSError, InputError):
             return "unreadable"
+        alpha = None
+        if node.alpha:
+            try:
+                alpha = read_image_alpha(path, max_side=MAX_TEXTURE_SIDE)
+            except InputError:
+                alpha = None
+            if alpha is not None:
+                alpha = np.clip(alpha * node.alpha_scale + node.alpha_bias, 0.0, 1.0).astype(np.float32)
         return _LoadedTexture(
             node=node,
             image=_apply_texture_node(image, node),
             corners=corners,
             file_sha256=hashlib.sha256(data).hexdigest(),
+            alpha=alpha,
         )
 
     def _st_corners(self, st: _StSource) -> np.ndarray | str:
