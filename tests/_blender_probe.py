@@ -81,6 +81,7 @@ def describe(ob) -> dict:
                 "sizes": sizes,
                 "uv_maps": uv_maps,
                 "tiles": tiles,
+                "surface": principled(material),
             }
         )
     return {
@@ -90,6 +91,45 @@ def describe(ob) -> dict:
         "uv_layers": [uv.name for uv in ob.data.uv_layers],
         "faces": len(ob.data.polygons),
     }
+
+
+PRINCIPLED_INPUTS = ("Base Color", "Normal", "Roughness", "Metallic", "Alpha", "Emission Color", "Coat Weight", "IOR")
+
+
+def principled(material) -> dict:
+    """What feeds the material's Principled BSDF, per input: the chain of node types (and the socket
+    read) that feeds it, ending at an image's file name, or its value when nothing is linked."""
+    if material is None or material.node_tree is None:
+        return {}
+    node = next((n for n in material.node_tree.nodes if n.type == "BSDF_PRINCIPLED"), None)
+    if node is None:
+        return {}
+    out = {}
+    for name in PRINCIPLED_INPUTS:
+        socket = node.inputs.get(name)
+        if socket is None:
+            continue
+        if not socket.is_linked:
+            value = socket.default_value
+            out[name] = round(float(value), 4) if isinstance(value, float) else [round(float(v), 4) for v in value]
+            continue
+        chain, current = [], socket
+        for _ in range(8):
+            if not current.is_linked:
+                break
+            link = current.links[0]
+            upstream = link.from_node
+            step = f"{upstream.type}:{link.from_socket.name}"
+            if upstream.type == "TEX_IMAGE" and upstream.image is not None:
+                step += f":{upstream.image.name}"
+            chain.append(step)
+            current = next((i for i in upstream.inputs if i.is_linked and i.type != "VECTOR"), None) or next(
+                (i for i in upstream.inputs if i.is_linked), None
+            )
+            if current is None:
+                break
+        out[name] = chain
+    return out
 
 
 def render(bpy, path: str) -> dict:

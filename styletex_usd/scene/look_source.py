@@ -71,6 +71,23 @@ def _from_file(stage, target, *, note: str) -> MaterialLook:
     return MaterialLook(str(target), found.label, mtlx=look, mtlx_file=found.file, mtlx_sha256=digest)
 
 
+def mtlx_surface(stage, prim, time_code):
+    """The MaterialX surface node (``mtlx_graph.Node``) ``prim``'s old look is read from, or None
+    when that look is not MaterialX."""
+    from .mtlx_files import surface_node
+    from .mtlx_network import RENDER_CONTEXT, UsdNode
+
+    choice = material_look(stage, prim, time_code)
+    if choice.origin == NETWORK:
+        material = UsdShade.Material(stage.GetPrimAtPath(choice.material))
+        shader, _, _ = material.ComputeSurfaceSource(RENDER_CONTEXT)
+        return UsdNode(shader, time_code) if shader else None
+    if choice.mtlx_file:
+        node, _ = surface_node(mtlx_material_for(stage, Sdf.Path(choice.material)))
+        return None if isinstance(node, str) else node
+    return None
+
+
 def bound_material_path(prim) -> Sdf.Path | None:
     """The material the prim's winning binding names, whether or not that prim is on the stage."""
     material, relationship = UsdShade.MaterialBindingAPI(prim).ComputeBoundMaterial()

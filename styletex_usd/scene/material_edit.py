@@ -164,7 +164,7 @@ def author_edit(
         if rewire.output in outputs:
             _connect(out, path.AppendPath(rewire.shader), rewire.input, rewire.type_name, outputs[rewire.output])
     for name in edit.blocked_outputs:
-        attr = out.OverridePrim(path).CreateAttribute(name, Sdf.ValueTypeNames.Token)
+        attr = out.OverridePrim(path).CreateAttribute(name, Sdf.ValueTypeNames.Token, custom=False)
         attr.SetConnections([])
     for relative in edit.inactive:
         out.OverridePrim(path.AppendPath(relative)).SetActive(False)
@@ -179,7 +179,7 @@ def add_reference(layer, material_path: str, source: str) -> None:
 
 def _connect(out, shader_path: Sdf.Path, name: str, type_name: str, source: Sdf.Path) -> None:
     value_type = Sdf.ValueTypeNames.Find(type_name) or Sdf.ValueTypeNames.Color3f
-    attr = out.OverridePrim(shader_path).CreateAttribute(f"inputs:{name}", value_type)
+    attr = out.OverridePrim(shader_path).CreateAttribute(f"inputs:{name}", value_type, custom=False)
     attr.SetConnections([source])
 
 

@@ -78,6 +78,14 @@ def _mtlx_reference(prim):
 
 def file_look(material: MtlxMaterial) -> tuple[MtlxLook | str, str]:
     """(the material's look, or why it cannot be read; the .mtlx file's sha256, "" if unreadable)."""
+    shader, sha256 = surface_node(material)
+    if isinstance(shader, str):
+        return shader, sha256
+    return surface_look(shader), sha256
+
+
+def surface_node(material: MtlxMaterial) -> tuple[MxNode | str, str]:
+    """(the material's surface shader node, or why it cannot be read; the file's sha256)."""
     document = _document(material.file)
     if document.doc is None:
         return f"@{material.file}@ {document.problem}", document.sha256
@@ -88,7 +96,7 @@ def file_look(material: MtlxMaterial) -> tuple[MtlxLook | str, str]:
     shader = shader_input.getConnectedNode() if shader_input is not None else None
     if shader is None:
         return f"'{material.name}' in @{material.file}@ has no surface shader", document.sha256
-    return surface_look(MxNode(shader, material.file)), document.sha256
+    return MxNode(shader, material.file), document.sha256
 
 
 def _document(file: str) -> _Document:

@@ -35,7 +35,7 @@ SURFACES: dict[str, tuple[str, str | None, tuple[float, float, float], float]] =
 IMAGE_NODES = ("image", "tiledimage")
 UV_NODES = ("texcoord", "geompropvalue", "place2d", "multiply", "add", "subtract", "dot")
 # Every category this module names, for turning a USD shader id (ND_<category>_<types>) into one.
-KNOWN_CATEGORIES = tuple(SURFACES) + IMAGE_NODES + UV_NODES + ("constant", "surfacematerial")
+KNOWN_CATEGORIES = tuple(SURFACES) + IMAGE_NODES + UV_NODES + ("constant", "surfacematerial", "normalmap")
 PRIMARY_UV = "st"  # the primvar USD reads for MaterialX texcoord index 0 (UsdMtlx's primary UV set)
 _MAX_NODES = 16  # nodes followed from one input before the chain is taken for a cycle
 _SRGB_SPACES = ("srgb_texture", "srgb", "srgb_rec709", "g22_rec709", "g22_ap1", "srgb_displayp3")

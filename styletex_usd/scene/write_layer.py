@@ -68,7 +68,8 @@ from ..io.atomic import atomic_path
 from ..naming import prim_slug
 from ..results import ObjectResult, results_digest
 from .instancing import classes_scope_path, copy_into, instance_material_path, is_instanced, plan_instancing
-from .material_edit import MaterialEdit, add_reference, author_edit, plan_edit
+from .look_source import bound_material_path
+from .material_edit import SOURCE_KEY, MaterialEdit, add_reference, author_edit, plan_edit
 from .stage_io import captured_usd_diagnostics
 
 MATERIAL_PREFIX = "StyleTex_"
@@ -323,20 +324,35 @@ class _Materials:
 
     def get(self, source_prim, material_path: str):
         edit = plan_edit(self.stage, source_prim) if source_prim else "not in the scene"
-        key = edit.source if isinstance(edit, MaterialEdit) else ""
+        carried: list = []
+        if not isinstance(edit, MaterialEdit) and source_prim:
+            carried = mtlx_carried(self.stage, source_prim)
+        key = edit.source if isinstance(edit, MaterialEdit) else repr(carried)
         if key not in self.made:
-            self.made[key] = _author_material(
-                self.out, material_path, self.result, self.anchor, edit=edit, references=self.references
-            )
+            self.made[key] = material = _author_material(
+                self.out, material_path, self.result, self.anchor, edit=edit, references=self.references,
+                carried=carried,
+            )  # fmt: skip
+            old = bound_material_path(source_prim) if source_prim else None
+            if old is not None and not isinstance(edit, MaterialEdit):  # a MaterialX look: what to switch back to
+                material.GetPrim().SetCustomDataByKey(SOURCE_KEY, str(old))
         return self.made[key]
 
 
 def _author_material(
-    out, material_path: str, result: ObjectResult, anchor: Path, *, edit=None, references: list | None = None
+    out,
+    material_path: str,
+    result: ObjectResult,
+    anchor: Path,
+    *,
+    edit=None,
+    references: list | None = None,
+    carried: list | None = None,
 ):
     """The new material at ``material_path``: an edit of the old one when ``edit`` is a
     ``MaterialEdit`` (its reference added at once on a composed stage, or queued on
-    ``references``), else a new UsdPreviewSurface reading the texture."""
+    ``references``), else a new UsdPreviewSurface reading the texture, with what a MaterialX look
+    set besides its base colour (``carried``, ``mtlx_carry``)."""
     from pxr import Gf, Sdf, UsdShade
 
     texture, color_space, exr = _texture_choice(result)
@@ -382,10 +398,58 @@ def _author_material(
     diffuse = surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f)
     diffuse.Set(Gf.Vec3f(*FALLBACK_GREY))
     diffuse.ConnectToSource(tex_rgb)
-    surface.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(1.0)
-    surface.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
+    if carried:
+        _author_carried(out, material_path, surface, carried, anchor)
+    else:  # nothing to keep: an unlit albedo
+        surface.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(1.0)
+        surface.CreateInput("metallic", Sdf.ValueTypeNames.Float).Set(0.0)
     material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
     return material
+
+
+def _author_carried(out, material_path: str, surface, carried: list, anchor: Path) -> None:
+    """A MaterialX look's other inputs on the new UsdPreviewSurface: values, and textures each
+    through its own reader of the primvar it read (``mtlx_carry``)."""
+    from pxr import Gf, Sdf, UsdShade
+
+    readers: dict[str, object] = {}
+    for item in carried:
+        value_type = Sdf.ValueTypeNames.Find(item.type_name)
+        target = surface.CreateInput(item.name, value_type)
+        if item.texture is None:
+            value = item.value
+            target.Set(float(value) if item.type_name == "float" else Gf.Vec3f(*value))
+            continue
+        texture = item.texture
+        if texture.varname not in readers:
+            reader = UsdShade.Shader.Define(out, f"{material_path}/CarriedTexCoord_{len(readers)}")
+            reader.CreateIdAttr("UsdPrimvarReader_float2")
+            reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set(texture.varname)
+            readers[texture.varname] = reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
+        node = UsdShade.Shader.Define(out, f"{material_path}/Carried_{item.name}")
+        node.CreateIdAttr("UsdUVTexture")
+        node.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(
+            Sdf.AssetPath(relative_asset_path(texture.resolved, anchor))
+        )
+        node.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("raw" if texture.raw else "sRGB")
+        node.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(readers[texture.varname])
+        if texture.scale != (1.0, 1.0, 1.0, 1.0):
+            node.CreateInput("scale", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(*texture.scale))
+        if texture.bias != (0.0, 0.0, 0.0, 0.0):
+            node.CreateInput("bias", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(*texture.bias))
+        kind = Sdf.ValueTypeNames.Float if texture.output == "r" else Sdf.ValueTypeNames.Float3
+        target.ConnectToSource(node.CreateOutput(texture.output, kind))
+
+
+def mtlx_carried(stage, prim) -> list:
+    """What ``prim``'s MaterialX look sets besides its base colour (empty for any other look)."""
+    from pxr import Usd
+
+    from .look_source import mtlx_surface
+    from .mtlx_carry import carried_inputs
+
+    surface = mtlx_surface(stage, prim, Usd.TimeCode.Default())
+    return carried_inputs(surface)[0] if surface is not None else []
 
 
 def _mark_material(material, result: ObjectResult, exr: str | None, anchor: Path) -> None:
