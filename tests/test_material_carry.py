@@ -157,9 +157,7 @@ def test_the_input_is_untouched_and_the_output_adds_no_validation_error(carried)
 
 def test_plan_edit_says_why_a_material_is_not_edited(carried):
     stage = carried["input"]
-    assert "MaterialX" in plan_edit(stage, stage.GetPrimAtPath("/World/Board")) or "mtlx" in plan_edit(
-        stage, stage.GetPrimAtPath("/World/Board")
-    )
+    assert "mtlx network" in plan_edit(stage, stage.GetPrimAtPath("/World/Board"))
     edit = plan_edit(stage, stage.GetPrimAtPath("/World/Crate"))
     assert edit.source == "/World/Looks/CrateMat" and "normal (texture)" in edit.carried
 
@@ -244,3 +242,18 @@ def test_blender_renders_the_cut_out_card_with_its_silhouette(carried, tmp_path)
     assert iou >= 0.9, iou
     # Not the whole card: the cut-out takes effect (the leaf covers ~42 % of it).
     assert after.sum() < 0.8 * (before.sum() / 0.42)
+
+
+def test_inspect_says_what_each_new_material_keeps(carried):
+    result = invoke(["inspect", carried["scene"], "--json"])
+    assert result.exit_code == 0, result.output
+    looks = {o["prim"]: o["look"]["new_material"] for o in json.loads(result.stdout)["objects"]}
+    assert looks["/World/Crate"]["how"] == "edit" and looks["/World/Crate"]["source"] == "/World/Looks/CrateMat"
+    assert {"normal (texture)", "roughness (texture)", "occlusion (texture)", "metallic"} <= set(
+        looks["/World/Crate"]["inputs"]
+    )
+    assert looks["/World/Fern"]["inputs"] == ["opacity (texture)", "opacityThreshold"]
+    assert looks["/World/Board"]["how"] == "new" and "mtlx" in looks["/World/Board"]["why"]
+    assert "normal (texture)" in looks["/World/Board"]["inputs"]
+    table = invoke(["inspect", carried["scene"]])
+    assert "keeps: " in table.stderr and "new surface, keeps: " in table.stderr

@@ -119,21 +119,33 @@ def old_looks(stage, objects, time) -> dict[str, dict[str, Any]]:
     from pxr import Usd
 
     from ..scene.look_source import describe
+    from ..scene.material_edit import carried_summary
 
     time_code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
     looks: dict[str, dict[str, Any]] = {}
+    carried: dict[str | None, dict[str, Any]] = {}  # per old material: many meshes share one
     for mesh in objects:
         for path in [mesh.prim_path, *(s.path for s in mesh.subsets if s.family == "materialBind")]:
             prim = stage.GetPrimAtPath(path)
             if prim:
-                looks[path] = describe(stage, prim, time_code)
+                look = describe(stage, prim, time_code)
+                if look["material"] not in carried or look["material"] is None:
+                    carried[look["material"]] = carried_summary(stage, prim, time_code)
+                looks[path] = look | {"new_material": carried[look["material"]]}
     return looks
 
 
 def look_label(look: dict[str, Any] | None) -> str:
     if not look:
         return "-"
-    return look["source"] + (f"\n{look['texture']}" if look.get("texture") else "")
+    label = look["source"] + (f"\n{look['texture']}" if look.get("texture") else "")
+    new = look.get("new_material")
+    if new:
+        kept = ", ".join(new["inputs"]) or "nothing else"
+        label += f"\nkeeps: {kept}" if new["how"] == "edit" else f"\nnew surface, keeps: {kept}"
+        if new["not_carried"]:
+            label += f"\nnot carried: {'; '.join(new['not_carried'])}"
+    return label
 
 
 def uv_verdicts(stage, objects, *, uv_name: str | None, time) -> dict[str, dict[str, Any]]:

@@ -56,7 +56,7 @@ def ensure_uvs(mesh: MeshData, config: UnwrapConfig | None = None) -> MeshData:
             return mesh
         warnings.append(
             f"<{mesh.prim_path}>: UV set '{mesh.uv.name}' is unusable ({problem}); "
-            "using new xatlas UVs (authored as faceVarying primvars:st)."
+            "using new xatlas UVs (a new faceVarying UV set beside the authored one, which stays as it is)."
         )
     try:
         corners = xatlas_corners(mesh.points, mesh.triangles, config, faces=mesh.triangle_face)

@@ -286,3 +286,20 @@ def base_color_texture(material) -> UsdShade.Shader | None:
     surface = preview_surface(material)
     path = _base_texture(surface.GetInput(BASE_INPUT)) if surface else None
     return UsdShade.Shader(material.GetPrim().GetStage().GetPrimAtPath(path)) if path else None
+
+
+def carried_summary(stage, prim, time_code=None) -> dict:
+    """For ``inspect``: how the new material of ``prim`` relates to its old one and what it keeps
+    besides the base colour: ``{"how": "edit" | "new", "source": old material or None, "inputs":
+    [...], "not_carried": [...], "why": why it is not an edit, or None}``."""
+    from .look_source import mtlx_surface
+    from .mtlx_carry import carried_inputs
+
+    time_code = Usd.TimeCode.Default() if time_code is None else time_code
+    edit = plan_edit(stage, prim, time_code)
+    if isinstance(edit, MaterialEdit):
+        return {"how": "edit", "source": edit.source, "inputs": list(edit.carried), "not_carried": [], "why": None}
+    surface = mtlx_surface(stage, prim, time_code)
+    carried, skipped = carried_inputs(surface) if surface is not None else ([], [])
+    inputs = [f"{c.name} (texture)" if c.texture is not None else c.name for c in carried]
+    return {"how": "new", "source": None, "inputs": inputs, "not_carried": skipped, "why": edit}
