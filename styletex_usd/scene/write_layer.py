@@ -2,8 +2,11 @@
 
 The layer sublayers the input scene by a relative path and adds, per successfully textured object:
 
-- a Material ``StyleTex_<slug>`` (UsdPreviewSurface <- UsdUVTexture <- UsdPrimvarReader_float2) in
-  the default prim's ``Looks`` scope;
+- a Material ``StyleTex_<slug>`` in the default prim's ``Looks`` scope: an edit of the old material
+  (an internal reference to it with the base colour re-pointed, ``material_edit``), or where none
+  can be edited a new UsdPreviewSurface <- UsdUVTexture <- UsdPrimvarReader_float2 network that
+  carries what a MaterialX look set besides its base colour (``mtlx_carry``); one per distinct old
+  material of the mesh and its subsets;
 - a direct binding of that Material on the mesh and on every ``materialBind`` GeomSubset of it;
 - for a new UV set (xatlas, authored islands repacked, tile units on a huge surface), a new
   faceVarying primvar on the mesh under a name of its own: ``st`` where the mesh has no ``st``
@@ -32,8 +35,9 @@ Why these choices:
 - **Wrap "repeat".** The baker pads every island's gutter, so at island borders both modes sample
   written texels; authored UVs that tile outside [0, 1] (a common pipeline habit) then wrap the way
   the texture was sampled rather than smearing its border, as "clamp" would.
-- **Unlit albedo.** The texture is the stylised base color, so roughness is 1 and metallic 0; the
-  texture's fallback (and the surface's own diffuseColor) is mid grey, shown if the file is missing.
+- **Everything but the base colour kept.** An edited material keeps every input of the old one; a
+  new one with nothing to carry is an unlit albedo (roughness 1, metallic 0). The texture's fallback
+  (and a new surface's own diffuseColor) is mid grey, shown if the file is missing.
 - **Bindings on the meshes.** Every binding is on the mesh (and its subsets) itself, never on an
   ancestor with ``strongerThanDescendants``: some importers (Blender's) read only the mesh's own
   binding, and must show what Hydra shows. For instanced meshes that binding reaches the mesh in
