@@ -105,6 +105,13 @@ class Palette:
         low = codes.min(axis=0)
         span = codes.max(axis=0) - low + 1
         keys = ((codes[:, 0] - low[0]) * span[1] + (codes[:, 1] - low[1])) * span[2] + (codes[:, 2] - low[2])
-        _, first, inverse = np.unique(keys, return_index=True, return_inverse=True)
-        _, index = self._tree.query(codes[first] * (QUERY_STEP * LIGHTNESS_WEIGHT), k=1)
-        return self.rgb[index[inverse]].reshape(lab.shape)
+        del codes
+        unique, inverse = np.unique(keys, return_inverse=True)
+        del keys
+        # Each cube's code back from its key (every texel of a cube has the same code).
+        cubes = np.empty((len(unique), 3), np.int64)
+        unique, cubes[:, 2] = np.divmod(unique, span[2])
+        cubes[:, 0], cubes[:, 1] = np.divmod(unique, span[1])
+        cubes += low
+        _, index = self._tree.query(cubes * (QUERY_STEP * LIGHTNESS_WEIGHT), k=1)
+        return self.rgb[index[inverse.reshape(-1)]].reshape(lab.shape)

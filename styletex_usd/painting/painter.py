@@ -123,6 +123,9 @@ def paint_texture(
     # 3. One canvas holding a rectangle per chart, with room around it for its neighbours' band.
     layout = CanvasLayout.build(points, texel_chart, bases, charts.count, density, margin=band + 2)
     guide_values = guide(triangle, barycentric) if guide is not None else None
+    # Which triangle and where in it each texel lies is not needed past the guide.
+    del triangle, barycentric
+    texels.triangle = texels.barycentric = np.zeros(0)
     colour_guide = guide_values is not None and guide_values.ndim == 2 and config.guide_weight > 0
     palette = None  # the brushwork canvas holds brushwork and tone until each texel is snapped
     if colour_guide and config.brushwork:
@@ -144,6 +147,12 @@ def paint_texture(
             painted_style, layout, points, texel_chart, guide, guide_values, block, config, rng, guard
         )
 
+    # Past the painting only the guide's lightness is read (its correlation with the result).
+    lightness = None
+    if guide_values is not None:
+        lightness = guide_values[:, 0].copy() if guide_values.ndim == 2 else guide_values
+        del guide_values
+
     # 4. Each texel from its own chart's rectangle.
     colors = layout.sample(canvas, points, texel_chart)
 
@@ -151,6 +160,10 @@ def paint_texture(
     cuts = 0
     if band > 0 and charts.count > 1:
         cuts = cut_chart_borders(colors, canvas, layout, points, texel_chart, charts, welded, band / density, density)
+    # The canvas and the per-texel surface data go before the palette snap and the gutter fill: a
+    # 4096^2 texture's surface data is about a gigabyte.
+    del points, texel_chart, canvas
+    texels.keep_coverage_only()
     if palette is not None:  # every texel becomes the style's own colour nearest to what it reads
         colors = palette.nearest(compose(colors[:, :3], colors[:, 3:] * LAB_UNIT))
 
@@ -163,13 +176,9 @@ def paint_texture(
     }
     if guard is not None:
         stats["guarded_windows"] = float(len(guard.windows))
-    if guide_values is not None:
-        lightness = guide_values[:, 0] if guide_values.ndim == 2 else guide_values
+    if lightness is not None:
         stats["guide_correlation"] = guide_correlation(colors, lightness)
-    # 6. Gutters, texture by texture. The per-texel surface data goes first: a 4096^2 texture's is
-    # about a gigabyte, which the gutter fill would otherwise add to.
-    del triangle, barycentric, points, texel_chart, canvas
-    texels.keep_coverage_only()
+    # 6. Gutters, texture by texture.
     tiles = texels.padded(np.clip(colors, 0.0, 1.0, out=colors), padding)
     return Painting(tiles[0], stats, tiles)
 
@@ -247,7 +256,7 @@ def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, blo
     # median look goes (``look_lightness`` of it in lightness, ``look_tone`` in a*b*). A prop keeps
     # its place among the scene's looks and the pattern of its old texture, and still shows the
     # painting's own changes of light and colour, so its patches stay the painting's.
-    target = layout.splat(points, texel_chart, guide_values / guide.look_map.weights)
+    target = layout.splat(points, texel_chart, guide_values, divisor=guide.look_map.weights)
     shares = np.array([config.look_lightness, config.look_tone, config.look_tone], np.float32)
     # The canvas carries the brushwork and the tone under it; both are read per texel (and cut at
     # chart borders) before they are composed. The tone is written over the quilted one, in place
@@ -393,10 +402,12 @@ class CanvasLayout:
             out[start:stop] = sample_bilinear(canvas, row, col)
         return out
 
-    def splat(self, points: np.ndarray, chart: np.ndarray, values: np.ndarray) -> np.ndarray:
+    def splat(
+        self, points: np.ndarray, chart: np.ndarray, values: np.ndarray, divisor: np.ndarray | None = None
+    ) -> np.ndarray:
         """A (height, width) map of per-point values (N,) on the canvas ((height, width, C) of (N, C)
-        values): the mean of the points landing in each pixel, the nearest such pixel's value
-        elsewhere."""
+        values, each channel divided by ``divisor``'s first): the mean of the points landing in each
+        pixel, the nearest such pixel's value elsewhere. float32, built one channel at a time."""
         from scipy.ndimage import distance_transform_edt
 
         row, col = self.pixel_of(points, chart)
@@ -412,11 +423,20 @@ class CanvasLayout:
         channels = values.reshape(len(values), -1)
         # Which known pixel is nearest to each pixel (indices only: the distances are not needed).
         rows, cols = distance_transform_edt(~known, return_distances=False, return_indices=True)
-        nearest = (rows.astype(np.int64) * self.width + cols).reshape(-1)
-        del rows, cols
+        index = np.int32 if size < 2**31 else np.int64
+        nearest = rows.astype(index, copy=False)
+        del rows
+        nearest *= self.width
+        nearest += cols
+        nearest = nearest.reshape(-1)
+        del cols
         out = np.empty((self.height, self.width, channels.shape[1]), np.float32)
         for k in range(channels.shape[1]):  # one float64 plane at a time
-            mean = np.bincount(flat, np.asarray(channels[:, k], np.float64), minlength=size)
+            plane = np.asarray(channels[:, k], np.float64)
+            if divisor is not None:
+                plane = plane / divisor[k]
+            mean = np.bincount(flat, plane, minlength=size)
+            del plane
             mean /= np.maximum(count, 1)
             out[..., k] = mean[nearest].reshape(self.height, self.width)
         return out if values.ndim == 2 else out[..., 0]
@@ -473,19 +493,22 @@ def cut_chart_borders(colors, canvas, layout, points, texel_chart, charts, trian
     from scipy.spatial import cKDTree
 
     cells = BorderCells.build(points, texel_chart, density)
+    boxes = _Boxes(cells.position, radius)
     a, b = neighbouring_charts(triangles, charts)
-    trees: dict[int, cKDTree] = {}
     neighbours = 1.5 / density  # cells sharing a face or an edge
     cuts = 0
     for ca, cb in zip(a.tolist(), b.tolist(), strict=True):
         ia, ib = cells.of_chart(ca), cells.of_chart(cb)
         if len(ia) == 0 or len(ib) == 0:
             continue
-        for c, index in ((ca, ia), (cb, ib)):
-            if c not in trees:
-                trees[c] = cKDTree(cells.position[index])
-        da, _ = trees[cb].query(cells.position[ia], distance_upper_bound=radius)
-        db, _ = trees[ca].query(cells.position[ib], distance_upper_bound=radius)
+        # Only cells in or beside a box of side ``radius`` that holds a cell of the other chart can
+        # be in the band: the nearest-neighbour search runs on those alone (the same distances, for
+        # a fraction of the cells).
+        ia, ib = boxes.near(ia, ib), boxes.near(ib, ia)
+        if len(ia) == 0 or len(ib) == 0:
+            continue
+        da, _ = cKDTree(cells.position[ib]).query(cells.position[ia], distance_upper_bound=radius)
+        db, _ = cKDTree(cells.position[ia]).query(cells.position[ib], distance_upper_bound=radius)
         near_a, near_b = np.isfinite(da), np.isfinite(db)
         if not near_a.any() or not near_b.any():
             continue
@@ -506,6 +529,32 @@ def cut_chart_borders(colors, canvas, layout, points, texel_chart, charts, trian
     if len(moved):
         colors[moved] = layout.sample(canvas, points[moved], chosen[moved])
     return cuts
+
+
+class _Boxes:
+    """Cells binned into cubes of side ``radius``: a cell within ``radius`` of another lies in the
+    same cube or one of the 26 around it."""
+
+    OFFSETS = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), -1).reshape(-1, 3)
+
+    def __init__(self, position: np.ndarray, radius: float) -> None:
+        cube = np.floor(position / radius).astype(np.int64)
+        self.low = cube.min(axis=0) - 1
+        self.span = cube.max(axis=0) - self.low + 2
+        self.key = self._key(cube)
+
+    def _key(self, cube: np.ndarray) -> np.ndarray:
+        c = cube - self.low
+        return (c[..., 0] * self.span[1] + c[..., 1]) * self.span[2] + c[..., 2]
+
+    def near(self, index: np.ndarray, other: np.ndarray) -> np.ndarray:
+        """The cells of ``index`` (in their order) in or beside a cube holding a cell of ``other``:
+        every one within ``radius`` of one of them among them."""
+        theirs = np.unique(self.key[other])
+        c = theirs[:, None]
+        cube = np.stack([c // (self.span[1] * self.span[2]), c // self.span[2] % self.span[1], c % self.span[2]], -1)
+        around = np.unique(self._key(cube + self.OFFSETS[None] + self.low))
+        return index[np.isin(self.key[index], around, assume_unique=False)]
 
 
 @dataclass

@@ -115,8 +115,29 @@ def blend_cut(old: np.ndarray, new: np.ndarray, keep_new: np.ndarray, filled: np
     pixels exist."""
     if not feather or keep_new.all():
         return np.where(keep_new[..., None], new, old)
-    distance = ndimage.distance_transform_edt(keep_new)  # to the nearest old pixel; 0 on old ones
-    alpha = np.minimum(1.0, distance / (feather + 1)).astype(np.float32)
+    alpha = _feather_alpha(keep_new, feather)
     alpha[~filled] = 1.0
     mixed = alpha[..., None] * new + (1.0 - alpha[..., None]) * old
     return np.where((alpha == 1.0)[..., None], new, mixed)
+
+
+#: ``alpha`` of a new pixel whose nearest old pixel is a diagonal step away, feathered over 1 pixel.
+_DIAGONAL_HALF = np.float32(np.sqrt(2.0) / 2.0)
+
+
+def _feather_alpha(keep_new: np.ndarray, feather: int) -> np.ndarray:
+    """(b, b) float32 ``min(1, d / (feather + 1))``, ``d`` each pixel's Euclidean distance to the
+    nearest old pixel of the block (0 on old ones). One pixel of feather (the presets') only needs
+    the old pixels among the 8 neighbours: ``d`` is 1 beside one, sqrt(2) diagonal to one, and at
+    least 2 (``alpha`` 1) elsewhere: the same values as the distance transform, without it."""
+    if feather != 1:
+        distance = ndimage.distance_transform_edt(keep_new)  # to the nearest old pixel; 0 on old ones
+        return np.minimum(1.0, distance / (feather + 1)).astype(np.float32)
+    old = np.pad(~keep_new, 1)  # beyond the block counts as new, as it does for the transform
+    side = old[:-2, 1:-1] | old[2:, 1:-1] | old[1:-1, :-2] | old[1:-1, 2:]
+    corner = old[:-2, :-2] | old[:-2, 2:] | old[2:, :-2] | old[2:, 2:]
+    alpha = np.ones(keep_new.shape, np.float32)
+    alpha[corner] = _DIAGONAL_HALF
+    alpha[side] = 0.5
+    alpha[~keep_new] = 0.0
+    return alpha
