@@ -61,6 +61,12 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument(
         "--paintings", type=Path, default=None, help="also every painting with recorded subjects in this folder"
     )
+    parser.add_argument(
+        "--assets",
+        action="store_true",
+        help="instead of --scene: the asset scenes (a painted head; blocks, cut-out cards and a MaterialX prop),"
+        " written under WORKDIR/assets, measured for features, colours and cut-outs (docs/quality.md)",
+    )
     parser.add_argument("--workdir", type=Path, default=ROOT / "out" / "bench_quality")
     parser.add_argument("--json", type=Path, default=None, help="write every number here")
     parser.add_argument("--pictures", type=Path, default=None, help="one PNG per style into this folder")
@@ -349,6 +355,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     started = time.perf_counter()
     args.workdir.mkdir(parents=True, exist_ok=True)
+    if args.assets:
+        return assets_main(args, started)
     meshes = M.scene_meshes(args.scene)
     if not meshes:
         raise SystemExit(f"{args.scene}: no mesh to texture")
@@ -439,6 +447,162 @@ def main(argv: list[str] | None = None) -> int:
             "seconds": total,
         }
         args.json.write_text(json.dumps(report, indent=2) + "\n", encoding="utf-8")
+    return 0
+
+
+# ------------------------------------------------------------------------------------ the asset scenes
+
+
+class AssetLooks:
+    """One asset scene's old looks (``scene.base_color``) and style scale, read once, and the
+    features, colours and cut-out measures of a method's textures against them."""
+
+    def __init__(self, scene: Path, meshes) -> None:
+        from styletex_usd.run import choose_style_scale
+        from styletex_usd.scene.base_color import read_base_color
+        from styletex_usd.scene.extract import scan_stage
+        from styletex_usd.scene.stage_io import open_stage
+
+        stage = open_stage(scene)
+        self.style_scale, _ = choose_style_scale(scan_stage(stage).objects, None)
+        self.bases = {m.prim_path: read_base_color(stage, m) for m in meshes}
+
+    def measure(self, textured, seed: int) -> dict:
+        from styletex_usd.evaluate.colours import colour_rank, hue_kept, object_colour
+        from styletex_usd.evaluate.features import cutout_iou, object_features
+        from styletex_usd.io.images import read_image_alpha
+        from styletex_usd.parallel import one_thread
+
+        objects, colours, cutouts = {}, [], {}
+        with one_thread():
+            for t in textured:
+                base = self.bases.get(t.mesh.prim_path)
+                f = object_features(t.mesh, base, t.texture, style_scale=self.style_scale, seed=seed)
+                c = object_colour(t.mesh, base, t.texture, seed=seed)
+                colours.append(c)
+                objects[t.mesh.prim_path] = dict(
+                    agreement=f.agreement,
+                    structure=f.structure,
+                    feature_points=f.feature_points,
+                    points=f.points,
+                    old_lab=c.old,
+                    new_lab=c.new,
+                    old_chroma=c.old_chroma,
+                    hue_shift=c.hue_shift,
+                )
+                if base is not None and base.alpha is not None:
+                    png = next((Path(p) for p in t.result.texture if Path(p).suffix == ".png"), None)
+                    alpha = read_image_alpha(png) if png is not None else None
+                    cutouts[t.mesh.prim_path] = cutout_iou(t.mesh, base, alpha, seed=seed)
+        share, kept, saturated = hue_kept(colours)
+        agreements = [o["agreement"] for o in objects.values() if o["agreement"] is not None]
+        structures = [o["structure"] for o in objects.values() if o["structure"] is not None]
+        face = objects.get(ASSET_FACE, {})
+        return dict(
+            agreement=float(np.median(agreements)) if agreements else math.nan,
+            structure=float(np.median(structures)) if structures else math.nan,
+            face_agreement=_number(face.get("agreement")),
+            face_structure=_number(face.get("structure")),
+            hue_kept=_number(share),
+            hue_kept_of=[kept, saturated],
+            colour_rank=colour_rank(colours),
+            cutout_iou=cutouts,
+            cutout_iou_min=min(cutouts.values()) if cutouts else math.nan,
+            objects=objects,
+        )
+
+
+ASSET_FACE = "/World/Head"  # the painted face of the character scene
+
+
+def _number(value) -> float:
+    return math.nan if value is None else float(value)
+
+
+def format_assets(scene: str, rows: list[dict]) -> str:
+    """One scene's table: per style and method the median agreement and structure over objects, the
+    face's, the hue kept share, the colour rank and the lowest cut-out IoU."""
+    cells = ("agreement", "structure", "face_agreement", "face_structure", "hue_kept", "colour_rank", "cutout_iou_min")
+    names = ("agree", "struct", "face agr", "face str", "hue kept", "col rank", "cut IoU")
+    head = f"{'style':22s} {'method':12s} " + " ".join(f"{n:>8s}" for n in names)
+    lines = [
+        f"{scene}: features (agreement >= 0.9, structure >= 0.5), colours (hue kept >= 0.85, rank >= 0.8),"
+        " cut-outs (IoU >= 0.9)",
+        head,
+        "-" * len(head),
+    ]
+    for r in rows:
+        values = " ".join("       -" if not math.isfinite(r[c]) else f"{r[c]:8.2f}" for c in cells)
+        lines.append(f"{Path(r['style']).stem[:22]:22s} {r['method']:12s} {values}")
+    return "\n".join(lines)
+
+
+def format_asset_objects(scene: str, rows: list[dict]) -> str:
+    """Per object and method: agreement / structure, and the hue shift of a saturated object."""
+    prims = list(rows[0]["objects"]) if rows else []
+    lines = [f"{scene}, per object: agreement / structure (hue shift in degrees where saturated)"]
+    for r in rows:
+        parts = []
+        for prim in prims:
+            o = r["objects"].get(prim)
+            if o is None:
+                continue
+            a = "-" if o["agreement"] is None else f"{o['agreement']:.2f}"
+            st = "-" if o["structure"] is None else f"{o['structure']:.2f}"
+            hue = f" ({o['hue_shift']:.0f})" if o["old_chroma"] >= 15 else ""
+            parts.append(f"{prim.rsplit('/', 1)[-1]} {a}/{st}{hue}")
+        lines.append(f"{Path(r['style']).stem[:14]:14s} {r['method']:10s} " + ", ".join(parts))
+    return "\n".join(lines)
+
+
+def assets_main(args, started: float) -> int:
+    """The asset scenes' bench: per scene, style and method the features, colours and cut-outs."""
+    from styletex_usd.evaluate import methods as M
+    from styletex_usd.evaluate.asset_scenes import write_asset_scenes
+    from styletex_usd.evaluate.procedural_styles import style_content
+    from styletex_usd.io.images import read_image_rgb
+
+    scenes = write_asset_scenes(args.workdir / "assets")
+    report: dict[str, list[dict]] = {}
+    for scene_name, scene in scenes.items():
+        meshes = M.scene_meshes(scene)
+        looks = AssetLooks(scene, meshes)
+        scene_args = argparse.Namespace(**{**vars(args), "scene": scene})
+        rows = []
+        for style_name in args.styles:
+            style_path = style_file(style_name, args.workdir, args.style_size, args.seed)
+            style = read_image_rgb(style_path)
+            folder = args.workdir / "assets-runs" / scene_name / Path(style_name).stem
+            cache: dict = {}
+            for method in args.methods:
+                t0 = time.perf_counter()
+                results = texture_method(
+                    method, scene_args, meshes, style, style_path, style_content(style_name), folder, cache
+                )
+                textured = M.load_textured(meshes, results)
+                t1 = time.perf_counter()
+                row = dict(style=style_name, method=method, style_scale=looks.style_scale, objects=len(textured))
+                row.update(looks.measure(textured, args.seed))
+                row.update(texture_s=t1 - t0, measure_s=time.perf_counter() - t1)
+                row["failed"] = [r.prim for r in results if r.status != "ok"]
+                rows.append(row)
+                print(
+                    f"{scene_name} / {style_name} / {method}: textured in {t1 - t0:.1f} s,"
+                    f" measured in {row['measure_s']:.1f} s",
+                    file=sys.stderr,
+                )
+        report[scene_name] = rows
+        print(format_assets(scene_name, rows))
+        print()
+        print(format_asset_objects(scene_name, rows))
+        print()
+    total = time.perf_counter() - started
+    print(f"asset scenes in {total:.1f} s (preset {args.preset})")
+    if args.json is not None:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        out = {"preset": args.preset, "scenes": {k: str(v) for k, v in scenes.items()}, "assets": report}
+        out["seconds"] = total
+        args.json.write_text(json.dumps(out, indent=2) + "\n", encoding="utf-8")
     return 0
 
 
