@@ -97,7 +97,9 @@ class _StyleSpectra:
 
     Correlations are computed as convolutions with the flipped kernel, ``corr(S, K)(p) =
     conv(S, flip(K))(p + b - 1)``, which needs no conjugate of the kernel's spectrum. The FFT size is
-    the style's own: every valid output reads only style pixels of its own window, so nothing wraps.
+    the style's own, or the next size that factors into small primes (``scipy.fft.next_fast_len``:
+    a style painted at a prime width would otherwise take several times as long per block): every
+    valid output reads only style pixels of its own window, so nothing wraps either way.
     """
 
     def __init__(self, style: np.ndarray, block: int, style_guide: np.ndarray | None = None) -> None:
@@ -113,17 +115,20 @@ class _StyleSpectra:
             planes.extend(guide)
             self.guide_box = sum(box_sums(plane * plane, block) for plane in guide)
             self.guide_box_max = float(self.guide_box.max())
-        self.spec = sfft.rfft2(np.stack(planes))  # colour channels, then the guide's
-        self.spec_sq = sfft.rfft2(squares)
+        self.fft_shape = (sfft.next_fast_len(height), sfft.next_fast_len(width, real=True))
+        self.spec = sfft.rfft2(np.stack(planes), s=self.fft_shape)  # colour channels, then the guide's
+        self.spec_sq = sfft.rfft2(squares, s=self.fft_shape)
         self._mask_terms: dict[bytes, tuple[np.ndarray, float]] = {}
         # Kernels padded to the style's width, then their row spectra padded to its height: the
         # padding stays zero across blocks, so only the block's own rows are written each time.
-        self._rows = np.zeros((len(planes), block, width))
-        self._columns = np.zeros((len(planes), height, width // 2 + 1), np.complex128)
+        fft_height, fft_width = self.fft_shape
+        self._rows = np.zeros((len(planes), block, fft_width))
+        self._columns = np.zeros((len(planes), fft_height, fft_width // 2 + 1), np.complex128)
 
     def _valid(self, spectrum: np.ndarray) -> np.ndarray:
         b = self.block
-        return sfft.irfft2(spectrum, s=self.shape)[b - 1 :, b - 1 :]
+        height, width = self.shape
+        return sfft.irfft2(spectrum, s=self.fft_shape)[b - 1 : height, b - 1 : width]
 
     def _spectra(self, kernels: np.ndarray) -> np.ndarray:
         """rfft2 of the flipped (k, b, b) ``kernels`` zero-padded to the style's size. Rows past b
