@@ -10,6 +10,7 @@ importer and a Cycles render (the maps arrive, the card keeps its silhouette).
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 from pathlib import Path
 
@@ -255,5 +256,48 @@ def test_inspect_says_what_each_new_material_keeps(carried):
     assert looks["/World/Fern"]["inputs"] == ["opacity (texture)", "opacityThreshold"]
     assert looks["/World/Board"]["how"] == "new" and "mtlx" in looks["/World/Board"]["why"]
     assert "normal (texture)" in looks["/World/Board"]["inputs"]
-    table = invoke(["inspect", carried["scene"]])
-    assert "keeps: " in table.stderr and "new surface, keeps: " in table.stderr
+    from typer.testing import CliRunner
+
+    from styletex_usd.cli.main import app
+
+    table = CliRunner().invoke(app, ["inspect", str(carried["scene"])], env={"COLUMNS": "400"}).stderr
+    assert "keeps: clearcoat, clearcoatRoughness, ior, metallic, normal (texture)" in table
+    assert "new surface, keeps: roughness, metallic, normal (texture), emissiveColor" in table
+
+
+def _renamed(feed, base_file: str):
+    """A Principled input's feed with the base colour's image named alike in both stages."""
+    if isinstance(feed, list) and feed and isinstance(feed[0], str):
+        # Blender numbers a second image of one file name (".002"): the name is what counts.
+        return [re.sub(r"\.\d{3}$", "", step).replace(base_file, "BASE") for step in feed]
+    return feed
+
+
+@pytest.mark.slow
+def test_blender_shows_the_old_material_but_its_base_colour(carried):
+    """Blender's importer, on the input and on the output: every Principled BSDF input of each
+    UsdPreviewSurface asset is fed the same way (the same nodes, the same image files, the same
+    values), the base colour's texture, and what read it, aside."""
+    (python, why), _ = _blender()
+    if python is None:
+        pytest.skip(why)
+    before = _probe(carried["scene"], carried["folder"] / "blender-before.json")
+    after = _probe(carried["layer"], carried["folder"] / "blender-after.json")
+    old_base = {"Crate": "crate_base.png", "Fern": "fern.png", "Lava": "lava.png"}
+
+    def surfaces(report, base_name):
+        out = {}
+        for mesh in report["meshes"]:
+            if mesh["name"] not in old_base:
+                continue
+            surface = mesh["slots"][0]["surface"]
+            out[mesh["name"]] = {
+                name: _renamed(feed, base_name(mesh["name"])) for name, feed in surface.items() if name != "Base Color"
+            }
+        return out
+
+    old = surfaces(before, lambda name: old_base[name])
+    new = surfaces(after, lambda name: "basecolor.png")
+    assert set(old) == set(old_base)
+    for name in old_base:
+        assert new[name] == old[name], name
