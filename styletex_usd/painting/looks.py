@@ -158,9 +158,12 @@ class LookMap:
     follow: np.ndarray  # (2,) how far hue follows the scene along each axis, in [0, 1]
     strength: float
     unit: float  # guide planes per CIELAB unit (see ``planes``)
+    # Colours "objects" (``colours.py``): only lightness is mapped onto the style; a* and b* stay the
+    # object's own.
+    own_hue: bool = False
 
     @classmethod
-    def build(cls, look: SceneLook, style: np.ndarray, *, strength: float = 1.0) -> LookMap:
+    def build(cls, look: SceneLook, style: np.ndarray, *, strength: float = 1.0, own_hue: bool = False) -> LookMap:
         lab = low_passed_lab(shrink(style, min(1.0, 128 / style.shape[1])) if style.shape[1] > 128 else style)
         lab = lab.reshape(-1, 3)
         centre = lab[:, 1:].mean(axis=0)
@@ -187,6 +190,7 @@ class LookMap:
             follow=np.clip(spread / HUE_SPREAD, 0.0, 1.0),
             strength=float(strength),
             unit=unit,
+            own_hue=own_hue,
         )
 
     def neutral(self) -> np.ndarray:
@@ -205,6 +209,9 @@ class LookMap:
         lab = np.asarray(lab, np.float64).reshape(-1, 3)
         out = np.empty_like(lab)
         out[:, 0] = self._matched(lab[:, 0], self.lightness, self.style_lightness, 1.0, even=EVEN)
+        if self.own_hue:
+            out[:, 1:] = lab[:, 1:]
+            return out
         coords = (lab[:, 1:] - self.centre) @ self.axes.T
         mapped = np.stack(
             [self._matched(coords[:, j], self.hue[j], self.style_hue[j], self.follow[j]) for j in range(2)], axis=1
