@@ -467,6 +467,27 @@ class AssetLooks:
         self.style_scale, _ = choose_style_scale(scan_stage(stage).objects, None)
         self.bases = {m.prim_path: read_base_color(stage, m) for m in meshes}
 
+    def old_textured(self, meshes) -> list:
+        """Each object as it was, for pictures: its old texture through its own UVs (a flat look
+        as a texture of its colour)."""
+        from dataclasses import replace
+
+        from styletex_usd.evaluate.methods import Textured
+
+        out = []
+        for mesh in meshes:
+            base = self.bases.get(mesh.prim_path)
+            if base is not None and base.texture is not None and base.texture_uv is not None:
+                texture = base.texture.copy()
+                if base.alpha is not None:  # a cut-out's hidden texels white, as the views have no alpha
+                    texture[base.alpha < max(base.opacity_threshold, 0.5)] = 1.0
+                mesh = replace(mesh, uv=replace(mesh.uv, corners=base.texture_uv))
+            else:
+                colour = OLD_GREY if base is None else base.color_at(np.zeros(1), np.zeros((1, 2)))[0]
+                texture = np.broadcast_to(np.asarray(colour, np.float32), (4, 4, 3)).copy()
+            out.append(Textured(mesh=mesh, texture=texture, result=None))
+        return out
+
     def measure(self, textured, seed: int) -> dict:
         from styletex_usd.evaluate.colours import colour_rank, hue_kept, object_colour
         from styletex_usd.evaluate.features import cutout_iou, object_features
@@ -508,11 +529,12 @@ class AssetLooks:
             colour_rank=colour_rank(colours),
             cutout_iou=cutouts,
             cutout_iou_min=min(cutouts.values()) if cutouts else math.nan,
-            objects=objects,
+            per_object=objects,
         )
 
 
-ASSET_FACE = "/World/Head"  # the painted face of the character scene
+ASSET_FACE = "/World/Head"
+OLD_GREY = (0.5, 0.5, 0.5)  # the painted face of the character scene
 
 
 def _number(value) -> float:
@@ -539,12 +561,12 @@ def format_assets(scene: str, rows: list[dict]) -> str:
 
 def format_asset_objects(scene: str, rows: list[dict]) -> str:
     """Per object and method: agreement / structure, and the hue shift of a saturated object."""
-    prims = list(rows[0]["objects"]) if rows else []
+    prims = list(rows[0]["per_object"]) if rows else []
     lines = [f"{scene}, per object: agreement / structure (hue shift in degrees where saturated)"]
     for r in rows:
         parts = []
         for prim in prims:
-            o = r["objects"].get(prim)
+            o = r["per_object"].get(prim)
             if o is None:
                 continue
             a = "-" if o["agreement"] is None else f"{o['agreement']:.2f}"
@@ -569,11 +591,16 @@ def assets_main(args, started: float) -> int:
         looks = AssetLooks(scene, meshes)
         scene_args = argparse.Namespace(**{**vars(args), "scene": scene})
         rows = []
+        views = ViewCache(scene_args)
         for style_name in args.styles:
             style_path = style_file(style_name, args.workdir, args.style_size, args.seed)
             style = read_image_rgb(style_path)
             folder = args.workdir / "assets-runs" / scene_name / Path(style_name).stem
             cache: dict = {}
+            picture = []
+            if args.pictures is not None:
+                old = looks.old_textured(meshes)
+                picture.append(("old look", old, [views.object_views(t) for t in old]))
             for method in args.methods:
                 t0 = time.perf_counter()
                 results = texture_method(
@@ -586,11 +613,17 @@ def assets_main(args, started: float) -> int:
                 row.update(texture_s=t1 - t0, measure_s=time.perf_counter() - t1)
                 row["failed"] = [r.prim for r in results if r.status != "ok"]
                 rows.append(row)
+                if args.pictures is not None:
+                    picture.append((method, textured, [views.object_views(t) for t in textured]))
                 print(
                     f"{scene_name} / {style_name} / {method}: textured in {t1 - t0:.1f} s,"
                     f" measured in {row['measure_s']:.1f} s",
                     file=sys.stderr,
                 )
+            if args.pictures is not None:
+                title = f"{scene_name}, {Path(style_name).stem}: held-out views, albedo only (preset {args.preset})"
+                path = args.pictures / f"assets-{scene_name}-{Path(style_name).stem}.png"
+                write_picture(path, title, style, picture, views, args.picture_size)
         report[scene_name] = rows
         print(format_assets(scene_name, rows))
         print()
