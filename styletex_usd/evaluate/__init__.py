@@ -10,5 +10,9 @@ drives it, ``docs/quality.md`` describes it):
 - ``views``: held-out cameras, albedo-only renders of the baked textures;
 - ``measures``: numbers where lower is better (patch distance, orientation, gradients, palette,
   seams, ghosting, repetition);
-- ``pictures``: labelled grids of views, a row per method; ``imageops``: resizing, luminance, CIELAB.
+- ``pictures``: labelled grids of views, a row per method; ``imageops``: resizing, luminance, CIELAB;
+- ``looks``: whether each object keeps its own look (rank of lightness, the tones inside an object);
+- ``features``, ``colours``: whether an asset stays itself (its features at their own scale, its hues,
+  its colours apart, its cut-outs' silhouettes), on the test assets of ``asset_scenes`` (a painted
+  head, block-game cubes, cut-out cards, a MaterialX prop).
 """
