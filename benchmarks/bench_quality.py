@@ -464,6 +464,7 @@ class AssetLooks:
         from styletex_usd.scene.stage_io import open_stage
 
         stage = open_stage(scene)
+        self.stage = stage
         self.style_scale, _ = choose_style_scale(scan_stage(stage).objects, None)
         self.bases = {m.prim_path: read_base_color(stage, m) for m in meshes}
 
@@ -487,6 +488,20 @@ class AssetLooks:
                 texture = np.broadcast_to(np.asarray(colour, np.float32), (4, 4, 3)).copy()
             out.append(Textured(mesh=mesh, texture=texture, result=None))
         return out
+
+    def keeps_old_opacity(self, texture: Path, prim: str) -> bool:
+        """Whether a stylize run's output layer (beside ``texture``'s ``objects/`` folder) binds
+        ``prim`` a material whose opacity still reads the old material's texture through the old
+        primvar (the new texture carries no alpha): then the old silhouette is the new one."""
+        from pxr import Usd
+
+        run = texture.parents[2]
+        layers = sorted(run.glob("*.styletex.usd*"))
+        if not layers:
+            return False  # a reference method: no material, its texture is all there is
+        stage = Usd.Stage.Open(str(layers[0]))
+        old, new = (_opacity_texture(s, prim) for s in (self.stage, stage))
+        return old is not None and old == new
 
     def measure(self, textured, seed: int) -> dict:
         from styletex_usd.evaluate.colours import colour_rank, hue_kept, object_colour
@@ -513,6 +528,9 @@ class AssetLooks:
                 )
                 if base is not None and base.alpha is not None:
                     png = next((Path(p) for p in t.result.texture if Path(p).suffix == ".png"), None)
+                    if png is not None and self.keeps_old_opacity(png, t.mesh.prim_path):
+                        cutouts[t.mesh.prim_path] = 1.0  # the new material's opacity reads the old texture
+                        continue
                     alpha = read_image_alpha(png) if png is not None else None
                     cutouts[t.mesh.prim_path] = cutout_iou(t.mesh, base, alpha, seed=seed)
         share, kept, saturated = hue_kept(colours)
@@ -531,6 +549,30 @@ class AssetLooks:
             cutout_iou_min=min(cutouts.values()) if cutouts else math.nan,
             per_object=objects,
         )
+
+
+def _opacity_texture(stage, prim: str) -> tuple | None:
+    """(resolved file, primvar name, primvar values) of the UsdUVTexture whose alpha the bound
+    UsdPreviewSurface's opacity reads on ``prim``, or None."""
+    from pxr import UsdGeom, UsdShade
+
+    material, _ = UsdShade.MaterialBindingAPI(stage.GetPrimAtPath(prim)).ComputeBoundMaterial()
+    if not material:
+        return None
+    surface = material.ComputeSurfaceSource()[0]
+    opacity = surface.GetInput("opacity") if surface else None
+    sources = opacity.GetConnectedSources()[0] if opacity else []
+    if not sources:
+        return None
+    texture = UsdShade.Shader(sources[0].source.GetPrim())
+    file, st = texture.GetInput("file"), texture.GetInput("st")
+    readers = st.GetConnectedSources()[0] if st else []
+    if not file or not readers:
+        return None
+    varname = UsdShade.Shader(readers[0].source.GetPrim()).GetInput("varname").Get()
+    primvar = UsdGeom.PrimvarsAPI(stage.GetPrimAtPath(prim)).GetPrimvar(str(varname))
+    values = tuple(map(tuple, primvar.Get())) if primvar else None
+    return file.Get().resolvedPath, str(varname), values
 
 
 ASSET_FACE = "/World/Head"
