@@ -21,6 +21,7 @@ look), and every pixel of the sum is then replaced by the painting's own colour 
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -71,6 +72,26 @@ class StyleLayers:
         energy = (brushwork * brushwork).sum(-1)
         return cls(lab, tone.astype(np.float32), brushwork.astype(np.float32), energy, Palette(rgb, lab))
 
+    @classmethod
+    def split_cached(cls, style_rgb: np.ndarray, block: int) -> StyleLayers:
+        """``split``, kept for the last few (painted style, block) pairs of the process: the objects
+        of a scene that reach the style's pixel cap share one painted style. The layers are shared:
+        nothing may write to them."""
+        rgb = np.ascontiguousarray(style_rgb, np.float32)
+        key = (rgb.shape, int(block), hashlib.sha1(rgb.tobytes()).hexdigest())
+        found = _SPLITS.pop(key, None)
+        if found is None:
+            found = cls.split(rgb, block)
+        _SPLITS[key] = found  # the most recent last
+        while len(_SPLITS) > _SPLITS_KEPT:
+            _SPLITS.pop(next(iter(_SPLITS)))
+        return found
+
+
+#: The layers of the last few painted styles (``StyleLayers.split_cached``): a few MB each.
+_SPLITS: dict[tuple, StyleLayers] = {}
+_SPLITS_KEPT = 4
+
 
 def compose(brushwork: np.ndarray, tone: np.ndarray) -> np.ndarray:
     """(..., 3) CIELAB of brushwork (as ``StyleLayers.brushwork`` holds it) laid over a tone."""
@@ -88,7 +109,13 @@ class Palette:
         flat_rgb = np.asarray(rgb, np.float32).reshape(-1, 3)
         # One representative pixel per rounded colour: the first in raster order, so the result never
         # depends on anything but the image.
-        _, first = np.unique(np.round(flat_lab / PALETTE_STEP), axis=0, return_index=True)
+        # One integer per rounded colour, ordered as the rows are (a 1-D unique sorts many times
+        # faster than rows of three; the first of each is the same pixel either way).
+        codes = np.round(flat_lab / PALETTE_STEP).astype(np.int64)
+        codes -= codes.min(axis=0)
+        span = codes.max(axis=0) + 1
+        keys = (codes[:, 0] * span[1] + codes[:, 1]) * span[2] + codes[:, 2]
+        _, first = np.unique(keys, return_index=True)
         first.sort()
         self.lab = flat_lab[first]
         self.rgb = flat_rgb[first]

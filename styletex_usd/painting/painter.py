@@ -128,29 +128,33 @@ def paint_texture(
     texels.triangle = texels.barycentric = np.zeros(0)
     colour_guide = guide_values is not None and guide_values.ndim == 2 and config.guide_weight > 0
     palette = None  # the brushwork canvas holds brushwork and tone until each texel is snapped
-    if colour_guide and config.brushwork:
+    brushwork = colour_guide and config.brushwork
+    # Under the brushwork split, the look is splatted onto the canvas before the quilting, so that
+    # the per-texel guide is let go before the canvas is made.
+    look = layout.splat(points, texel_chart, guide_values, divisor=guide.look_map.weights) if brushwork else None
+    # Past the painting only the guide's lightness is read (its correlation with the result).
+    lightness = None
+    if guide_values is not None:
+        lightness = guide_values[:, 0].copy() if guide_values.ndim == 2 else guide_values
+        if brushwork:
+            del guide_values
+    if brushwork:
         canvas, palette = paint_brushwork(
             painted_style,
             layout,
-            points,
-            texel_chart,
             guide,
-            guide_values,
+            look,
             block,
             config,
             rng,
             guard,
             uniqueness if guard is not None else None,
         )
+        del look
     else:
         canvas = paint_as_painted(
             painted_style, layout, points, texel_chart, guide, guide_values, block, config, rng, guard
         )
-
-    # Past the painting only the guide's lightness is read (its correlation with the result).
-    lightness = None
-    if guide_values is not None:
-        lightness = guide_values[:, 0].copy() if guide_values.ndim == 2 else guide_values
         del guide_values
 
     # 4. Each texel from its own chart's rectangle.
@@ -220,12 +224,13 @@ def paint_as_painted(style, layout, points, texel_chart, guide, guide_values, bl
     )
 
 
-def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, block, config, rng, guard, uniqueness):
+def paint_brushwork(style, layout, guide, target, block, config, rng, guard, uniqueness):
     """Step 3 with the style split into brushwork and tone (``brushwork.py``): quilting matches and
     copies the brushwork, so any place of the style can serve any object; the object's look (the
-    colour guide, CIELAB) moves the tone under it; each pixel is then the style's own colour nearest
-    to the sum (done per texel by the caller: the canvas and the ``Palette`` are returned)."""
-    layers = StyleLayers.split(style, block)
+    colour guide, CIELAB, splatted on the canvas in units of the look map's weights: ``target``,
+    float32, written over) moves the tone under it; each pixel is then the style's own colour
+    nearest to the sum (done per texel by the caller: the canvas and the ``Palette`` are returned)."""
+    layers = StyleLayers.split_cached(style, block)
     quilt_config = QuiltConfig(
         block=block,
         overlap=config.overlap,
@@ -256,7 +261,6 @@ def paint_brushwork(style, layout, points, texel_chart, guide, guide_values, blo
     # median look goes (``look_lightness`` of it in lightness, ``look_tone`` in a*b*). A prop keeps
     # its place among the scene's looks and the pattern of its old texture, and still shows the
     # painting's own changes of light and colour, so its patches stay the painting's.
-    target = layout.splat(points, texel_chart, guide_values, divisor=guide.look_map.weights)
     shares = np.array([config.look_lightness, config.look_tone, config.look_tone], np.float32)
     # The canvas carries the brushwork and the tone under it; both are read per texel (and cut at
     # chart borders) before they are composed. The tone is written over the quilted one, in place
@@ -414,31 +418,42 @@ class CanvasLayout:
         r = np.clip(np.round(row).astype(np.int64), 0, self.height - 1)
         c = np.clip(np.round(col).astype(np.int64), 0, self.width - 1)
         del row, col
-        flat = r * self.width + c  # one pixel index per point: bincount sums them in order, as add.at did
+        flat = r * self.width + c  # one pixel index per point
         del r, c
         size = self.height * self.width
-        count = np.bincount(flat, minlength=size)
-        known = (count > 0).reshape(self.height, self.width)
-        values = np.asarray(values)
-        channels = values.reshape(len(values), -1)
-        # Which known pixel is nearest to each pixel (indices only: the distances are not needed).
-        rows, cols = distance_transform_edt(~known, return_distances=False, return_indices=True)
         index = np.int32 if size < 2**31 else np.int64
+        known = np.zeros(size, bool)
+        known[flat] = True
+        # The known pixels numbered in raster order; each point's sum goes to its pixel's number
+        # (bincount adds them in the points' order, as a canvas-sized add.at would).
+        number = np.cumsum(known, dtype=index)
+        number -= 1
+        flat = number[flat]
+        count = np.bincount(flat)
+        # Which known pixel is nearest to each pixel (indices only: the distances are not needed),
+        # as that pixel's number.
+        rows, cols = distance_transform_edt(
+            ~known.reshape(self.height, self.width), return_distances=False, return_indices=True
+        )
+        del known
         nearest = rows.astype(index, copy=False)
         del rows
         nearest *= self.width
         nearest += cols
-        nearest = nearest.reshape(-1)
         del cols
+        nearest = number[nearest.reshape(-1)]
+        del number
+        values = np.asarray(values)
+        channels = values.reshape(len(values), -1)
         out = np.empty((self.height, self.width, channels.shape[1]), np.float32)
-        for k in range(channels.shape[1]):  # one float64 plane at a time
+        for k in range(channels.shape[1]):  # one channel at a time
             plane = np.asarray(channels[:, k], np.float64)
             if divisor is not None:
                 plane = plane / divisor[k]
-            mean = np.bincount(flat, plane, minlength=size)
+            mean = np.bincount(flat, plane, minlength=len(count))
             del plane
-            mean /= np.maximum(count, 1)
-            out[..., k] = mean[nearest].reshape(self.height, self.width)
+            mean /= count
+            out[..., k] = mean.astype(np.float32)[nearest].reshape(self.height, self.width)
         return out if values.ndim == 2 else out[..., 0]
 
 
