@@ -462,9 +462,9 @@ def plane_coordinates(points: np.ndarray, bases: np.ndarray, density: float) -> 
     return np.einsum("nd,nkd->nk", points, bases) * density
 
 
-#: Texels whose chart bases are gathered at once: a 4096^2 texture's (N, 2, 3) float64 bases would
-#: take 800 MB in one piece.
-PLANE_CHUNK = 1 << 20
+#: Texels whose chart bases are gathered (and whose canvas pixels are read) at once: a 4096^2
+#: texture's (N, 2, 3) float64 bases would take 800 MB in one piece.
+PLANE_CHUNK = 1 << 18
 
 
 def chart_plane_coordinates(points: np.ndarray, bases: np.ndarray, chart: np.ndarray, density: float) -> np.ndarray:
@@ -553,10 +553,15 @@ class _Boxes:
     OFFSETS = np.stack(np.meshgrid(*[np.arange(-1, 2)] * 3, indexing="ij"), -1).reshape(-1, 3)
 
     def __init__(self, position: np.ndarray, radius: float) -> None:
-        cube = np.floor(position / radius).astype(np.int64)
-        self.low = cube.min(axis=0) - 1
-        self.span = cube.max(axis=0) - self.low + 2
-        self.key = self._key(cube)
+        # One axis at a time: a (K, 3) integer copy of a large texture's cells is 100 MB.
+        axes = [np.floor(position[:, d] / radius).astype(np.int64) for d in range(3)]
+        self.low = np.array([a.min() for a in axes]) - 1
+        self.span = np.array([a.max() for a in axes]) - self.low + 2
+        key = axes[0] - self.low[0]
+        for d in (1, 2):
+            key *= self.span[d]
+            key += axes[d] - self.low[d]
+        self.key = key
 
     def _key(self, cube: np.ndarray) -> np.ndarray:
         c = cube - self.low
