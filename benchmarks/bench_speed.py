@@ -136,13 +136,15 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         tmp_path = Path(tmp)
         before_code = export_commit(args.before, tmp_path / "before") if args.before else None
-        scenes = {}
-        if "market" in args.only:
-            scenes["market"] = (EXAMPLE_SCENE, [])
-        if "props" in args.only:
-            scenes[f"{args.props} props"] = (write_props_scene(tmp_path / "props" / "props.usda", args.props), [])
-        if "big" in args.only:
-            scenes["4096^2 object"] = (EXAMPLE_SCENE, None)
+        scenes = {}  # in the order --only names them
+        for case in dict.fromkeys(args.only):
+            if case == "market":
+                scenes["market"] = (EXAMPLE_SCENE, [])
+            elif case == "props":
+                props = write_props_scene(tmp_path / "props" / "props.usda", args.props)
+                scenes[f"{args.props} props"] = (props, [])
+            else:
+                scenes["4096^2 object"] = (EXAMPLE_SCENE, None)
         cells = ["scene", "preset", "objects", "Mtexels", "wall s", "CPU s", "peak RSS MiB", "CPU us/texel"]
         if before_code is not None:
             cells += [f"{args.before}: wall s", "CPU s", "peak RSS MiB", "CPU us/texel", "same bytes"]
