@@ -42,3 +42,29 @@ def test_the_asset_bench_measures_pasted_on_the_asset_scenes(tmp_path, capsys):
     assert all(0.0 < v < 0.6 for v in blocks["cutout_iou"].values())
     assert blocks["per_object"]["/World/Quartz"]["agreement"] is None  # a near-flat look: no feature point
     assert sorted(p.name for p in pictures.iterdir()) == ["assets-blocks-dots.png", "assets-character-dots.png"]
+
+
+def test_a_run_whose_material_still_reads_the_old_alpha_keeps_the_silhouette(tmp_path):
+    from pxr import Sdf, Usd, UsdGeom
+
+    from styletex_usd.evaluate.asset_scenes import write_blocks
+    from styletex_usd.evaluate.methods import scene_meshes
+
+    scene = write_blocks(tmp_path / "blocks")
+    file, varname, values = bench_quality._opacity_texture(Usd.Stage.Open(str(scene)), "/World/Fern")
+    assert Path(file).name == "fern.png" and varname == "st" and len(values) == 4
+    assert bench_quality._opacity_texture(Usd.Stage.Open(str(scene)), "/World/Gold") is None
+    looks = bench_quality.AssetLooks(scene, [m for m in scene_meshes(scene) if m.name == "Fern"])
+    run = tmp_path / "run"
+    texture = run / "objects" / "World__Fern" / "basecolor.png"
+    assert not looks.keeps_old_opacity(texture, "/World/Fern")  # no output layer: a reference method
+    texture.parent.mkdir(parents=True)
+    layer = Sdf.Layer.CreateNew(str(run / "blocks.styletex.usda"))
+    layer.subLayerPaths.append(str(scene))
+    layer.Save()
+    assert looks.keeps_old_opacity(texture, "/World/Fern")  # the old material as it was
+    stage = Usd.Stage.Open(layer)
+    primvar = UsdGeom.PrimvarsAPI(stage.GetPrimAtPath("/World/Fern")).GetPrimvar("st")
+    primvar.Set([(0, 0), (0.5, 0), (0.5, 0.5), (0, 0.5)])  # the old texture through other st
+    layer.Save()
+    assert not looks.keeps_old_opacity(texture, "/World/Fern")
