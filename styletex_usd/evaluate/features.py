@@ -7,9 +7,9 @@ A mark is ``MARK_FRACTION`` (a 32nd) of the style scale, the world width the sty
 surface point is its CIELAB lightness averaged over the surface within a mark's radius minus its
 lightness averaged within four marks' radius: positive where the point is lighter than what is
 around it (a white ring, a bolt's highlight), negative where darker (a pupil, a plank's gap), 0 on a
-flat colour and on a smooth gradient. Averages are box averages over points drawn uniformly (area
-weighted, seeded) on the surface, neighbours found in 3-D (``scipy.spatial.cKDTree``): enough points
-that a mark's disc holds ``PER_DISC`` of them on average.
+flat colour and on a linear ramp across a flat face. Averages are box averages over points drawn
+uniformly (area weighted, seeded) on the surface, neighbours found in 3-D (``scipy.spatial.cKDTree``):
+enough points that a mark's disc holds ``PER_DISC`` of them on average.
 
 Both looks are read at the same points, each through its own UV set: the old look as the prim showed
 it (``scene.base_color.read_base_color``, ``BaseColor.color_at``), the new through the new
