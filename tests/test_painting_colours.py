@@ -64,3 +64,39 @@ def test_own_colours_are_one_per_texel_in_order(count):
     assert np.all((out >= 0) & (out <= 1))
     again = np.concatenate([OwnColours(palette).nearest(lab[i : i + 1]) for i in range(min(count, 5))])
     np.testing.assert_array_equal(out[: len(again)], again)
+
+
+def _mean_visible_lab(png: str) -> np.ndarray:
+    import OpenImageIO as oiio
+
+    image = oiio.ImageInput.open(png)
+    pixels = image.read_image(oiio.FLOAT)
+    image.close()
+    visible = pixels[..., 3] >= 0.5 if pixels.shape[2] == 4 else np.ones(pixels.shape[:2], bool)
+    return srgb_to_lab(pixels[..., :3][visible]).mean(axis=0)
+
+
+@pytest.mark.slow
+def test_colors_objects_keeps_a_green_leaf_green_where_the_painting_has_no_green(tmp_path):
+    """--colors objects (the leaf's own hue under an ink painting's marks) against --colors painting
+    (the ink's greys): through the CLI, on a cut-out card."""
+    import json
+
+    from _farm_scene import STYLE_IMAGE, invoke
+    from _material_scene import write_material_scene
+
+    scene = write_material_scene(tmp_path / "scene", mtlx=False)
+    leaf = np.array([0.2, 0.6, 0.15])
+    old = lab_of(leaf)[0]
+    means = {}
+    for mode in ("objects", "painting"):
+        args = ["stylize", scene, "--style", STYLE_IMAGE, "--preset", "preview", "--resolution", "64"]
+        args += ["--prim", "/World/Fern", "--colors", mode, "-o", tmp_path / mode, "--json"]
+        result = invoke(args)
+        assert result.exit_code == 0, result.output
+        (fern,) = json.loads(result.stdout)["objects"]
+        means[mode] = _mean_visible_lab(next(t for t in fern["texture"] if t.endswith(".png")))
+    objects, painting = means["objects"], means["painting"]
+    hue_gap = abs((np.degrees(np.arctan2(objects[2], objects[1]) - np.arctan2(old[2], old[1])) + 180) % 360 - 180)
+    assert np.hypot(objects[1], objects[2]) >= 15 and hue_gap <= 35, (objects, old)
+    assert np.hypot(painting[1], painting[2]) < 10, painting  # the ink has no green: greys

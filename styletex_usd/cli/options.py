@@ -77,6 +77,10 @@ def _quilting(data) -> bool:
     return data.get("guidance", {}).get("name") == "quilting"
 
 
+def _colors(data) -> str:
+    return data["guidance"].get("quilting", {}).get("colors", "objects")
+
+
 def _content_guide(data) -> str:
     # What the quilting painter's own config falls back to when a preset names none.
     return data["guidance"].get("quilting", {}).get("content_guide", "albedo")
@@ -252,6 +256,20 @@ ContentGuide = Annotated[
         ),
         metavar=choices(CONTENT_GUIDE_CHOICES),
         show_default=preset_values(_content_guide, applies=_quilting),
+    ),
+]
+COLOR_CHOICES = ("objects", "painting")
+Colors = Annotated[
+    str | None,
+    typer.Option(
+        "--colors",
+        help=(
+            "Whose colours the restyled objects wear (quilting guidance): objects, each its own hue under the"
+            " painting's brushwork and lightness, drawn from the painting's colours of that hue where it has"
+            " them; painting, the painting's palette, every texel a colour the painting has."
+        ),
+        metavar=choices(COLOR_CHOICES),
+        show_default=preset_values(_colors, applies=_quilting),
     ),
 ]
 Workers = Annotated[

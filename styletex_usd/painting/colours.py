@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from .config import COLOR_MODES as MODES
 from .resample import srgb_to_lab
 
-MODES = ("objects", "painting")
+__all__ = ["MODES", "OwnColours", "lab_to_srgb", "same_family"]
 #: A painting's colour serves a texel of this many CIELAB lightness units from it at most ...
 FAMILY_LIGHTNESS = 10.0
 #: ... of a hue this many degrees from it at most ...

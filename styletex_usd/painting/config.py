@@ -11,6 +11,7 @@ from dataclasses import dataclass
 from .charts import chart_directions
 
 CONTENT_GUIDES = ("none", "albedo", "shading")
+COLOR_MODES = ("objects", "painting")  # colours.py
 
 
 @dataclass(frozen=True)
@@ -57,6 +58,9 @@ class PainterConfig:
     look_tone: float = 1.0
     # ... and this share in lightness (what keeps a prop's old pattern, a checker or planks, legible).
     look_lightness: float = 1.0
+    # Whose colours the objects wear (colours.py): "objects", each its own hue under the painting's
+    # brushwork and lightness, or "painting", the painting's palette (look_tone applies to it alone).
+    colors: str = "painting"
 
     def __post_init__(self) -> None:
         chart_directions(self.directions)  # raises on a count it does not know
@@ -80,6 +84,8 @@ class PainterConfig:
             raise ValueError(f"look_lightness = {self.look_lightness}: give a fraction in [0, 1]")
         if not 0.0 <= self.look_tone <= 1.0:
             raise ValueError(f"look_tone = {self.look_tone}: give a fraction in [0, 1]")
+        if self.colors not in COLOR_MODES:
+            raise ValueError(f"colors = {self.colors!r}: choose one of {', '.join(COLOR_MODES)}")
         if self.coverage < 0:
             raise ValueError(f"coverage = {self.coverage}: give 0 (no coverage term) or more")
         if self.usage < 0:

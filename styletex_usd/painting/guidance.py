@@ -88,7 +88,7 @@ class QuiltingGuidance(Guidance):
         key = (scene_look.identity, id(style))
         if key not in self._look_maps:
             self._look_maps = {k: v for k, v in self._look_maps.items() if k[0] == scene_look.identity}
-            own_hue = getattr(self.config, "colors", "painting") == "objects"
+            own_hue = self.config.colors == "objects"
             look_map = LookMap.build(scene_look, style.image, strength=self.config.look_strength, own_hue=own_hue)
             self._look_maps[key] = (style, look_map)
         return self._look_maps[key][1]

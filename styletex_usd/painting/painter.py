@@ -37,6 +37,7 @@ from ..geometry.texture_layout import TextureLayout
 from ..uv_raster import pad_gutters, rasterize_uv, surface_points
 from .brushwork import LAB_UNIT, StyleLayers, compose
 from .charts import Charts, assign_charts, chart_basis, chart_directions, triangle_neighbours, welded_triangles
+from .colours import OwnColours
 from .config import PainterConfig
 from .guard import fitted_guard
 from .quilting import QuiltConfig, quilt
@@ -267,12 +268,16 @@ def paint_brushwork(style, layout, guide, target, block, config, rng, guard, uni
     # (float32 steps, in the order ``tone * unit + shares * (target - neutral)``, then ``/ LAB_UNIT``).
     tone = work[..., 3:]
     tone *= LAB_UNIT / TONE_MATCH
+    own = config.colors == "objects"
+    if own:  # the object's own a* and b* (``colours.py``; the look map left them unmapped), not the style's
+        tone[..., 1:] = target[..., 1:]
+        target[..., 1:] = guide.look_map.neutral()[1:]  # nothing more to add there
     target -= guide.look_map.neutral()
     target *= shares
     tone += target
     del target
     tone /= LAB_UNIT
-    return work, layers.palette
+    return work, (OwnColours(layers.palette) if own else layers.palette)
 
 
 @dataclass

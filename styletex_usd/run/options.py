@@ -43,6 +43,7 @@ class StylizeOptions:
     # What steers where a painted style's dark and light marks go ("none", "albedo", "shading");
     # None: the preset's.
     content_guide: str | None = None
+    colors: str | None = None  # "objects" or "painting" (quilting): whose colours the objects wear
     # A shared store of finished object results (``io.cache``), looked in before computing and
     # added to after; None: none.
     cache_dir: Path | None = None
@@ -103,7 +104,25 @@ def check_options(options: StylizeOptions) -> PipelineConfig:
         )
     if options.content_guide is not None:
         config = with_content_guide(config, options.content_guide)
+    if options.colors is not None:
+        config = with_colors(config, options.colors)
     return config
+
+
+def with_colors(config: PipelineConfig, colors: str) -> PipelineConfig:
+    """The preset with ``--colors`` applied: an option of the painting guidance only."""
+    from ..painting.colours import MODES
+
+    if colors not in MODES:
+        raise UsageError(f"--colors {colors}: choose one of {', '.join(MODES)}.")
+    if config.guidance != "quilting":
+        raise UsageError(
+            f"--colors {colors}: only the quilting guidance paints with the objects' or the painting's colours, "
+            f"but this run uses --guidance {config.guidance}; add --guidance quilting or leave --colors out."
+        )
+    options = dict(config.guidance_options)
+    options["quilting"] = {**options.get("quilting", {}), "colors": colors}
+    return replace(config, guidance_options=options)
 
 
 def with_content_guide(config: PipelineConfig, guide: str) -> PipelineConfig:
