@@ -165,7 +165,9 @@ def test_every_texel_of_a_brushwork_painting_is_a_colour_of_the_painted_style():
     corners[centre_x < 0] = 0.1
     corners[centre_x >= 0] = 0.8
     base = BaseColor(source="test", identity="two", corner_colors=corners)
-    config = PainterConfig(block=0.2, subject_guard=False, texel_fraction=1.0, style_pixels=96, coverage=2.0)
+    config = PainterConfig(
+        block=0.2, subject_guard=False, texel_fraction=1.0, style_pixels=96, coverage=2.0, colors="painting"
+    )
     painted = paint_texture(
         mesh,
         style,

@@ -14,6 +14,9 @@ way, so the views of every method are rendered through the UVs a USD client woul
   and guarded the style's subject (``content_guide = "none"``, ``subject_guard = false``): the
   baseline the default is measured against. It runs through a preset derived from the given one
   (``derived_preset``), written into the work folder.
+- ``objects`` and ``palette``: ``default`` with ``colors = "objects"`` (each object its own hue under
+  the painting's brushwork) and ``colors = "painting"`` (the painting's palette), whatever the
+  preset says, through derived presets the same way.
 - ``pasted``: the style image itself, resized to the bake resolution, as each object's texture
   through its UVs: the style's marks intact but cut at every UV island border.
 - ``triplanar``: the style image projected along the three world axes and blended with weights
@@ -44,10 +47,21 @@ from ..results import ObjectResult
 from ..uv_raster import pad_gutters, rasterize_uv, surface_samples
 from .imageops import resize
 
-STYLIZE_METHODS = {"default": None, "previous": None, "sliced-wasserstein": "embedded"}  # -> guidance override
-METHODS = ("default", "previous", "sliced-wasserstein", "pasted", "triplanar")
+STYLIZE_METHODS = {
+    "default": None,
+    "previous": None,
+    "objects": None,
+    "palette": None,
+    "sliced-wasserstein": "embedded",
+}  # -> guidance override
+METHODS = ("default", "previous", "objects", "palette", "sliced-wasserstein", "pasted", "triplanar")
 #: Preset changes per method (``derived_preset``), by guidance table.
-PRESET_CHANGES = {"previous": {"quilting": {"content_guide": "none", "subject_guard": False}}}
+PRESET_CHANGES = {
+    "previous": {"quilting": {"content_guide": "none", "subject_guard": False}},
+    # The painter's two colour modes (``painting/colours.py``), whatever the preset's default.
+    "objects": {"quilting": {"colors": "objects"}},
+    "palette": {"quilting": {"colors": "painting"}},
+}
 CREASE_DEGREES = 40.0  # faces meeting at a sharper angle keep their own shading normals
 
 

@@ -60,7 +60,7 @@ class PainterConfig:
     look_lightness: float = 1.0
     # Whose colours the objects wear (colours.py): "objects", each its own hue under the painting's
     # brushwork and lightness, or "painting", the painting's palette (look_tone applies to it alone).
-    colors: str = "painting"
+    colors: str = "objects"
 
     def __post_init__(self) -> None:
         chart_directions(self.directions)  # raises on a count it does not know
