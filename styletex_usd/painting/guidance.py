@@ -57,7 +57,7 @@ class QuiltingGuidance(Guidance):
     def describe(self) -> str:
         guide = self.config.content_guide
         if guide == "albedo" and self.config.colors == "objects":
-            guide = "albedo (each object's old look: its lightness mapped scene-wide onto the style's, its own colours)"
+            guide = "albedo (each object's old look: lightness mapped scene-wide onto the style's, its own colours)"
         elif guide == "albedo":
             guide = "albedo (each object's old look, mapped scene-wide onto the style's tones and hues)"
         guard = "; what the style shows once is not copied" if self.config.subject_guard else ""
