@@ -67,7 +67,9 @@ def run_stylize(code: Path, scene: Path, preset: str, outdir: Path, extra: list[
     """One stylize process of the code under ``code``: wall and CPU seconds, peak RSS (MiB) of the
     largest process of its tree, texels written, and a digest of the textures."""
     cmd = [sys.executable, "-m", "styletex_usd.cli.main", "stylize", str(scene), "--style", str(STYLE)]
-    cmd += ["--preset", preset, "-o", str(outdir), "--json", "--quiet", "--workers", "1", *extra]
+    shipped = code / "pipelines" / f"{preset}.toml"  # that code's own preset of the name
+    cmd += ["--preset", str(shipped) if shipped.is_file() else preset]
+    cmd += ["-o", str(outdir), "--json", "--quiet", "--workers", "1", *extra]
     env = {**os.environ, "PYTHONUNBUFFERED": "1", "PYTHONPATH": str(code)}
     before = load()
     with tempfile.TemporaryFile() as out, tempfile.TemporaryFile() as err:
@@ -129,6 +131,13 @@ def main() -> None:
     parser.add_argument("--presets", nargs="+", default=["preview", "default"])
     parser.add_argument("--props", type=int, default=100, help="props in the generated scene")
     parser.add_argument("--before", metavar="REF", help="also run the code of this commit, beside each run")
+    parser.add_argument(
+        "--now",
+        nargs=argparse.REMAINDER,
+        default=[],
+        help="options for the current code's runs only (last), e.g. --now --colors painting to compare "
+        "bytes with a commit from before that option",
+    )
     args = parser.parse_args()
 
     threads = os.environ.get("OMP_NUM_THREADS", "default")
@@ -155,7 +164,7 @@ def main() -> None:
             for preset in args.presets:
                 name = f"{label}-{preset}".replace(" ", "_").replace("^", "")
                 options = BIG_OBJECT.get(preset, BIG_OBJECT_DEFAULT) if extra is None else extra
-                run = run_stylize(ROOT, scene, preset, tmp_path / f"{name}-now", options)
+                run = run_stylize(ROOT, scene, preset, tmp_path / f"{name}-now", [*options, *args.now])
                 before = None
                 if before_code is not None:
                     before = run_stylize(before_code, scene, preset, tmp_path / f"{name}-before", options)
