@@ -595,12 +595,17 @@ class BorderCells:
 
     @classmethod
     def build(cls, points, texel_chart, density) -> BorderCells:
-        cube = np.floor(points * density).astype(np.int64)
-        cube -= cube.min(axis=0)
-        span = cube.max(axis=0) + 1
-        # One integer per (chart, cube): a 1-D unique is many times faster than a row-wise one.
-        keys = ((texel_chart * span[0] + cube[:, 0]) * span[1] + cube[:, 1]) * span[2] + cube[:, 2]
+        # One integer per (chart, cube): a 1-D unique is many times faster than a row-wise one. Built
+        # one axis at a time: an (N, 3) copy of a large texture's points is 100 MB or more.
+        keys = np.asarray(texel_chart, np.int64)
+        for d in range(3):
+            cube = np.floor(points[:, d] * density).astype(np.int64)
+            cube -= cube.min()
+            keys = keys * (int(cube.max()) + 1)
+            keys += cube
+            del cube
         _, of_texel, counts = np.unique(keys, return_inverse=True, return_counts=True)
+        del keys
         of_texel = of_texel.reshape(-1)
         k = len(counts)
         position = np.stack([np.bincount(of_texel, points[:, d], minlength=k) for d in range(3)], axis=1)
