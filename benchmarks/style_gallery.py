@@ -3,13 +3,15 @@ Blender (its own USD importer, Cycles on the CPU), as an artist opening the outp
 
     python benchmarks/style_gallery.py --out docs/img [--styles ink,mosaic,...,sun_house] [--preset preview]
         [--scene SCENE] [--content-guide none|albedo|shading] [--suffix -blockout] [--before]
+        [--colors objects,painting]
 
 Styles are the benchmark's (``evaluate/procedural_styles.py``), the planted paintings with a subject
 (``evaluate/planted_styles.py``: what they show once must not appear on the props) or image paths.
 Needs ``.venv-blender`` (the README's test command makes it) or ``--blender PYTHON``. Each style is
 one `styletex-usd stylize` run (kept in ``--workdir``, so a rerun resumes), then one render; the
 picture is ``OUT/<style><suffix>.png``: the style image on the left, the render on the right, one
-height. ``--before`` adds the scene as it was (its own materials) between them.
+height. ``--before`` adds the scene as it was (its own materials) between them; ``--colors`` with
+several modes (``objects,painting``) paints the scene once per mode and shows them side by side.
 """
 
 from __future__ import annotations
@@ -61,6 +63,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--scene", type=Path, default=SCENE)
     parser.add_argument("--content-guide", default=None, help="as stylize's --content-guide (default: the preset's)")
     parser.add_argument("--suffix", default="", help="appended to each picture's name")
+    parser.add_argument("--colors", default="", help="as stylize's --colors; several, comma-separated, side by side")
     parser.add_argument("--before", action="store_true", help="also show the scene as it was, rendered")
     parser.add_argument("--workdir", type=Path, default=Path(tempfile.gettempdir()) / "styletex-gallery")
     parser.add_argument("--blender", type=Path, default=ROOT / ".venv-blender" / "bin" / "python")
@@ -81,22 +84,27 @@ def main(argv: list[str] | None = None) -> int:
         name = Path(entry).stem if Path(entry).is_file() else entry
         style_path = args.workdir / "styles" / f"{name}.png"
         write_texture(style_path, style, "png")
-        started = time.perf_counter()
-        summary = stylize(
-            StylizeOptions(
-                scene=args.scene,
-                output_dir=args.workdir / f"{name}{args.suffix}",
-                style=style_path,
-                style_content=style_content(name),
-                preset=args.preset,
-                content_guide=args.content_guide,
+        parts = [fit_height(style, args.size), gap] + ([before, gap] if before is not None else [])
+        painted = rendered = 0.0
+        for colors in args.colors.split(",") if args.colors else [None]:
+            label = f"{args.suffix}-{colors}" if colors else args.suffix
+            started = time.perf_counter()
+            summary = stylize(
+                StylizeOptions(
+                    scene=args.scene,
+                    output_dir=args.workdir / f"{name}{label}",
+                    style=style_path,
+                    style_content=style_content(name),
+                    preset=args.preset,
+                    content_guide=args.content_guide,
+                    colors=colors,
+                )
             )
-        )
-        painted = time.perf_counter() - started
-        shot = args.workdir / f"{name}{args.suffix}-render.png"
-        rendered = render(args, summary.output_layer, shot)
-        view = fit_height(read_image_rgb(shot), args.size)
-        parts = [fit_height(style, args.size), gap] + ([before, gap] if before is not None else []) + [view]
+            painted += time.perf_counter() - started
+            shot = args.workdir / f"{name}{label}-render.png"
+            rendered += render(args, summary.output_layer, shot)
+            parts += [fit_height(read_image_rgb(shot), args.size), gap]
+        parts = parts[:-1]
         path = args.out / f"{name}{args.suffix}.png"
         write_texture(path, np.concatenate(parts, axis=1), "png")
         print(f"{name:<18} {painted:>9.1f} {rendered:>8.1f}  {path}")
