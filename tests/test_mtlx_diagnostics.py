@@ -74,6 +74,10 @@ def test_inspect_says_where_each_look_comes_from(tmp_path):
     assert looks["/Props/Board"]["source"] == "props.mtlx: M_Checker"
     assert looks["/Props/Board"]["texture"] == "checker.png"
     assert looks["/Props/PieceDark/Geo"]["source"] == "props.mtlx: M_Black"
+    # The new material of a .mtlx look is a UsdPreviewSurface carrying what the surface shows besides
+    # its base colour: here standard_surface's own roughness (0.2, its definition's default).
+    carried = looks["/Props/PieceLight/Geo"].pop("new_material")
+    assert carried["how"] == "new" and carried["inputs"] == ["roughness"]
     assert looks["/Props/PieceLight/Geo"] == {
         "source": "props.mtlx: M_White",
         "material": "/Props/Materials/M_White",
