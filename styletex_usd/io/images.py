@@ -85,13 +85,7 @@ def read_image_rgb(path: Path, *, max_side: int | None = None) -> np.ndarray:
     import OpenImageIO as oiio
 
     fix = "re-export it as PNG or JPEG"
-    # Ask for unassociated alpha: OIIO would otherwise premultiply 8-bit PNGs in a gamma space,
-    # which makes "over white" inexact. Formats that store associated alpha (EXR) ignore the hint.
-    hints = oiio.ImageSpec()
-    hints.attribute("oiio:UnassociatedAlpha", 1)
-    inp = oiio.ImageInput.open(str(path), hints)
-    if inp is None:
-        raise InputError(f"@{path}@: not a readable image ({_oiio_error(oiio)}); {fix}.")
+    inp = _open_unassociated(path)
     try:
         spec = inp.spec()
         h, w = spec.height, spec.width
@@ -144,11 +138,7 @@ def read_image_alpha(path: Path, *, max_side: int | None = None) -> np.ndarray |
     ``read_image_rgb`` shrinks the colours, so the two line up texel for texel."""
     import OpenImageIO as oiio
 
-    hints = oiio.ImageSpec()
-    hints.attribute("oiio:UnassociatedAlpha", 1)
-    inp = oiio.ImageInput.open(str(path), hints)
-    if inp is None:
-        raise InputError(f"@{path}@: not a readable image ({_oiio_error(oiio)}); re-export it as PNG or JPEG.")
+    inp = _open_unassociated(path)
     try:
         spec = inp.spec()
         n = spec.nchannels
@@ -168,6 +158,20 @@ def read_image_alpha(path: Path, *, max_side: int | None = None) -> np.ndarray |
         alpha = area_weights(h, new_h, sparse=True) @ alpha
         alpha = (area_weights(w, new_w, sparse=True) @ np.ascontiguousarray(alpha.T)).T
     return np.ascontiguousarray(np.clip(alpha, 0.0, 1.0), dtype=np.float32)
+
+
+def _open_unassociated(path: Path):
+    """An OIIO ImageInput of ``path`` that reads alpha unassociated. OIIO would otherwise premultiply
+    8-bit PNGs in a gamma space, which makes "over white" and a cut-out's colours inexact; formats
+    that store associated alpha (EXR) ignore the hint. InputError names the file."""
+    import OpenImageIO as oiio
+
+    hints = oiio.ImageSpec()
+    hints.attribute("oiio:UnassociatedAlpha", 1)
+    inp = oiio.ImageInput.open(str(path), hints)
+    if inp is None:
+        raise InputError(f"@{path}@: not a readable image ({_oiio_error(oiio)}); re-export it as PNG or JPEG.")
+    return inp
 
 
 def is_linear_image(path: Path) -> bool:

@@ -120,9 +120,7 @@ def with_colors(config: PipelineConfig, colors: str) -> PipelineConfig:
             f"--colors {colors}: only the quilting guidance paints with the objects' or the painting's colours, "
             f"but this run uses --guidance {config.guidance}; add --guidance quilting or leave --colors out."
         )
-    options = dict(config.guidance_options)
-    options["quilting"] = {**options.get("quilting", {}), "colors": colors}
-    return replace(config, guidance_options=options)
+    return with_quilting_option(config, "colors", colors)
 
 
 def with_content_guide(config: PipelineConfig, guide: str) -> PipelineConfig:
@@ -138,6 +136,11 @@ def with_content_guide(config: PipelineConfig, guide: str) -> PipelineConfig:
             f"--content-guide {guide}: only the quilting guidance paints with a content guide, but this run "
             f"uses --guidance {config.guidance}; add --guidance quilting or leave --content-guide out."
         )
+    return with_quilting_option(config, "content_guide", guide)
+
+
+def with_quilting_option(config: PipelineConfig, key: str, value) -> PipelineConfig:
+    """The preset with one ``[guidance.quilting]`` option set (the preset itself is not changed)."""
     options = dict(config.guidance_options)
-    options["quilting"] = {**options.get("quilting", {}), "content_guide": guide}
+    options["quilting"] = {**options.get("quilting", {}), key: value}
     return replace(config, guidance_options=options)
