@@ -135,25 +135,14 @@ def author_edit(
     """Author ``edit`` at ``material_path`` on ``out`` (a stage whose edit target is the output layer);
     ``file`` is the new texture's asset path as it is to be written. The reference itself is added by
     :func:`add_reference` (on the layer, once the layer needs no more composing)."""
-    from pxr import Gf
 
     material = UsdShade.Material.Define(out, material_path)
     material.GetPrim().SetCustomDataByKey(SOURCE_KEY, edit.source)
     path = Sdf.Path(material_path)
 
-    reader = UsdShade.Shader.Define(out, path.AppendChild(edit.reader_name))
-    reader.CreateIdAttr("UsdPrimvarReader_float2")
-    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set(uv_primvar)
-    reader_out = reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
-
-    texture = UsdShade.Shader.Define(out, path.AppendChild(edit.texture_name))
-    texture.CreateIdAttr("UsdUVTexture")
-    texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(file))
-    texture.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(color_space)
-    texture.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set("repeat")
-    texture.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set("repeat")
-    texture.CreateInput("fallback", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(0.5, 0.5, 0.5, 1.0))
-    texture.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader_out)
+    texture = define_new_texture(
+        out, path, edit.reader_name, edit.texture_name, file=file, color_space=color_space, uv_primvar=uv_primvar
+    )
     outputs = {
         name: texture.CreateOutput(name, getattr(Sdf.ValueTypeNames, _TEXTURE_OUTPUTS[name])).GetAttr().GetPath()
         for name in edit.outputs_read(alpha)
@@ -169,6 +158,31 @@ def author_edit(
     for relative in edit.inactive:
         out.OverridePrim(path.AppendPath(relative)).SetActive(False)
     return material
+
+
+def define_new_texture(
+    out, material_path, reader_name: str, texture_name: str, *, file: str, color_space: str, uv_primvar: str
+):
+    """The new texture's two shaders under ``material_path``: a UsdPrimvarReader_float2 of the UV
+    set it was baked through and the UsdUVTexture reading ``file`` through it (wrap "repeat", mid
+    grey fallback). Every new material, an edit or a new surface, reads its texture this way."""
+    from pxr import Gf
+
+    path = Sdf.Path(str(material_path))
+    reader = UsdShade.Shader.Define(out, path.AppendChild(reader_name))
+    reader.CreateIdAttr("UsdPrimvarReader_float2")
+    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set(uv_primvar)
+    reader_out = reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
+
+    texture = UsdShade.Shader.Define(out, path.AppendChild(texture_name))
+    texture.CreateIdAttr("UsdUVTexture")
+    texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(file))
+    texture.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(color_space)
+    texture.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set("repeat")
+    texture.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set("repeat")
+    texture.CreateInput("fallback", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(0.5, 0.5, 0.5, 1.0))
+    texture.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader_out)
+    return texture
 
 
 def add_reference(layer, material_path: str, source: str) -> None:

@@ -73,7 +73,7 @@ from ..naming import prim_slug
 from ..results import ObjectResult, results_digest
 from .instancing import classes_scope_path, copy_into, instance_material_path, is_instanced, plan_instancing
 from .look_source import bound_material_path
-from .material_edit import SOURCE_KEY, MaterialEdit, add_reference, author_edit, plan_edit
+from .material_edit import SOURCE_KEY, MaterialEdit, add_reference, author_edit, define_new_texture, plan_edit
 from .stage_io import captured_usd_diagnostics
 
 MATERIAL_PREFIX = "StyleTex_"
@@ -82,7 +82,6 @@ LOOKS_SCOPE = "Looks"
 FALLBACK_LOOKS_ROOT = "/StyleTexLooks"
 EXR_ATTRIBUTE = "styletex:basecolorExr"
 FALLBACK_GREY = (0.5, 0.5, 0.5)
-WRAP = "repeat"
 NEW_UV_NAME = "st_styletex"  # a UV set the tool makes, beside the authored ones
 # A texture of one UDIM tile, as the run names it: basecolor.<tile 1001-1100>.<ext>.
 _UDIM_FILE = re.compile(r"(basecolor)\.(1[01]\d\d)(\.[A-Za-z]+)")
@@ -382,19 +381,11 @@ def _author_material(
     material = UsdShade.Material.Define(out, material_path)
     _mark_material(material, result, exr, anchor)
 
-    reader = UsdShade.Shader.Define(out, f"{material_path}/TexCoordReader")
-    reader.CreateIdAttr("UsdPrimvarReader_float2")
-    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set(result.uv_primvar)
-    reader_out = reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
-
-    tex = UsdShade.Shader.Define(out, f"{material_path}/BaseColorTexture")
-    tex.CreateIdAttr("UsdUVTexture")
-    tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(Sdf.AssetPath(relative_asset_path(texture, anchor)))
-    tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set(color_space)
-    tex.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set(WRAP)
-    tex.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set(WRAP)
-    tex.CreateInput("fallback", Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(*FALLBACK_GREY, 1.0))
-    tex.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader_out)
+    file = relative_asset_path(texture, anchor)
+    tex = define_new_texture(
+        out, material_path, "TexCoordReader", "BaseColorTexture", file=file, color_space=color_space,
+        uv_primvar=result.uv_primvar,
+    )  # fmt: skip
     tex_rgb = tex.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
 
     surface = UsdShade.Shader.Define(out, f"{material_path}/PreviewSurface")
