@@ -280,11 +280,15 @@ def interpolate_corners(values: np.ndarray, triangle: np.ndarray, barycentric: n
     return np.einsum("nk,nkd->nd", _weights(barycentric), np.asarray(values, dtype=np.float64)[triangle])
 
 
-def pad_gutters(rgb: np.ndarray, covered: np.ndarray, padding: int) -> np.ndarray:
-    """Fill uncovered texels: nearest covered color within ``padding`` texels, push-pull beyond."""
+def pad_gutters(image: np.ndarray, covered: np.ndarray, padding: int) -> np.ndarray:
+    """Fill uncovered texels: nearest covered value within ``padding`` texels, push-pull beyond.
+
+    One fill for every plane a bake writes: ``image`` is (H, W) or (H, W, C) with any channel count
+    (colours, a cut-out's alpha, both together), and the result has ``image``'s own shape, so a
+    one-channel alpha never comes back as three channels."""
     from scipy.ndimage import distance_transform_edt
 
-    out = rgb.copy()
+    out = image.copy()
     if covered.all():
         return out
     if not covered.any():
@@ -292,7 +296,7 @@ def pad_gutters(rgb: np.ndarray, covered: np.ndarray, padding: int) -> np.ndarra
         return out
     distance, (rows, cols) = distance_transform_edt(~covered, return_indices=True)
     near = ~covered & (distance <= padding)
-    out[near] = rgb[rows[near], cols[near]]
+    out[near] = image[rows[near], cols[near]]
     del distance, rows, cols  # before the push-pull's own full-size buffers
     filled = covered | near
     if filled.all():
@@ -300,25 +304,34 @@ def pad_gutters(rgb: np.ndarray, covered: np.ndarray, padding: int) -> np.ndarra
     return _pushpull(out, filled)
 
 
-def _pushpull(rgb: np.ndarray, known: np.ndarray) -> np.ndarray:
+def _pushpull(image: np.ndarray, known: np.ndarray) -> np.ndarray:
+    """``image`` (H, W) or (H, W, C) with its unknown texels filled by OIIO's push-pull, which fills
+    each channel on its own: one (C + 1)-channel image, the last channel the alpha that marks the
+    known texels."""
     import OpenImageIO as oiio
 
     # One full-size copy alive at a time where possible: a 4096^2 RGBA float image is 256 MB.
-    height, width = rgb.shape[:2]
-    rgba = np.empty((height, width, 4), np.float32)  # associated alpha, holes at alpha 0
-    rgba[..., 3] = known
-    np.multiply(rgb, rgba[..., 3:4], out=rgba[..., :3])
-    src = oiio.ImageBuf(oiio.ImageSpec(width, height, 4, oiio.FLOAT))
-    src.set_pixels(oiio.ROI(), rgba)
-    del rgba
+    height, width = image.shape[:2]
+    values = image[..., None] if image.ndim == 2 else image
+    channels = values.shape[2]
+    spec = oiio.ImageSpec(width, height, channels + 1, oiio.FLOAT)
+    if channels != 3:  # three colours: OIIO's own RGBA names, alpha last already
+        spec.channelnames = (*(f"c{i}" for i in range(channels)), "A")
+        spec.alpha_channel = channels
+    premultiplied = np.empty((height, width, channels + 1), np.float32)  # associated alpha, holes at 0
+    premultiplied[..., channels] = known
+    np.multiply(values, premultiplied[..., channels:], out=premultiplied[..., :channels])
+    src = oiio.ImageBuf(spec)
+    src.set_pixels(oiio.ROI(), premultiplied)
+    del premultiplied
     dst = oiio.ImageBufAlgo.fillholes_pushpull(src)
     del src
     if dst.has_error:
         raise RuntimeError(f"push-pull fill failed: {dst.geterror()}")
-    filled = dst.get_pixels(oiio.FLOAT).reshape(height, width, 4)
+    filled = dst.get_pixels(oiio.FLOAT).reshape(height, width, channels + 1)
     del dst
-    out = filled[..., :3] / np.maximum(filled[..., 3:4], 1e-12)
+    out = filled[..., :channels] / np.maximum(filled[..., channels:], 1e-12)
     del filled
     np.clip(out, 0.0, 1.0, out=out)
-    out[known] = rgb[known]
-    return out.astype(np.float32, copy=False)
+    out[known] = values[known]
+    return out.reshape(image.shape).astype(np.float32, copy=False)
