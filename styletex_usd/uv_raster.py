@@ -100,14 +100,12 @@ def coverage_counts(corners: np.ndarray, resolution: int) -> np.ndarray:
     """(R, R) int32: how many triangles contain each texel centre (no conservative dilation).
 
     A centre counts for a triangle exactly when ``rasterize_uv`` would call it ``inside`` had that
-    triangle won it (``ON_TRIANGLE``), so ``counts > 0`` is ``rasterize_uv(...).inside``.
+    triangle won it (``ON_TRIANGLE``), so ``counts > 0`` is ``rasterize_uv(...).inside``. Counted
+    by ``uv_coverage``, which measures only the centres near an edge.
     """
-    r = int(resolution)
-    counts = np.zeros(r * r, dtype=np.int64)
-    for cand in _candidates(corners, r):
-        inside = _on_triangle(cand.distance)
-        counts += np.bincount(cand.texel[inside], minlength=r * r)
-    return counts.reshape(r, r).astype(np.int32)
+    from .uv_coverage import coverage_counts as counts_by_spans
+
+    return counts_by_spans(corners, resolution)
 
 
 def _on_triangle(distance: np.ndarray) -> np.ndarray:

@@ -1,0 +1,128 @@
+"""How many triangles contain each texel centre, by scanline spans: the overlap check's raster.
+
+``uv_raster.coverage_counts`` defines the counts: a texel centre counts for a triangle when it lies
+on it (within ``uv_raster.ON_TRIANGLE`` texels, as ``_closest_point_barycentric`` measures it). Doing
+that measure for every texel a triangle's 2x2 boxes touch costs some 30-60 ms per mesh at 256^2,
+most of it for centres far inside a triangle, where the answer is plainly yes. Here each triangle's
+row of texel centres is split by its three edge lines, offset by ``MARGIN`` texels inwards and
+outwards: the columns inside the inner span are on the triangle, those outside the outer span are
+not, and only the few columns between the two (a texel or so at each end of a row) are measured
+exactly as before. The counts are therefore the same numbers, found in a fraction of the time.
+
+Triangles this does not suit (degenerate ones, non-finite ones, ones that reach past the texture's
+edge and wrap) are counted the old way, every candidate measured.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+# How far (texels) from an edge line a centre must be for the span test to decide it. It must dwarf
+# ON_TRIANGLE (1e-6) and the barycentric tolerance of the exact test (1e-9 of a triangle's height,
+# at most ~1e-5 texels at 4096^2), and the float64 rounding of the edge equations (~1e-12).
+MARGIN = 1e-3
+# Below this |det| (twice the area, texels^2) a triangle is left to the exact test.
+MIN_DET = 1e-6
+
+
+def coverage_counts(corners: np.ndarray, resolution: int) -> np.ndarray:
+    """(R, R) int32: how many triangles contain each texel centre; ``uv_raster.coverage_counts``."""
+    from .uv_raster import _candidates, _on_triangle, to_texel_space
+
+    r = int(resolution)
+    corners = np.asarray(corners, dtype=np.float64).reshape(-1, 3, 2)
+    counts = np.zeros(r * r, dtype=np.int64)
+    if len(corners) == 0:
+        return counts.reshape(r, r).astype(np.int32)
+    pts = to_texel_space(corners, r)
+    # The same whole-tile shift as uv_raster._candidates, so that an exactly measured centre gets
+    # the very same float64 operands as there.
+    with np.errstate(invalid="ignore"):
+        shift = np.floor((pts.min(axis=1) + 0.5) / r) * r
+        pts = pts - shift[:, None, :]
+    fast = _suited(pts, r)
+    if not fast.all():
+        for cand in _candidates(corners[~fast], r):
+            counts += np.bincount(cand.texel[_on_triangle(cand.distance)], minlength=r * r)
+    if fast.any():
+        counts += _span_counts(pts[fast], r, _on_triangle)
+    return counts.reshape(r, r).astype(np.int32)
+
+
+def _suited(pts: np.ndarray, r: int) -> np.ndarray:
+    """Triangles the span test decides: finite, not degenerate, inside the first tile (no wrap)."""
+    finite = np.isfinite(pts).all(axis=(1, 2))
+    safe = np.where(finite[:, None, None], pts, 0.0)
+    ab, ac = safe[:, 1] - safe[:, 0], safe[:, 2] - safe[:, 0]
+    det = ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0]
+    edges = np.linalg.norm(safe - np.roll(safe, 1, axis=1), axis=2).min(axis=1)
+    # After the shift a triangle's lowest corner lies at >= -0.5 texels, half a texel from column
+    # (row) -1; kept MARGIN clear of column (row) r at the top end, no centre it may touch wraps.
+    inside = (safe.max(axis=1) < r - 2 * MARGIN).all(axis=1)
+    return finite & (np.abs(det) > MIN_DET) & (edges > MIN_DET) & inside
+
+
+def _span_counts(pts: np.ndarray, r: int, on_triangle) -> np.ndarray:
+    from .uv_raster import _closest_point_barycentric
+
+    a, b, c = pts[:, 0], pts[:, 1], pts[:, 2]
+    ab, ac = b - a, c - a
+    sign = np.sign(ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0])
+    # One (triangle, row) pair per texel row within MARGIN of the triangle's height.
+    row_lo = np.maximum(np.ceil(pts[:, :, 1].min(axis=1) - MARGIN), 0).astype(np.int64)
+    row_hi = np.minimum(np.floor(pts[:, :, 1].max(axis=1) + MARGIN), r - 1).astype(np.int64)
+    rows = np.maximum(row_hi - row_lo + 1, 0)
+    tri = np.repeat(np.arange(len(pts)), rows)
+    row = row_lo[tri] + (np.arange(len(tri)) - np.repeat(np.cumsum(rows) - rows, rows))
+    y = row.astype(np.float64)
+    # The outer span never leaves the triangle's box (offset lines of a sliver meet far away).
+    lo_out = np.ceil(pts[tri, :, 0].min(axis=1) - MARGIN)
+    hi_out = np.floor(pts[tri, :, 0].max(axis=1) + MARGIN)
+    lo_in, hi_in = np.full(len(tri), -np.inf), np.full(len(tri), np.inf)
+    for i, j in ((0, 1), (1, 2), (2, 0)):
+        p, d = pts[tri, i], pts[tri, j] - pts[tri, i]
+        length = np.hypot(d[:, 0], d[:, 1])
+        # Inward unit normal n: n . (x - p) >= 0 inside, whatever the winding.
+        nx, ny = -d[:, 1] * sign[tri] / length, d[:, 0] * sign[tri] / length
+        k = ny * (y - p[:, 1]) - nx * p[:, 0]  # n . (x - p) = nx * x + k on this row
+        steep = np.abs(nx) > 1e-9
+        safe = np.where(steep, nx, 1.0)
+        bound_in, bound_out = (MARGIN - k) / safe, (-MARGIN - k) / safe
+        left = steep & (nx > 0)  # x >= bound
+        right = steep & (nx < 0)  # x <= bound
+        lo_in = np.where(left, np.maximum(lo_in, bound_in), lo_in)
+        hi_in = np.where(right, np.minimum(hi_in, bound_in), hi_in)
+        lo_out = np.where(left, np.maximum(lo_out, np.ceil(bound_out)), lo_out)
+        hi_out = np.where(right, np.minimum(hi_out, np.floor(bound_out)), hi_out)
+        # An edge along the row decides the whole row: far inside, far outside, or near it.
+        flat = ~steep
+        lo_in = np.where(flat & (k < MARGIN), np.inf, lo_in)
+        hi_out = np.where(flat & (k < -MARGIN), -np.inf, hi_out)
+    # Clipped to the texture (finite from here on): columns 0 .. r - 1.
+    lo_out = np.clip(lo_out, 0.0, r)
+    hi_out = np.clip(hi_out, -1.0, r - 1.0)
+    lo_in = np.clip(np.ceil(lo_in), lo_out, r + 1.0)
+    hi_in = np.clip(np.floor(hi_in), -2.0, hi_out)
+    certain = hi_in >= lo_in
+    # No inner span: the whole outer span is in question (the left range below; the right is empty).
+    lo_in, hi_in = np.where(certain, lo_in, hi_out + 1), np.where(certain, hi_in, hi_out)
+
+    # Inner spans: +1 at the first column, -1 after the last, summed along each row.
+    width = r + 1
+    diff = np.bincount(row[certain] * width + lo_in[certain].astype(np.int64), minlength=r * width)
+    diff -= np.bincount(row[certain] * width + hi_in[certain].astype(np.int64) + 1, minlength=r * width)
+    counts = np.cumsum(diff.reshape(r, width), axis=1)[:, :r].reshape(-1)
+
+    # Between the spans (left: lo_out .. lo_in - 1, right: hi_in + 1 .. hi_out): measured exactly.
+    starts = np.concatenate([lo_out, hi_in + 1])
+    stops = np.concatenate([np.minimum(lo_in - 1, hi_out), hi_out])
+    n = np.maximum(stops - starts + 1, 0).astype(np.int64)
+    if n.sum():
+        pair = np.repeat(np.tile(np.arange(len(tri)), 2), n)
+        col = np.repeat(starts.astype(np.int64), n) + (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n))
+        at = np.stack([col, row[pair]], axis=-1).astype(np.float64)
+        t = tri[pair]
+        _, dist = _closest_point_barycentric(at, pts[t, 0], pts[t, 1], pts[t, 2])
+        on = on_triangle(dist)
+        counts += np.bincount(row[pair][on] * r + col[on], minlength=r * r)
+    return counts
