@@ -32,10 +32,11 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # benchmarks.evaluate: the measures and scenes, not installed with the package
 
 
 def main(argv: list[str] | None = None) -> int:
-    from styletex_usd.evaluate.looks import object_look, rank_correlation
+    from benchmarks.evaluate.looks import object_look, rank_correlation
     from styletex_usd.geometry.clean import clean_mesh
     from styletex_usd.geometry.uv_unwrap import ensure_uvs
     from styletex_usd.io.images import read_image_rgb

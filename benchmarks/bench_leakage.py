@@ -5,7 +5,7 @@ onto the objects of a scene (a benchmark, not a test; weights-free, runs on a CP
         [--methods default,previous,pasted,triplanar] [--workdir out/bench_leakage] [--json PATH]
         [--pictures DIR]
 
-Every planted style (``styletex_usd/evaluate/planted_styles.py``: a field of marks with figures
+Every planted style (``benchmarks/evaluate/planted_styles.py``: a field of marks with figures
 shown once, 0.1 to 0.4 of the width) textures the scene by each method; so does its plain field
 (the same marks without the figures). Each object is rendered in orthographic albedo views along
 the painter's 14 chart directions at a known world size per pixel, and every figure's template is
@@ -24,7 +24,7 @@ plain field must give no detection with any method (no false copies).
 
 A painting (an image path in ``--styles``, or ``--paintings DIR`` for every painting of that folder
 with recorded subjects) is counted the same way: its subjects are the boxes recorded in
-``styletex_usd/evaluate/painting_subjects.py``, each matched whole (the box's pixels) at the size the
+``benchmarks/evaluate/painting_subjects.py``, each matched whole (the box's pixels) at the size the
 method paints it. A painting has no plain field; ``pasted`` and ``triplanar`` prove the detector on
 its subjects as on the planted figures (a subject larger than any face the projection shows it on
 whole cannot be found; the proof line names what was not).
@@ -42,6 +42,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # benchmarks.evaluate: the measures and scenes, not installed with the package
 DEFAULT_SCENE = ROOT / "examples" / "scenes" / "market" / "market.usda"
 QUILTING = ("default", "previous")
 PROOF = ("pasted", "triplanar")
@@ -53,7 +54,7 @@ PASTED_ASPECTS = (0.7, 1.0, 1.4)  # a UV layout can show the style wider than ta
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    from styletex_usd.evaluate.planted_styles import PLANTED_NAMES
+    from benchmarks.evaluate.planted_styles import PLANTED_NAMES
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE)
@@ -71,7 +72,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
     parser.add_argument("--pictures", type=Path, default=None, help="one PNG per planted style into this folder")
     parser.add_argument("--picture-size", type=int, default=160)
     args = parser.parse_args(argv)
-    from styletex_usd.evaluate.painting_subjects import PAINTING_SUBJECTS
+    from benchmarks.evaluate.painting_subjects import PAINTING_SUBJECTS
 
     args.styles = [s for s in args.styles.split(",") if s]
     if args.paintings is not None:
@@ -90,14 +91,14 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 
 
 def _is_painting(style: str) -> bool:
-    from styletex_usd.evaluate.painting_subjects import painting_subjects
+    from benchmarks.evaluate.painting_subjects import painting_subjects
 
     return Path(style).is_file() and bool(painting_subjects(style))
 
 
 def texture(method: str, args, meshes, image: np.ndarray, path: Path, folder: Path):
     """Every object's result for one method on one style image."""
-    from styletex_usd.evaluate import methods as M
+    from benchmarks.evaluate import methods as M
 
     if method in QUILTING:
         preset = M.method_preset(method, args.preset, args.workdir)
@@ -125,7 +126,7 @@ def figure_sizes(method: str, mesh, texture_px: int, style_scale: float, triplan
 
 def count_object(method: str, textured, figures, world_width: float, style_image: np.ndarray) -> dict[str, int]:
     """Copies of each figure on one object."""
-    from styletex_usd.evaluate.leakage import count_copies, ortho_views
+    from benchmarks.evaluate.leakage import count_copies, ortho_views
 
     sizes = {f.name: f.size_in(style_image) * world_width for f in figures}
     pixel = min(sizes.values()) / TEMPLATE_PX
@@ -172,8 +173,8 @@ def format_table(rows: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from styletex_usd.evaluate import methods as M
-    from styletex_usd.evaluate.planted_styles import planted_style
+    from benchmarks.evaluate import methods as M
+    from benchmarks.evaluate.planted_styles import planted_style
     from styletex_usd.io.images import read_image_rgb, write_texture
     from styletex_usd.parallel import one_thread
     from styletex_usd.run import choose_style_scale
@@ -265,8 +266,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def painting_style(path: Path):
     """A painting as the bench counts it: its image and its recorded subjects as figures."""
-    from styletex_usd.evaluate.painting_subjects import painting_subjects
-    from styletex_usd.evaluate.planted_styles import PlantedStyle
+    from benchmarks.evaluate.painting_subjects import painting_subjects
+    from benchmarks.evaluate.planted_styles import PlantedStyle
     from styletex_usd.io.images import read_image_rgb
 
     return PlantedStyle(
@@ -290,7 +291,7 @@ def write_pictures(args, name: str, planted, rows) -> None:
     sys.path.insert(0, str(ROOT / "benchmarks"))
     import bench_quality as bq
 
-    from styletex_usd.evaluate.pictures import grid, on_background
+    from benchmarks.evaluate.pictures import grid, on_background
     from styletex_usd.io.images import write_texture
     from styletex_usd.parallel import one_thread
 

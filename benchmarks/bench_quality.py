@@ -9,7 +9,7 @@ For every style and method the scene's objects are textured (``default``: the pr
 through the real ``stylize`` call; ``sliced-wasserstein``: the same preset with the embedded
 guidance; ``pasted``: the style image through each object's UVs; ``triplanar``: a world-space
 triplanar projection at one scene scale), rendered albedo-only from held-out cameras, and measured
-against the style (``styletex_usd/evaluate/measures.py``; docs/quality.md). Lower is better in every
+against the style (``benchmarks/evaluate/measures.py``; docs/quality.md). Lower is better in every
 column. Per style, ``default / pasted`` gives the ratio of the default method to the pasted style on
 the structure measures (patch, orientation, gradient): "within 1.5x of pasted" is the bar for a
 method that keeps the style's marks.
@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # benchmarks.evaluate: the measures and scenes, not installed with the package
 DEFAULT_SCENE = ROOT / "examples" / "scenes" / "market" / "market.usda"
 DEFAULT_STYLES = "ink,mosaic,impasto,strokes,tiles,hatching,dots,dry_brush,woodcut"
 MEASURES = ("patch", "orient", "gradient", "palette", "seam", "ghost", "repeat")
@@ -37,7 +38,7 @@ STRUCTURE = ("patch", "orient", "gradient")
 
 
 def parse_args(argv: list[str]) -> argparse.Namespace:
-    from styletex_usd.evaluate.methods import METHODS
+    from benchmarks.evaluate.methods import METHODS
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--scene", type=Path, default=DEFAULT_SCENE)
@@ -87,7 +88,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
             key, _, value = item.partition("=")
             values[key] = json.loads(value) if value not in ("none", "albedo", "shading") else value
         args.variants[name] = {"quilting": values}
-    from styletex_usd.evaluate.painting_subjects import PAINTING_SUBJECTS
+    from benchmarks.evaluate.painting_subjects import PAINTING_SUBJECTS
 
     args.styles = [s for s in args.styles.split(",") if s]
     if args.paintings is not None:
@@ -106,7 +107,7 @@ def parse_args(argv: list[str]) -> argparse.Namespace:
 def style_file(name: str, workdir: Path, size: int, seed: int) -> Path:
     """The style as an image file stylize can read: a bundled or given file as is, a procedural
     style written once as PNG (what the measures read back is exactly what stylize saw)."""
-    from styletex_usd.evaluate.procedural_styles import BUNDLED, BUNDLED_DIR, GENERATORS, style_image
+    from benchmarks.evaluate.procedural_styles import BUNDLED, BUNDLED_DIR, GENERATORS, style_image
     from styletex_usd.io.images import write_texture
 
     if name in BUNDLED:
@@ -124,7 +125,7 @@ def style_file(name: str, workdir: Path, size: int, seed: int) -> Path:
 
 def texture_method(method: str, args, meshes, style: np.ndarray, style_path: Path, content: str, folder: Path, cache):
     """Every object's result for one method (a stylize run, or textures written here)."""
-    from styletex_usd.evaluate import methods as M
+    from benchmarks.evaluate import methods as M
 
     overrides = dict(resolution=args.resolution, iterations=args.iterations)
     if method in M.STYLIZE_METHODS or method in args.variants:
@@ -166,7 +167,7 @@ class ViewCache:
         self.scene = None
 
     def object_views(self, textured) -> list:
-        from styletex_usd.evaluate.views import cast_views, held_out_cameras, shade
+        from benchmarks.evaluate.views import cast_views, held_out_cameras, shade
 
         mesh = textured.mesh
         if mesh.prim_path not in self.objects:
@@ -175,7 +176,7 @@ class ViewCache:
         return [shade(g, [mesh.uv.corners], [textured.texture]) for g in self.objects[mesh.prim_path]]
 
     def scene_view(self, textured):
-        from styletex_usd.evaluate.views import cast_views, scene_camera, shade
+        from benchmarks.evaluate.views import cast_views, scene_camera, shade
 
         meshes = [t.mesh for t in textured]
         key = tuple(m.prim_path for m in meshes)
@@ -191,8 +192,8 @@ def measure(textured, style: np.ndarray, args, cache: ViewCache) -> tuple[dict[s
 
     Per object, because every object fills its views: at one world scale a small object shows the
     style's marks larger than a big one does, so no single scale fits all of them."""
-    from styletex_usd.evaluate import measures as ms
-    from styletex_usd.evaluate.imageops import rescale
+    from benchmarks.evaluate import measures as ms
+    from benchmarks.evaluate.imageops import rescale
     from styletex_usd.parallel import one_thread
 
     seed = args.seed
@@ -233,7 +234,7 @@ class Looks:
         self.bases = {m.prim_path: read_base_color(stage, m) for m in meshes}
 
     def measure(self, textured, seed: int) -> dict:
-        from styletex_usd.evaluate.looks import object_look, rank_correlation
+        from benchmarks.evaluate.looks import object_look, rank_correlation
 
         looks = [
             object_look(t.mesh, self.bases.get(t.mesh.prim_path), t.texture, radius=self.style_scale / 8, seed=seed)
@@ -264,7 +265,7 @@ def format_looks(rows: list[dict]) -> str:
 
 def write_picture(path: Path, title: str, style: np.ndarray, rows: list[tuple], cache: ViewCache, size: int) -> None:
     """One PNG: per method a row of the style image, the whole scene and a view of each object."""
-    from styletex_usd.evaluate.pictures import grid, on_background
+    from benchmarks.evaluate.pictures import grid, on_background
     from styletex_usd.io.images import write_texture
     from styletex_usd.parallel import one_thread
 
@@ -304,8 +305,8 @@ def format_table(rows: list[dict], ratios: dict[str, dict[str, float]]) -> str:
 
 def painted_bench(args, style: np.ndarray, style_path: Path, looks, meshes):
     """The painted-scale measures of one style (``evaluate/painted.py``)."""
-    from styletex_usd.evaluate import methods as M
-    from styletex_usd.evaluate.painted import PaintedBench
+    from benchmarks.evaluate import methods as M
+    from benchmarks.evaluate.painted import PaintedBench
 
     config = M.stylize_config(args.preset, None, resolution=args.resolution, iterations=args.iterations)
     return PaintedBench(
@@ -319,7 +320,7 @@ def painted_bench(args, style: np.ndarray, style_path: Path, looks, meshes):
 
 def painted_table(style: str, painted, by_method: dict[str, dict]) -> list[dict]:
     """The style's rows of the painted-scale table: the painting's own, the projection, each method."""
-    from styletex_usd.evaluate.painted import painted_ratios
+    from benchmarks.evaluate.painted import painted_ratios
 
     reference = painted.reference()
     own = dict(style=style, method="painting", scene=reference["scene"], peak_max=reference["peak"])
@@ -348,8 +349,8 @@ def format_seconds(rows: list[dict]) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from styletex_usd.evaluate import methods as M
-    from styletex_usd.evaluate.procedural_styles import style_content
+    from benchmarks.evaluate import methods as M
+    from benchmarks.evaluate.procedural_styles import style_content
     from styletex_usd.io.images import read_image_rgb
 
     args = parse_args(sys.argv[1:] if argv is None else argv)
@@ -422,7 +423,7 @@ def main(argv: list[str] | None = None) -> int:
         for style, ratio in against.items():
             print(f"{style:10s} " + " ".join(f"{ratio[m]:8.2f}" for m in MEASURES))
     if painted_rows:
-        from styletex_usd.evaluate.painted import format_objects, format_painted
+        from benchmarks.evaluate.painted import format_objects, format_painted
 
         print()
         print(format_painted(painted_rows))
@@ -473,7 +474,7 @@ class AssetLooks:
         as a texture of its colour)."""
         from dataclasses import replace
 
-        from styletex_usd.evaluate.methods import Textured
+        from benchmarks.evaluate.methods import Textured
 
         out = []
         for mesh in meshes:
@@ -504,8 +505,8 @@ class AssetLooks:
         return old is not None and old == new
 
     def measure(self, textured, seed: int) -> dict:
-        from styletex_usd.evaluate.colours import colour_rank, hue_kept, object_colour
-        from styletex_usd.evaluate.features import cutout_iou, object_features
+        from benchmarks.evaluate.colours import colour_rank, hue_kept, object_colour
+        from benchmarks.evaluate.features import cutout_iou, object_features
         from styletex_usd.io.images import read_image_alpha
         from styletex_usd.parallel import one_thread
 
@@ -621,9 +622,9 @@ def format_asset_objects(scene: str, rows: list[dict]) -> str:
 
 def assets_main(args, started: float) -> int:
     """The asset scenes' bench: per scene, style and method the features, colours and cut-outs."""
-    from styletex_usd.evaluate import methods as M
-    from styletex_usd.evaluate.asset_scenes import write_asset_scenes
-    from styletex_usd.evaluate.procedural_styles import style_content
+    from benchmarks.evaluate import methods as M
+    from benchmarks.evaluate.asset_scenes import write_asset_scenes
+    from benchmarks.evaluate.procedural_styles import style_content
     from styletex_usd.io.images import read_image_rgb
 
     scenes = write_asset_scenes(args.workdir / "assets")

@@ -30,6 +30,7 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # benchmarks.evaluate: the measures and scenes, not installed with the package
 EXAMPLE_SCENE = ROOT / "examples" / "scenes" / "market" / "market.usda"
 sys.path.insert(0, str(ROOT / "tests"))
 
@@ -181,7 +182,7 @@ def covered_masks(scene: Path, obj: dict) -> tuple[list[np.ndarray], list[np.nda
 def paint_both(
     scene: Path, style: Path, preset: str, workdir: Path, before: list[dict], resolution: int | None, scale: float
 ):
-    from styletex_usd.evaluate.measures import palette_check
+    from benchmarks.evaluate.measures import palette_check
     from styletex_usd.io.images import read_image_rgb
 
     # The scene's style scale for every run: an object alone would take its own size for it.

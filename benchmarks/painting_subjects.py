@@ -1,4 +1,4 @@
-"""Draw the recorded subject boxes of the shared paintings (``styletex_usd/evaluate/painting_subjects.py``)
+"""Draw the recorded subject boxes of the shared paintings (``benchmarks/evaluate/painting_subjects.py``)
 over the images, with the vocabulary measure's 8x8 grid (cells left out as mostly subject are
 darkened), to check the boxes by eye.
 
@@ -14,13 +14,14 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # benchmarks.evaluate: the measures and scenes, not installed with the package
 PAINTINGS = ROOT.parent / "shared" / "styles" / "paintings"
 COLOURS = [(1.0, 0.1, 0.1), (0.1, 1.0, 0.2), (0.2, 0.5, 1.0), (1.0, 0.9, 0.1), (1.0, 0.2, 1.0), (0.1, 1.0, 1.0)]
 
 
 def overlay(image: np.ndarray, subjects, *, grid: int = 8, thickness: int = 3) -> np.ndarray:
     """The image with the excluded grid cells darkened, the grid's lines and each box outlined."""
-    from styletex_usd.evaluate.vocabulary import style_cells
+    from benchmarks.evaluate.vocabulary import style_cells
 
     out = np.asarray(image, np.float32).copy()
     h, w = out.shape[:2]
@@ -45,7 +46,7 @@ def overlay(image: np.ndarray, subjects, *, grid: int = 8, thickness: int = 3) -
 
 
 def main(argv: list[str] | None = None) -> int:
-    from styletex_usd.evaluate.painting_subjects import PAINTING_SUBJECTS
+    from benchmarks.evaluate.painting_subjects import PAINTING_SUBJECTS
     from styletex_usd.io.images import read_image_rgb, write_texture
 
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])

@@ -26,12 +26,13 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # benchmarks.evaluate: the measures and scenes, not installed with the package
 SCENE = ROOT / "examples" / "scenes" / "market" / "market.usda"
 
 
 def style_image_of(name: str) -> np.ndarray:
-    from styletex_usd.evaluate.planted_styles import PLANTED_NAMES, planted_style
-    from styletex_usd.evaluate.procedural_styles import style_image
+    from benchmarks.evaluate.planted_styles import PLANTED_NAMES, planted_style
+    from benchmarks.evaluate.procedural_styles import style_image
     from styletex_usd.io.images import read_image_rgb
 
     if Path(name).is_file():  # a painting or any image of the user's
@@ -51,7 +52,7 @@ def render(args, layer: str, path: Path) -> float:
 
 
 def main(argv: list[str] | None = None) -> int:
-    from styletex_usd.evaluate.procedural_styles import STYLE_NAMES, style_content
+    from benchmarks.evaluate.procedural_styles import STYLE_NAMES, style_content
     from styletex_usd.io.images import read_image_rgb, write_texture
     from styletex_usd.preview import fit_height
     from styletex_usd.run import StylizeOptions, stylize

@@ -35,9 +35,14 @@ LAYERS: list[set[str]] = [
     {"run"},
     {"farm"},
     {"cli"},
-    # the quality benchmark: on top of everything, imported by nothing of the package
-    {"evaluate"},
 ]
+
+# What lives beside the package and is not installed with it: the benchmarks and their measures and
+# test scenes (the ``benchmarks`` package), the tests and their helpers. The package imports none of them.
+OUTSIDE = Path(__file__).resolve().parents[1]
+NOT_INSTALLED = {"benchmarks", "tests", "conftest"} | {
+    p.stem for folder in ("benchmarks", "tests") for p in (OUTSIDE / folder).glob("*.py")
+}
 
 # Modules that must not need USD: they work on MeshData and tensors only.
 NO_USD = {"datatypes", "geometry", "fields", "guidance", "painting", "bake", "render", "optimize"}
@@ -77,18 +82,49 @@ def imported_units(path: Path, source: str | None = None) -> set[tuple[str, int]
     return found
 
 
-def imports_pxr(path: Path) -> list[int]:
-    lines = []
-    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
-        if isinstance(node, ast.ImportFrom):
-            modules = [node.module or ""]
+def absolute_imports(source: str) -> list[tuple[int, str]]:
+    """(line, module) of every absolute import, at the top level or inside a function."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom) and not node.level:
+            found += [(node.lineno, node.module or "")]
         elif isinstance(node, ast.Import):
-            modules = [alias.name for alias in node.names]
-        else:
-            continue
-        if any(module.split(".")[0] == "pxr" for module in modules):
-            lines.append(node.lineno)
-    return lines
+            found += [(node.lineno, alias.name) for alias in node.names]
+    return sorted(found)
+
+
+def imports_not_installed(source: str) -> list[str]:
+    """``line: module`` of every import of what is not installed."""
+    return [f"{line}: {module}" for line, module in absolute_imports(source) if module.split(".")[0] in NOT_INSTALLED]
+
+
+def test_the_package_imports_no_benchmark_nor_test_code():
+    wrong = [
+        f"{path.relative_to(PACKAGE.parent)}:{line}"
+        for path in sorted(PACKAGE.rglob("*.py"))
+        for line in imports_not_installed(path.read_text(encoding="utf-8"))
+    ]
+    assert not wrong, (
+        "the installed package cannot import these (benchmarks/ and tests/ are not installed): " + ", ".join(wrong)
+    )
+
+
+def test_an_import_of_the_benchmarks_or_a_test_helper_is_seen():
+    source = (
+        "from benchmarks.evaluate import measures\n"
+        "def f():\n"
+        "    import _paths\n"
+        "    from bench_quality import main\n"
+        "    from .evaluate import x\n"
+        "    import numpy\n"
+    )
+    assert imports_not_installed(source) == ["1: benchmarks.evaluate", "3: _paths", "4: bench_quality"]
+
+
+def imports_pxr(path: Path) -> list[int]:
+    return [
+        line for line, module in absolute_imports(path.read_text(encoding="utf-8")) if module.split(".")[0] == "pxr"
+    ]
 
 
 def layer_index() -> dict[str, int]:

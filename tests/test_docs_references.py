@@ -13,7 +13,7 @@ CITING = [
     *ROOT.glob("styletex_usd/**/*.py"),
     *ROOT.glob("pipelines/*.toml"),
 ]
-CITING += [*ROOT.glob("benchmarks/*.py"), *ROOT.glob("examples/**/*.py")]
+CITING += [*ROOT.glob("benchmarks/**/*.py"), *ROOT.glob("examples/**/*.py")]
 
 
 def headings() -> set[str]:

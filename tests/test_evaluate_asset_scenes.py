@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 from pxr import Sdr, Usd, UsdShade
 
-from styletex_usd.evaluate import asset_scenes as A
-from styletex_usd.evaluate.colours import hue_kept, object_colour
-from styletex_usd.evaluate.features import object_features
-from styletex_usd.evaluate.imageops import srgb_to_lab
-from styletex_usd.evaluate.looks import surface_points
-from styletex_usd.evaluate.methods import scene_meshes
+from benchmarks.evaluate import asset_scenes as A
+from benchmarks.evaluate.colours import hue_kept, object_colour
+from benchmarks.evaluate.features import object_features
+from benchmarks.evaluate.imageops import srgb_to_lab
+from benchmarks.evaluate.looks import surface_points
+from benchmarks.evaluate.methods import scene_meshes
 from styletex_usd.io.images import read_image_alpha
 from styletex_usd.scene.base_color import read_base_color
 from styletex_usd.scene.stage_io import open_stage

@@ -47,8 +47,8 @@ def test_the_asset_bench_measures_pasted_on_the_asset_scenes(tmp_path, capsys):
 def test_a_run_whose_material_still_reads_the_old_alpha_keeps_the_silhouette(tmp_path):
     from pxr import Sdf, Usd, UsdGeom
 
-    from styletex_usd.evaluate.asset_scenes import write_blocks
-    from styletex_usd.evaluate.methods import scene_meshes
+    from benchmarks.evaluate.asset_scenes import write_blocks
+    from benchmarks.evaluate.methods import scene_meshes
 
     scene = write_blocks(tmp_path / "blocks")
     file, varname, values = bench_quality._opacity_texture(Usd.Stage.Open(str(scene)), "/World/Fern")

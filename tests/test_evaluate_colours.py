@@ -10,8 +10,8 @@ import pytest
 from scipy.stats import spearmanr
 from test_evaluate_features import SIDE, square, textured
 
-from styletex_usd.evaluate import colours as C
-from styletex_usd.evaluate.imageops import srgb_to_lab
+from benchmarks.evaluate import colours as C
+from benchmarks.evaluate.imageops import srgb_to_lab
 
 
 def flat(rgb) -> np.ndarray:

@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from benchmarks.evaluate import features as F
 from styletex_usd.datatypes import BaseColor, MeshData, UVSet
-from styletex_usd.evaluate import features as F
 
 SIDE = 64  # texels of the test textures
 

@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
-from styletex_usd.evaluate import lattice as L
+from benchmarks.evaluate import lattice as L
 
 
 def grey(image: np.ndarray) -> np.ndarray:

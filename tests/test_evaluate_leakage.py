@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 from _meshes import unit_quad
 
-from styletex_usd.evaluate.leakage import THRESHOLD, count_copies, ncc_map, ortho_views
-from styletex_usd.evaluate.planted_styles import PLANTED_NAMES, planted_style
+from benchmarks.evaluate.leakage import THRESHOLD, count_copies, ncc_map, ortho_views
+from benchmarks.evaluate.planted_styles import PLANTED_NAMES, planted_style
 
 
 @pytest.mark.parametrize("name", PLANTED_NAMES)

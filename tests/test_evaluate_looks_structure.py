@@ -7,9 +7,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from styletex_usd.evaluate.looks import object_look, old_and_new, structure_correlation
-from styletex_usd.evaluate.methods import scene_meshes
-from styletex_usd.evaluate.textured_scene import TEXTURES, write_scene
+from benchmarks.evaluate.looks import object_look, old_and_new, structure_correlation
+from benchmarks.evaluate.methods import scene_meshes
+from benchmarks.evaluate.textured_scene import TEXTURES, write_scene
 
 
 @pytest.fixture(scope="module")

@@ -8,10 +8,10 @@ import pytest
 from _meshes import uv_sphere
 from scipy import ndimage
 
-from styletex_usd.evaluate import measures as ms
-from styletex_usd.evaluate.imageops import rescale
-from styletex_usd.evaluate.methods import bake_world_function, write_pasted
-from styletex_usd.evaluate.procedural_styles import STYLE_NAMES, style_image
+from benchmarks.evaluate import measures as ms
+from benchmarks.evaluate.imageops import rescale
+from benchmarks.evaluate.methods import bake_world_function, write_pasted
+from benchmarks.evaluate.procedural_styles import STYLE_NAMES, style_image
 
 SIZE = 256
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from _paths import SHARED_DIR
 
-from styletex_usd.evaluate.imageops import resize
-from styletex_usd.evaluate.leakage import find_matches
-from styletex_usd.evaluate.painting_subjects import PAINTING_SUBJECTS, painting_subjects, subject_mask
+from benchmarks.evaluate.imageops import resize
+from benchmarks.evaluate.leakage import find_matches
+from benchmarks.evaluate.painting_subjects import PAINTING_SUBJECTS, painting_subjects, subject_mask
 
 PAINTINGS = SHARED_DIR / "styles" / "paintings"
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 from _meshes import unit_quad, uv_sphere
 
+from benchmarks.evaluate.methods import corner_normals, triplanar, triplanar_width
+from benchmarks.evaluate.views import framed_camera, held_out_cameras, render_views, scene_camera
 from styletex_usd.config import RenderConfig
-from styletex_usd.evaluate.methods import corner_normals, triplanar, triplanar_width
-from styletex_usd.evaluate.views import framed_camera, held_out_cameras, render_views, scene_camera
 from styletex_usd.geometry.cameras import orbit_cameras
 from styletex_usd.run import object_seed
 

@@ -9,8 +9,8 @@ import math
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
-from styletex_usd.evaluate import vocabulary as V
-from styletex_usd.evaluate.painting_subjects import Subject
+from benchmarks.evaluate import vocabulary as V
+from benchmarks.evaluate.painting_subjects import Subject
 
 
 def field(size: int = 128, seed: int = 0) -> np.ndarray:

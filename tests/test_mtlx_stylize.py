@@ -17,9 +17,9 @@ from _mtlx_scene import checker, write_mtlx_scene
 from _paths import SHARED_DIR
 from typer.testing import CliRunner
 
+from benchmarks.evaluate.imageops import srgb_to_lab
+from benchmarks.evaluate.looks import surface_points
 from styletex_usd.cli.main import app
-from styletex_usd.evaluate.imageops import srgb_to_lab
-from styletex_usd.evaluate.looks import surface_points
 from styletex_usd.io.images import write_texture
 from styletex_usd.scene.base_color import read_base_color
 from styletex_usd.scene.extract import scan_stage

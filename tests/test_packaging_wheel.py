@@ -1,7 +1,8 @@
 """The package as users get it: a wheel built from the sources, installed into a fresh virtual
 environment that cannot see the checkout's sources, run from an unrelated folder.
 
-The wheel must carry every module, the shipped presets (``pipelines/``), the JSON schemas and the
+The wheel must carry every module (and not the benchmarks' measures and test scenes, which stay in the
+checkout), the shipped presets (``pipelines/``), the JSON schemas and the
 StyleTexAPI USD plugin (``schemas/``), found through ``importlib.resources``; ``inspect`` and
 ``stylize --preset preview`` (a shipped preset by name, cut to 2 iterations) must work there.
 
@@ -95,6 +96,9 @@ def test_the_wheel_holds_every_module_preset_and_schema(installed):
         "files under [tool.setuptools.package-data] in pyproject.toml"
     )
     assert "styletex_usd/pipelines/preview.toml" in names
+    # The benchmarks' measures and test scenes stay in the checkout: a run needs none of them.
+    beside = sorted(n for n in names if n.startswith(("styletex_usd/evaluate/", "benchmarks/", "tests/")))
+    assert not beside, f"the wheel carries what only the benchmarks and tests use: {beside}"
     assert "styletex_usd/schemas/StyleTexAPI/plugInfo.json" in names
 
 
@@ -104,9 +108,11 @@ def test_the_installed_package_finds_its_data_inside_the_environment(installed):
         "from styletex_usd import paths\n"
         "from styletex_usd.config import available_presets\n"
         "from styletex_usd.scene.schema import register_schema\n"
+        "from importlib.util import find_spec\n"
         "print(json.dumps({'package': styletex_usd.__file__, 'pipelines': str(paths.PIPELINES_DIR),\n"
         "    'schemas': str(paths.SCHEMAS_DIR), 'presets': available_presets(), 'plugin': register_schema(),\n"
-        "    'path': sys.path}))\n"
+        "    'path': sys.path, 'evaluate': find_spec('styletex_usd.evaluate') is not None,\n"
+        "    'benchmarks': find_spec('benchmarks') is not None}))\n"
     )
     result = _run([installed["python"], "-c", probe], cwd=installed["work"], env=installed["env"])
     found = json.loads(result.stdout)
@@ -115,6 +121,8 @@ def test_the_installed_package_finds_its_data_inside_the_environment(installed):
         assert Path(found[key]).resolve().is_relative_to(inside), (key, found[key])
     assert {"preview", "default", "styletex-sd15"} <= set(found["presets"])
     assert found["plugin"] is True  # StyleTexAPI registered from the installed plugInfo.json
+    # Installed without the measures: the stylize run below works without them.
+    assert found["evaluate"] is False and found["benchmarks"] is False
     sources = {REPO_ROOT.resolve(), (REPO_ROOT / "styletex_usd").resolve()}
     entries = [(installed["work"] / p).resolve() for p in found["path"]]  # "" is the probe's own folder
     assert not any(entry in sources for entry in entries)

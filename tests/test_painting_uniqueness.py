@@ -6,8 +6,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from styletex_usd.evaluate.leakage import find_matches
-from styletex_usd.evaluate.planted_styles import planted_style
+from benchmarks.evaluate.leakage import find_matches
+from benchmarks.evaluate.planted_styles import planted_style
 from styletex_usd.painting.guard import SubjectGuard, fitted_guard
 from styletex_usd.painting.quilting import QuiltConfig, quilt
 from styletex_usd.painting.resample import shrink

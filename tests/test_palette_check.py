@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
-from styletex_usd.evaluate import measures as ms
-from styletex_usd.evaluate.procedural_styles import style_image
+from benchmarks.evaluate import measures as ms
+from benchmarks.evaluate.procedural_styles import style_image
 from styletex_usd.painting.quilting import QuiltConfig, quilt
 
 

@@ -15,7 +15,7 @@ from _farm_scene import FAST, STYLE_IMAGE, invoke, run_cli, textures, tree_diges
 from _texel_scenes import GROUND_SIZE, fence_tiles, write_ground_scene, write_texel_scene, write_udim_scene
 from pxr import Sdf, Usd, UsdGeom, UsdShade
 
-from styletex_usd.evaluate.measures import palette_check
+from benchmarks.evaluate.measures import palette_check
 from styletex_usd.io.images import read_image_rgb
 from styletex_usd.scene.material_edit import base_color_texture
 from styletex_usd.uv_raster import rasterize_uv

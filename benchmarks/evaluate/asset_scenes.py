@@ -1,7 +1,7 @@
 """Test assets whose old look has features a restyle must keep: a painted face, blocks with frames,
 planks and bolts, cut-out cards and a MaterialX prop.
 
-    python -m styletex_usd.evaluate.asset_scenes OUT_DIR    # writes OUT_DIR/character/character.usda
+    python -m benchmarks.evaluate.asset_scenes OUT_DIR    # writes OUT_DIR/character/character.usda
                                                            # and OUT_DIR/blocks/blocks.usda
 
 Y-up, one unit ~ a metre; every prop is a UsdGeom.Mesh with a faceVarying ``st`` and one sRGB PNG
@@ -486,7 +486,7 @@ def _bind(mesh, material) -> None:
 
 def write_character(folder: Path) -> Path:
     """Write ``folder/character.usda`` (the painted head) and its texture; returns the layer's path."""
-    from ..io.images import write_texture
+    from styletex_usd.io.images import write_texture
 
     folder = Path(folder)
     (folder / "textures").mkdir(parents=True, exist_ok=True)
@@ -501,7 +501,7 @@ def write_character(folder: Path) -> Path:
 def write_blocks(folder: Path) -> Path:
     """Write ``folder/blocks.usda`` (twelve blocks, two cut-out cards, a MaterialX bookshelf) and its
     textures; returns the layer's path."""
-    from ..io.images import write_texture
+    from styletex_usd.io.images import write_texture
 
     folder = Path(folder)
     (folder / "textures").mkdir(parents=True, exist_ok=True)

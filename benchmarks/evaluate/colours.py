@@ -18,7 +18,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..datatypes import BaseColor, MeshData
+from styletex_usd.datatypes import BaseColor, MeshData
+
 from .features import new_colour_at, old_colour_at, visible
 from .imageops import srgb_to_lab
 from .looks import rank_correlation, surface_points

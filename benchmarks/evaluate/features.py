@@ -38,8 +38,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..bake import sample_texture
-from ..datatypes import BaseColor, MeshData
+from styletex_usd.bake import sample_texture
+from styletex_usd.datatypes import BaseColor, MeshData
+
 from .imageops import srgb_to_lab
 from .looks import surface_points
 

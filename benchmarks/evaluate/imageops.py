@@ -36,6 +36,6 @@ def luminance(rgb: np.ndarray) -> np.ndarray:
 
 def srgb_to_lab(rgb: np.ndarray) -> np.ndarray:
     """sRGB in [0, 1] -> CIELAB (D65 white, float32), L in [0, 100]; Euclidean distance is Delta E 1976."""
-    from ..painting.resample import srgb_to_lab as lab
+    from styletex_usd.painting.resample import srgb_to_lab as lab
 
     return lab(rgb).astype(np.float32)

@@ -24,7 +24,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import fft as sfft
 
-from ..datatypes import MeshData
+from styletex_usd.datatypes import MeshData
+
 from .imageops import resize
 
 #: NCC above which a match counts as a whole copy of a figure.
@@ -185,10 +186,10 @@ def ortho_views(
     nearest its direction among the 14 (the painter's chart of a face, before its clean-ups): every
     surface point is then in one view at most, seen along the direction its chart was painted. With
     ``normals`` each view also holds the shading normals (``methods.corner_normals``) of its pixels."""
-    from ..bake import sample_texture
-    from ..geometry.cameras import up_vector
-    from ..geometry.raycast import RayCaster
-    from ..painting.charts import chart_basis, chart_directions
+    from styletex_usd.bake import sample_texture
+    from styletex_usd.geometry.cameras import up_vector
+    from styletex_usd.geometry.raycast import RayCaster
+    from styletex_usd.painting.charts import chart_basis, chart_directions
 
     caster = RayCaster(mesh)
     points = np.asarray(mesh.points, np.float64)[np.unique(mesh.triangles)]

@@ -24,8 +24,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..bake import sample_texture
-from ..datatypes import BaseColor, MeshData
+from styletex_usd.bake import sample_texture
+from styletex_usd.datatypes import BaseColor, MeshData
+
 from .imageops import srgb_to_lab
 
 SAMPLES = 4000

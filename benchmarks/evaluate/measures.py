@@ -22,7 +22,8 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from ..parallel import one_thread
+from styletex_usd.parallel import one_thread
+
 from .imageops import luminance, rescale, srgb_to_lab
 from .seam_measure import seam_score  # noqa: F401 (the table's seam column, kept importable from here)
 

@@ -38,13 +38,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..bake import sample_texture
-from ..datatypes import MeshData
-from ..errors import MeshError
-from ..io.images import read_image_rgb, write_texture
-from ..naming import prim_slug
-from ..results import ObjectResult
-from ..uv_raster import pad_gutters, rasterize_uv, surface_samples
+from styletex_usd.bake import sample_texture
+from styletex_usd.datatypes import MeshData
+from styletex_usd.errors import MeshError
+from styletex_usd.io.images import read_image_rgb, write_texture
+from styletex_usd.naming import prim_slug
+from styletex_usd.results import ObjectResult
+from styletex_usd.uv_raster import pad_gutters, rasterize_uv, surface_samples
+
 from .imageops import resize
 
 STYLIZE_METHODS = {
@@ -81,10 +82,10 @@ def scene_meshes(scene: Path, *, include: list[str] | None = None, exclude: list
     """The scene's texturable meshes as a stylize run textures them: checked, cleaned (zero-area and
     duplicate triangles dropped) and with UVs (xatlas where there are none; deterministic, so the
     same UVs the run wrote). Meshes the run would fail are left out."""
-    from ..geometry.clean import clean_mesh, validate_mesh
-    from ..geometry.uv_unwrap import ensure_uvs
-    from ..scene.extract import scan_stage
-    from ..scene.stage_io import open_stage
+    from styletex_usd.geometry.clean import clean_mesh, validate_mesh
+    from styletex_usd.geometry.uv_unwrap import ensure_uvs
+    from styletex_usd.scene.extract import scan_stage
+    from styletex_usd.scene.stage_io import open_stage
 
     scan = scan_stage(open_stage(Path(scene)), include=include or [], exclude=exclude or [], uv_name=None, time=None)
     meshes = []
@@ -111,7 +112,7 @@ def derived_preset(preset: str, changes: dict, workdir: Path, label: str) -> Pat
     applied, written as ``workdir/presets/<name>-<label>.toml``."""
     import tomllib
 
-    from ..config import load_preset
+    from styletex_usd.config import load_preset
 
     source = Path(load_preset(preset).source)
     data = tomllib.loads(source.read_text(encoding="utf-8"))
@@ -148,7 +149,7 @@ def _toml(data: dict, prefix: str = "") -> str:
 
 def stylize_config(preset: str, guidance: str | None, *, resolution: int | None = None, iterations: int | None = None):
     """The configuration a stylize run with these options resolves to (``PipelineConfig``)."""
-    from ..config import load_preset
+    from styletex_usd.config import load_preset
 
     return load_preset(preset).with_overrides(resolution=resolution, iterations=iterations, guidance=guidance)
 
@@ -177,7 +178,7 @@ def run_stylize(
 ) -> list[ObjectResult]:
     """The real ``stylize`` library call (resumable: finished objects are reused); returns its
     per-object results."""
-    from ..run import StylizeOptions, stylize
+    from styletex_usd.run import StylizeOptions, stylize
 
     options = StylizeOptions(
         scene=Path(scene),
@@ -255,7 +256,7 @@ def triplanar(points: np.ndarray, normals: np.ndarray, style: np.ndarray, width:
 def _prefiltered(style: np.ndarray, mesh: MeshData, resolution: int, width: float) -> np.ndarray:
     """The style shrunk to about one pixel per texel of this object's bake (a mipmap level): a
     projection that puts several style pixels in one texel would otherwise alias."""
-    from ..geometry.clean import triangle_areas
+    from styletex_usd.geometry.clean import triangle_areas
 
     area = float(triangle_areas(mesh.points, mesh.triangles).sum())
     uv = np.asarray(mesh.uv.corners, dtype=np.float64)
@@ -319,8 +320,8 @@ def corner_normals(mesh: MeshData, crease_degrees: float = CREASE_DEGREES) -> np
 
 
 def _write_object(mesh: MeshData, texture: np.ndarray, output_dir: Path, method: str) -> ObjectResult:
-    from ..geometry.uv_unwrap import facevarying_st
-    from ..io.atomic import atomic_path
+    from styletex_usd.geometry.uv_unwrap import facevarying_st
+    from styletex_usd.io.atomic import atomic_path
 
     folder = output_dir / "objects" / prim_slug(mesh.prim_path)
     path = folder / "basecolor.png"

@@ -43,7 +43,7 @@ def style_image(name: str, *, size: int = DEFAULT_SIZE, seed: int = 0) -> np.nda
             raise ValueError(f"style size {size}: use 64 to 2048 px")
         image = GENERATORS[name](size, np.random.default_rng(seed))
         return np.ascontiguousarray(np.clip(image, 0.0, 1.0), dtype=np.float32)
-    from ..io.images import read_image_rgb
+    from styletex_usd.io.images import read_image_rgb
 
     path = BUNDLED_DIR / f"{name}.png" if name in BUNDLED else Path(name)
     if name in BUNDLED and not path.is_file():

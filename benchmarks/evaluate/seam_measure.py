@@ -7,8 +7,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..datatypes import MeshData
-from ..parallel import one_thread
+from styletex_usd.datatypes import MeshData
+from styletex_usd.parallel import one_thread
 
 
 def seam_score(mesh: MeshData, texture: np.ndarray, *, samples_per_edge: int = 8) -> float:
@@ -32,8 +32,8 @@ def _seam_score(mesh: MeshData, texture: np.ndarray, samples_per_edge: int) -> f
     neighbouring texels" and 0 "the seams are invisible"; a texture that is a function of the 3-D
     surface scores near 0 whatever its UV layout, the style pasted through the same UVs well above 1.
     """
-    from ..bake import sample_texture
-    from ..uv_raster import rasterize_uv
+    from styletex_usd.bake import sample_texture
+    from styletex_usd.uv_raster import rasterize_uv
 
     if mesh.uv is None:
         raise ValueError(f"<{mesh.prim_path}>: seam_score needs UVs")

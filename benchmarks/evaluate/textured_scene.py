@@ -1,7 +1,7 @@
 """A small test scene of props whose old look has structure: does a prop keep its texture's pattern
 (planks, a checker, a label) under the style?
 
-    python -m styletex_usd.evaluate.textured_scene OUT_DIR     # writes OUT_DIR/textured_props.usda
+    python -m benchmarks.evaluate.textured_scene OUT_DIR     # writes OUT_DIR/textured_props.usda
 
 Y-up, one unit ~ a metre; each prop is a UsdGeom.Mesh with faceVarying ``st`` and a UsdPreviewSurface
 material, at most one texture (sRGB PNG beside the layer, through a ``UsdPrimvarReader_float2`` on
@@ -125,7 +125,7 @@ def write_scene(folder: Path) -> Path:
     """Write ``folder/textured_props.usda`` and its textures; returns the layer's path."""
     from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
-    from ..io.images import write_texture
+    from styletex_usd.io.images import write_texture
 
     folder = Path(folder)
     (folder / "textures").mkdir(parents=True, exist_ok=True)

@@ -20,13 +20,13 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from ..bake import sample_texture
-from ..config import RenderConfig
-from ..datatypes import MeshData
-from ..geometry.cameras import orbit_cameras, orbit_direction, up_vector
-from ..geometry.gbuffer import Camera
-from ..geometry.raycast import cast_gbuffers
-from ..run import object_seed
+from styletex_usd.bake import sample_texture
+from styletex_usd.config import RenderConfig
+from styletex_usd.datatypes import MeshData
+from styletex_usd.geometry.cameras import orbit_cameras, orbit_direction, up_vector
+from styletex_usd.geometry.gbuffer import Camera
+from styletex_usd.geometry.raycast import cast_gbuffers
+from styletex_usd.run import object_seed
 
 HELD_OUT_FOVY = 35.0
 HELD_OUT_ELEVATION = (-10.0, 45.0)
@@ -67,7 +67,7 @@ def framed_camera(
     points: np.ndarray, direction: np.ndarray, up: np.ndarray, fovy_deg: float, size: int, margin: float = MARGIN
 ) -> Camera:
     """The contact sheets' tight framing (``preview.framed_camera``) for any ``direction`` length."""
-    from ..preview import framed_camera as fit
+    from styletex_usd.preview import framed_camera as fit
 
     direction = np.asarray(direction, dtype=np.float64)
     return fit(points, direction / np.linalg.norm(direction), up, fovy_deg, size, margin)
