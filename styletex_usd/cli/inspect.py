@@ -381,6 +381,8 @@ def print_report(out, report: dict[str, Any], *, verbose: bool = False) -> None:
     from rich.table import Table
     from rich.text import Text
 
+    from .inspect_table import print_table
+
     objects = report["objects"]
     table = Table(
         title=f"{len(objects)} mesh(es) to texture (upAxis {report['up_axis']}, "
@@ -412,7 +414,7 @@ def print_report(out, report: dict[str, Any], *, verbose: bool = False) -> None:
             Text("\n".join([look_label(row.get("look"))] + [look_label(s.get("look")) for s in binds])),
             Text(prompt),
         )
-    out.console.print(table)
+    print_table(out.console, table)
 
     if report["skipped"]:
         count = len(report["skipped"])
@@ -427,14 +429,14 @@ def print_report(out, report: dict[str, Any], *, verbose: bool = False) -> None:
         skipped.add_column("reason", overflow="fold")
         for prim, reason in rows:
             skipped.add_row(Text(prim), Text(reason))
-        out.console.print(skipped)
+        print_table(out.console, skipped)
     if report["invalid"]:
         invalid = Table(title=f"{len(report['invalid'])} invalid (would fail)", title_justify="left")
         invalid.add_column("prim", overflow="fold")
         invalid.add_column("error", overflow="fold")
         for row in report["invalid"]:
             invalid.add_row(Text(row["prim"]), Text(row["error"]))
-        out.console.print(invalid)
+        print_table(out.console, invalid)
     errors = sorted({row["style_error"] for row in objects if row.get("style_error")})
     for message in errors[:1]:
         out.warn(message)
