@@ -28,6 +28,7 @@ from pathlib import Path
 
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "tests"))
+sys.path.insert(0, str(REPO))  # benchmarks.evaluate, which the tests' scene helpers build with
 
 from _farm_scene import STYLE_IMAGE, add_box  # noqa: E402 - the tests' scene helpers, importable once on sys.path
 

@@ -5,7 +5,7 @@
    memory of the largest process (the command or one of its workers), and whether the textures are
    the same bytes as the first value's (they must be).
 2. A generated scene of 100 props of mixed sizes (boxes, cylinders, spheres of 12 to ~4,000
-   triangles; `tests/_props_scene.py`, which the tests share) the same way: many small objects are
+   triangles; `benchmarks/evaluate/props_scene.py`, which the tests share) the same way: many small objects are
    where worker processes pay most.
 3. A scaling table (the same prop copied 1, 2, 4, 8 times) to show that time grows linearly with the
    number of objects.
@@ -33,9 +33,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE_SCENE = ROOT / "examples" / "scenes" / "market" / "market.usda"
 STYLE = ROOT / "examples" / "styles" / "ink.png"
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))  # benchmarks.evaluate: the measures and scenes, not installed with the package
 
-from _props_scene import write_props_scene  # noqa: E402 - the tests' generator, importable once on sys.path
+from benchmarks.evaluate.props_scene import write_props_scene  # noqa: E402 - the scene the tests share, found once on sys.path
 
 
 def load() -> str:

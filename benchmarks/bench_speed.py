@@ -4,7 +4,7 @@ the scenes the speed targets name, at both presets, beside the painter of an ear
 Cases (`--only` picks some):
 
 - `market`: the bundled example scene (8 objects, style `examples/styles/ink.png`);
-- `props`: a generated scene of 100 props of mixed sizes (`tests/_props_scene.py`);
+- `props`: a generated scene of 100 props of mixed sizes (`benchmarks/evaluate/props_scene.py`);
 - `big`: one object on a 4096^2 texture nearly all of it covered (the market's barrel alone at
   `--texel-density 25`).
 
@@ -34,9 +34,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE_SCENE = ROOT / "examples" / "scenes" / "market" / "market.usda"
 STYLE = ROOT / "examples" / "styles" / "ink.png"
-sys.path.insert(0, str(ROOT / "tests"))
+sys.path.insert(0, str(ROOT))  # benchmarks.evaluate: the measures and scenes, not installed with the package
 
-from _props_scene import write_props_scene  # noqa: E402 - the tests' generator, importable once on sys.path
+from benchmarks.evaluate.props_scene import write_props_scene  # noqa: E402 - the scene the tests share, found once on sys.path
 
 CASES = ("market", "props", "big")
 

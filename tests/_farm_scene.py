@@ -15,55 +15,23 @@ import subprocess
 import sys
 from pathlib import Path
 
-import numpy as np
+from benchmarks.evaluate.authoring import box, define_mesh, new_stage
 
 REPO_ROOT = Path(__file__).resolve().parents[1]
 STYLE_IMAGE = REPO_ROOT / "examples" / "styles" / "ink.png"
 PREVIEW = ["--preset", "preview", "--iterations", "2", "--resolution", "32"]
 
 
-def _box(size: float, offset: tuple[float, float, float]) -> tuple[np.ndarray, list[int], list[int]]:
-    s = size / 2.0
-    corners = np.array([[x, y, z] for x in (-s, s) for y in (-s, s) for z in (-s, s)]) + np.asarray(offset)
-    # Outward-facing quads (right-handed, counter-clockwise seen from outside).
-    quads = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]]
-    return corners, [4] * 6, [i for q in quads for i in q]
-
-
 def add_box(stage, path: str, *, size: float = 1.0, offset=(0.0, 0.0, 0.0), uvs: bool = True):
-    from pxr import Gf, Sdf, UsdGeom, Vt
-
-    points, counts, indices = _box(size, offset)
-    mesh = UsdGeom.Mesh.Define(stage, path)
-    mesh.CreatePointsAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, p)) for p in points]))
-    mesh.CreateFaceVertexCountsAttr(Vt.IntArray(counts))
-    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(indices))
-    mesh.CreateExtentAttr([Gf.Vec3f(*map(float, points.min(0))), Gf.Vec3f(*map(float, points.max(0)))])
-    if uvs:
-        st = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(
-            "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
-        )
-        # Each face gets its own cell of a 3x2 atlas.
-        values = []
-        for face in range(6):
-            u0, v0 = (face % 3) / 3.0, (face // 3) / 2.0
-            cell = [(0, 0), (1, 0), (1, 1), (0, 1)]
-            values += [Gf.Vec2f(u0 + (a * 0.9 + 0.05) / 3.0, v0 + (b * 0.9 + 0.05) / 2.0) for a, b in cell]
-        st.Set(Vt.Vec2fArray(values))
-    return mesh
+    """A cube of side ``size`` centred on ``offset``, each face in its cell of a 3 x 2 atlas (or no UVs)."""
+    points, counts, indices, st = box(size, offset)
+    return define_mesh(stage, path, points, counts, indices, st if uvs else None)
 
 
 def write_scene(path: Path, names: list[str] | None = None, *, uvs_every: int = 2) -> Path:
     """A Y-up scene with one box per name under /World (every ``uvs_every``-th box has no UVs)."""
-    from pxr import Usd, UsdGeom
-
     names = names or ["Crate", "Barrel", "Lamp"]
-    path.parent.mkdir(parents=True, exist_ok=True)
-    stage = Usd.Stage.CreateNew(str(path))
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-    UsdGeom.SetStageMetersPerUnit(stage, 0.01)
-    world = UsdGeom.Xform.Define(stage, "/World")
-    stage.SetDefaultPrim(world.GetPrim())
+    stage = new_stage(path, meters_per_unit=0.01)
     for index, name in enumerate(names):
         add_box(
             stage,

@@ -16,6 +16,9 @@ from pathlib import Path
 
 import numpy as np
 
+from benchmarks.evaluate import authoring
+from benchmarks.evaluate.authoring import define_mesh
+
 QUADS = [[0, 1, 3, 2], [4, 6, 7, 5], [0, 4, 5, 1], [2, 3, 7, 6], [0, 2, 6, 4], [1, 5, 7, 3]]
 FENCE_BOARDS = 13
 
@@ -39,34 +42,12 @@ def atlas_st(origin=(0.0, 0.0), scale: float = 1.0) -> list[tuple[float, float]]
     return values
 
 
-def define_mesh(stage, path: str, points: np.ndarray, counts: list[int], indices: list[int], st=None):
-    from pxr import Gf, Sdf, UsdGeom, Vt
-
-    mesh = UsdGeom.Mesh.Define(stage, path)
-    mesh.CreatePointsAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, p)) for p in points]))
-    mesh.CreateFaceVertexCountsAttr(Vt.IntArray(counts))
-    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(indices))
-    mesh.CreateExtentAttr([Gf.Vec3f(*map(float, points.min(0))), Gf.Vec3f(*map(float, points.max(0)))])
-    if st is not None:
-        primvar = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, "faceVarying")
-        primvar.Set(Vt.Vec2fArray([Gf.Vec2f(*map(float, v)) for v in st]))
-    return mesh
-
-
 def add_box(stage, path: str, size, offset, st=None):
     return define_mesh(stage, path, box_points(size, offset), [4] * 6, [i for q in QUADS for i in q], st)
 
 
 def new_stage(path: Path):
-    from pxr import Usd, UsdGeom
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    stage = Usd.Stage.CreateNew(str(path))
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    world = UsdGeom.Xform.Define(stage, "/World")
-    stage.SetDefaultPrim(world.GetPrim())
-    return stage
+    return authoring.new_stage(path, meters_per_unit=1.0)
 
 
 def fence_tiles() -> list[int]:

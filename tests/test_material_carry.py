@@ -1,6 +1,6 @@
 """The new material is the old one with a new base colour: every other input, map and cut-out kept.
 
-The assets (``_material_scene``) set what real exports set: normal, roughness, occlusion maps and
+The assets (``benchmarks/evaluate/material_scene.py``) set what real exports set: normal, roughness, occlusion maps and
 constants on a crate; an alpha cut-out with opacityThreshold on a fern card; emission from the base
 texture on lava; a MaterialX board with a normal map. Checked through usd-core (every input of the
 restyled material equals the old one's, the base colour aside) and through Blender 4.5's own USD
@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from _farm_scene import STYLE_IMAGE, invoke
-from _material_scene import CRATE_INPUTS, FERN_THRESHOLD, leaf_alpha, write_material_scene
 from pxr import Sdf, Usd, UsdShade
 
+from benchmarks.evaluate.material_scene import CRATE_INPUTS, FERN_THRESHOLD, leaf_alpha, write_material_scene
 from styletex_usd.scene.material_edit import SOURCE_KEY, base_color_texture, plan_edit
 from styletex_usd.scene.validate import new_errors
 

@@ -83,7 +83,8 @@ def test_colors_objects_keeps_a_green_leaf_green_where_the_painting_has_no_green
     import json
 
     from _farm_scene import STYLE_IMAGE, invoke
-    from _material_scene import write_material_scene
+
+    from benchmarks.evaluate.material_scene import write_material_scene
 
     scene = write_material_scene(tmp_path / "scene", mtlx=False)
     leaf = np.array([0.2, 0.6, 0.15])

@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
+from benchmarks.evaluate.authoring import bind
+from benchmarks.evaluate.authoring import diffuse_material as preview_material
 from styletex_usd.datatypes import BaseColor
 from styletex_usd.io.images import write_texture
 from styletex_usd.scene.base_color import read_base_color
@@ -49,33 +51,6 @@ def define_mesh(stage, path: str, *, st: bool = True) -> UsdGeom.Mesh:
         primvar = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, "vertex")
         primvar.Set(Vt.Vec2fArray([Gf.Vec2f(*p) for p in ST]))
     return mesh
-
-
-def preview_material(stage, path: str, *, diffuse=None, texture: str | None = None, **texture_inputs):
-    """A UsdPreviewSurface material: a diffuseColor value, and/or a UsdUVTexture on primvar "st"."""
-    material = UsdShade.Material.Define(stage, path)
-    surface = UsdShade.Shader.Define(stage, f"{path}/Surface")
-    surface.CreateIdAttr("UsdPreviewSurface")
-    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
-    color = surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f)
-    if diffuse is not None:
-        color.Set(Gf.Vec3f(*diffuse))
-    if texture is not None:
-        reader = UsdShade.Shader.Define(stage, f"{path}/StReader")
-        reader.CreateIdAttr("UsdPrimvarReader_float2")
-        reader.CreateInput("varname", Sdf.ValueTypeNames.Token).Set("st")
-        node = UsdShade.Shader.Define(stage, f"{path}/Texture")
-        node.CreateIdAttr("UsdUVTexture")
-        node.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(texture)
-        node.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(reader.ConnectableAPI(), "result")
-        for name, value in texture_inputs.items():
-            node.CreateInput(name, Sdf.ValueTypeNames.Float4).Set(Gf.Vec4f(*value))
-        color.ConnectToSource(node.ConnectableAPI(), "rgb")
-    return material
-
-
-def bind(prim, material) -> None:
-    UsdShade.MaterialBindingAPI.Apply(prim).Bind(material)
 
 
 def add_subset(mesh, name: str, faces: list[int], material) -> None:

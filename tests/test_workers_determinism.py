@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 from _farm_scene import FAST, STYLE_IMAGE, run_cli, summary_without_timing, textures, tree_digest
 from _paths import SCENES_DIR
-from _props_scene import write_props_scene
+
+from benchmarks.evaluate.props_scene import write_props_scene
 
 pytestmark = pytest.mark.slow
 

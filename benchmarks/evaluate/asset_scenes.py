@@ -32,6 +32,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .authoring import bind, define_mesh, new_stage, preview_surface, st_reader, uv_texture
+
 TILE = 16  # texels of a block tile's side
 ENLARGE = 8  # each tile texel is written as ENLARGE x ENLARGE pixels (nearest neighbour)
 HEAD_RADIUS = 0.5
@@ -388,57 +390,21 @@ CARDS = {"Fern": fern, "Flower": flower}
 
 
 def _new_stage(path: Path):
-    from pxr import Usd, UsdGeom
+    from pxr import UsdGeom
 
-    path.parent.mkdir(parents=True, exist_ok=True)
-    stage = Usd.Stage.CreateNew(str(path)) if not path.exists() else Usd.Stage.Open(str(path))
-    stage.GetRootLayer().Clear()
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/World").GetPrim())
+    stage = new_stage(path, meters_per_unit=1.0, reuse=True)
     UsdGeom.Scope.Define(stage, "/World/Looks")
     return stage
-
-
-def _mesh(stage, path: str, points, counts, indices, st, *, double_sided: bool = False):
-    from pxr import Gf, Sdf, UsdGeom, Vt
-
-    points = np.asarray(points, np.float64)
-    mesh = UsdGeom.Mesh.Define(stage, path)
-    mesh.CreatePointsAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, p)) for p in points]))
-    mesh.CreateFaceVertexCountsAttr(Vt.IntArray(list(counts)))
-    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray([int(i) for i in indices]))
-    mesh.CreateSubdivisionSchemeAttr("none")
-    mesh.CreateExtentAttr([Gf.Vec3f(*map(float, points.min(0))), Gf.Vec3f(*map(float, points.max(0)))])
-    if double_sided:
-        mesh.CreateDoubleSidedAttr(True)
-    primvar = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(
-        "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
-    )
-    primvar.Set(Vt.Vec2fArray([Gf.Vec2f(float(u), float(v)) for u, v in st]))
-    return mesh
 
 
 def _preview_material(stage, name: str, file: str, *, cutout: bool = False, emissive: bool = False):
     """A UsdPreviewSurface whose diffuseColor reads ``file`` through ``st`` (and its opacity the
     texture's alpha, its emissiveColor the same rgb)."""
-    from pxr import Sdf, UsdShade
+    from pxr import Sdf
 
     root = f"/World/Looks/{name}"
-    material = UsdShade.Material.Define(stage, root)
-    surface = UsdShade.Shader.Define(stage, f"{root}/Surface")
-    surface.CreateIdAttr("UsdPreviewSurface")
-    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
-    reader = UsdShade.Shader.Define(stage, f"{root}/StReader")
-    reader.CreateIdAttr("UsdPrimvarReader_float2")
-    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
-    texture = UsdShade.Shader.Define(stage, f"{root}/Texture")
-    texture.CreateIdAttr("UsdUVTexture")
-    texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(file)
-    texture.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("sRGB")
-    texture.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(
-        reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
-    )
+    material, surface = preview_surface(stage, root)
+    texture = uv_texture(stage, f"{root}/Texture", file, st_reader(stage, root))
     rgb = texture.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
     surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(rgb)
     surface.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(0.8)
@@ -478,12 +444,6 @@ def _mtlx_material(stage, name: str, file: str):
     return material
 
 
-def _bind(mesh, material) -> None:
-    from pxr import UsdShade
-
-    UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(material)
-
-
 def write_character(folder: Path) -> Path:
     """Write ``folder/character.usda`` (the painted head) and its texture; returns the layer's path."""
     from styletex_usd.io.images import write_texture
@@ -492,8 +452,8 @@ def write_character(folder: Path) -> Path:
     (folder / "textures").mkdir(parents=True, exist_ok=True)
     write_texture(folder / "textures" / "face.png", face_texture(), "png")
     stage = _new_stage(folder / "character.usda")
-    mesh = _mesh(stage, "/World/Head", *head_mesh())
-    _bind(mesh, _preview_material(stage, "Face", "./textures/face.png"))
+    mesh = define_mesh(stage, "/World/Head", *head_mesh(), subdivision="none")
+    bind(mesh, _preview_material(stage, "Face", "./textures/face.png"))
     stage.GetRootLayer().Save()
     return folder / "character.usda"
 
@@ -510,16 +470,18 @@ def write_blocks(folder: Path) -> Path:
         file = f"textures/{name.lower()}.png"
         write_texture(folder / file, block_texture(*tiles), "png")
         centre = (1.6 * (index % 4), 0.5, -1.6 * (index // 4))
-        mesh = _mesh(stage, f"/World/{name}", *cube_mesh(centre))
-        _bind(mesh, _preview_material(stage, name, f"./{file}", emissive=name in EMISSIVE))
+        mesh = define_mesh(stage, f"/World/{name}", *cube_mesh(centre), subdivision="none")
+        bind(mesh, _preview_material(stage, name, f"./{file}", emissive=name in EMISSIVE))
     for index, (name, make) in enumerate(CARDS.items()):
         file = f"textures/{name.lower()}.png"
         write_texture(folder / file, make(), "png")
-        mesh = _mesh(stage, f"/World/{name}", *card_mesh((1.6 * index, 0.5, 1.6)), double_sided=True)
-        _bind(mesh, _preview_material(stage, name, f"./{file}", cutout=True))
+        mesh = define_mesh(
+            stage, f"/World/{name}", *card_mesh((1.6 * index, 0.5, 1.6)), subdivision="none", double_sided=True
+        )
+        bind(mesh, _preview_material(stage, name, f"./{file}", cutout=True))
     write_texture(folder / "textures" / "bookshelf.png", block_texture("planks", "planks", "books"), "png")
-    mesh = _mesh(stage, "/World/Bookshelf", *cube_mesh((3.2, 0.5, 1.6)))
-    _bind(mesh, _mtlx_material(stage, "Bookshelf", "./textures/bookshelf.png"))
+    mesh = define_mesh(stage, "/World/Bookshelf", *cube_mesh((3.2, 0.5, 1.6)), subdivision="none")
+    bind(mesh, _mtlx_material(stage, "Bookshelf", "./textures/bookshelf.png"))
     stage.GetRootLayer().Save()
     return folder / "blocks.usda"
 

@@ -1,5 +1,5 @@
-"""A generated scene of many props of mixed sizes, shared by the worker tests and
-``benchmarks/bench_scene.py``: boxes (12 triangles), cylinders (32-192) and UV spheres
+"""A generated scene of many props of mixed sizes, shared by the worker tests and the scene and speed
+benchmarks (``bench_scene.py``, ``bench_speed.py``): boxes (12 triangles), cylinders (32-192) and UV spheres
 (224-3,968), scaled 0.3-3 units, most with authored UVs and every fifth unwrapped by xatlas, under
 ``/World/Props``. The same ``count`` and ``seed`` always write the same scene."""
 
@@ -9,36 +9,21 @@ import math
 from pathlib import Path
 
 import numpy as np
-from _farm_scene import add_box
+
+from .authoring import box, cylinder, define_mesh, new_stage
 
 KINDS = ("box", "cylinder", "sphere")
 
 
-def _cylinder(segments: int) -> tuple[np.ndarray, list[int], list[int], np.ndarray]:
-    """A unit-height, unit-radius capped cylinder: quads around, triangle fans on the caps; points,
-    face counts, indices and faceVarying st (the side unrolled on the lower half, the caps above)."""
-    angles = 2.0 * math.pi * np.arange(segments) / segments
-    ring = np.stack([np.cos(angles), np.sin(angles)], axis=1)
-    bottom = np.column_stack([ring[:, 0], np.full(segments, -0.5), ring[:, 1]])
-    top = np.column_stack([ring[:, 0], np.full(segments, 0.5), ring[:, 1]])
-    points = np.vstack([bottom, top, [[0.0, -0.5, 0.0], [0.0, 0.5, 0.0]]])
-    counts, indices, st = [], [], []
-    for i in range(segments):
-        j = (i + 1) % segments
-        counts.append(4)
-        indices += [i, segments + i, segments + j, j]
-        u0, u1 = i / segments, (i + 1) / segments
-        st += [(u0, 0.0), (u0, 0.45), (u1, 0.45), (u1, 0.0)]
-    for cap, centre, v0 in ((0, 2 * segments, 0.5), (segments, 2 * segments + 1, 0.75)):
-        for i in range(segments):
-            j = (i + 1) % segments
-            counts.append(3)
-            a, b = (cap + j, cap + i) if cap == 0 else (cap + i, cap + j)
-            indices += [centre, a, b]
-            for k in (None, a - cap, b - cap):
-                x, y = (0.0, 0.0) if k is None else ring[k]
-                st.append((0.25 + 0.2 * x + (0.5 if cap else 0.0), v0 + 0.1 + 0.1 * y))
-    return points, counts, indices, np.asarray(st, dtype=np.float64)
+def _cap_st(top: bool, x: float, z: float) -> tuple[float, float]:
+    """The caps on the upper half: the bottom one left, the top one right."""
+    return (0.25 + 0.2 * x + (0.5 if top else 0.0), (0.75 if top else 0.5) + 0.1 + 0.1 * z)
+
+
+def _cylinder(segments: int) -> tuple[np.ndarray, list[int], list[int], list]:
+    """A unit-height, unit-radius capped cylinder centred on the origin (the side unrolled on the lower
+    half, the caps above)."""
+    return cylinder(segments, radius=1.0, bottom=-0.5, top=0.5, cap_st=_cap_st, inward_caps=True)
 
 
 def _sphere(rings: int, segments: int) -> tuple[np.ndarray, list[int], list[int], np.ndarray]:
@@ -73,34 +58,16 @@ def _sphere(rings: int, segments: int) -> tuple[np.ndarray, list[int], list[int]
 
 
 def _define_mesh(stage, path: str, points, counts, indices, st, *, scale: float, offset, uvs: bool):
-    from pxr import Gf, Sdf, UsdGeom, Vt
-
     points = np.asarray(points, dtype=np.float64) * scale + np.asarray(offset)
-    mesh = UsdGeom.Mesh.Define(stage, path)
-    mesh.CreatePointsAttr(Vt.Vec3fArray([Gf.Vec3f(*map(float, p)) for p in points]))
-    mesh.CreateFaceVertexCountsAttr(Vt.IntArray(counts))
-    mesh.CreateFaceVertexIndicesAttr(Vt.IntArray(indices))
-    mesh.CreateExtentAttr([Gf.Vec3f(*map(float, points.min(0))), Gf.Vec3f(*map(float, points.max(0)))])
-    if uvs:
-        primvar = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar(
-            "st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying
-        )
-        primvar.Set(Vt.Vec2fArray([Gf.Vec2f(float(u), float(v)) for u, v in st]))
-    return mesh
+    return define_mesh(stage, path, points, counts, indices, st if uvs else None)
 
 
 def write_props_scene(path: Path, count: int = 100, *, seed: int = 0) -> Path:
     """``count`` props of mixed kinds and sizes on a grid under ``/World/Props`` (Y-up, centimetres)."""
-    from pxr import Usd, UsdGeom
+    from pxr import UsdGeom
 
     rng = np.random.default_rng(seed)
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    stage = Usd.Stage.CreateNew(str(path))
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-    UsdGeom.SetStageMetersPerUnit(stage, 0.01)
-    world = UsdGeom.Xform.Define(stage, "/World")
-    stage.SetDefaultPrim(world.GetPrim())
+    stage = new_stage(path, meters_per_unit=0.01)
     UsdGeom.Scope.Define(stage, "/World/Props")
     side = max(1, math.ceil(math.sqrt(count)))
     for i in range(count):
@@ -110,7 +77,8 @@ def write_props_scene(path: Path, count: int = 100, *, seed: int = 0) -> Path:
         uvs = i % 5 != 4
         prim = f"/World/Props/{kind.capitalize()}_{i:03d}"
         if kind == "box":
-            add_box(stage, prim, size=2.0 * scale, offset=offset, uvs=uvs)
+            points, counts, indices, st = box(2.0 * scale, offset)
+            define_mesh(stage, prim, points, counts, indices, st if uvs else None)
         elif kind == "cylinder":
             segments = int(rng.choice([8, 16, 32, 48]))
             _define_mesh(stage, prim, *_cylinder(segments), scale=scale, offset=offset, uvs=uvs)

@@ -20,9 +20,11 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
+from pxr import Gf, Sdf, UsdGeom, UsdShade
 
 from styletex_usd.io.images import write_texture
+
+from .authoring import bind, define_mesh, new_stage, preview_surface, st_reader, uv_texture
 
 MAGENTA = (1.0, 0.0, 1.0)
 FERN_THRESHOLD = 0.5
@@ -71,56 +73,28 @@ def _textures(folder: Path) -> dict[str, str]:
 
 
 def _box(stage, path: str, centre, size: float) -> UsdGeom.Mesh:
+    """A cube whose every face's UVs fill the square (they overlap)."""
     corners = np.array([[x, y, z] for z in (0, 1) for y in (0, 1) for x in (0, 1)], np.float32) - 0.5
     faces = [[0, 2, 3, 1], [4, 5, 7, 6], [0, 1, 5, 4], [2, 6, 7, 3], [0, 4, 6, 2], [1, 3, 7, 5]]
-    mesh = UsdGeom.Mesh.Define(stage, path)
-    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(corners * size + np.asarray(centre, np.float32)))
-    mesh.CreateFaceVertexCountsAttr([4] * 6)
-    mesh.CreateFaceVertexIndicesAttr([i for face in faces for i in face])
-    quad = [(0, 0), (1, 0), (1, 1), (0, 1)]
-    st = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying)
-    st.Set([Gf.Vec2f(*uv) for _ in faces for uv in quad])
-    return mesh
+    points = corners * size + np.asarray(centre, np.float32)
+    st = [uv for _ in faces for uv in [(0, 0), (1, 0), (1, 1), (0, 1)]]
+    return define_mesh(stage, path, points, [4] * 6, [i for face in faces for i in face], st, extent=False)
 
 
 def _card(stage, path: str, centre, size: float) -> UsdGeom.Mesh:
-    mesh = UsdGeom.Mesh.Define(stage, path)
     c = np.asarray(centre, np.float32)
     points = np.array([[-0.5, -0.5, 0], [0.5, -0.5, 0], [0.5, 0.5, 0], [-0.5, 0.5, 0]], np.float32) * size + c
-    mesh.CreatePointsAttr(Vt.Vec3fArray.FromNumpy(points))
-    mesh.CreateFaceVertexCountsAttr([4])
-    mesh.CreateFaceVertexIndicesAttr([0, 1, 2, 3])
-    mesh.CreateDoubleSidedAttr(True)
-    st = UsdGeom.PrimvarsAPI(mesh).CreatePrimvar("st", Sdf.ValueTypeNames.TexCoord2fArray, UsdGeom.Tokens.faceVarying)
-    st.Set([Gf.Vec2f(0, 0), Gf.Vec2f(1, 0), Gf.Vec2f(1, 1), Gf.Vec2f(0, 1)])
-    return mesh
+    st = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    return define_mesh(stage, path, points, [4], [0, 1, 2, 3], st, extent=False, double_sided=True)
 
 
 def _texture(stage, material: str, name: str, file: str, st, *, raw: bool = False, **inputs) -> UsdShade.Shader:
-    tex = UsdShade.Shader.Define(stage, f"{material}/{name}")
-    tex.CreateIdAttr("UsdUVTexture")
-    tex.CreateInput("file", Sdf.ValueTypeNames.Asset).Set(file)
-    tex.CreateInput("sourceColorSpace", Sdf.ValueTypeNames.Token).Set("raw" if raw else "sRGB")
-    tex.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(st)
-    for key, value in inputs.items():
-        kind = Sdf.ValueTypeNames.Float4 if isinstance(value, tuple) else Sdf.ValueTypeNames.Token
-        tex.CreateInput(key, kind).Set(Gf.Vec4f(*value) if isinstance(value, tuple) else value)
-    return tex
+    return uv_texture(stage, f"{material}/{name}", file, st, raw=raw, **inputs)
 
 
 def _preview(stage, material_path: str) -> tuple[UsdShade.Material, UsdShade.Shader, UsdShade.Output]:
-    material = UsdShade.Material.Define(stage, material_path)
-    surface = UsdShade.Shader.Define(stage, f"{material_path}/Surface")
-    surface.CreateIdAttr("UsdPreviewSurface")
-    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
-    reader = UsdShade.Shader.Define(stage, f"{material_path}/StReader")
-    reader.CreateIdAttr("UsdPrimvarReader_float2")
-    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
-    return material, surface, reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
-
-
-def _bind(mesh, material) -> None:
-    UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(material)
+    material, surface = preview_surface(stage, material_path)
+    return material, surface, st_reader(stage, material_path)
 
 
 def write_material_scene(folder: Path, *, mtlx: bool = True) -> Path:
@@ -128,10 +102,7 @@ def write_material_scene(folder: Path, *, mtlx: bool = True) -> Path:
     folder.mkdir(parents=True, exist_ok=True)
     files = _textures(folder)
     path = folder / "materials.usda"
-    stage = Usd.Stage.CreateNew(str(path))
-    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
-    UsdGeom.SetStageMetersPerUnit(stage, 1.0)
-    stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/World").GetPrim())
+    stage = new_stage(path, meters_per_unit=1.0)
     UsdGeom.Scope.Define(stage, "/World/Looks")
 
     material, surface, st = _preview(stage, "/World/Looks/CrateMat")
@@ -156,7 +127,7 @@ def write_material_scene(folder: Path, *, mtlx: bool = True) -> Path:
     )
     for name, value in CRATE_INPUTS.items():
         surface.CreateInput(name, Sdf.ValueTypeNames.Float).Set(value)
-    _bind(_box(stage, "/World/Crate", (0, 0.5, 0), 1.0), material)
+    bind(_box(stage, "/World/Crate", (0, 0.5, 0), 1.0), material)
 
     material, surface, st = _preview(stage, "/World/Looks/FernMat")
     leaf = _texture(stage, "/World/Looks/FernMat", "Leaf", files["fern.png"], st)
@@ -167,14 +138,14 @@ def write_material_scene(folder: Path, *, mtlx: bool = True) -> Path:
         leaf.CreateOutput("a", Sdf.ValueTypeNames.Float)
     )
     surface.CreateInput("opacityThreshold", Sdf.ValueTypeNames.Float).Set(FERN_THRESHOLD)
-    _bind(_card(stage, "/World/Fern", (2.0, 0.6, 0), 1.2), material)
+    bind(_card(stage, "/World/Fern", (2.0, 0.6, 0), 1.2), material)
 
     material, surface, st = _preview(stage, "/World/Looks/LavaMat")
     glow = _texture(stage, "/World/Looks/LavaMat", "Glow", files["lava.png"], st)
     rgb = glow.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
     surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(rgb)
     surface.CreateInput("emissiveColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(rgb)
-    _bind(_box(stage, "/World/Lava", (-2.0, 0.5, 0), 1.0), material)
+    bind(_box(stage, "/World/Lava", (-2.0, 0.5, 0), 1.0), material)
 
     if mtlx:
         _board(stage, files)
@@ -217,4 +188,4 @@ def _board(stage, files: dict[str, str]) -> None:
     surface.CreateInput("emission_color", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(0.2, 0.1, 0.0))
     out = surface.CreateOutput("out", Sdf.ValueTypeNames.Token)
     material.CreateSurfaceOutput("mtlx").ConnectToSource(out)
-    _bind(_box(stage, "/World/Board", (0, 0.1, 2.0), 1.0), material)
+    bind(_box(stage, "/World/Board", (0, 0.1, 2.0), 1.0), material)
