@@ -37,7 +37,7 @@ from .texel_density import (
     triangle_world_areas,
 )
 from .udim import tile_offset, udim_tiles
-from .uv_unwrap import ensure_uvs, repack_uvs
+from .uv_unwrap import ensure_uvs, repack_uvs, uv_problem
 
 KINDS = ("single", "udim", "tiled")
 
@@ -112,43 +112,129 @@ def _tile(number, triangles, density, uv_area, world_area, bake: BakeConfig) -> 
     return TextureTile(number, sized.side, triangles, sized.density, sized.capped, world_area)
 
 
-def plan_texture(
-    mesh: MeshData, density: float, bake: BakeConfig, *, tileable: bool, tile_world: float
-) -> tuple[MeshData, TextureLayout]:
-    """``mesh`` with the UV set its material will read, and its textures sized to ``density``
-    (see the module docstring). ``tileable``: the guidance paints a repeating texture for surfaces too
-    large for ``max_resolution``; ``tile_world`` is the width one repeat covers."""
+@dataclass(frozen=True)
+class UVChoice:
+    """How an object's texture goes on its surface, decided from the mesh before any UV is made
+    (``choose_uvs``): what ``stylize`` does and what ``inspect`` says it will do.
+
+    ``kind``: "authored" (the set as it is), "udim" (one texture per tile), "xatlas" (new UVs: the
+    authored set is unusable, ``problem``, or missing), "repacked" (the authored islands packed anew)
+    or "tiled" (tile units: a surface too large for one texture). ``uvs``: the UVs the size check
+    ran on ("authored", "xatlas", "repacked"; None when the surface was tiled from the start).
+    ``why``: one phrase for anything but "authored". ``estimated``: whether it is tiled or not was
+    told with a made layout (xatlas, repacked) taken to fill ``PACKED_FILL`` of its square, its real
+    fill unknown until made, and the surface is within a factor of two of ``max_resolution``."""
+
+    kind: str
+    uvs: str | None
+    problem: str | None = None
+    why: str = ""
+    estimated: bool = False
+
+    def source(self, authored: str | None) -> str:
+        """The UV source a result records (``ObjectResult.uv``): ``existing:<name>``, ``xatlas``,
+        ``repacked:<name>`` or ``tiled``."""
+        if self.kind in ("authored", "udim"):
+            return f"existing:{authored}"
+        if self.kind == "repacked":
+            return f"repacked:{authored}"
+        return self.kind
+
+
+_UNREAD = object()  # choose_uvs: the UV problem is still to be read
+
+
+def choose_uvs(
+    mesh: MeshData,
+    density: float,
+    bake: BakeConfig,
+    *,
+    tileable: bool,
+    problem: object = _UNREAD,
+    made_fill: float | None = None,
+) -> UVChoice:
+    """The UV decision of ``plan_texture`` (see the module docstring), on ``mesh`` as the run
+    lays it out (cleaned), without making any UV. ``problem``: ``uv_unwrap.uv_problem`` of it
+    when already known. ``made_fill``: the fill of the layout a run made (xatlas, repacked) for the
+    size check; None takes ``PACKED_FILL`` (``estimated``)."""
     hi = bake.max_resolution
-    world = triangle_world_areas(mesh)
-    area = float(world.sum())
+    area = float(triangle_world_areas(mesh).sum())
     authored_fill = _fill(mesh) if mesh.uv is not None else 0.0
     authored_fill = authored_fill if math.isfinite(authored_fill) else 0.0  # NaN UVs: xatlas below
     # 4, decided first where it is sure: no layout could reach the density, so no UVs are made for it.
     if tileable and needed_side(density, max(authored_fill, PACKED_FILL), area) > hi:
+        return UVChoice("tiled", None, why=_too_large(density, max(authored_fill, PACKED_FILL), area, hi))
+    if problem is _UNREAD:
+        problem = uv_problem(mesh) if mesh.uv is not None else "no UVs"
+    # 1. UVs; 2. UDIM tiles; 3. one texture, repacked where that is asked for or pays.
+    if problem is not None:
+        uvs, why = "xatlas", str(problem)
+    elif udim_tiles(mesh.uv.corners) is not None:
+        return UVChoice("udim", "authored", why="a UDIM set: one texture per tile")
+    else:
+        fill = _fill(mesh)
+        uvs, why = "authored", ""
+        need = needed_side(density, fill, area)
+        if _repack(bake, fill, need):
+            uvs, why = "repacked", _repack_why(bake, fill, need)
+    if uvs != "authored":
+        fill = PACKED_FILL if made_fill is None else made_fill
+    # A made layout filling half of PACKED_FILL would need sqrt(2) times the side: only a surface
+    # that near max_resolution can turn out tiled once its layout is made.
+    estimated = tileable and uvs != "authored" and made_fill is None and needed_side(density, fill, area) * 2 > hi
+    if tileable and needed_side(density, fill, area) > hi:
+        return UVChoice("tiled", uvs, problem, _too_large(density, fill, area, hi), estimated)
+    return UVChoice(uvs, uvs, problem, why, estimated)
+
+
+def _too_large(density: float, fill: float, area: float, hi: int) -> str:
+    side = power_of_two_at_least(needed_side(density, fill, area))
+    return f"too large for one texture at the scene's density (it would need {side}^2, over max_resolution {hi})"
+
+
+def _repack_why(bake: BakeConfig, fill: float, need: float) -> str:
+    if bake.uv_repack == "always":
+        return "uv_repack always"
+    if fill < bake.repack_below:
+        return f"its islands use {fill:.1%} of the UV square, under repack_below {bake.repack_below:.0%}"
+    side = power_of_two_at_least(need)
+    return f"at its fill of {fill:.0%} it would need {side}^2, over max_resolution {bake.max_resolution}"
+
+
+def plan_texture(
+    mesh: MeshData, density: float, bake: BakeConfig, *, tileable: bool, tile_world: float
+) -> tuple[MeshData, TextureLayout]:
+    """``mesh`` with the UV set its material will read, and its textures sized to ``density``
+    (see the module docstring; the decision is ``choose_uvs``). ``tileable``: the guidance paints a
+    repeating texture for surfaces too large for ``max_resolution``; ``tile_world`` is the width one
+    repeat covers."""
+    hi = bake.max_resolution
+    area = float(triangle_world_areas(mesh).sum())
+    choice = choose_uvs(mesh, density, bake, tileable=tileable)
+    if choice.uvs is None:
         return _tiled(mesh, density, bake, tile_world)
-
-    # 1. UVs.
-    mesh = ensure_uvs(mesh)
-    uv_kind = "xatlas" if mesh.uv.source == "xatlas" else "authored"
+    authored = mesh
+    if choice.uvs == "xatlas":
+        mesh = ensure_uvs(mesh, problem=choice.problem)
+    elif choice.uvs == "repacked":
+        mesh = repack_uvs(mesh)
+    if choice.uvs != "authored":  # the size check again, on the fill of the layout just made
+        choice = choose_uvs(authored, density, bake, tileable=tileable, problem=choice.problem, made_fill=_fill(mesh))
+    if choice.kind == "tiled":
+        return _tiled(mesh, density, bake, tile_world)
     triangles = np.arange(mesh.triangle_count)
+    world = triangle_world_areas(mesh)
 
-    # 2. UDIM tiles.
-    tiles = udim_tiles(mesh.uv.corners) if uv_kind == "authored" else None
-    if tiles is not None:
+    if choice.kind == "udim":
+        tiles = udim_tiles(mesh.uv.corners)
         uv = triangle_uv_areas(mesh.uv.corners)
         parts = []
         for number in np.unique(tiles).tolist():
             mine = triangles[tiles == number]
             parts.append(_tile(number, mine, density, float(uv[mine].sum()), float(world[mine].sum()), bake))
-        return mesh, TextureLayout("udim", tuple(parts), density, uv_kind)
+        return mesh, TextureLayout("udim", tuple(parts), density, "authored")
 
-    # 3. One texture, repacked where that is asked for or pays.
     fill = _fill(mesh)
-    if uv_kind == "authored" and _repack(bake, fill, needed_side(density, fill, area)):
-        mesh = repack_uvs(mesh)
-        uv_kind, fill = "repacked", _fill(mesh)
-    if tileable and needed_side(density, fill, area) > hi:
-        return _tiled(mesh, density, bake, tile_world)
     tile = _tile(None, triangles, density, fill, area, bake)
     if tile.capped == "max":
         mesh = dataclasses.replace(
@@ -160,7 +246,7 @@ def plan_texture(
                 f"(it would need {power_of_two_at_least(needed_side(density, fill, area))}^2).",
             ],
         )
-    return mesh, TextureLayout("single", (tile,), density, uv_kind)
+    return mesh, TextureLayout("single", (tile,), density, choice.kind)
 
 
 def single_layout(mesh: MeshData, side: int) -> TextureLayout:
@@ -203,4 +289,13 @@ def _tiled(mesh: MeshData, density: float, bake: BakeConfig, tile_world: float) 
     return dataclasses.replace(mesh, uv=uv), TextureLayout("tiled", (tile,), density, "tiled", tile_world)
 
 
-__all__ = ["KINDS", "TextureLayout", "TextureTile", "layout_density", "plan_texture", "single_layout"]
+__all__ = [
+    "KINDS",
+    "TextureLayout",
+    "TextureTile",
+    "UVChoice",
+    "choose_uvs",
+    "layout_density",
+    "plan_texture",
+    "single_layout",
+]

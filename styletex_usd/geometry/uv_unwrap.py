@@ -43,15 +43,19 @@ class UnwrapConfig:
     overlap_check_resolution: int = 256
 
 
-def ensure_uvs(mesh: MeshData, config: UnwrapConfig | None = None) -> MeshData:
+_UNREAD = object()  # ensure_uvs: the UV problem is still to be read
+
+
+def ensure_uvs(mesh: MeshData, config: UnwrapConfig | None = None, *, problem: object = _UNREAD) -> MeshData:
     """``mesh`` if it has usable UVs; otherwise a copy with xatlas UVs (``name="st"``, faceVarying,
     ``source="xatlas"``). Existing UVs are unusable when ``uv_problem`` says so (NaN/Inf, all
     degenerate, overlapping islands): they are then replaced, with a warning in ``mesh.warnings``.
+    ``problem``: that verdict when the caller has read it already (``texture_layout.choose_uvs``).
     xatlas is deterministic for the same input and options."""
     config = config or UnwrapConfig()
     warnings = list(mesh.warnings)
     if mesh.uv is not None:
-        problem = uv_problem(mesh, config)
+        problem = uv_problem(mesh, config) if problem is _UNREAD else problem
         if problem is None:
             return mesh
         warnings.append(
