@@ -12,7 +12,7 @@ Each triangle shows what a UsdPreviewSurface renderer would give it:
    ``UsdPrimvarReader_float2``, optionally through ``UsdTransform2d`` nodes, that names a primvar
    of the mesh); or a MaterialX surface, in USD or in a ``.mtlx`` file USD could not compose
    (``mtlx_graph``): its base colour times its weight, or its image through its uv map, the image
-   decoded as its colour space says;
+   decoded as its colour space says; a transmissive one (glass) its transmission colour instead;
 3. without a material, or with one neither surface can be read from: ``displayColor``
    (any interpolation, indexed or not, a constant one inherited from an ancestor included);
 4. with none of those: nothing, ``BaseColor.NONE_GREY`` ("none").
@@ -302,9 +302,10 @@ class _Reader:
         """A MaterialX surface's look: its colour times its weight, or its image through its uv map."""
         fallback = _srgb([c * s for c, s in zip(look.color, look.scale, strict=True)])
         note = f"; {look.note}" if look.note else ""
+        colour = "transmission colour" if look.shows == "transmission_color" else "base colour"  # glass: what shows
         if look.texture is None:
             what = "constant" if look.authored else "default"
-            return _Look(f"{origin}: base colour ({what}{note})", color=fallback, digest=digest)
+            return _Look(f"{origin}: {colour} ({what}{note})", color=fallback, digest=digest)
         texture = look.texture
         uv = texture.uv
         node = _TextureNode(
@@ -316,7 +317,7 @@ class _Reader:
             st=_StSource(texture.varname, affine=None if uv.is_identity() else (uv.a, uv.b, uv.c, uv.d, uv.e, uv.f)),
             encoding=texture.encoding,
         )
-        label = f"{origin}: base colour"
+        label = f"{origin}: {colour}"
         return _Look(f"{label} texture @{texture.asset}@{note}", fallback, node, texture_label=label, digest=digest)
 
     def _diffuse(self, shader) -> _Look:

@@ -20,7 +20,12 @@ A value is carried as a value (the node definition's default where the surface l
 the default differs from UsdPreviewSurface's, e.g. standard_surface's roughness 0.2); an image as a
 UsdUVTexture reading the same file through the same primvar (a normal map's image with scale 2 and
 bias -1, raw). What cannot be carried (an input fed by a node graph this reader does not follow) is
-named in ``Carried.note``-free ``skipped`` phrases. numpy-free and USD-free: ``inspect`` uses it.
+named in ``Carried.note``-free ``skipped`` phrases, and so is every input of a lobe UsdPreviewSurface
+does not have, where the surface uses it (``_NOT_IN_PREVIEW``: subsurface, transmission, sheen or
+fuzz, thin film, anisotropy, diffuse roughness, specular and coat tints, thin walls, a
+UsdPreviewSurface node's displacement), with the maps that fed it: ``"subsurface: from
+@tex/king_scattering.jpg@ (subsurface_color from @tex/king_base.jpg@): UsdPreviewSurface has no
+subsurface scattering"``. numpy-free and USD-free: ``inspect`` uses it.
 """
 
 from __future__ import annotations
@@ -62,9 +67,55 @@ _MAPS: dict[str, list[tuple[str, str, str, object]]] = {
             ("emissiveColor", "color3f"),
             ("occlusion", "float"),
             ("normal", "normal3f"),
+            ("specularColor", "color3f"),
+            ("useSpecularWorkflow", "int"),
         )
     ],
 }
+
+_OPAQUE = "UsdPreviewSurface has no transmission: the new surface is opaque"
+_TINT = "UsdPreviewSurface's metallic workflow has no specular tint"
+_FILM = "UsdPreviewSurface has no thin film"
+_COAT_NORMAL = "UsdPreviewSurface's clearcoat has no normal of its own"
+# category -> [(input, its default, inputs that go with it, (input that must be on, its off value) or
+# None, why it is not carried)]: the lobes UsdPreviewSurface has no input for. An input is "used"
+# when it is connected or its value is not the default.
+_NOT_IN_PREVIEW: dict[str, list[tuple[str, object, tuple[str, ...], tuple[str, object] | None, str]]] = {
+    "standard_surface": [
+        ("subsurface", 0.0, ("subsurface_color", "subsurface_radius", "subsurface_scale", "subsurface_anisotropy"),
+         None, "UsdPreviewSurface has no subsurface scattering"),
+        ("transmission", 0.0, ("transmission_color", "transmission_depth", "transmission_scatter",
+         "transmission_scatter_anisotropy", "transmission_dispersion", "transmission_extra_roughness"), None, _OPAQUE),
+        ("sheen", 0.0, ("sheen_color", "sheen_roughness"), None, "UsdPreviewSurface has no sheen"),
+        ("thin_film_thickness", 0.0, ("thin_film_IOR",), None, _FILM),
+        ("specular_anisotropy", 0.0, ("specular_rotation",), None, "UsdPreviewSurface's specular is isotropic"),
+        ("diffuse_roughness", 0.0, (), None, "UsdPreviewSurface's diffuse is Lambertian"),
+        ("specular", 1.0, (), None, "UsdPreviewSurface has no specular weight"),
+        ("specular_color", (1.0, 1.0, 1.0), (), None, _TINT),
+        ("coat_color", (1.0, 1.0, 1.0), (), ("coat", 0.0), "UsdPreviewSurface's clearcoat is untinted"),
+        ("coat_normal", None, (), ("coat", 0.0), _COAT_NORMAL),
+        ("thin_walled", False, (), None, "UsdPreviewSurface has no thin-walled mode"),
+    ],
+    "open_pbr_surface": [
+        ("subsurface_weight", 0.0, ("subsurface_color", "subsurface_radius", "subsurface_radius_scale",
+         "subsurface_scatter_anisotropy"), None, "UsdPreviewSurface has no subsurface scattering"),
+        ("transmission_weight", 0.0, ("transmission_color", "transmission_depth", "transmission_scatter",
+         "transmission_scatter_anisotropy", "transmission_dispersion_scale", "transmission_dispersion_abbe_number"),
+         None, _OPAQUE),
+        ("fuzz_weight", 0.0, ("fuzz_color", "fuzz_roughness"), None, "UsdPreviewSurface has no fuzz (sheen)"),
+        ("thin_film_weight", 0.0, ("thin_film_thickness", "thin_film_ior"), None, _FILM),
+        ("specular_roughness_anisotropy", 0.0, (), None, "UsdPreviewSurface's specular is isotropic"),
+        ("base_diffuse_roughness", 0.0, (), None, "UsdPreviewSurface's diffuse is Lambertian"),
+        ("specular_weight", 1.0, (), None, "UsdPreviewSurface has no specular weight"),
+        ("specular_color", (1.0, 1.0, 1.0), (), None, _TINT),
+        ("coat_color", (1.0, 1.0, 1.0), (), ("coat_weight", 0.0), "UsdPreviewSurface's clearcoat is untinted"),
+        ("geometry_coat_normal", None, (), ("coat_weight", 0.0), _COAT_NORMAL),
+        ("geometry_thin_walled", False, (), None, "UsdPreviewSurface has no thin-walled mode"),
+    ],
+    "UsdPreviewSurface": [
+        ("displacement", 0.0, (), None, "the new material has no displacement"),
+    ],
+}  # fmt: skip
 _MAX_DOTS = 8
 
 
@@ -107,7 +158,57 @@ def carried_inputs(surface: Node) -> tuple[list[Carried], list[str]]:
         skipped.append(emission)
     elif emission is not None:
         carried.append(emission)
-    return carried, skipped
+    return carried, skipped + not_in_preview(surface)
+
+
+def not_in_preview(surface: Node) -> list[str]:
+    """Every lobe of ``surface`` that UsdPreviewSurface has no input for and the surface uses (see
+    ``_NOT_IN_PREVIEW``), one phrase each: what it is set to, the inputs with it that read maps, why."""
+    phrases = []
+    for name, default, related, needs, why in _NOT_IN_PREVIEW.get(surface.category, []):
+        if needs is not None and _setting(surface, *needs) is None:
+            continue
+        setting = _setting(surface, name, default)
+        if setting is None:
+            continue
+        fed = [f"{other} {_setting(surface, other, None)}" for other in related if surface.upstream(other) is not None]
+        detail = f" ({', '.join(fed)})" if fed else ""
+        phrases.append(f"{name}: {setting}{detail}: {why}")
+    return phrases
+
+
+def _setting(surface: Node, name: str, default) -> str | None:
+    """How ``surface`` sets the input: "from <map>" when connected, its value when that is not
+    ``default`` (None: any value counts), else None."""
+    node = _through_dots(surface.upstream(name))
+    if node is not None:
+        file = node.file("file") if node.category in IMAGE_NODES else None
+        return f"from @{file[0]}@" if file and file[0] else f"from <{node.path}>, a {node.category}"
+    value = surface.value(name)
+    if value is None or (default is not None and _equal(value, default)):
+        return None
+    return _spell(value)
+
+
+def _equal(value, default) -> bool:
+    """Whether a MaterialX value is ``default`` (a scalar default stands for every channel)."""
+    try:
+        values = [float(v) for v in (value if isinstance(value, tuple) else (value,))]
+        defaults = [float(d) for d in (default if isinstance(default, tuple) else (default,))]
+    except (TypeError, ValueError):
+        return False
+    defaults = defaults * len(values) if len(defaults) == 1 else defaults
+    return values == defaults
+
+
+def _spell(value) -> str:
+    if isinstance(value, tuple):
+        return "(" + ", ".join(f"{float(v):g}" for v in value) + ")"
+    if isinstance(value, bool):
+        return "on" if value else "off"
+    if isinstance(value, float):
+        return f"{value:g}"
+    return str(value)
 
 
 def _input(surface: Node, source: str, name: str, type_name: str, default) -> Carried | str | None:
@@ -117,7 +218,7 @@ def _input(surface: Node, source: str, name: str, type_name: str, default) -> Ca
     node = _through_dots(surface.upstream(source))
     if node is None:
         return Carried(name, type_name, value=default) if default is not None else None
-    if node.category not in IMAGE_NODES:
+    if node.category not in IMAGE_NODES or type_name == "int":
         return f"{name}: '{source}' reads <{node.path}>, a {node.category}"
     texture = _texture(node, "rgb" if type_name != "float" else "r", raw=type_name == "float")
     return Carried(name, type_name, texture=texture) if not isinstance(texture, str) else f"{name}: {texture}"
@@ -195,6 +296,8 @@ def _narrow(value, type_name: str):
     """A MaterialX value as the UsdPreviewSurface input's: a float, or an (r, g, b) triple."""
     values = value if isinstance(value, tuple) else (value,)
     values = tuple(float(v) for v in values)
+    if type_name == "int":
+        return int(values[0])
     if type_name == "float":
         return values[0]
     return values[:3] if len(values) >= 3 else (values[0],) * 3

@@ -7,7 +7,9 @@ uses it). What is read:
 
 - the surface: ``standard_surface`` (``base_color`` x ``base``), ``open_pbr_surface``
   (``base_color`` x ``base_weight``), ``UsdPreviewSurface`` (``diffuseColor``), each input's
-  default from the node's definition when it is not authored;
+  default from the node's definition when it is not authored; a transmissive surface
+  (``transmission`` or ``transmission_weight`` above 0, or fed by a map) shows its
+  ``transmission_color`` instead, and that is read (its base colour is what glass does not show);
 - what feeds the colour: a value, or an ``image`` / ``tiledimage`` (``uvtiling``, ``uvoffset``),
   through ``dot`` nodes and ``multiply`` nodes whose other side is a value (folded into the scale);
 - what feeds the image's ``texcoord``: ``texcoord`` (index 0, which USD names ``st``) or
@@ -22,7 +24,7 @@ exception: the reader falls back to the surface's colour value and says what it 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Protocol
 
 # The surfaces read: category -> (colour input, weight input, default colour, default weight), the
@@ -31,6 +33,11 @@ SURFACES: dict[str, tuple[str, str | None, tuple[float, float, float], float]] =
     "standard_surface": ("base_color", "base", (0.8, 0.8, 0.8), 1.0),
     "open_pbr_surface": ("base_color", "base_weight", (0.8, 0.8, 0.8), 1.0),
     "UsdPreviewSurface": ("diffuseColor", None, (0.18, 0.18, 0.18), 1.0),
+}
+# A transmissive surface shows this colour: category -> (weight input, colour input, default colour).
+TRANSMISSION: dict[str, tuple[str, str, tuple[float, float, float]]] = {
+    "standard_surface": ("transmission", "transmission_color", (1.0, 1.0, 1.0)),
+    "open_pbr_surface": ("transmission_weight", "transmission_color", (1.0, 1.0, 1.0)),
 }
 IMAGE_NODES = ("image", "tiledimage")
 UV_NODES = ("texcoord", "geompropvalue", "place2d", "multiply", "add", "subtract", "dot")
@@ -115,6 +122,7 @@ class MtlxLook:
     texture: MtlxTexture | None = None
     authored: bool = False  # the colour is authored (not the definition's default)
     note: str = ""  # what was not read
+    shows: str = "base_color"  # the colour input read: "base_color", "transmission_color", "diffuseColor"
 
     @property
     def rank(self) -> int:
@@ -129,6 +137,28 @@ def surface_look(shader: Node) -> MtlxLook | str:
         return f"<{shader.path}> is a {shader.category or 'node of no known kind'}, not read"
     color_name, weight_name, default, default_weight = spec
     notes: list[str] = []
+    if _transmits(shader, notes):
+        weight_name, default_weight = None, 1.0
+        _, color_name, default = TRANSMISSION[shader.category]
+    look = _surface_colour(shader, color_name, weight_name, default, default_weight, notes)
+    return replace(look, shows=color_name)
+
+
+def _transmits(shader: Node, notes: list[str]) -> bool:
+    """Whether the surface lets light through (its transmission weight above 0 or fed by a map)."""
+    spec = TRANSMISSION.get(shader.category)
+    if spec is None:
+        return False
+    weight = _floats(shader.value(spec[0]))
+    if weight is not None:
+        return weight[0] > 0.0
+    if shader.upstream(spec[0]) is not None:
+        notes.append(f"'{spec[0]}' is connected, taken as transmissive")
+        return True
+    return False
+
+
+def _surface_colour(shader: Node, color_name, weight_name, default, default_weight, notes: list[str]) -> MtlxLook:
     weight = default_weight
     if weight_name is not None:
         value = _floats(shader.value(weight_name))

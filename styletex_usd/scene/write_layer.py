@@ -326,10 +326,7 @@ class _Materials:
         self.made: dict[str, object] = {}  # old material (or "" for none) -> new material
 
     def get(self, source_prim, material_path: str):
-        edit = plan_edit(self.stage, source_prim) if source_prim else "not in the scene"
-        carried: list = []
-        if not isinstance(edit, MaterialEdit) and source_prim:
-            carried = mtlx_carried(self.stage, source_prim)
+        edit, carried, _ = new_look_of(self.stage, source_prim)
         key = edit.source if isinstance(edit, MaterialEdit) else repr(carried)
         if key not in self.made:
             self.made[key] = material = _author_material(
@@ -413,7 +410,8 @@ def _author_carried(out, material_path: str, surface, carried: list, anchor: Pat
         target = surface.CreateInput(item.name, value_type)
         if item.texture is None:
             value = item.value
-            target.Set(float(value) if item.type_name == "float" else Gf.Vec3f(*value))
+            scalar = {"float": float, "int": int}.get(item.type_name)
+            target.Set(scalar(value) if scalar else Gf.Vec3f(*value))
             continue
         texture = item.texture
         if texture.varname not in readers:
@@ -436,15 +434,43 @@ def _author_carried(out, material_path: str, surface, carried: list, anchor: Pat
         target.ConnectToSource(node.CreateOutput(texture.output, kind))
 
 
-def mtlx_carried(stage, prim) -> list:
-    """What ``prim``'s MaterialX look sets besides its base colour (empty for any other look)."""
+def new_look_of(stage, source_prim) -> tuple[MaterialEdit | str, list, list[str]]:
+    """How the new material of ``source_prim`` (a mesh or subset on the input stage) is made: (its
+    ``MaterialEdit``, or why there is none and a new surface is made; what that new surface carries
+    of a MaterialX look, ``mtlx_carry``; the phrases of what it cannot carry). An edit keeps every
+    input of the old material, so it carries and drops nothing here."""
+    if not source_prim:
+        return "not in the scene", [], []
+    edit = plan_edit(stage, source_prim)
+    if isinstance(edit, MaterialEdit):
+        return edit, [], []
+    carried, dropped = mtlx_carried(stage, source_prim)
+    return edit, carried, dropped
+
+
+def not_carried(stage, results: list[ObjectResult]) -> dict[str, list[str]]:
+    """Per mesh and ``materialBind`` subset of every textured result: what its new material cannot
+    carry of the old look (``new_look_of``), as ``stylize --json`` reports it."""
+    out: dict[str, list[str]] = {}
+    for result in results:
+        if result.status != "ok":
+            continue
+        for path in [result.prim, *result.subsets]:
+            out[path] = new_look_of(stage, stage.GetPrimAtPath(path))[2]
+    return dict(sorted(out.items()))
+
+
+def mtlx_carried(stage, prim) -> tuple[list, list[str]]:
+    """What ``prim``'s MaterialX look sets besides its base colour, and the phrases of what the new
+    material cannot carry of it (``mtlx_carry.carried_inputs``; both empty for any other look)."""
     from pxr import Usd
 
     from .look_source import mtlx_surface
     from .mtlx_carry import carried_inputs
 
     surface = mtlx_surface(stage, prim, Usd.TimeCode.Default())
-    return carried_inputs(surface)[0] if surface is not None else []
+    return carried_inputs(surface) if surface is not None else ([], [])
+
 
 
 def _mark_material(material, result: ObjectResult, exr: str | None, anchor: Path) -> None:
