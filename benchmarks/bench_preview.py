@@ -18,17 +18,18 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # benchmarks.evaluate: the measures and scenes, not installed with the package
 
 
 def main(argv: list[str]) -> int:
     from pxr import Usd
 
+    from benchmarks.evaluate.stand_ins import stand_in_result
     from styletex_usd.io.images import write_texture
     from styletex_usd.naming import prim_slug
     from styletex_usd.preview import PreviewConfig, write_previews
-    from styletex_usd.results import ObjectResult
     from styletex_usd.scene.extract import scan_stage
-    from styletex_usd.scene.write_layer import material_path_for, write_output_layer
+    from styletex_usd.scene.write_layer import write_output_layer
 
     parser = argparse.ArgumentParser()
     parser.add_argument("--view-size", type=int, default=256)
@@ -44,25 +45,7 @@ def main(argv: list[str]) -> int:
         for mesh in objects:
             texture = out / "objects" / prim_slug(mesh.prim_path) / "basecolor.png"
             write_texture(texture, rng.uniform(0, 1, (64, 64, 3)).astype(np.float32), "png")
-            values = None
-            if mesh.uv is None:
-                np.save(texture.parent / "st.npy", rng.uniform(0, 1, (mesh.face_vertex_count, 2)).astype(np.float32))
-                values = "st.npy"
-            results.append(
-                ObjectResult(
-                    prim=mesh.prim_path,
-                    name=mesh.name,
-                    key="k",
-                    status="ok",
-                    texture=[str(texture)],
-                    material=material_path_for(stage, mesh.prim_path),
-                    uv="xatlas" if mesh.uv is None else mesh.uv.source,
-                    uv_primvar=mesh.uv.name if mesh.uv else "st",
-                    uv_values=values,
-                    bind_targets=list(mesh.instance_roots) if mesh.instanced else [mesh.prim_path],
-                    subsets=[s.path for s in mesh.subsets if s.family == "materialBind"],
-                )
-            )
+            results.append(stand_in_result(stage, mesh, texture, rng))
         layer = out / "market.styletex.usda"
         t0, c0 = time.perf_counter(), time.process_time()
         write_output_layer(stage, scene, layer, results)

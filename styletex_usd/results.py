@@ -24,7 +24,9 @@ class ObjectResult:
     name: str
     key: str  # content hash of everything that determines the result
     status: str  # "ok" | "failed"
-    texture: list[str] = field(default_factory=list)  # absolute paths, one per written format
+    # One path per written format: absolute in memory; in result.json relative to the object's
+    # folder (``save``/``load``), so the output folder can be copied, moved and synced.
+    texture: list[str] = field(default_factory=list)
     # Which of them the material reads ("png", "exr", "tx"); "auto" or None: the PNG, else the EXR.
     material_texture: str | None = None
     material: str | None = None  # the Material prim path the output layer binds
@@ -67,7 +69,9 @@ class ObjectResult:
         return cls(**{k: v for k, v in data.items() if k in known})
 
     def save(self, folder: Path) -> None:
-        write_text_atomic(folder / RESULT_FILE, json.dumps(self.to_json(), indent=2, sort_keys=True))
+        data = self.to_json()
+        data["texture"] = [_relative_to(t, folder) for t in self.texture]
+        write_text_atomic(folder / RESULT_FILE, json.dumps(data, indent=2, sort_keys=True))
 
     @classmethod
     def load(cls, folder: Path) -> ObjectResult | None:
@@ -78,7 +82,17 @@ class ObjectResult:
             return None
         if not isinstance(data, dict) or data.get("version") != RESULT_SCHEMA_VERSION:
             return None
-        return cls.from_json(data)
+        result = cls.from_json(data)
+        # An object's textures are in its folder: a path recorded absolute (by an earlier version, or
+        # in a folder since copied or moved) is read by its name there, never from another folder.
+        result.texture = [str(Path(folder, Path(t).name if Path(t).is_absolute() else t)) for t in result.texture]
+        return result
+
+
+def _relative_to(path: str, folder: Path) -> str:
+    import os
+
+    return Path(os.path.relpath(Path(path).absolute(), Path(folder).absolute())).as_posix()
 
 
 def results_digest(results: list[ObjectResult]) -> str:
@@ -128,7 +142,10 @@ class RunSummary:
             "style_scale": {"value": self.style_scale, "source": self.style_scale_source},
             "scene_look": self.scene_look,
             "texel_density": self.texel_density,
+        from . import __version__
+
             "objects": [
+            "version": __version__,  # the build that wrote it (the layer records it too)
                 {
                     "prim": o.prim,
                     "texture": o.texture,

@@ -175,7 +175,7 @@ def test_a_plan_records_the_cache_in_every_task_and_tasks_honour_it(scene, tmp_p
     manifest = json.loads(planned.stdout)
     for task in manifest["tasks"]:
         assert task["argv"][task["argv"].index("--cache") + 1] == str(cache.absolute())
-        done = invoke([*task["argv"][1:], "--json"])
+        done = invoke([*task["argv"][3:], "--json"])
         assert done.exit_code == 0, done.output
         assert set(reasons(done).values()) == {"cache"}
     assembled = invoke(["assemble", out / "manifest.json"])

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import itertools
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -114,11 +115,11 @@ def test_task_argv_is_parsed_by_stylize_back_into_the_planned_options(options, t
     planned = cli_options(options)
     manifest_path = tmp_path / "out dir" / "manifest.json"
     argv = task_argv(options.scene, options.output_dir, planned, manifest_path, "task-0003")
-    assert argv[:3] == ["styletex-usd", "stylize", str(options.scene)]
+    assert argv[:5] == [sys.executable, "-m", "styletex_usd", "stylize", str(options.scene)]
     assert argv[-2:] == ["--task", f"{manifest_path}:task-0003"]
 
     command = typer.main.get_command(app).commands["stylize"]
-    ctx = command.make_context("stylize", list(argv[2:]))
+    ctx = command.make_context("stylize", list(argv[4:]))
     p = ctx.params
     style, overrides = stylize_cli.parse_style_options(p["style"])
     reparsed = StylizeOptions(
@@ -148,15 +149,16 @@ def test_task_argv_is_parsed_by_stylize_back_into_the_planned_options(options, t
 
 
 def test_a_task_run_with_other_options_than_planned_is_refused(options, tmp_path):
-    manifest = {"scene": str(options.scene), "output_dir": str(options.output_dir), "options": cli_options(options)}
-    _check_same_plan(options, manifest, tmp_path / "m.json")  # the same: accepted
+    manifest = {"scene": str(options.scene), "output_dir": ".", "options": cli_options(options)}
+    path = options.output_dir / "manifest.json"  # the plan's folder is its manifest's
+    _check_same_plan(options, manifest, path)  # the same: accepted
     import dataclasses
 
-    _check_same_plan(dataclasses.replace(options, device="cuda", force=True), manifest, tmp_path / "m.json")
+    _check_same_plan(dataclasses.replace(options, device="cuda", force=True), manifest, path)
     with pytest.raises(UsageError, match=r"--seed is 8 here but 7 in the plan"):
-        _check_same_plan(dataclasses.replace(options, seed=8), manifest, tmp_path / "m.json")
+        _check_same_plan(dataclasses.replace(options, seed=8), manifest, path)
     with pytest.raises(UsageError, match="writes to -o"):
-        _check_same_plan(dataclasses.replace(options, output_dir=tmp_path / "x"), manifest, tmp_path / "m.json")
+        _check_same_plan(dataclasses.replace(options, output_dir=tmp_path / "x"), manifest, path)
 
 
 def test_parse_task_ref_keeps_colons_of_the_path():
@@ -167,13 +169,14 @@ def test_parse_task_ref_keeps_colons_of_the_path():
 
 
 def good_manifest() -> dict:
-    argv = ["styletex-usd", "stylize", "/s/shot.usda"]
+    argv = ["/usr/bin/python3", "-m", "styletex_usd", "stylize", "/s/shot.usda"]
     return {
-        "format": 1,
+        "format": 2,
         "version": "0.1.0",
         "scene": "/s/shot.usda",
-        "output_dir": "/o",
-        "output_layer": "/o/shot.styletex.usda",
+        "scene_relative": "../s/shot.usda",
+        "output_dir": ".",
+        "output_layer": "shot.styletex.usda",
         "options": {
             "style": ["/s/ink.png"],
             "prompt": "{name}",
@@ -201,6 +204,8 @@ def test_a_good_manifest_validates():
         (lambda m: m["tasks"][1].update(id="../../etc/passwd"), "tasks/1/id"),
         (lambda m: m["tasks"][0].update(id="a.b"), "tasks/0/id"),
         (lambda m: m.update(scene="relative/shot.usda"), "scene"),
+        (lambda m: m.update(output_layer="/o/shot.styletex.usda"), "output_layer"),
+        (lambda m: m.update(output_dir="/o"), "output_dir"),
         (lambda m: m["options"].update(seed="0"), "options/seed"),
         (lambda m: m["options"].update(exec="rm -rf /"), "options"),
         (lambda m: m.update(extra=1), "(top level)"),

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import json
 import shlex
+import sys
 from pathlib import Path
 
 import pytest
@@ -45,7 +46,8 @@ def planned(scene) -> tuple[Path, dict]:
 
 def test_manifest_lists_balanced_tasks_covering_every_object(planned, scene):
     out, manifest = planned
-    assert manifest["scene"] == str(scene.resolve()) and manifest["output_dir"] == str(out.resolve())
+    assert manifest["scene"] == str(scene.resolve()) and manifest["output_dir"] == "."
+    assert manifest["output_layer"] == "shot.styletex.usda" and manifest["scene_relative"] == "../scene/shot.usda"
     assert len(manifest["tasks"]) == 3
     covered = [p for t in manifest["tasks"] for p in t["objects"]]
     assert (
@@ -54,7 +56,7 @@ def test_manifest_lists_balanced_tasks_covering_every_object(planned, scene):
         == sorted(f"/World/{n}" for n in ("Crate", "Barrel", "Lamp", "Stool"))
     )
     for task in manifest["tasks"]:
-        assert task["argv"][:3] == ["styletex-usd", "stylize", str(scene.resolve())]
+        assert task["argv"][:5] == [sys.executable, "-m", "styletex_usd", "stylize", str(scene.resolve())]
         assert task["argv"][-2:] == ["--task", f"{out.resolve() / 'manifest.json'}:{task['id']}"]
     # Four objects of equal cost (12 triangles each) on three tasks.
     sizes = sorted(len(t["objects"]) for t in manifest["tasks"])
@@ -76,7 +78,7 @@ def test_tasks_run_as_is_then_assemble_equals_single_machine(planned, single):
     out, manifest = planned
     single_out, single_summary = single
     first, *rest = manifest["tasks"]
-    exe = run_cli(first["argv"][1:])  # exactly the planned command (the executable is ours)
+    exe = run_cli(first["argv"][3:])  # exactly the planned command (the executable is ours)
     assert exe.returncode == 0, exe.stderr
     assert (out / "tasks" / f"{first['id']}.usda").is_file()
 
@@ -85,7 +87,7 @@ def test_tasks_run_as_is_then_assemble_equals_single_machine(planned, single):
     assert "2 of 3 tasks are not finished" in partial.stderr and first["id"] not in partial.stderr.split("(")[1]
 
     for task in rest:  # the same argv, run in this process (faster)
-        done = invoke(task["argv"][1:])
+        done = invoke(task["argv"][3:])
         assert done.exit_code == 0, done.output
     assembled = invoke(["assemble", out / "manifest.json", "--json"])
     assert assembled.exit_code == 0, assembled.output
@@ -117,7 +119,7 @@ def test_a_task_of_another_plan_is_not_assembled(planned, scene, tmp_path):
 
 def test_a_task_run_with_other_options_is_refused(planned):
     _out, manifest = planned
-    argv = list(manifest["tasks"][0]["argv"][1:])
+    argv = list(manifest["tasks"][0]["argv"][3:])
     argv[argv.index("--seed") + 1] = "99"
     done = invoke(argv)
     assert done.exit_code == 2

@@ -10,6 +10,7 @@ import numpy as np
 from _paths import EXAMPLES_DIR
 from pxr import Sdf, Usd, UsdGeom, Vt
 
+from benchmarks.evaluate.stand_ins import stand_in_result
 from styletex_usd.datatypes import MeshData, UVSet
 from styletex_usd.io.images import read_image_rgb, write_texture
 from styletex_usd.naming import prim_slug
@@ -193,25 +194,7 @@ def test_example_scene_gets_one_sheet_per_textured_object_and_one_for_the_scene(
     for n, mesh in enumerate(objects):
         texture = outdir / "objects" / prim_slug(mesh.prim_path) / "basecolor.png"
         write_texture(texture, np.tile(np.float32([0.9, 0.3, 0.1]), (8, 8, 1)), "png")
-        uv_values = None
-        if mesh.uv is None:
-            np.save(texture.parent / "st.npy", rng.uniform(0, 1, (mesh.face_vertex_count, 2)).astype(np.float32))
-            uv_values = "st.npy"
-        results.append(
-            ObjectResult(
-                prim=mesh.prim_path,
-                name=mesh.name,
-                key="k",
-                status="failed" if n == 0 else "ok",
-                texture=[str(texture)],
-                material=material_path_for(stage, mesh.prim_path),
-                uv="xatlas" if mesh.uv is None else mesh.uv.source,
-                uv_primvar=mesh.uv.name if mesh.uv else "st",
-                uv_values=uv_values,
-                bind_targets=list(mesh.instance_roots) if mesh.instanced else [mesh.prim_path],
-                subsets=[s.path for s in mesh.subsets if s.family == "materialBind"],
-            )
-        )
+        results.append(stand_in_result(stage, mesh, texture, rng, status="failed" if n == 0 else "ok"))
     layer = outdir / "market.styletex.usda"
     write_output_layer(stage, scene, layer, results)
     paths = write_previews(

@@ -95,7 +95,7 @@ def test_plan_tasks_and_assemble_paint_what_one_machine_paints(scene, first, tmp
     manifest = json.loads(planned.stdout)
     assert manifest["style_scale"] == single["style_scale"]
     for task in manifest["tasks"]:  # each task sees only its objects, yet paints at the scene's scale
-        done = invoke(task["argv"][1:])
+        done = invoke(task["argv"][3:])
         assert done.exit_code == 0, done.output
     assembled = invoke(["assemble", out / "manifest.json", "--json"])
     assert assembled.exit_code == 0, assembled.output

@@ -57,7 +57,7 @@ def test_a_task_argv_scans_once_and_matches_the_plan(scene, tmp_path, scans):
     assert planned.exit_code == 0, planned.output
     scans.clear()
     task = json.loads(planned.stdout)["tasks"][1]
-    done = invoke(task["argv"][1:])
+    done = invoke(task["argv"][3:])
     assert done.exit_code == 0, done.output
     assert scans == ["shot.usda"]
     assert (out / "tasks" / f"{task['id']}.json").is_file()

@@ -159,7 +159,7 @@ def test_the_same_bytes_from_one_process_worker_processes_and_a_farm_plan(tmp_pa
     expected = len(layouts) * model["per_object"] + model["per_texel"] * texels
     assert sum(t["cost"] for t in manifest["tasks"]) == pytest.approx(expected, rel=0.1)
     for task in manifest["tasks"]:
-        done = run_cli(task["argv"][1:], timeout=600)
+        done = run_cli(task["argv"][3:], timeout=600)
         assert done.returncode == 0, done.stderr
     assembled = run_cli(["assemble", tmp_path / "farm" / "manifest.json"])
     assert assembled.returncode == 0, assembled.stderr

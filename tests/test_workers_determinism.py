@@ -126,7 +126,7 @@ def test_a_farm_of_a_16_and_a_2_core_node_equals_one_stylize(scene, reference):
 
     def run_task(name: str, index: int, *extra: str, threads: int) -> None:
         task = farms[name][1]["tasks"][index]
-        done = run_cli([*task["argv"][1:], *extra], env=threads_env(threads), timeout=300)
+        done = run_cli([*task["argv"][3:], *extra], env=threads_env(threads), timeout=300)
         assert done.returncode == 0, done.stderr
 
     run_task("node16", 0, "--workers", "16", threads=16)

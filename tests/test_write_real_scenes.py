@@ -11,12 +11,13 @@ import pytest
 from _paths import SCENES_DIR
 from pxr import Usd, UsdGeom, UsdShade
 
+from benchmarks.evaluate.stand_ins import stand_in_result
 from styletex_usd.io.images import write_texture
 from styletex_usd.naming import prim_slug
 from styletex_usd.results import ObjectResult
 from styletex_usd.scene.material_edit import base_color_texture
 from styletex_usd.scene.validate import new_errors
-from styletex_usd.scene.write_layer import material_path_for, write_output_layer
+from styletex_usd.scene.write_layer import write_output_layer
 
 SCENES = [
     "full_assets/Vehicles/USD_Mini_Car_Kit/assets/vehicles/vehicleVariants.usda",
@@ -33,27 +34,8 @@ def results_for(stage: Usd.Stage, objects, outdir) -> list[ObjectResult]:
     for mesh in objects:
         folder = outdir / "objects" / prim_slug(mesh.prim_path)
         write_texture(folder / "basecolor.png", color, "png")
-        uv_values = None
-        if mesh.uv is None:
-            st = np.random.default_rng(1).uniform(0, 1, (mesh.face_vertex_count, 2)).astype(np.float32)
-            np.save(folder / "st.npy", st, allow_pickle=False)
-            uv_values = "st.npy"
-        results.append(
-            ObjectResult(
-                prim=mesh.prim_path,
-                name=mesh.name,
-                key="k",
-                status="ok",
-                texture=[str((folder / "basecolor.png").resolve())],
-                material=material_path_for(stage, mesh.prim_path),
-                uv="xatlas" if mesh.uv is None else mesh.uv.source,
-                uv_primvar=mesh.uv.name if mesh.uv is not None else "st",
-                uv_values=uv_values,
-                bind_targets=list(mesh.instance_roots) if mesh.instanced else [mesh.prim_path],
-                subsets=[s.path for s in mesh.subsets if s.family == "materialBind"],
-                guidance="embedded",
-            )
-        )
+        texture = (folder / "basecolor.png").resolve()
+        results.append(stand_in_result(stage, mesh, texture, np.random.default_rng(1), guidance="embedded"))
     return results
 
 

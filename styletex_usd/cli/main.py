@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import importlib
+from typing import Annotated
 
 import typer
 
@@ -17,6 +18,35 @@ app = typer.Typer(
 # Each module defines ``register(app)``; heavy imports live inside the command functions, so
 # ``styletex-usd --help`` stays fast.
 COMMAND_MODULES = ("stylize", "inspect", "plan", "assemble", "package", "models", "cache")
+
+
+def installed_version() -> str:
+    """The version the installed package's metadata gives (what pip and a farm node's install say),
+    or the source tree's when it runs uninstalled."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    from .. import __version__
+
+    try:
+        return version("styletex-usd")
+    except PackageNotFoundError:
+        return __version__
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        typer.echo(f"styletex-usd {installed_version()}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _options(
+    version: Annotated[
+        bool,
+        typer.Option("--version", callback=_print_version, is_eager=True, help="Print the version and exit."),
+    ] = False,
+) -> None:
+    pass
 
 
 def _register_commands() -> None:

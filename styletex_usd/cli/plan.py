@@ -6,7 +6,6 @@ It takes the stylize options (they become every task's command line) plus ``--ta
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import typer
 
@@ -96,7 +95,7 @@ def plan_command(
             for task in manifest["tasks"]:
                 table.add_row(task["id"], str(len(task["objects"])), f"{task['cost']:.3g}")
             out.console.print(table)
-            manifest_path = Path(manifest["output_dir"]) / MANIFEST_FILE
+            manifest_path = options.output_dir / MANIFEST_FILE
             out.info(f"manifest: {manifest_path}")
             out.info(f"run every task's 'argv', then: styletex-usd assemble {manifest_path}")
 

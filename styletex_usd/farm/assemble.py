@@ -18,7 +18,7 @@ from typing import Any
 from ..errors import EXIT_SOME_FAILED, InputError, StyleTexError
 from ..naming import prim_slug
 from ..results import ObjectResult, RunSummary, SkipRecord
-from .manifest import load_manifest, manifest_digest, task_record_path
+from .manifest import load_manifest, manifest_digest, output_dir_of, output_layer_of, scene_of, task_record_path
 
 #: How many missing tasks the error line names before it says "and N more".
 _LISTED = 5
@@ -38,12 +38,12 @@ def read_task_record(output_dir: Path, tid: str) -> dict[str, Any] | None:
     return data if isinstance(data, dict) else None
 
 
-def collect_results(manifest: dict[str, Any]) -> tuple[list[ObjectResult], dict[str, Any]]:
+def collect_results(manifest: dict[str, Any], output_dir: Path) -> tuple[list[ObjectResult], dict[str, Any]]:
     """Every object's result in the manifest's order, and the guidance facts the tasks recorded.
 
-    Raises ``IncompleteRunError`` naming the unfinished tasks and objects, and how to run them.
+    ``output_dir`` is the plan's folder as this machine sees it (``manifest.output_dir_of``). Raises
+    ``IncompleteRunError`` naming the unfinished tasks and objects, and how to run them.
     """
-    output_dir = Path(manifest["output_dir"])
     digest = manifest_digest(manifest)
     by_prim: dict[str, ObjectResult] = {}
     missing_tasks: list[dict[str, Any]] = []
@@ -109,10 +109,10 @@ def assemble(manifest_path: Path) -> RunSummary:
     started = time.perf_counter()
     manifest_path = Path(manifest_path)
     manifest = load_manifest(manifest_path)
-    results, facts = collect_results(manifest)
-    scene = Path(manifest["scene"])
-    output_dir = Path(manifest["output_dir"])
-    layer_path = Path(manifest["output_layer"])
+    output_dir = output_dir_of(manifest_path)  # wherever the share is mounted here
+    results, facts = collect_results(manifest, output_dir)
+    scene = scene_of(manifest, manifest_path)
+    layer_path = output_layer_of(manifest, manifest_path)
     if not scene.is_file():
         raise InputError(
             f"the manifest's scene @{scene}@ does not exist here; run assemble where "

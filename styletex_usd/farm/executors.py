@@ -28,6 +28,8 @@ from .manifest import (
     find_task,
     load_manifest,
     manifest_digest,
+    output_dir_of,
+    scene_of,
     task_layer_path,
     task_record_path,
     write_plan,
@@ -44,7 +46,7 @@ def run_task(options, manifest_path: Path, tid: str, reporter=None) -> RunSummar
     task = find_task(manifest, tid, manifest_path)
     options = absolute_options(options)
     _check_same_plan(options, manifest, manifest_path)
-    output_dir = Path(manifest["output_dir"])
+    output_dir = output_dir_of(manifest_path)
     # This task alone writes these folders, so their leftovers are its own to sweep.
     for prim in task["objects"]:
         folder = output_dir / "objects" / prim_slug(prim)
@@ -68,7 +70,7 @@ def run_prepared_task(run: PreparedRun, manifest: dict[str, Any], tid: str, repo
     task's layer, then its completion record."""
     from ..run import finish_run, texture_objects
 
-    task = find_task(manifest, tid, Path(manifest["output_dir"]) / MANIFEST_FILE)
+    task = find_task(manifest, tid, run.output_dir / MANIFEST_FILE)
     summary = finish_run(run, texture_objects(run, reporter))
     done = {o.prim: o.key for o in summary.objects}
     absent = [p for p in task["objects"] if p not in done]
@@ -91,7 +93,7 @@ def run_prepared_task(run: PreparedRun, manifest: dict[str, Any], tid: str, repo
     }
     # Written last: its presence says every object of the task has its final result.json.
     write_text_atomic(
-        task_record_path(Path(manifest["output_dir"]), tid), json.dumps(record, indent=2, sort_keys=True)
+        task_record_path(run.output_dir, tid), json.dumps(record, indent=2, sort_keys=True)
     )
     return summary
 
@@ -102,14 +104,16 @@ def task_runs(run: PreparedRun, manifest: dict[str, Any]) -> list[tuple[str, Pre
 
 
 def _check_same_plan(options, manifest: dict[str, Any], manifest_path: Path) -> None:
-    if str(options.scene) != manifest["scene"]:
+    scene = scene_of(manifest, manifest_path)
+    if Path(options.scene).resolve() != scene.resolve():
         raise UsageError(
-            f"--task {manifest_path}: the plan is for @{manifest['scene']}@, not "
+            f"--task {manifest_path}: the plan is for @{scene}@, not "
             f"@{options.scene}@; run the task's argv from the manifest as it is."
         )
-    if str(options.output_dir) != manifest["output_dir"]:
+    output_dir = output_dir_of(manifest_path)
+    if Path(options.output_dir).resolve() != output_dir.resolve():
         raise UsageError(
-            f"--task {manifest_path}: the plan writes to -o @{manifest['output_dir']}@, "
+            f"--task {manifest_path}: the plan writes to -o @{output_dir}@ (the manifest's folder), "
             f"not @{options.output_dir}@; run the task's argv from the manifest as it is."
         )
     given = cli_options(options)
@@ -249,7 +253,7 @@ def run_planned(
         run = prepare_run(options, reporter, load_guidance=False)
         manifest = write_plan(run, count)
         engine.run_tasks(run, manifest, reporter)
-    summary = assemble(Path(manifest["output_dir"]) / MANIFEST_FILE)
+    summary = assemble(options.output_dir / MANIFEST_FILE)
     if options.preview:
         summary.preview = write_run_previews(run, Path(summary.output_layer), summary.objects)
     return summary

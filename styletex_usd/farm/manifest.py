@@ -13,6 +13,8 @@ from __future__ import annotations
 import hashlib
 import heapq
 import json
+import os
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -27,7 +29,9 @@ if TYPE_CHECKING:
     from ..run import PreparedRun
 
 MANIFEST_FILE = "manifest.json"
-MANIFEST_FORMAT = 1
+MANIFEST_FORMAT = 2  # 2: output_dir and output_layer relative to the manifest's folder
+#: How a task's argv starts the tool: the interpreter that planned it, ``python -m styletex_usd``.
+COMMAND = (sys.executable, "-m", "styletex_usd")
 TASKS_DIR = "tasks"
 #: stylize options that may differ between the plan and a task's run: they say where models and
 #: the result cache are, on which device to run, or whether to redo work, not what the result is.
@@ -178,7 +182,8 @@ _FLAGS = {
 
 
 def task_argv(scene: Path, output_dir: Path, options: dict[str, Any], manifest_path: Path, tid: str) -> list[str]:
-    argv = ["styletex-usd", "stylize", str(scene)]
+    # The planning interpreter, not the ``styletex-usd`` script: a farm node's PATH need not hold it.
+    argv = [*COMMAND, "stylize", str(scene)]
     for style in options["style"]:
         argv += ["--style", style]
     for name, flag in _FLAGS.items():
@@ -242,8 +247,11 @@ def write_plan(run: PreparedRun, tasks: int, *, cost_model: CostModel = CostMode
         "format": MANIFEST_FORMAT,
         "version": __version__,
         "scene": str(options.scene),
-        "output_dir": str(options.output_dir),
-        "output_layer": str(run.layer_path),
+        # Where the planned folder reaches the scene: assemble finds it there when the share holding
+        # both is mounted elsewhere. The folder itself is the manifest's (``output_dir_of``).
+        "scene_relative": _relative(options.scene, options.output_dir),
+        "output_dir": ".",
+        "output_layer": _relative(run.layer_path, options.output_dir),
         "options": cli,
         "objects": [prim for prim, _ in costs],
         "skipped": [{"prim": p, "reason": r} for p, r in run.skipped],
@@ -271,6 +279,28 @@ def validate_manifest(manifest: Any, path: Path) -> None:
     """Schema first (names the failing field), then what a schema cannot say."""
     validate_with_schema(manifest, "manifest.schema.json", what=f"manifest @{path}@")
     ids = [t["id"] for t in manifest["tasks"]]
+def _relative(path: Path, folder: Path) -> str:
+    return Path(os.path.relpath(Path(path).absolute(), Path(folder).absolute())).as_posix()
+
+
+def output_dir_of(manifest_path: Path) -> Path:
+    """The output folder of a plan: the folder its manifest is in, wherever the share is mounted
+    (the manifest records every path inside it relative to itself)."""
+    return Path(manifest_path).absolute().parent
+
+
+def output_layer_of(manifest: dict[str, Any], manifest_path: Path) -> Path:
+    return output_dir_of(manifest_path) / manifest["output_layer"]
+
+
+def scene_of(manifest: dict[str, Any], manifest_path: Path) -> Path:
+    """The plan's scene: at its planned path, else where the planned folder reached it (a share
+    holding both, mounted elsewhere here)."""
+    planned = Path(manifest["scene"])
+    moved = output_dir_of(manifest_path) / manifest.get("scene_relative", "")
+    return moved.resolve() if not planned.is_file() and manifest.get("scene_relative") and moved.is_file() else planned
+
+
     if len(set(ids)) != len(ids):
         raise InputError(f"manifest @{path}@: field 'tasks': task ids are not unique; plan again.")
     listed = set(manifest["objects"])

@@ -49,8 +49,11 @@ class CheckSummary:
         return not self.stale and self.layer == "up to date"
 
     def to_json(self) -> dict[str, Any]:
+        from .. import __version__
+
         return {
             "check": True,
+            "version": __version__,
             "up_to_date": self.up_to_date,
             "output_layer": self.output_layer,
             "layer": self.layer,
@@ -95,4 +98,33 @@ def layer_state(run: PreparedRun, decisions: list[Decision]) -> str:
         for m, d in zip(run.objects, decisions, strict=True)
     ]
     expected += [ObjectResult(prim=p, name="", key="", status="failed") for p, _ in run.invalid]
-    return "up to date" if recorded == results_digest(expected) else "stale"
+    if recorded != results_digest(expected):
+        return "stale"
+    # The same results may still give another layer: the input was moved or copied (the layer's
+    # path to it), the folder was (its paths to the textures), another version wrote it.
+    if any(d.earlier is None for d in decisions):  # restored from the cache: its files are not here yet
+        return "up to date"
+    return "up to date" if _layer_text(path) == _expected_text(run, decisions) else "stale"
+
+
+def _layer_text(path: Path) -> str:
+    from pxr import Sdf
+
+    if path.suffix == ".usda":
+        return path.read_text(encoding="utf-8")
+    layer = Sdf.Layer.OpenAsAnonymous(str(path))
+    return layer.ExportToString() if layer is not None else ""
+
+
+def _expected_text(run: PreparedRun, decisions: list[Decision]) -> str:
+    """The layer a run would write now, from the results it would reuse (every one up to date)."""
+    from dataclasses import replace
+
+    from ..scene.write_layer import LayerInfo, output_layer_text
+
+    results = [
+        replace(d.earlier, material=run.materials[m.prim_path]) for m, d in zip(run.objects, decisions, strict=True)
+    ]
+    results += [ObjectResult(prim=p, name="", key="", status="failed", error=e) for p, e in run.invalid]
+    info = LayerInfo(guidance=run.load_guidance().name, preset=run.config.name)
+    return output_layer_text(run.stage(), run.options.scene, run.layer_path, results, info=info)

@@ -10,9 +10,12 @@ and overrides only what the base colour needs:
   texture was baked through);
 - the surface's ``inputs:diffuseColor`` connected to the new texture's ``rgb``;
 - every other input of the network that read the old base-colour texture (``emissiveColor`` of an
-  unlit asset, ``opacity`` from its alpha) connected to the same output of the new texture. The
-  alpha is re-pointed only when the new texture carries the old cut-out's alpha
-  (``ObjectResult.alpha``); otherwise opacity keeps reading the old texture through the old UVs,
+  unlit asset, ``opacity`` from its alpha) connected to the same output of the new texture, whether
+  it read the base colour's own UsdUVTexture or another one of the material reading the same image
+  file (the same file however its path is written: relative, absolute, ``./``, through a search
+  path). Such an input then reads the new texture as the base colour does: the other reader's own
+  scale, bias and UVs stay behind with the old image. The alpha is re-pointed only when the new
+  texture carries the old cut-out's alpha (``ObjectResult.alpha``); otherwise opacity keeps reading the old texture through the old UVs,
   which gives the same silhouette.
 
 Everything else arrives through the reference exactly as authored: normal, roughness, metallic,
@@ -35,6 +38,7 @@ makes a new UsdPreviewSurface material instead (``write_layer``), and :func:`pla
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass
 
 from pxr import Sdf, Usd, UsdShade
@@ -101,6 +105,7 @@ def plan_edit(stage, prim, time_code=None) -> MaterialEdit | str:
     diffuse = surface.GetInput(BASE_INPUT)
     diffuse_type = _declared_type(surface, BASE_INPUT, diffuse.GetTypeName() if diffuse else None)
     base_texture = _base_texture(diffuse)
+    readers = _readers_of_the_same_file(shaders, base_texture) if base_texture is not None else set()
     rewires = []
     for shader_prim in shaders:
         shader = UsdShade.Shader(shader_prim)
@@ -109,7 +114,7 @@ def plan_edit(stage, prim, time_code=None) -> MaterialEdit | str:
                 continue
             for target in shader_input.GetAttr().GetConnections():
                 name = target.name.split(":", 1)[-1]
-                if base_texture is not None and target.GetPrimPath() == base_texture and name in _TEXTURE_OUTPUTS:
+                if target.GetPrimPath() in readers and name in _TEXTURE_OUTPUTS:
                     relative = str(shader_prim.GetPath().MakeRelativePath(root))
                     type_name = _declared_type(shader, shader_input.GetBaseName(), shader_input.GetTypeName())
                     rewires.append(Rewire(relative, shader_input.GetBaseName(), type_name, name))
@@ -210,6 +215,39 @@ def _base_texture(diffuse) -> Sdf.Path | None:
             return None
         if UsdShade.Shader(attr.GetPrim()).GetShaderId() == "UsdUVTexture":
             return attr.GetPrim().GetPath()
+    return None
+
+
+def _readers_of_the_same_file(shaders, base_texture: Sdf.Path) -> set[Sdf.Path]:
+    """The base colour's UsdUVTexture and every other one among ``shaders`` that reads its file."""
+    stage = shaders[0].GetStage() if shaders else None
+    base = _texture_file(stage.GetPrimAtPath(base_texture)) if stage is not None else None
+    found = {base_texture}
+    if base is None:
+        return found
+    for prim in shaders:
+        if prim.GetPath() != base_texture and _texture_file(prim) == base:
+            found.add(prim.GetPath())
+    return found
+
+
+def _texture_file(prim) -> str | None:
+    """The file a UsdUVTexture reads, as one absolute, normalised path (None for another shader):
+    resolved where it exists, else anchored to the layer that authored it (a UDIM pattern)."""
+    shader = UsdShade.Shader(prim)
+    file_input = shader.GetInput("file") if prim and shader.GetShaderId() == "UsdUVTexture" else None
+    if not file_input:
+        return None
+    sources = file_input.GetValueProducingAttributes()  # through the material's interface inputs
+    attr = sources[0] if sources else file_input.GetAttr()
+    value = attr.Get()
+    if not isinstance(value, Sdf.AssetPath) or not value.path:
+        return None
+    if value.resolvedPath:
+        return os.path.normcase(os.path.realpath(value.resolvedPath))
+    for spec in attr.GetPropertyStack(Usd.TimeCode.Default()):
+        if spec.HasDefaultValue():
+            return os.path.normcase(os.path.normpath(spec.layer.ComputeAbsolutePath(value.path)))
     return None
 
 

@@ -13,6 +13,10 @@ the package as the layer itself. The input scene's own files go in unchanged.
 The package is written to a temporary name beside its target and renamed (``io.atomic``); the
 output layer and the input are only read. Its bytes hold zip time stamps, so two packagings of the
 same layer differ in those bytes only.
+
+USD's package is then rewritten once (``usdz_repack``): every image gets a file name of its own (the
+tool's ``basecolor.png`` of each object is ``<object folder>_basecolor.png`` inside the package, its
+layers re-pointed), and a ``.mtlx`` document that no prim binds any more is left out.
 """
 
 from __future__ import annotations
@@ -53,9 +57,10 @@ def is_our_package(path: Path) -> bool:
 
 def write_usdz(layer_path: Path, usdz_path: Path) -> Path:
     """Package the output layer ``layer_path`` and all it depends on into ``usdz_path``."""
-    from pxr import Sdf, UsdUtils
+    from pxr import Sdf, Usd, UsdUtils
 
     from .stage_io import captured_usd_diagnostics, usd_error_summary
+    from .usdz_repack import bound_mtlx_documents, repack
 
     layer_path = Path(layer_path).absolute()
     usdz_path = Path(usdz_path).absolute()
@@ -78,15 +83,25 @@ def write_usdz(layer_path: Path, usdz_path: Path) -> Path:
             if not copy.Export(str(package_root)):
                 raise OutputError(f"cannot write beside @{layer_path}@: check free space and permissions.")
             usdz_path.parent.mkdir(parents=True, exist_ok=True)
+            keep = bound_mtlx_documents(Usd.Stage.Open(str(layer_path)))
             with atomic_path(usdz_path) as tmp:
                 tmp.unlink()
-                ok = UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(str(package_root)), str(tmp), layer_path.name)
-                if not ok or not tmp.is_file():
+                raw = tmp.with_name(f"{tmp.name}-usd.usdz")  # swept with the temporary if interrupted
+                ok = UsdUtils.CreateNewUsdzPackage(Sdf.AssetPath(str(package_root)), str(raw), layer_path.name)
+                if not ok or not raw.is_file():
                     reason = usd_error_summary(captured.text) or "USD could not write it"
                     raise OutputError(
                         f"cannot package @{layer_path}@ into @{usdz_path}@ ({reason}); "
                         "check that every file it uses exists."
                     )
+                try:
+                    repack(raw, tmp, keep)
+                except OSError as exc:
+                    raise OutputError(
+                        f"cannot write @{usdz_path}@ ({exc.strerror or exc}); check free space and permissions."
+                    ) from None
+                finally:
+                    raw.unlink(missing_ok=True)
     finally:
         with contextlib.suppress(FileNotFoundError):
             package_root.unlink()
