@@ -126,6 +126,8 @@ class RunSummary:
     style_scale_source: str = ""
     scene_look: dict[str, Any] | None = None  # what the scene showed before, summarised (albedo guide)
     texel_density: dict[str, Any] | None = None  # value (texels per scene unit), per_metre, source
+    # The --variant selections the scene was composed with: {"prim", "set", "name"} per prim and set.
+    variants: list[dict[str, str]] = field(default_factory=list)
 
     @property
     def failed(self) -> list[str]:
@@ -142,6 +144,7 @@ class RunSummary:
             "style_scale": {"value": self.style_scale, "source": self.style_scale_source},
             "scene_look": self.scene_look,
             "texel_density": self.texel_density,
+            "variants": self.variants,
         from . import __version__
 
             "objects": [

@@ -124,6 +124,18 @@ Time = Annotated[
     float | None,
     typer.Option("--time", help="Time code for points and transforms.", show_default="the default time"),
 ]
+Variant = Annotated[
+    list[str],
+    typer.Option(
+        "--variant",
+        help=(
+            "Compose the scene with this variant selected: SET=NAME on every prim that has the variant set,"
+            " PRIM:SET=NAME on one prim (e.g. /World/Chair:model=detailed); repeatable. The output layer"
+            " selects the same variants. The input is not modified."
+        ),
+        show_default="the scene's own selections",
+    ),
+]
 
 # -- how to run ------------------------------------------------------------------------------------
 Preset = Annotated[

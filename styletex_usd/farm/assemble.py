@@ -104,6 +104,7 @@ def assemble(manifest_path: Path) -> RunSummary:
     """Write the final layer of a finished plan over the untouched input; return the run summary."""
     from ..io.outdir import prepare_output_dir
     from ..scene.stage_io import open_stage
+    from ..scene.variants import stage_selections
     from ..scene.write_layer import LayerInfo, write_output_layer
 
     started = time.perf_counter()
@@ -118,7 +119,8 @@ def assemble(manifest_path: Path) -> RunSummary:
             f"the manifest's scene @{scene}@ does not exist here; run assemble where "
             "the scene is at the same path, or plan again."
         )
-    stage = open_stage(scene)
+    # Composed as the tasks composed it: the output layer authors the same variant selections.
+    stage = open_stage(scene, manifest["options"].get("variant", []))
     # Every task is finished, so nothing else writes in OUTDIR now: sweep all temporaries.
     prepare_output_dir(output_dir, scene, layer_path, force=False)
     write_output_layer(
@@ -139,6 +141,7 @@ def assemble(manifest_path: Path) -> RunSummary:
         style_scale_source=manifest.get("style_scale", {}).get("source", ""),
         scene_look=manifest.get("scene_look"),
         texel_density=manifest.get("texel_density"),
+        variants=[s.to_json() for s in stage_selections(stage)],
     )
     summary.seconds = time.perf_counter() - started
     return summary

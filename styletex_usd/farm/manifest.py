@@ -275,10 +275,6 @@ def write_plan(run: PreparedRun, tasks: int, *, cost_model: CostModel = CostMode
     return manifest
 
 
-def validate_manifest(manifest: Any, path: Path) -> None:
-    """Schema first (names the failing field), then what a schema cannot say."""
-    validate_with_schema(manifest, "manifest.schema.json", what=f"manifest @{path}@")
-    ids = [t["id"] for t in manifest["tasks"]]
 def _relative(path: Path, folder: Path) -> str:
     return Path(os.path.relpath(Path(path).absolute(), Path(folder).absolute())).as_posix()
 
@@ -301,6 +297,10 @@ def scene_of(manifest: dict[str, Any], manifest_path: Path) -> Path:
     return moved.resolve() if not planned.is_file() and manifest.get("scene_relative") and moved.is_file() else planned
 
 
+def validate_manifest(manifest: Any, path: Path) -> None:
+    """Schema first (names the failing field), then what a schema cannot say."""
+    validate_with_schema(manifest, "manifest.schema.json", what=f"manifest @{path}@")
+    ids = [t["id"] for t in manifest["tasks"]]
     if len(set(ids)) != len(ids):
         raise InputError(f"manifest @{path}@: field 'tasks': task ids are not unique; plan again.")
     listed = set(manifest["objects"])

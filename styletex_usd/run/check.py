@@ -86,13 +86,18 @@ def layer_state(run: PreparedRun, decisions: list[Decision]) -> str:
     or "stale". Only a layer over up-to-date results can be up to date."""
     from pxr import Sdf
 
+    from ..scene.variants import stage_selections
+
     path = Path(run.layer_path)
     if not path.is_file():
         return "missing"
     layer = Sdf.Layer.FindOrOpen(str(path))
-    recorded = (layer.customLayerData.get("styletex") or {}).get("results") if layer is not None else None
+    record = (layer.customLayerData.get("styletex") or {}) if layer is not None else {}
+    recorded = record.get("results")
     if recorded is None or any(d.computes for d in decisions):
         return "stale"
+    if list(record.get("variants", [])) != [s.spelled() for s in stage_selections(run.stage())]:
+        return "stale"  # the same objects under other --variant selections
     expected = [
         ObjectResult(prim=m.prim_path, name=m.name, key=d.key, status="ok", material=run.materials[m.prim_path])
         for m, d in zip(run.objects, decisions, strict=True)

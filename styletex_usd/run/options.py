@@ -9,6 +9,7 @@ from pathlib import Path
 from ..config import PipelineConfig, load_preset
 from ..devices import check_device
 from ..errors import UsageError
+from ..scene.variants import parse_variants
 
 
 @dataclass
@@ -29,6 +30,8 @@ class StylizeOptions:
     exclude: list[str] = field(default_factory=list)
     uv_name: str | None = None
     time: float | None = None
+    # ``--variant`` values (SET=NAME, PRIM:SET=NAME) the stage is composed with (``scene.variants``).
+    variants: list[str] = field(default_factory=list)
     seed: int = 0
     force: bool = False
     preview: bool = False
@@ -88,6 +91,7 @@ def check_options(options: StylizeOptions) -> PipelineConfig:
         uv_repack=options.uv_repack,
     )
     check_device(options.device)
+    parse_variants(options.variants)  # their spelling, before the scene is opened
     if options.workers is not None and options.workers < 1:
         raise UsageError(f"--workers {options.workers}: give 1 or more worker processes (1 computes in this process).")
     if options.style is None and not options.style_overrides:

@@ -112,7 +112,7 @@ class PreparedRun:
         if self.local.stage is None:
             from ..scene.stage_io import open_stage
 
-            self.local.stage = open_stage(self.options.scene)
+            self.local.stage = open_stage(self.options.scene, self.options.variants)
         return self.local.stage
 
     def for_task(self, prims: list[str], layer_path: Path) -> PreparedRun:
@@ -220,12 +220,17 @@ def prepare_run(
     config = check_options(options)
 
     # 2. Stage and objects. The input is opened read-only and never saved.
-    stage = open_stage(options.scene)
+    stage = open_stage(options.scene, options.variants)
     scan = scan_stage(
         stage, include=options.include, exclude=options.exclude, uv_name=options.uv_name, time=options.time
     )
     for warning in scan.warnings:
         reporter.warn(warning)
+    if options.variants:
+        from ..scene.variants import stage_selections
+
+        chosen = ", ".join(f"<{s.prim}> {s.set}={s.name}" for s in stage_selections(stage))
+        reporter.info(f"variants: {chosen}")
     objects, invalid = scan.objects, scan.invalid
     # Settled over every object of the scan, before a farm task keeps its own: every task of a plan
     # then paints at the scale a one-machine run would.

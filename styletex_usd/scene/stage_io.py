@@ -37,11 +37,13 @@ _SHOWN_FILES = 3  # .mtlx files the note names before "..."
 register_schema()
 
 
-def open_stage(path: Path) -> Usd.Stage:  # noqa: F821 - pxr is imported lazily
+def open_stage(path: Path, variants=()) -> Usd.Stage:  # noqa: F821 - pxr is imported lazily
     """Open ``path`` (.usd/.usda/.usdc/.usdz) with every payload loaded; InputError if unreadable.
 
     Unresolved sublayers and references are not fatal: they are kept as warnings that
-    :func:`stage_warnings` (and so ``scan_stage``) reports.
+    :func:`stage_warnings` (and so ``scan_stage``) reports. ``variants``: ``--variant`` values,
+    composed in the stage's session layer (``scene.variants``; the input is not touched), before
+    the warnings are gathered, so what the selected variants bring in is said too.
     """
     path = Path(path)
     if not path.exists():
@@ -61,6 +63,10 @@ def open_stage(path: Path) -> Usd.Stage:  # noqa: F821 - pxr is imported lazily
         except Tf.ErrorException as exc:
             stage = None
             reason = usd_error_summary(str(exc))
+        if stage is not None and variants:
+            from .variants import apply_variants
+
+            apply_variants(stage, variants, str(path))
     if stage is None:
         raise InputError(
             f"scene @{path}@ cannot be read as USD ({reason}); check that the file is a "

@@ -15,7 +15,9 @@ The layer sublayers the input scene by a relative path and adds, per successfull
 - for a UDIM set, a texture path with ``<UDIM>`` (``basecolor.<UDIM>.png``) that reads one file per
   tile;
 - for instanced meshes, the same three in a class per prototype that every instance of it inherits
-  (``scene/instancing.py``: prototypes cannot be edited, and the instances stay instanced).
+  (``scene/instancing.py``: prototypes cannot be edited, and the instances stay instanced);
+- the ``--variant`` selections the input was composed with, as ``over``s with those variant
+  selections (``scene/variants.py``), so the layer shows the model its textures were made for.
 
 Why these choices:
 
@@ -204,6 +206,7 @@ def write_output_layer(
         if layer is None:
             raise OutputError(f"cannot create the output layer @{layer_path}@: check the folder is writable.")
         _copy_root_metadata(stage, layer, info, results_digest(results))
+        _author_variant_selections(stage, layer)
         # Authored without the input composed underneath (fast, and nothing of the input can be
         # touched); the sublayer is added last.
         out = Usd.Stage.Open(layer, Usd.Stage.LoadNone)
@@ -251,6 +254,23 @@ def _copy_root_metadata(stage, layer, info: LayerInfo, results: str) -> None:
     layer.customLayerData = {
         "styletex": {"version": info.version, "guidance": info.guidance, "preset": info.preset, "results": results}
     }
+
+
+def _author_variant_selections(stage, layer) -> None:
+    """The ``--variant`` selections the input stage was composed with, as overs of this layer (the
+    root layer over the input, so they win over the input's own), and recorded with the results
+    (``stylize --check`` compares them). Nothing at all without ``--variant``."""
+    from pxr import Vt
+
+    from .variants import author_selections, stage_selections
+
+    selections = stage_selections(stage)
+    if not selections:
+        return
+    author_selections(layer, selections)
+    data = dict(layer.customLayerData)
+    data["styletex"] = {**data["styletex"], "variants": Vt.StringArray([s.spelled() for s in selections])}
+    layer.customLayerData = data
 
 
 def _define_looks_scope(stage, out, looks: str) -> None:
