@@ -21,7 +21,7 @@ from pxr import Usd, UsdGeom, UsdShade
 from styletex_usd.io.images import linear_to_srgb
 from styletex_usd.scene.material_edit import base_color_texture
 
-QUILTING_PRESETS = ("preview", "default")
+QUILTING_PRESETS = ("preview", "default")  # weights-free; the StyleTex presets run on tiny random models
 FORMATS = {"both": ("png", "exr"), "tx": ("png", "tx")}  # every format the CLI writes: png, exr, tx
 
 
@@ -30,12 +30,12 @@ def scene(tmp_path_factory) -> Path:
     return write_card_scene(tmp_path_factory.mktemp("cards"))
 
 
-def stylize(scene: Path, out: Path, *extra) -> dict:
+def stylize(scene: Path, out: Path, *extra, prims=tuple(CARDS)) -> dict:
     result = invoke(["stylize", scene, "--style", STYLE_IMAGE, "-o", out, "--json", *extra])
     assert result.exit_code == 0, result.output
     assert "internal error" not in result.output
     summary = json.loads(result.stdout)
-    assert summary["failed"] == [] and {o["prim"] for o in summary["objects"]} == set(CARDS)
+    assert summary["failed"] == [] and {o["prim"] for o in summary["objects"]} == set(prims)
     return summary
 
 
@@ -114,3 +114,77 @@ def test_sparse_cut_out_cards_keep_their_silhouettes(scene, tmp_path, preset, fm
     assert objects["/World/Fern"]["uv"] == "existing:st"  # 16 % of its square: push-pull fills the most
     assert objects["/World/Pane"]["texels"]["layout"] == "udim"
     check_silhouettes(summary, FORMATS[fmt])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("fmt", sorted(FORMATS))
+def test_the_styletex_tiny_preset_carries_the_cut_outs_too(scene, tmp_path, tiny_models_root, fmt):
+    """A guidance that optimises a field (and never paints from the old look) still carries the
+    cut-out's alpha into its bake."""
+    summary = stylize(
+        scene, tmp_path / "out", "--preset", "styletex-tiny", "--models", tiny_models_root, "--device", "cpu",
+        "--iterations", "2", "--format", fmt,
+    )  # fmt: skip
+    check_silhouettes(summary, FORMATS[fmt])
+
+
+@pytest.mark.slow
+def test_the_styletex_sd15_preset_carries_the_cut_outs_too(scene, tmp_path, tiny_models_root):
+    """The release preset's bake (its padding, 128^2 and up) on tiny random models: 512^2 views make
+    this the slowest run here (about 30 s per card on a CPU), so two cards and one run (png + exr)."""
+    prims = ("/World/Fern", "/World/Pane")
+    summary = stylize(
+        scene, tmp_path / "out", "--preset", "styletex-sd15", "--models", tiny_models_root, "--device", "cpu",
+        "--iterations", "2", "--resolution", "64", "--format", "both", *[a for p in prims for a in ("--prim", p)],
+        prims=prims,
+    )  # fmt: skip
+    check_silhouettes(summary, FORMATS["both"])
+
+
+def write_plane(path: Path, pixels: np.ndarray, pixel_type: str) -> None:
+    """``pixels`` (H, W, C) in [0, 1] as a PNG of C channels (alpha last for 2 or 4), as exported."""
+    import OpenImageIO as oiio
+
+    h, w, c = pixels.shape
+    spec = oiio.ImageSpec(w, h, c, pixel_type)
+    if c in (2, 4):
+        spec.alpha_channel = c - 1
+        spec.attribute("oiio:UnassociatedAlpha", 1)
+    scale = 255.0 if pixel_type == "uint8" else 65535.0
+    out = oiio.ImageOutput.create(str(path))
+    assert out.open(str(path), spec)
+    assert out.write_image(np.ascontiguousarray(np.round(pixels * scale).astype(pixel_type)))
+    out.close()
+
+
+@pytest.mark.parametrize(
+    ("channels", "pixel_type"),
+    [(2, "uint8"), (2, "uint16"), (1, "uint8")],
+    ids=["grey+alpha", "grey+alpha-16", "grey"],
+)
+def test_an_old_texture_of_one_or_two_channels_is_read_as_its_planes(scene, tmp_path, channels, pixel_type):
+    """Grey with alpha (a common export of a leaf or a fence) keeps its cut-out; grey alone is a look
+    without one: neither meets code written for three colours."""
+    import shutil
+
+    from _card_scene import texture_alpha
+
+    folder = tmp_path / "scene"
+    shutil.copytree(scene.parent, folder)
+    alpha = texture_alpha()
+    grey = 0.3 + 0.4 * alpha
+    planes = np.stack([grey, alpha] if channels == 2 else [grey], axis=2)
+    write_plane(folder / "textures" / "cards.png", planes, pixel_type)
+    prims = ("/World/Fern", "/World/Pane")
+    summary = stylize(
+        folder / scene.name, tmp_path / "out", "--preset", "preview", "--resolution", "64",
+        *[a for p in prims for a in ("--prim", p)], prims=prims,
+    )  # fmt: skip
+    if channels == 2:
+        check_silhouettes(summary, ("png",))
+        return
+    import OpenImageIO as oiio
+
+    for obj in summary["objects"]:
+        (png,) = obj["texture"]
+        assert oiio.ImageInput.open(png).spec().nchannels == 3  # no alpha to carry: opacity reads 1

@@ -13,7 +13,7 @@ from ..parallel import one_thread
 from ..results import ObjectResult
 from .prepared import PreparedRun
 from .reporting import Reporter, SilentReporter
-from .resume import base_color_of, decide, key_inputs_of, publish, reuse
+from .resume import base_color_of, cut_out_of, decide, key_inputs_of, publish, reuse
 
 
 def stylize_object(
@@ -60,6 +60,7 @@ def stylize_object(
                 reporter=reporter,
                 style_scale=run.style_scale,
                 base_color=base_color_of(run, mesh),
+                cut_out=cut_out_of(run, mesh),
                 texel_density=run.texel_density.value,
                 tile_world=run.tile_world,
                 uv_names=run.uv_names.get(mesh.prim_path),
@@ -130,13 +131,16 @@ def texture_object(
     reporter: Reporter,
     style_scale: float = 1.0,
     base_color=None,
+    cut_out=None,
     texel_density: float = 1.0,
     tile_world: float = 1.0,
     uv_names: tuple[str, str] | None = None,
     scene_look=None,
 ) -> ObjectResult:
     """Optimise and bake (or, for a painting guidance, paint) one object's texture(s) into
-    ``folder``, sized to ``texel_density`` (``texels.layout_object``); return its (unsaved) result."""
+    ``folder``, sized to ``texel_density`` (``texels.layout_object``); return its (unsaved) result.
+    ``base_color`` is the old look a painting guides by, ``cut_out`` the old look whose alpha the
+    texture carries (either may be None)."""
     from .texels import carry_alpha, layout_object, new_uv_primvar, save_new_uvs, write_textures
 
     mesh, layout = layout_object(
@@ -163,7 +167,7 @@ def texture_object(
             mesh, style_feature, prompts, config, guidance, seed, reporter, layout=layout
         )
 
-    images = carry_alpha(mesh, layout, images, base_color, config.bake.padding)
+    images = carry_alpha(mesh, layout, images, cut_out if cut_out is not None else base_color, config.bake.padding)
     textures = write_textures(folder, layout, images, config.bake.formats)
     uv_values = save_new_uvs(folder, mesh)
     return ObjectResult(

@@ -48,6 +48,7 @@ REASON_WORDS = {
     "scale": "the style scale changed",
     "texels": "the texel density changed",
     "look": "its old look changed",
+    "cut_out": "its old look's cut-out changed",
     "scene_look": "the scene's old look changed (the albedo guide maps it scene-wide)",
 }
 
@@ -90,6 +91,9 @@ def key_inputs_of(run: PreparedRun, mesh: MeshData) -> dict[str, str]:
         base = base_color_of(run, mesh)
         scene_look = run.scene_look.identity if run.scene_look is not None else None
         scene |= {"scale": run.style_scale, "look": base and base.identity, "scene_look": scene_look}
+    cut_out = cut_out_of(run, mesh)
+    if cut_out is not None and scene.get("look") != cut_out.identity:  # its alpha is in the texture
+        scene["cut_out"] = cut_out.identity
     if run.local.shared_key_inputs is None:  # the same for every object of the run: once per process
         run.local.shared_key_inputs = run_key_inputs(
             run.config, guidance.identity(), seed=run.options.seed, version=__version__
@@ -108,18 +112,36 @@ def key_inputs_of(run: PreparedRun, mesh: MeshData) -> dict[str, str]:
 
 
 def base_color_of(run: PreparedRun, mesh: MeshData):
-    """What the prim showed before (``scene.base_color``), when the guidance paints with it; read
-    once per process and object. Its colours are per triangle of ``mesh``: a cleaned mesh (fewer
-    triangles, ``clean_mesh``) gets them read for its own triangles."""
+    """What the prim showed before (``scene.base_color``), when the guidance paints with it."""
     if not run.load_guidance().needs_base_color():
         return None
+    return old_look_of(run, mesh)
+
+
+def old_look_of(run: PreparedRun, mesh: MeshData):
+    """What the prim showed before (``scene.base_color``), whatever the guidance: a painting guides by
+    it, and every run carries its cut-out's alpha.
+    Read once per process and object; where the guidance does not paint with it, only a cut-out's
+    arrays are kept (the rest is memory no one reads). Its colours are per triangle of ``mesh``: a
+    cleaned mesh (fewer triangles, ``clean_mesh``) gets them read for its own triangles."""
     cache = run.local.base_colors
     key = (mesh.prim_path, mesh.triangle_count)
     if key not in cache:
+        from ..datatypes import BaseColor
         from ..scene.base_color import read_base_color
 
-        cache[key] = read_base_color(run.stage(), mesh, run.options.time)
+        look = read_base_color(run.stage(), mesh, run.options.time)
+        if look.alpha is None and not run.load_guidance().needs_base_color():
+            look = BaseColor(source=look.source, identity=look.identity)
+        cache[key] = look
     return cache[key]
+
+
+def cut_out_of(run: PreparedRun, mesh: MeshData):
+    """The prim's old look when it is a cut-out (its texture's alpha is the opacity), else None: the
+    new texture carries that alpha, whatever the guidance."""
+    look = old_look_of(run, mesh)
+    return look if look.alpha is not None else None
 
 
 def decide(run: PreparedRun, mesh: MeshData, *, cache: str = "use") -> Decision:
