@@ -135,8 +135,11 @@ class RunSummary:
 
     def to_json(self) -> dict[str, Any]:
         """The ``--json`` object. Deterministic for a given set of results (sorted by prim)."""
+        from . import __version__
+
         objects = sorted(self.objects, key=lambda o: o.prim)
         return {
+            "version": __version__,  # the build that wrote it (the layer records it too)
             "output_layer": self.output_layer,
             "guidance": self.guidance,
             "guidance_description": self.guidance_description,
@@ -145,10 +148,7 @@ class RunSummary:
             "scene_look": self.scene_look,
             "texel_density": self.texel_density,
             "variants": self.variants,
-        from . import __version__
-
             "objects": [
-            "version": __version__,  # the build that wrote it (the layer records it too)
                 {
                     "prim": o.prim,
                     "texture": o.texture,

@@ -179,6 +179,20 @@ def write_output_layer(
     ``info`` overrides what is recorded in customLayerData; by default the version is this
     package's, the guidance is taken from the results, and the preset is left empty.
     """
+    _output_layer(stage, scene_path, layer_path, results, info=info, save=True)
+
+
+def output_layer_text(
+    stage, scene_path, layer_path, results: list[ObjectResult], *, info: LayerInfo | None = None
+) -> str:
+    """The text ``write_output_layer`` would write at ``layer_path``, written nowhere: ``stylize
+    --check`` compares it with the layer on disk, paths to the input and the textures included."""
+    return _output_layer(stage, scene_path, layer_path, results, info=info, save=False)
+
+
+def _output_layer(stage, scene_path, layer_path, results, *, info: LayerInfo | None, save: bool) -> str:
+    import contextlib
+
     from pxr import Sdf, Usd
 
     layer_path = Path(layer_path)
@@ -200,9 +214,12 @@ def write_output_layer(
             stage, instanced, scope=classes_scope_path(looks), author_look=author_look, class_name=material_name
         )
 
-    with atomic_path(layer_path) as tmp:
-        tmp.unlink()  # Sdf creates the file itself, in the format its suffix names
-        layer = Sdf.Layer.CreateNew(str(tmp))
+    # The paths the layer holds are computed from ``layer_path`` (never from where Sdf keeps it),
+    # so an anonymous layer gives the very text the file would hold.
+    with atomic_path(layer_path) if save else contextlib.nullcontext() as tmp:
+        if tmp is not None:
+            tmp.unlink()  # Sdf creates the file itself, in the format its suffix names
+        layer = Sdf.Layer.CreateNew(str(tmp)) if tmp is not None else Sdf.Layer.CreateAnonymous(layer_path.suffix)
         if layer is None:
             raise OutputError(f"cannot create the output layer @{layer_path}@: check the folder is writable.")
         _copy_root_metadata(stage, layer, info, results_digest(results))
@@ -234,9 +251,11 @@ def write_output_layer(
             for material_path, source in references:
                 add_reference(layer, material_path, source)
             layer.subLayerPaths.append(relative_asset_path(scene_path, anchor))
-        if not layer.Save():
+        text = layer.ExportToString() if tmp is None else ""
+        if tmp is not None and not layer.Save():
             raise OutputError(f"cannot write the output layer @{layer_path}@: check free space and permissions.")
         del out, layer
+    return text
 
 
 def _copy_root_metadata(stage, layer, info: LayerInfo, results: str) -> None:
