@@ -27,13 +27,40 @@ MIN_DET = 1e-6
 
 def coverage_counts(corners: np.ndarray, resolution: int) -> np.ndarray:
     """(R, R) int32: how many triangles contain each texel centre; ``uv_raster.coverage_counts``."""
+    r = int(resolution)
+    row, lo, hi = _row_spans(corners, r)
+    # +1 at each span's first column, -1 after its last, summed along each row.
+    width = r + 1
+    diff = np.bincount(row * width + lo, minlength=r * width) - np.bincount(row * width + hi + 1, minlength=r * width)
+    return np.cumsum(diff.reshape(r, width)[:, :r], axis=1).astype(np.int32)
+
+
+def covered_and_overlapped(corners: np.ndarray, resolution: int) -> tuple[int, int]:
+    """(texel centres on some triangle, centres on two or more): ``(counts > 0).sum()`` and
+    ``(counts > 1).sum()`` of ``coverage_counts``, from the spans alone, without a raster."""
+    r = int(resolution)
+    row, lo, hi = _row_spans(corners, r)
+    if len(row) == 0:
+        return 0, 0
+    # A sweep along the rows laid end to end: depth changes at each span's ends.
+    width = r + 1
+    keys = np.concatenate([row * width + lo, row * width + hi + 1])
+    steps = np.concatenate([np.ones(len(row), np.int64), np.full(len(row), -1, np.int64)])
+    order = np.argsort(keys, kind="stable")
+    keys, depth = keys[order], np.cumsum(steps[order])
+    length = np.diff(keys)  # every span ends in its row, so the gaps between rows have depth 0
+    return int(length[depth[:-1] >= 1].sum()), int(length[depth[:-1] >= 2].sum())
+
+
+def _row_spans(corners: np.ndarray, r: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per triangle, the runs of texel centres on it: (row, first column, last column), int64,
+    one run per triangle and row (a texel the exact test decides is a run of one)."""
     from .uv_raster import _candidates, _on_triangle, to_texel_space
 
-    r = int(resolution)
     corners = np.asarray(corners, dtype=np.float64).reshape(-1, 3, 2)
-    counts = np.zeros(r * r, dtype=np.int64)
+    empty = np.zeros(0, np.int64)
     if len(corners) == 0:
-        return counts.reshape(r, r).astype(np.int32)
+        return empty, empty, empty
     pts = to_texel_space(corners, r)
     # The same whole-tile shift as uv_raster._candidates, so that an exactly measured centre gets
     # the very same float64 operands as there.
@@ -41,12 +68,17 @@ def coverage_counts(corners: np.ndarray, resolution: int) -> np.ndarray:
         shift = np.floor((pts.min(axis=1) + 0.5) / r) * r
         pts = pts - shift[:, None, :]
     fast = _suited(pts, r)
+    rows, los, his = [empty], [empty], [empty]
     if not fast.all():
         for cand in _candidates(corners[~fast], r):
-            counts += np.bincount(cand.texel[_on_triangle(cand.distance)], minlength=r * r)
+            texel = cand.texel[_on_triangle(cand.distance)]
+            rows.append(texel // r)
+            los.append(texel % r)
+            his.append(texel % r)
     if fast.any():
-        counts += _span_counts(pts[fast], r, _on_triangle)
-    return counts.reshape(r, r).astype(np.int32)
+        for part, run in zip((rows, los, his), _spans(pts[fast], r, _on_triangle), strict=True):
+            part.extend(run)
+    return np.concatenate(rows), np.concatenate(los), np.concatenate(his)
 
 
 def _suited(pts: np.ndarray, r: int) -> np.ndarray:
@@ -62,7 +94,9 @@ def _suited(pts: np.ndarray, r: int) -> np.ndarray:
     return finite & (np.abs(det) > MIN_DET) & (edges > MIN_DET) & inside
 
 
-def _span_counts(pts: np.ndarray, r: int, on_triangle) -> np.ndarray:
+def _spans(pts: np.ndarray, r: int, on_triangle) -> tuple[list, list, list]:
+    """The runs of ``_row_spans`` of triangles ``_suited`` says the span test decides: each
+    (triangle, row)'s inner span, and the centres between it and the outer span that are on it."""
     from .uv_raster import _closest_point_barycentric
 
     a, b, c = pts[:, 0], pts[:, 1], pts[:, 2]
@@ -107,16 +141,11 @@ def _span_counts(pts: np.ndarray, r: int, on_triangle) -> np.ndarray:
     # No inner span: the whole outer span is in question (the left range below; the right is empty).
     lo_in, hi_in = np.where(certain, lo_in, hi_out + 1), np.where(certain, hi_in, hi_out)
 
-    # Inner spans: +1 at the first column, -1 after the last, summed along each row.
-    width = r + 1
-    diff = np.bincount(row[certain] * width + lo_in[certain].astype(np.int64), minlength=r * width)
-    diff -= np.bincount(row[certain] * width + hi_in[certain].astype(np.int64) + 1, minlength=r * width)
-    counts = np.cumsum(diff.reshape(r, width), axis=1)[:, :r].reshape(-1)
-
     # Between the spans (left: lo_out .. lo_in - 1, right: hi_in + 1 .. hi_out): measured exactly.
     starts = np.concatenate([lo_out, hi_in + 1])
     stops = np.concatenate([np.minimum(lo_in - 1, hi_out), hi_out])
     n = np.maximum(stops - starts + 1, 0).astype(np.int64)
+    rows, los, his = [row[certain]], [lo_in[certain].astype(np.int64)], [hi_in[certain].astype(np.int64)]
     if n.sum():
         pair = np.repeat(np.tile(np.arange(len(tri)), 2), n)
         col = np.repeat(starts.astype(np.int64), n) + (np.arange(int(n.sum())) - np.repeat(np.cumsum(n) - n, n))
@@ -124,5 +153,7 @@ def _span_counts(pts: np.ndarray, r: int, on_triangle) -> np.ndarray:
         t = tri[pair]
         _, dist = _closest_point_barycentric(at, pts[t, 0], pts[t, 1], pts[t, 2])
         on = on_triangle(dist)
-        counts += np.bincount(row[pair][on] * r + col[on], minlength=r * r)
-    return counts
+        rows.append(row[pair][on])
+        los.append(col[on])
+        his.append(col[on])
+    return rows, los, his

@@ -1,6 +1,7 @@
-"""The overlap check's texel-centre counts by scanline spans are the very numbers that measuring
-every candidate centre gives (the definition, ``uv_raster``'s exact test), on arbitrary layouts:
-centres on edges and corners, slivers, degenerate and wrapping triangles."""
+"""The overlap check's texel-centre counts by scanline spans (and the covered and overlapped totals
+it asks for) are the very numbers that measuring every candidate centre gives (the definition,
+``uv_raster``'s exact test), on arbitrary layouts: centres on edges and corners, slivers,
+degenerate and wrapping triangles."""
 
 from __future__ import annotations
 
@@ -9,6 +10,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from styletex_usd import uv_raster as raster
+from styletex_usd.uv_coverage import covered_and_overlapped
 from styletex_usd.uv_raster import _candidates, _on_triangle, coverage_counts
 
 
@@ -36,7 +38,10 @@ point = st.tuples(st.one_of(coord, snapped), st.one_of(coord, snapped))
 @given(st.lists(st.tuples(point, point, point), min_size=1, max_size=6), st.sampled_from([8, 16, 32, 64]))
 def test_span_counts_are_the_measured_counts(tris, res):
     corners = np.array(tris, dtype=np.float64)
-    np.testing.assert_array_equal(coverage_counts(corners, res), measured_counts(corners, res))
+    measured = measured_counts(corners, res)
+    np.testing.assert_array_equal(coverage_counts(corners, res), measured)
+    # What the overlap check asks, without a raster: the same two numbers.
+    assert covered_and_overlapped(corners, res) == ((measured > 0).sum(), (measured > 1).sum())
 
 
 def test_a_grid_layout_at_the_check_resolution_is_counted_alike_and_mostly_by_spans(monkeypatch):
@@ -60,5 +65,6 @@ def test_a_grid_layout_at_the_check_resolution_is_counted_alike_and_mostly_by_sp
     counts = coverage_counts(corners, 256)
     monkeypatch.undo()
     np.testing.assert_array_equal(counts, measured_counts(corners, 256))
+    assert covered_and_overlapped(corners, 256) == ((counts > 0).sum(), (counts > 1).sum())
     assert counts.min() >= 1  # the grid covers the square
     assert 0 < sum(measured) < 0.1 * 256 * 256

@@ -335,8 +335,7 @@ def uv_overlap_fraction(mesh: MeshData, resolution: int = 256) -> float:
 
 def overlap_fraction(corners: np.ndarray, resolution: int = 256) -> float:
     """``uv_overlap_fraction`` of (F, 3, 2) st corners."""
-    from ..uv_raster import coverage_counts
+    from ..uv_coverage import covered_and_overlapped  # the counts of uv_raster.coverage_counts
 
-    counts = coverage_counts(corners, resolution)
-    covered = int((counts > 0).sum())
-    return 0.0 if covered == 0 else float((counts > 1).sum()) / covered
+    covered, overlapped = covered_and_overlapped(corners, resolution)
+    return 0.0 if covered == 0 else float(overlapped) / covered
