@@ -144,6 +144,8 @@ def cli_options(options) -> dict[str, Any]:
         "exclude": list(options.exclude),
         "uv": options.uv_name,
         "time": options.time,
+        # The variant selections, in the order given: every task and assemble compose the same stage.
+        "variant": list(options.variants),
         "seed": options.seed,
         "force": bool(options.force),
         "models": str(Path(options.models_dir).absolute()) if options.models_dir else None,
@@ -196,6 +198,8 @@ def task_argv(scene: Path, output_dir: Path, options: dict[str, Any], manifest_p
         argv += ["--prim", pattern]
     for pattern in options["exclude"]:
         argv += ["--exclude", pattern]
+    for selection in options.get("variant", []):
+        argv += ["--variant", selection]
     if options.get("force"):
         argv.append("--force")
     argv += ["-o", str(output_dir), "--task", f"{manifest_path}:{tid}"]
