@@ -8,7 +8,7 @@ from pathlib import Path
 import pytest
 from _farm_scene import add_box
 
-from styletex_usd import uv_raster
+from styletex_usd import uv_coverage
 from styletex_usd.cli import inspect
 from styletex_usd.scene.extract import scan_stage
 from styletex_usd.scene.stage_io import open_stage
@@ -49,7 +49,7 @@ def counted(monkeypatch):
     """The meshes the check reads, and the layouts the rasteriser counts, as they happen."""
     read: list[str] = []
     rasterised: list[int] = []
-    layout_problem, coverage_counts = inspect._layout_problem, uv_raster.coverage_counts
+    layout_problem, covered_and_overlapped = inspect._layout_problem, uv_coverage.covered_and_overlapped
 
     def reading(stage, prim_path, uv_name, time):
         read.append(prim_path)
@@ -57,10 +57,10 @@ def counted(monkeypatch):
 
     def rasterising(corners, resolution):
         rasterised.append(len(corners))
-        return coverage_counts(corners, resolution)
+        return covered_and_overlapped(corners, resolution)
 
     monkeypatch.setattr(inspect, "_layout_problem", reading)
-    monkeypatch.setattr(uv_raster, "coverage_counts", rasterising)
+    monkeypatch.setattr(uv_coverage, "covered_and_overlapped", rasterising)
     return read, rasterised
 
 
