@@ -84,6 +84,30 @@ class MeshData:
         return centre, radius
 
 
+@dataclass(frozen=True)
+class UnreadableInput:
+    """An input of a prim's old look that could not be read (its file does not resolve, or it
+    resolves to a file that cannot be opened): the look is read without it, and the run says so."""
+
+    prim: str  # the mesh, or the materialBind GeomSubset whose material reads it
+    material: str  # the material's path ("" for none)
+    input: str  # the material input that reads it: "diffuseColor", "opacity", "base_color", ...
+    path: str  # the asset path as authored
+    reason: str  # "not found" or "cannot be opened: <why>"
+
+    def message(self) -> str:
+        """The warning line: prim, material input, path and what the object is painted from."""
+        where = f" (material <{self.material}>)" if self.material else ""
+        return (
+            f"<{self.prim}>: its old look's {self.input}{where} cannot be read, @{self.path}@ {self.reason}; "
+            "painted from the rest of its look (fix the asset path; --strict fails the run for it)"
+        )
+
+    def to_json(self) -> dict[str, str]:
+        return {"prim": self.prim, "material": self.material, "input": self.input, "path": self.path,
+                "reason": self.reason}  # fmt: skip
+
+
 @dataclass
 class BaseColor:
     """What a mesh showed before restyling, per surface point: its albedo in sRGB in [0, 1].
@@ -118,6 +142,9 @@ class BaseColor:
     # same size as ``texture``, and its opacityThreshold (0: blended, not cut).
     alpha: np.ndarray | None = None  # (H, W) float32 in [0, 1]
     opacity_threshold: float = 0.0
+    # The inputs of the look that could not be read (a texture moved, renamed or corrupt): the
+    # colours above are what the look shows without them.
+    unreadable: tuple[UnreadableInput, ...] = ()
 
     def color_at(self, triangle: np.ndarray, barycentric: np.ndarray) -> np.ndarray:
         """(N, 3) float32 sRGB at surface points given as triangle index (N,) and barycentric (N, 2)

@@ -57,6 +57,9 @@ class ObjectResult:
     # Whether the texture carries the old look's cut-out alpha (its fourth channel), which the
     # material's opacity then reads in place of the old texture's.
     alpha: bool = False
+    # The inputs of its old look that could not be read (``datatypes.UnreadableInput.to_json``: prim,
+    # material, input, path, reason); it was painted from the rest of its look. --strict fails on any.
+    unreadable: list[dict[str, str]] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
@@ -163,6 +166,7 @@ class RunSummary:
                     "style": o.style,
                     "error": o.error,
                     "warnings": o.warnings,
+                    "unreadable": o.unreadable,
                     "nonfinite_steps": o.nonfinite_steps,
                     "texels": o.texels,
                 }

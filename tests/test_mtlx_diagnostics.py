@@ -82,6 +82,8 @@ def test_inspect_says_where_each_look_comes_from(tmp_path):
         "source": "props.mtlx: M_White",
         "material": "/Props/Materials/M_White",
         "texture": None,
+        "texture_status": None,
+        "texture_problem": None,
         "mtlx_file": str(tmp_path / "props.mtlx"),
         "note": None,
     }

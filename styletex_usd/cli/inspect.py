@@ -164,6 +164,8 @@ def look_label(look: dict[str, Any] | None) -> str:
     if not look:
         return "-"
     label = look["source"] + (f"\n{look['texture']}" if look.get("texture") else "")
+    if look.get("texture_status") == "missing":  # stylize warns and paints from the rest of the look
+        label += f" (missing: {look['texture_problem']})"
     new = look.get("new_material")
     if new:
         kept = ", ".join(new["inputs"]) or "nothing else"

@@ -318,6 +318,17 @@ PackageOutput = Annotated[
 Json = Annotated[
     bool, typer.Option("--json", help="Print the result as one JSON object on stdout (messages stay on stderr).")
 ]
+Strict = Annotated[
+    bool,
+    typer.Option(
+        "--strict",
+        help=(
+            "Exit 1 when an object's old look could not be read wholly (a texture that does not resolve or"
+            " cannot be opened). The run still finishes: every object is painted (from the rest of its"
+            " look) and every output written. Without it such a run warns and exits 0."
+        ),
+    ),
+]
 Quiet = Annotated[bool, typer.Option("--quiet", "-q", help="Only warnings and errors.")]
 Verbose = Annotated[
     bool,

@@ -79,6 +79,7 @@ def stylize_command(
     colors: opt.Colors = None,
     cache: opt.Cache = None,
     check: opt.Check = False,
+    strict: opt.Strict = False,
     texel_density: opt.TexelDensity = None,
     uv_repack: opt.UVRepack = None,
     json_out: opt.Json = False,
@@ -141,7 +142,21 @@ def stylize_command(
 
             layer = Path(summary.output_layer)
             summary.usdz = str(write_usdz(layer, default_usdz_path(layer)))
-        raise typer.Exit(finish(out, summary, json_out=json_out))
+        code = finish(out, summary, json_out=json_out)
+        raise typer.Exit(strict_exit(out, summary, code) if strict else code)
+
+
+def strict_exit(out, summary, code: int) -> int:
+    """--strict: 1 when some object's old look could not be read wholly (each was warned of, and is
+    in --json as ``unreadable``), after the run finished and wrote everything; else ``code``."""
+    from ..errors import EXIT_SOME_FAILED
+
+    unread = sorted(o.prim for o in summary.objects if o.unreadable)
+    if not unread or code != 0:
+        return code
+    names = ", ".join(f"<{prim}>" for prim in unread[:3]) + (f" and {len(unread) - 3} more" if len(unread) > 3 else "")
+    out.warn(f"--strict: the old look of {len(unread)} object(s) could not be read wholly ({names}): exit 1")
+    return EXIT_SOME_FAILED
 
 
 def check_refusals(*, usdz: bool, preview: bool, task: str | None) -> None:

@@ -13,7 +13,7 @@ from ..parallel import one_thread
 from ..results import ObjectResult
 from .prepared import PreparedRun
 from .reporting import Reporter, SilentReporter
-from .resume import base_color_of, cut_out_of, decide, key_inputs_of, publish, reuse
+from .resume import base_color_of, cut_out_of, decide, key_inputs_of, old_look_of, publish, reuse
 
 
 def stylize_object(
@@ -32,6 +32,7 @@ def stylize_object(
         earlier = reuse(run, mesh, decision)
         if earlier is not None:
             reporter.object_started(index, len(run.objects), mesh.prim_path, 0)
+            say_unreadable(earlier, old_look_of(run, mesh), reporter)
             reporter.object_finished(earlier)
             return earlier
         decision = decide(run, mesh, cache="skip")  # the cache entry went away or was damaged
@@ -73,10 +74,26 @@ def stylize_object(
         result = failed_result(run, mesh, key, str(exc))
     result.seconds = time.perf_counter() - t0
     result.reason, result.changed, result.key_inputs = decision.reason, decision.changed, decision.inputs
+    say_unreadable(result, old_look_of(run, mesh), reporter)
     result.save(folder)
     publish(run, mesh, result, reporter)
     reporter.object_finished(result)
     return result
+
+
+def say_unreadable(result: ObjectResult, look, reporter: Reporter) -> None:
+    """Warn of every input of the object's old look that could not be read, and record them in its
+    result (``unreadable``, and a line each in ``warnings``, as ``--json`` shows them). From the
+    look read in this run: a reused or cached result may come from a scene whose paths differ."""
+    from ..datatypes import UnreadableInput
+
+    stale = {UnreadableInput(**problem).message() for problem in result.unreadable}
+    result.warnings = [line for line in result.warnings if line not in stale]
+    result.unreadable = [problem.to_json() for problem in look.unreadable]
+    for line in [problem.message() for problem in look.unreadable]:
+        reporter.warn(line)
+        if line not in result.warnings:
+            result.warnings.append(line)
 
 
 def object_key_of(run: PreparedRun, mesh: MeshData) -> str:

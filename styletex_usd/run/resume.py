@@ -120,7 +120,7 @@ def base_color_of(run: PreparedRun, mesh: MeshData):
 
 def old_look_of(run: PreparedRun, mesh: MeshData):
     """What the prim showed before (``scene.base_color``), whatever the guidance: a painting guides by
-    it, and every run carries its cut-out's alpha.
+    it, and every run carries its cut-out's alpha and says which of its inputs could not be read.
     Read once per process and object; where the guidance does not paint with it, only a cut-out's
     arrays are kept (the rest is memory no one reads). Its colours are per triangle of ``mesh``: a
     cleaned mesh (fewer triangles, ``clean_mesh``) gets them read for its own triangles."""
@@ -132,7 +132,7 @@ def old_look_of(run: PreparedRun, mesh: MeshData):
 
         look = read_base_color(run.stage(), mesh, run.options.time)
         if look.alpha is None and not run.load_guidance().needs_base_color():
-            look = BaseColor(source=look.source, identity=look.identity)
+            look = BaseColor(source=look.source, identity=look.identity, unreadable=look.unreadable)
         cache[key] = look
     return cache[key]
 

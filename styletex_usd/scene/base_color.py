@@ -26,7 +26,9 @@ A mesh shows one texture at most (``BaseColor`` holds one): the first readable o
 Triangles whose material reads another texture get that texture's ``fallback`` when authored, else
 the shader's own diffuseColor value, else the default, and ``source`` says so. The same fallback
 covers a texture that cannot be used (file not found or unreadable, no such primvar on the mesh,
-a node this reader does not know): a scene oddity never raises here; ``source`` names it.
+a node this reader does not know): a scene oddity never raises here; ``source`` names it. A file the
+look reads that does not resolve or cannot be opened (the colour texture, or the alpha of a cut-out)
+is also listed in ``BaseColor.unreadable`` (mesh, material, input, path, why), which the run warns of.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Ar, Tf, Usd, UsdGeom, UsdShade
 
-from ..datatypes import BaseColor, MeshData
+from ..datatypes import BaseColor, MeshData, UnreadableInput
 from ..errors import InputError
 from ..io.images import is_linear_image, linear_to_srgb, read_image_alpha, read_image_rgb, srgb_to_linear
 from .look_source import DISPLAY, PREVIEW, MaterialLook, material_look
@@ -105,6 +107,8 @@ class _Look:
     display: bool = False
     note: str = ""  # why displayColor is used although a material is bound
     digest: str = ""  # sha256 of the .mtlx file the look was read from
+    material: str = ""  # the material's path, for a warning about an input it cannot read
+    input_name: str = ""  # the material input the texture feeds: "diffuseColor", "base_color", ...
 
 
 @dataclass
@@ -166,6 +170,8 @@ class _Reader:
         counts = prim.GetAttribute("faceVertexCounts").Get(time_code)
         self.face_count = len(counts) if counts is not None else int(mesh.triangle_face.max(initial=-1)) + 1
         self._display: tuple[np.ndarray | None, str] | None = None
+        self.unreadable: list[UnreadableInput] = []  # the look's files that cannot be read
+        self._open_errors: dict[str, str] = {}  # resolved path -> why it cannot be opened
 
     def read(self) -> BaseColor:
         groups = self._groups()
@@ -188,8 +194,11 @@ class _Reader:
         source = " + ".join(dict.fromkeys(group.description for group in groups))
         parts = [b"colors", _array_bytes(corner_colors)]
         parts += [digest.encode() for digest in dict.fromkeys(g.look.digest for g in groups) if digest]
+        unreadable = tuple(self.unreadable)
         if loaded is None:
-            return BaseColor(source=source, identity=_identity(parts), corner_colors=corner_colors)
+            return BaseColor(
+                source=source, identity=_identity(parts), corner_colors=corner_colors, unreadable=unreadable
+            )
         node = loaded.node
         parts += [
             b"texture",
@@ -208,6 +217,7 @@ class _Reader:
             textured=None if textured.all() else textured,
             alpha=loaded.alpha,
             opacity_threshold=node.opacity_threshold if loaded.alpha is not None else 0.0,
+            unreadable=unreadable,
         )
 
     # -- which material each triangle shows ------------------------------------------------------
@@ -271,18 +281,38 @@ class _Reader:
                 continue
             if loaded is not None:
                 reason = "not used: one texture per mesh"
+                if not node.resolved:  # not read, but the look still reads a file that is not there
+                    self._unreadable(group.look, node, "not found")
             elif node in failures:
                 reason = failures[node]
             else:
                 result = self._load(node)
                 if isinstance(result, str):
                     reason = failures[node] = result
+                    if result in ("not found", "unreadable"):
+                        why = self._open_errors.get(node.resolved, result)
+                        self._unreadable(group.look, node, why)
+                        if node.alpha:  # the cut-out reads the same file: its silhouette is lost too
+                            self._unreadable(group.look, node, why, "opacity")
                 else:
+                    if node.alpha and result.alpha is None and node.resolved in self._open_errors:
+                        self._unreadable(group.look, node, self._open_errors[node.resolved], "opacity")
                     loaded = result
                     group.textured = True
                     continue
             group.description = f"{group.look.texture_label} (texture @{node.asset}@ {reason})"
         return loaded
+
+    def _unreadable(self, look: _Look, node: _TextureNode, reason: str, input_name: str = "") -> None:
+        problem = UnreadableInput(
+            prim=str(self.mesh.prim_path),
+            material=look.material,
+            input=input_name or look.input_name or "diffuseColor",
+            path=node.asset,
+            reason=reason,
+        )
+        if problem not in self.unreadable:
+            self.unreadable.append(problem)
 
     # -- one material -----------------------------------------------------------------------------
 
@@ -290,9 +320,13 @@ class _Reader:
         if choice.origin == DISPLAY:
             return _Look("displayColor", display=True, note=choice.note, digest=choice.mtlx_sha256)
         if choice.origin != PREVIEW:
-            return self._mtlx(choice.origin, choice.mtlx, choice.mtlx_sha256)
+            look = self._mtlx(choice.origin, choice.mtlx, choice.mtlx_sha256)
+            look.material, look.input_name = choice.material, _mtlx_input(choice.mtlx)
+            return look
         try:
-            return self._diffuse(choice.preview)
+            look = self._diffuse(choice.preview)
+            look.material, look.input_name = choice.material, "diffuseColor"
+            return look
         except Tf.ErrorException as exc:  # a broken network is the scene's problem, not ours
             first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             return _Look("displayColor", display=True, note=f"<{choice.material}> could not be read: {first}")
@@ -458,13 +492,15 @@ class _Reader:
                 # The colour space names the encoding; read_image_rgb went by the file's metadata.
                 image = linear_to_srgb(image) if node.encoding == "linear" else srgb_to_linear(image)
                 image = np.clip(image, 0.0, 1.0).astype(np.float32)
-        except (OSError, InputError):
+        except (OSError, InputError) as exc:
+            self._open_errors[node.resolved] = _cannot_open(exc, path)
             return "unreadable"
         alpha = None
         if node.alpha:
             try:
                 alpha = read_image_alpha(path, max_side=MAX_TEXTURE_SIDE)
-            except InputError:
+            except InputError as exc:  # the colours decoded but the alpha did not: a truncated file
+                self._open_errors[node.resolved] = _cannot_open(exc, path)
                 alpha = None
             if alpha is not None:
                 alpha = np.clip(alpha * node.alpha_scale + node.alpha_bias, 0.0, 1.0).astype(np.float32)
@@ -533,6 +569,21 @@ class _Reader:
     def _flatten(self, values: np.ndarray, interpolation: str) -> np.ndarray:
         mesh = self.mesh
         return flatten_to_corners(values, interpolation, mesh.triangles, mesh.corner_face_vertex, mesh.triangle_face)
+
+
+def _cannot_open(exc: Exception, path: Path) -> str:
+    """Why a texture file cannot be opened, in a few words: the reader's own reason without the
+    file name (the warning names the path) and without its advice for a style image."""
+    text = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+    text = text.replace(f"@{path}@: ", "").split("; re-export")[0].strip()
+    if text.startswith("not a readable image (") and text.endswith(")"):
+        text = text[len("not a readable image (") : -1]  # the decoder's own words, as inspect gives them
+    return f"cannot be opened: {text or type(exc).__name__}"
+
+
+def _mtlx_input(look: MtlxLook) -> str:
+    """The MaterialX input whose image the look reads, for a warning: the colour input it shows."""
+    return str(getattr(look, "shows", "") or "base_color")
 
 
 def _input_value(shader, name: str, time_code):

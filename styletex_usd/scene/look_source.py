@@ -124,27 +124,33 @@ def preview_rank(shader) -> int:
     return 0
 
 
-def preview_texture(shader) -> str:
-    """The file a UsdPreviewSurface's diffuseColor texture reads, as authored ("" for none)."""
+def preview_texture(shader) -> tuple[str, str]:
+    """The file a UsdPreviewSurface's diffuseColor texture reads: (as authored, as resolved), each
+    "" for none."""
     diffuse = shader.GetInput("diffuseColor")
     for attr in diffuse.GetValueProducingAttributes() if diffuse else []:
         if UsdShade.Utils.GetType(attr.GetName()) != UsdShade.AttributeType.Output:
-            return ""
+            return "", ""
         file_input = UsdShade.Shader(attr.GetPrim()).GetInput("file")
         for value_attr in file_input.GetValueProducingAttributes() if file_input else []:
             value = value_attr.Get()
-            return value.path if isinstance(value, Sdf.AssetPath) else ""
-    return ""
+            return (value.path, value.resolvedPath or "") if isinstance(value, Sdf.AssetPath) else ("", "")
+    return "", ""
 
 
 def describe(stage, prim, time_code) -> dict:
-    """For ``inspect``: where ``prim``'s old look comes from and the texture it reads."""
+    """For ``inspect``: where ``prim``'s old look comes from and the texture it reads, with
+    ``texture_status`` "missing" (and ``texture_problem``, why) when that file does not resolve or
+    cannot be opened, as ``stylize`` then warns ("found", "not checked": ``texture_files``)."""
+    from .texture_files import texture_status
+
     choice = material_look(stage, prim, time_code)
-    origin, texture = choice.origin, ""
+    origin, texture, resolved = choice.origin, "", ""
     if choice.preview is not None:
-        texture = preview_texture(choice.preview)
+        texture, resolved = preview_texture(choice.preview)
     elif choice.mtlx is not None and choice.mtlx.texture is not None:
-        texture = choice.mtlx.texture.asset
+        texture, resolved = choice.mtlx.texture.asset, choice.mtlx.texture.resolved
+    status, problem = texture_status(texture, resolved) if texture else (None, None)
     if origin == DISPLAY:
         primvar = UsdGeom.PrimvarsAPI(prim).FindPrimvarWithInheritance(UsdGeom.Tokens.primvarsDisplayColor)
         origin = DISPLAY if primvar and primvar.HasValue() else NONE
@@ -152,6 +158,8 @@ def describe(stage, prim, time_code) -> dict:
         "source": origin,
         "material": choice.material or None,
         "texture": texture or None,
+        "texture_status": status,
+        "texture_problem": problem,
         "mtlx_file": choice.mtlx_file or None,
         "note": choice.note.lstrip("; ") or None,
     }
