@@ -34,7 +34,8 @@ LAYERS: list[set[str]] = [
     # one scene, top to bottom
     {"run"},
     {"farm"},
-    {"cli"},
+    # the command line, and ``python -m styletex_usd`` (a farm task's argv) in front of it
+    {"cli", "__main__"},
 ]
 
 # What lives beside the package and is not installed with it: the benchmarks and their measures and
