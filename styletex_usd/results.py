@@ -57,9 +57,6 @@ class ObjectResult:
     # Whether the texture carries the old look's cut-out alpha (its fourth channel), which the
     # material's opacity then reads in place of the old texture's.
     alpha: bool = False
-    # The inputs of its old look that could not be read (``datatypes.UnreadableInput.to_json``: prim,
-    # material, input, path, reason); it was painted from the rest of its look. --strict fails on any.
-    unreadable: list[dict[str, str]] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
@@ -129,8 +126,9 @@ class RunSummary:
     style_scale_source: str = ""
     scene_look: dict[str, Any] | None = None  # what the scene showed before, summarised (albedo guide)
     texel_density: dict[str, Any] | None = None  # value (texels per scene unit), per_metre, source
-    # The --variant selections the scene was composed with: {"prim", "set", "name"} per prim and set.
-    variants: list[dict[str, str]] = field(default_factory=list)
+    # Per mesh and materialBind subset: what its new material cannot carry of the old look
+    # (``scene.write_layer.not_carried``).
+    not_carried: dict[str, list[str]] = field(default_factory=dict)
 
     @property
     def failed(self) -> list[str]:
@@ -138,11 +136,8 @@ class RunSummary:
 
     def to_json(self) -> dict[str, Any]:
         """The ``--json`` object. Deterministic for a given set of results (sorted by prim)."""
-        from . import __version__
-
         objects = sorted(self.objects, key=lambda o: o.prim)
         return {
-            "version": __version__,  # the build that wrote it (the layer records it too)
             "output_layer": self.output_layer,
             "guidance": self.guidance,
             "guidance_description": self.guidance_description,
@@ -150,8 +145,10 @@ class RunSummary:
             "style_scale": {"value": self.style_scale, "source": self.style_scale_source},
             "scene_look": self.scene_look,
             "texel_density": self.texel_density,
-            "variants": self.variants,
+        from . import __version__
+
             "objects": [
+            "version": __version__,  # the build that wrote it (the layer records it too)
                 {
                     "prim": o.prim,
                     "texture": o.texture,
@@ -166,9 +163,11 @@ class RunSummary:
                     "style": o.style,
                     "error": o.error,
                     "warnings": o.warnings,
-                    "unreadable": o.unreadable,
                     "nonfinite_steps": o.nonfinite_steps,
                     "texels": o.texels,
+                    "uv_primvar": o.uv_primvar,
+                    "bind_targets": sorted(o.bind_targets),
+                    "not_carried": {p: self.not_carried[p] for p in [o.prim, *o.subsets] if p in self.not_carried},
                 }
                 for o in objects
             ],

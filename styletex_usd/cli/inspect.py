@@ -20,31 +20,42 @@ def inspect_command(
     exclude: opt.Exclude = (),
     uv: opt.UV = None,
     time: opt.Time = None,
-    variant: opt.Variant = (),
     style: opt.Style = (),
     prompt: opt.Prompt = "{name}, {style}",
     style_prompt: opt.StylePrompt = None,
     style_content: opt.StyleContent = "",
+    preset: opt.Preset = "default",
+    resolution: opt.Resolution = None,
+    guidance: opt.Guidance = None,
+    uv_repack: opt.UVRepack = None,
+    texel_density: opt.TexelDensity = None,
+    style_scale: opt.StyleScale = None,
     verbose: opt.Verbose = False,
     json_out: opt.Json = False,
     debug: opt.Debug = False,
 ) -> None:
     """List every mesh of SCENE the tool would texture (triangles, UVs and the ones it will not use,
     instancing, subsets, material, prompt) and what it would skip, with the reason (one row per
-    reason and count; every prim with --verbose or --json)."""
+    reason and count; every prim with --verbose or --json). The UV set stylize will texture
+    through is forecast for the --preset and layout options given, as stylize takes them."""
     from ..console import make_output
     from .common import handle_errors
 
     out = make_output(json_mode=json_out)
     with handle_errors(out, debug):
+        from pxr import Usd
+
+        from ..run.forecast import add_to_report, forecast_config, forecast_uvs
         from ..scene.extract import scan_stage
+        from ..scene.point_instancers import add_to_report as add_point_instancers
         from ..scene.prompts import check_template
         from ..scene.stage_io import open_stage
         from .stylize import parse_style_options
 
         check_template(prompt)
+        config = forecast_config(preset, resolution=resolution, guidance=guidance, uv_repack=uv_repack)
         default_style, overrides = parse_style_options(list(style))
-        stage = open_stage(scene, list(variant))
+        stage = open_stage(scene)
         # Inspect shows no geometry, so it skips triangulating and transforming (same verdicts).
         scan = scan_stage(stage, include=list(prim), exclude=list(exclude), uv_name=uv, time=time, geometry=False)
         settings = object_settings(
@@ -62,34 +73,16 @@ def inspect_command(
             looks=old_looks(stage, scan.objects, time),
             uvs=uv_verdicts(stage, scan.objects, uv_name=uv, time=time),
         )
-        report |= variants_report(stage)
+        forecast = forecast_uvs(
+            stage, config, include=list(prim), exclude=list(exclude), uv_name=uv, time=time,
+            texel_density=texel_density, style_scale=style_scale,
+        )  # fmt: skip
+        add_to_report(report, forecast)
+        add_point_instancers(report, stage, Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time)))
         if json_out:
             out.print_json(json.dumps(report, indent=2))
         else:
             print_report(out, report, verbose=verbose)
-            print_variants(out, report)
-
-
-def variants_report(stage) -> dict[str, Any]:
-    """The --json parts on variants: every variant set (names, the selection composed) and the
-    --variant selections made."""
-    from ..scene.variants import stage_selections, variant_sets
-
-    return {"variant_sets": variant_sets(stage), "variants": [s.to_json() for s in stage_selections(stage)]}
-
-
-def print_variants(out, report: dict[str, Any]) -> None:
-    """One line: the --variant selections made, or else the variant sets there are to choose from
-    (per set name, however many prims carry it)."""
-    if report["variants"]:
-        chosen = ", ".join(f"<{v['prim']}> {v['set']}={v['name']}" for v in report["variants"])
-        out.info(f"variants selected: {chosen}")
-    elif report["variant_sets"]:
-        by_set: dict[str, set[str]] = {}
-        for row in report["variant_sets"]:
-            by_set.setdefault(row["set"], set()).update(row["names"])
-        sets = "; ".join(f"{name} ({', '.join(sorted(names))})" for name, names in by_set.items())
-        out.info(f"variant sets: {sets}; choose with --variant SET=NAME (--json lists every prim's)")
 
 
 def object_settings(
@@ -164,8 +157,6 @@ def look_label(look: dict[str, Any] | None) -> str:
     if not look:
         return "-"
     label = look["source"] + (f"\n{look['texture']}" if look.get("texture") else "")
-    if look.get("texture_status") == "missing":  # stylize warns and paints from the rest of the look
-        label += f" (missing: {look['texture_problem']})"
     new = look.get("new_material")
     if new:
         kept = ", ".join(new["inputs"]) or "nothing else"
@@ -398,7 +389,9 @@ def skipped_summary(scan) -> list[dict[str, Any]]:
 
 def uv_cell(row: dict[str, Any]) -> str:
     """The table's UV column: the set used (or the new one), then each set left unused and why."""
-    lines = [row["uv_label"]]
+    from ..run.forecast import forecast_label
+
+    lines = [row["uv_label"]] + [line for line in [forecast_label(row.get("uv_plan"))] if line]
     for unused in row.get("uv_unused", []):
         lines.append(f"not used: {unused['name']} ({unused['interpolation']}): {unused['reason']}")
     return "\n".join(lines)
@@ -428,6 +421,10 @@ def print_report(out, report: dict[str, Any], *, verbose: bool = False) -> None:
             )
         else:
             instancing = "-"
+        if row.get("point_instancers"):
+            from ..scene.point_instancers import label
+
+            instancing = label(row["point_instancers"]) + ("" if instancing == "-" else f"\n{instancing}")
         binds = [s for s in row["subsets"] if s["family"] == "materialBind"]
         subsets = "\n".join(s["path"].rsplit("/", 1)[-1] for s in binds) or "-"
         prompt = row["prompt"] if row.get("style_error") is None else f"{row['prompt']} (no style image)"

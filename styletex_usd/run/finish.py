@@ -11,8 +11,7 @@ from .prepared import PreparedRun
 
 def finish_run(run: PreparedRun, results: list[ObjectResult]) -> RunSummary:
     """Step 6: the output layer over the untouched input, the summary, and the previews if asked."""
-    from ..scene.variants import stage_selections
-    from ..scene.write_layer import LayerInfo, write_output_layer
+    from ..scene.write_layer import LayerInfo, not_carried, write_output_layer
 
     guidance = run.load_guidance()
     write_output_layer(
@@ -33,7 +32,7 @@ def finish_run(run: PreparedRun, results: list[ObjectResult]) -> RunSummary:
         style_scale_source=run.style_scale_source,
         scene_look=run.scene_look.summary() if run.scene_look is not None else None,
         texel_density=run.texel_density.to_json(),
-        variants=[s.to_json() for s in stage_selections(run.stage())],
+        not_carried=not_carried(run.stage(), results),
     )
     if run.options.preview:
         summary.preview = write_run_previews(run, Path(summary.output_layer), results)
