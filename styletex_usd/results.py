@@ -57,6 +57,9 @@ class ObjectResult:
     # Whether the texture carries the old look's cut-out alpha (its fourth channel), which the
     # material's opacity then reads in place of the old texture's.
     alpha: bool = False
+    # The inputs of its old look that could not be read (``datatypes.UnreadableInput.to_json``: prim,
+    # material, input, path, reason); it was painted from the rest of its look. --strict fails on any.
+    unreadable: list[dict[str, str]] = field(default_factory=list)
 
     def to_json(self) -> dict[str, Any]:
         data = asdict(self)
@@ -126,6 +129,8 @@ class RunSummary:
     style_scale_source: str = ""
     scene_look: dict[str, Any] | None = None  # what the scene showed before, summarised (albedo guide)
     texel_density: dict[str, Any] | None = None  # value (texels per scene unit), per_metre, source
+    # The --variant selections the scene was composed with: {"prim", "set", "name"} per prim and set.
+    variants: list[dict[str, str]] = field(default_factory=list)
     # Per mesh and materialBind subset: what its new material cannot carry of the old look
     # (``scene.write_layer.not_carried``).
     not_carried: dict[str, list[str]] = field(default_factory=dict)
@@ -136,8 +141,11 @@ class RunSummary:
 
     def to_json(self) -> dict[str, Any]:
         """The ``--json`` object. Deterministic for a given set of results (sorted by prim)."""
+        from . import __version__
+
         objects = sorted(self.objects, key=lambda o: o.prim)
         return {
+            "version": __version__,  # the build that wrote it (the layer records it too)
             "output_layer": self.output_layer,
             "guidance": self.guidance,
             "guidance_description": self.guidance_description,
@@ -145,10 +153,8 @@ class RunSummary:
             "style_scale": {"value": self.style_scale, "source": self.style_scale_source},
             "scene_look": self.scene_look,
             "texel_density": self.texel_density,
-        from . import __version__
-
+            "variants": self.variants,
             "objects": [
-            "version": __version__,  # the build that wrote it (the layer records it too)
                 {
                     "prim": o.prim,
                     "texture": o.texture,
@@ -163,6 +169,7 @@ class RunSummary:
                     "style": o.style,
                     "error": o.error,
                     "warnings": o.warnings,
+                    "unreadable": o.unreadable,
                     "nonfinite_steps": o.nonfinite_steps,
                     "texels": o.texels,
                     "uv_primvar": o.uv_primvar,

@@ -20,6 +20,7 @@ def inspect_command(
     exclude: opt.Exclude = (),
     uv: opt.UV = None,
     time: opt.Time = None,
+    variant: opt.Variant = (),
     style: opt.Style = (),
     prompt: opt.Prompt = "{name}, {style}",
     style_prompt: opt.StylePrompt = None,
@@ -55,7 +56,7 @@ def inspect_command(
         check_template(prompt)
         config = forecast_config(preset, resolution=resolution, guidance=guidance, uv_repack=uv_repack)
         default_style, overrides = parse_style_options(list(style))
-        stage = open_stage(scene)
+        stage = open_stage(scene, list(variant))
         # Inspect shows no geometry, so it skips triangulating and transforming (same verdicts).
         scan = scan_stage(stage, include=list(prim), exclude=list(exclude), uv_name=uv, time=time, geometry=False)
         settings = object_settings(
@@ -79,10 +80,34 @@ def inspect_command(
         )  # fmt: skip
         add_to_report(report, forecast)
         add_point_instancers(report, stage, Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time)))
+        report |= variants_report(stage)
         if json_out:
             out.print_json(json.dumps(report, indent=2))
         else:
             print_report(out, report, verbose=verbose)
+            print_variants(out, report)
+
+
+def variants_report(stage) -> dict[str, Any]:
+    """The --json parts on variants: every variant set (names, the selection composed) and the
+    --variant selections made."""
+    from ..scene.variants import stage_selections, variant_sets
+
+    return {"variant_sets": variant_sets(stage), "variants": [s.to_json() for s in stage_selections(stage)]}
+
+
+def print_variants(out, report: dict[str, Any]) -> None:
+    """One line: the --variant selections made, or else the variant sets there are to choose from
+    (per set name, however many prims carry it)."""
+    if report["variants"]:
+        chosen = ", ".join(f"<{v['prim']}> {v['set']}={v['name']}" for v in report["variants"])
+        out.info(f"variants selected: {chosen}")
+    elif report["variant_sets"]:
+        by_set: dict[str, set[str]] = {}
+        for row in report["variant_sets"]:
+            by_set.setdefault(row["set"], set()).update(row["names"])
+        sets = "; ".join(f"{name} ({', '.join(sorted(names))})" for name, names in by_set.items())
+        out.info(f"variant sets: {sets}; choose with --variant SET=NAME (--json lists every prim's)")
 
 
 def object_settings(
@@ -157,6 +182,8 @@ def look_label(look: dict[str, Any] | None) -> str:
     if not look:
         return "-"
     label = look["source"] + (f"\n{look['texture']}" if look.get("texture") else "")
+    if look.get("texture_status") == "missing":  # stylize warns and paints from the rest of the look
+        label += f" (missing: {look['texture_problem']})"
     new = look.get("new_material")
     if new:
         kept = ", ".join(new["inputs"]) or "nothing else"

@@ -11,6 +11,7 @@ from .prepared import PreparedRun
 
 def finish_run(run: PreparedRun, results: list[ObjectResult]) -> RunSummary:
     """Step 6: the output layer over the untouched input, the summary, and the previews if asked."""
+    from ..scene.variants import stage_selections
     from ..scene.write_layer import LayerInfo, not_carried, write_output_layer
 
     guidance = run.load_guidance()
@@ -33,6 +34,7 @@ def finish_run(run: PreparedRun, results: list[ObjectResult]) -> RunSummary:
         scene_look=run.scene_look.summary() if run.scene_look is not None else None,
         texel_density=run.texel_density.to_json(),
         not_carried=not_carried(run.stage(), results),
+        variants=[s.to_json() for s in stage_selections(run.stage())],
     )
     if run.options.preview:
         summary.preview = write_run_previews(run, Path(summary.output_layer), results)
