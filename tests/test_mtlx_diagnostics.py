@@ -85,6 +85,8 @@ def test_inspect_says_where_each_look_comes_from(tmp_path):
         "texture_status": None,
         "texture_problem": None,
         "mtlx_file": str(tmp_path / "props.mtlx"),
+        "mtlx_file_status": "found",
+        "mtlx_file_problem": None,
         "note": None,
     }
     assert report["warnings"] == [NOTE]

@@ -120,3 +120,28 @@ def test_a_materialx_image_that_is_missing_is_said(tmp_path, native):
     assert unread["prim"] == board and unread["input"] == "base_color" and unread["reason"] == "not found"
     assert unread["path"].endswith("checker.png")
     assert any(f"<{board}>: its old look's base_color" in line for line in warning_lines(done.stderr))
+
+
+@pytest.mark.parametrize("damage", ["missing", "corrupt"])
+def test_a_mtlx_file_that_cannot_be_read_is_said(tmp_path, damage):
+    """The .mtlx document a material lives in (a moved or broken file): the whole surface."""
+    scene = write_mtlx_scene(tmp_path / "scene")
+    document = tmp_path / "scene" / "props.mtlx"
+    if damage == "missing":
+        document.unlink()
+    else:
+        document.write_text('<?xml version="1.0"?><materialx version="1.38"><nodegraph')
+    board = "/Props/Board"
+    reason = "not found" if damage == "missing" else "cannot be opened: "
+
+    report = json.loads(invoke(["inspect", scene, "--json"]).stdout)
+    look = next(row["look"] for row in report["objects"] if row["prim"] == board)
+    assert look["mtlx_file_status"] == "missing" and look["mtlx_file_problem"].startswith(reason), look
+    assert f"props.mtlx (missing: {reason}" in invoke(["inspect", scene]).output
+
+    done = invoke(["stylize", scene, "--style", STYLE_IMAGE, "-o", tmp_path / "out", "--prim", board, *RUN, "--json"])
+    assert done.exit_code == 0, done.output
+    (obj,) = json.loads(done.stdout)["objects"]
+    ((unread),) = obj["unreadable"]
+    assert (unread["prim"], unread["input"], unread["path"]) == (board, "surface", str(document))
+    assert unread["reason"].startswith(reason) and obj["status"] == "ok"

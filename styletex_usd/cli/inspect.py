@@ -184,6 +184,8 @@ def look_label(look: dict[str, Any] | None) -> str:
     label = look["source"] + (f"\n{look['texture']}" if look.get("texture") else "")
     if look.get("texture_status") == "missing":  # stylize warns and paints from the rest of the look
         label += f" (missing: {look['texture_problem']})"
+    if look.get("mtlx_file_status") == "missing":
+        label += f"\n{look['mtlx_file']} (missing: {look['mtlx_file_problem']})"
     new = look.get("new_material")
     if new:
         kept = ", ".join(new["inputs"]) or "nothing else"

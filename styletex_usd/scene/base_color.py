@@ -144,8 +144,8 @@ def read_base_color(stage, mesh: MeshData, time: float | None = None) -> BaseCol
     return _Reader(stage, prim, mesh, time_code).read()
 
 
-def _none(source: str) -> BaseColor:
-    return BaseColor(source=source, identity=_identity([b"none"]))
+def _none(source: str, unreadable: tuple[UnreadableInput, ...] = ()) -> BaseColor:
+    return BaseColor(source=source, identity=_identity([b"none"]), unreadable=unreadable)
 
 
 def _identity(parts: list[bytes]) -> str:
@@ -178,7 +178,7 @@ class _Reader:
         loaded = self._choose_texture(groups)
         if all(group.none for group in groups):
             notes = [group.description for group in groups if group.description != "none"]
-            return _none(notes[0] if notes else "none")
+            return _none(notes[0] if notes else "none", tuple(self.unreadable))
 
         f = self.mesh.triangle_count
         corner_colors = np.empty((f, 3, 3), dtype=np.float32)
@@ -314,10 +314,23 @@ class _Reader:
         if problem not in self.unreadable:
             self.unreadable.append(problem)
 
+    def _unreadable_file(self, choice: MaterialLook) -> None:
+        problem = UnreadableInput(
+            prim=str(self.mesh.prim_path),
+            material=choice.material,
+            input="surface",
+            path=choice.mtlx_file,
+            reason=choice.file_problem,
+        )
+        if problem not in self.unreadable:
+            self.unreadable.append(problem)
+
     # -- one material -----------------------------------------------------------------------------
 
     def _look(self, choice: MaterialLook) -> _Look:
         if choice.origin == DISPLAY:
+            if choice.file_problem:  # the .mtlx file the material lives in cannot be read at all
+                self._unreadable_file(choice)
             return _Look("displayColor", display=True, note=choice.note, digest=choice.mtlx_sha256)
         if choice.origin != PREVIEW:
             look = self._mtlx(choice.origin, choice.mtlx, choice.mtlx_sha256)

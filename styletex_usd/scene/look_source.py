@@ -34,6 +34,8 @@ class MaterialLook:
     mtlx_file: str = ""  # the .mtlx file read, "" otherwise
     mtlx_sha256: str = ""  # its bytes' digest: editing the file changes the look's identity
     note: str = ""  # why no material is read, or which surface was set aside
+    # The .mtlx file's own problem when it cannot be read at all: "not found" or "cannot be opened: ...".
+    file_problem: str = ""
 
     @property
     def key(self) -> tuple[str, str]:
@@ -67,8 +69,23 @@ def _from_file(stage, target, *, note: str) -> MaterialLook:
         return MaterialLook(str(target), DISPLAY, note=note)
     look, digest = file_look(found)
     if isinstance(look, str):
-        return MaterialLook(str(target), DISPLAY, mtlx_file=found.file, mtlx_sha256=digest, note=look)
+        problem = _file_problem(found.file, look)
+        return MaterialLook(
+            str(target), DISPLAY, mtlx_file=found.file, mtlx_sha256=digest, note=look, file_problem=problem
+        )
     return MaterialLook(str(target), found.label, mtlx=look, mtlx_file=found.file, mtlx_sha256=digest)
+
+
+def _file_problem(file: str, why: str) -> str:
+    """From ``mtlx_files``' reason a material cannot be read: the file's own problem ("not found",
+    "cannot be opened: <why>"), or "" when the file reads but lacks the material or its surface."""
+    rest = why.removeprefix(f"@{file}@ ")
+    if rest == "not found":
+        return rest
+    unreadable = "cannot be read by MaterialX ("
+    if rest.startswith(unreadable) and rest.endswith(")"):
+        return f"cannot be opened: {rest[len(unreadable) : -1]}"
+    return ""
 
 
 def mtlx_surface(stage, prim, time_code):
@@ -141,7 +158,8 @@ def preview_texture(shader) -> tuple[str, str]:
 def describe(stage, prim, time_code) -> dict:
     """For ``inspect``: where ``prim``'s old look comes from and the texture it reads, with
     ``texture_status`` "missing" (and ``texture_problem``, why) when that file does not resolve or
-    cannot be opened, as ``stylize`` then warns ("found", "not checked": ``texture_files``)."""
+    cannot be opened, as ``stylize`` then warns ("found", "not checked": ``texture_files``); the same
+    for the ``.mtlx`` file a look is read from (``mtlx_file_status``, ``mtlx_file_problem``)."""
     from .texture_files import texture_status
 
     choice = material_look(stage, prim, time_code)
@@ -161,5 +179,7 @@ def describe(stage, prim, time_code) -> dict:
         "texture_status": status,
         "texture_problem": problem,
         "mtlx_file": choice.mtlx_file or None,
+        "mtlx_file_status": ("missing" if choice.file_problem else "found") if choice.mtlx_file else None,
+        "mtlx_file_problem": choice.file_problem or None,
         "note": choice.note.lstrip("; ") or None,
     }
