@@ -1,7 +1,7 @@
 """Run by Blender's Python (the ``bpy`` module, in its own environment: it bundles its own USD and
 needs numpy < 2), never imported by pytest:
 
-    python _blender_probe.py LAYER.usda REPORT.json [--instancing] [--render RENDER.exr]
+    python _blender_probe.py LAYER.usda REPORT.json [--instancing] [--render RENDER.exr] [--pixels]
 
 Imports the layer with Blender's own USD importer (``bpy.ops.wm.usd_import``) and writes what it
 made: every mesh object (with ``--instancing``, USD instances become collection instances, as in
@@ -9,7 +9,9 @@ Blender's default; every instance is listed, pointing at its prototype's mesh ob
 its material slots, their image textures (absolute paths) and the UV maps their shaders read, and
 the object's UV layers. With ``--render`` it renders a small Cycles CPU image of the whole scene
 (a camera fitted to every instance) with the Diffuse Color and Object Index passes into a
-multilayer EXR, every mesh object given its own pass index (listed in the report).
+multilayer EXR, every mesh object given its own pass index (listed in the report). With ``--pixels``
+each slot also gives, per image, the sha256 of its 8-bit RGB texels, rows from the top (what the
+image file holds, however Blender got it: from disk or unpacked from a .usdz).
 """
 
 from __future__ import annotations
@@ -28,6 +30,7 @@ def main(argv: list[str]) -> int:
     parser.add_argument("report")
     parser.add_argument("--instancing", action="store_true")
     parser.add_argument("--render")
+    parser.add_argument("--pixels", action="store_true")
     args = parser.parse_args(argv)
 
     bpy.ops.wm.read_factory_settings(use_empty=True)
@@ -41,7 +44,7 @@ def main(argv: list[str]) -> int:
         ob.pass_index = index
     report = {
         "blender": bpy.app.version_string,
-        "meshes": [describe(ob) for ob in meshes],
+        "meshes": [describe(ob, pixels=args.pixels) for ob in meshes],
         "instances": [
             {
                 "name": ob.name,
@@ -58,7 +61,7 @@ def main(argv: list[str]) -> int:
     return 0
 
 
-def describe(ob) -> dict:
+def describe(ob, *, pixels: bool = False) -> dict:
     import bpy
 
     slots = []
@@ -74,8 +77,14 @@ def describe(ob) -> dict:
                     tiles.append([node.image.source, [tile.number for tile in node.image.tiles]])
                 if node.type == "UVMAP":
                     uv_maps.append(node.uv_map)
+        digests = {}
+        if pixels and material is not None and material.node_tree is not None:
+            for node in material.node_tree.nodes:
+                if node.type == "TEX_IMAGE" and node.image is not None:
+                    digests[node.image.name] = texel_digest(node.image)
         slots.append(
             {
+                "pixels": digests,
                 "material": material.name if material else None,
                 "images": images,
                 "sizes": sizes,
@@ -91,6 +100,19 @@ def describe(ob) -> dict:
         "uv_layers": [uv.name for uv in ob.data.uv_layers],
         "faces": len(ob.data.polygons),
     }
+
+
+def texel_digest(image) -> str:
+    import hashlib
+
+    import numpy as np
+
+    width, height = image.size
+    if not width or not height:
+        return ""
+    texels = np.array(image.pixels[:], dtype=np.float32).reshape(height, width, image.channels)
+    rgb = np.round(np.clip(texels[::-1, :, :3], 0.0, 1.0) * 255.0).astype(np.uint8)  # Blender's row 0 is the bottom
+    return hashlib.sha256(np.ascontiguousarray(rgb).tobytes()).hexdigest()
 
 
 PRINCIPLED_INPUTS = ("Base Color", "Normal", "Roughness", "Metallic", "Alpha", "Emission Color", "Coat Weight", "IOR")

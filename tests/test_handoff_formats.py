@@ -93,7 +93,9 @@ def test_usdz_holds_the_input_every_texture_as_png_and_opens_alone(tmp_path):
     assert names[0] == "market.styletex.usda"  # the root layer first, named as the output layer
     assert {"0/market.usda", "1/apple.usda", "1/lantern.usda"} <= set(names)  # the input's layers
     textures = [n for n in names if not n.endswith(".usda")]
-    assert len(textures) == len(summary["objects"]) and all(n.endswith("/basecolor.png") for n in textures)
+    # Each its own file name (Blender unpacks a package's images into one folder by name).
+    assert len(textures) == len(summary["objects"]) and all(n.endswith("_basecolor.png") for n in textures)
+    assert len({n.rsplit("/", 1)[-1] for n in textures}) == len(textures)
     assert not list((tmp_path / "out").glob(".tmp-*"))
 
     opened = open_alone(package, tmp_path / "alone")
