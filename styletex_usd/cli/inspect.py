@@ -76,7 +76,7 @@ def inspect_command(
         )
         forecast = forecast_uvs(
             stage, config, include=list(prim), exclude=list(exclude), uv_name=uv, time=time,
-            texel_density=texel_density, style_scale=style_scale,
+            texel_density=texel_density, style_scale=style_scale, scan=scan,
         )  # fmt: skip
         add_to_report(report, forecast)
         add_point_instancers(report, stage, Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time)))

@@ -211,11 +211,13 @@ def choose_texel_density(
     meters = float(objects[0].meters_per_unit) if objects else 0.01
     if given is not None:
         return TexelDensity(float(given), "--texel-density", meters)
-    estimates = [
-        estimate_texels(m, repack=repack, repack_below=repack_below, tileable=tileable)
-        for m in objects
-        if m.triangles.size
-    ]
+    estimated: dict[int, TexelEstimate] = {}  # one mesh listed for many copies (a forecast) is estimated once
+    estimates = []
+    for m in objects:
+        if m.triangles.size:
+            if id(m) not in estimated:
+                estimated[id(m)] = estimate_texels(m, repack=repack, repack_below=repack_below, tileable=tileable)
+            estimates.append(estimated[id(m)])
     estimates = [e for e in estimates if sum(w for w, _ in e.parts) > 0]
     if not estimates:
         return TexelDensity(1.0, "no object has an area: one texel per scene unit", meters)

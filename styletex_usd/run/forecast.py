@@ -11,10 +11,17 @@ told "estimated" and turn out otherwise.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from typing import Any
 
+import numpy as np
+
 from ..config import PipelineConfig
+from ..errors import StyleTexError
+from ..geometry.clean import clean_mesh, validate_mesh
+from ..geometry.texture_layout import choose_uvs
+from ..geometry.uv_unwrap import uv_problem
 
 
 @dataclass(frozen=True)
@@ -51,57 +58,101 @@ def forecast_uvs(
     time: float | None = None,
     texel_density: float | None = None,
     style_scale: float | None = None,
+    scan=None,
 ) -> UVForecast:
-    """The UV decision ``stylize`` will take for every object of ``stage`` (see the module)."""
-    import hashlib
+    """The UV decision ``stylize`` will take for every object of ``stage`` (see the module).
+    ``scan``: the ``scan_stage(geometry=False)`` of the same options, when the caller has it.
 
-    import numpy as np
+    Copies are read once: meshes alike in what a layout depends on (their points, faces and UV set
+    as authored, and the linear part of their world transform; a translation changes no area) share
+    one read mesh, one estimate in the texel density and one decision."""
+    from pxr import Usd, UsdGeom
 
-    from ..errors import StyleTexError
-    from ..geometry.clean import clean_mesh, validate_mesh
-    from ..geometry.texture_layout import choose_uvs
-    from ..geometry.uv_unwrap import uv_problem
     from ..guidance.registry import GUIDANCES
-    from ..scene.extract import scan_stage
+    from ..scene.extract import read_mesh, scan_stage
     from ..scene.write_layer import new_uv_names
     from .prepared import choose_style_scale, texel_density_of
 
-    scan = scan_stage(stage, include=include, exclude=exclude, uv_name=uv_name, time=time)
-    scale, _ = choose_style_scale(scan.objects, style_scale)
-    density = texel_density_of(scan.objects, config, texel_density, scale)
+    if scan is None:
+        scan = scan_stage(stage, include=include, exclude=exclude, uv_name=uv_name, time=time, geometry=False)
+    time_code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
+    xforms = UsdGeom.XformCache(time_code)
+    read: dict[bytes, object] = {}  # content key -> MeshData, or the error reading it
+    meshes: dict[str, bytes] = {}
+    for summary in scan.objects:
+        prim = stage.GetPrimAtPath(summary.prim_path)
+        key = _content_key(prim, summary.uv.name if summary.uv is not None else None, time_code, xforms)
+        meshes[summary.prim_path] = key
+        if key not in read:
+            read[key] = read_mesh(stage, summary.prim_path, uv_name=uv_name, time=time)
+    objects = [read[meshes[s.prim_path]] for s in scan.objects if read[meshes[s.prim_path]] is not None]
+    scale, _ = choose_style_scale(objects, style_scale)
+    density = texel_density_of(objects, config, texel_density, scale)
     tileable = bool(GUIDANCES.find(config.guidance).paints_texture)
     problems: dict[bytes, str | None] = {}  # the overlap check once per distinct UV layout
-    objects: dict[str, dict[str, Any]] = {}
-    for mesh in scan.objects:
-        try:
-            validate_mesh(mesh)
-            mesh = clean_mesh(mesh)
-        except StyleTexError as exc:
-            objects[mesh.prim_path] = {"error": str(exc)}
+    decided: dict[bytes, dict[str, Any]] = {}
+    out: dict[str, dict[str, Any]] = {}
+    for summary in scan.objects:
+        key = meshes[summary.prim_path]
+        mesh = read[key]
+        if mesh is None:
             continue
-        problem: str | None = "no UVs"
-        if mesh.uv is not None:
-            corners = np.ascontiguousarray(mesh.uv.corners)
-            key = hashlib.sha1(f"{corners.dtype.str}{corners.shape}".encode() + corners.tobytes()).digest()
-            if key not in problems:
-                problems[key] = uv_problem(mesh)
-            problem = problems[key]
-        choice = choose_uvs(mesh, density.value, config.bake, tileable=tileable, problem=problem)
-        authored = mesh.uv.name if mesh.uv is not None else None
-        source = choice.source(authored)
-        if source.startswith("existing:"):
-            primvar = authored
-        else:
-            xatlas_name, other = new_uv_names(stage, mesh.prim_path)
-            primvar = xatlas_name if source == "xatlas" else other
-        objects[mesh.prim_path] = {
-            "uv": source,
-            "primvar": primvar,
-            "layout": choice.kind,
-            "why": choice.why or None,
-            "estimated": choice.estimated,
-        }
-    return UVForecast(objects, density.to_json())
+        if key not in decided:
+            decided[key] = _decide(mesh, density.value, config, tileable=tileable, problems=problems)
+        plan = dict(decided[key])
+        if "error" not in plan and not plan["uv"].startswith("existing:"):
+            xatlas_name, other = new_uv_names(stage, summary.prim_path)
+            plan["primvar"] = xatlas_name if plan["uv"] == "xatlas" else other
+        out[summary.prim_path] = plan
+    return UVForecast(out, density.to_json())
+
+
+def _decide(mesh, density: float, config: PipelineConfig, *, tileable: bool, problems: dict) -> dict[str, Any]:
+    """One mesh's forecast, laid out as ``stylize_object`` lays it out (validated, cleaned)."""
+    try:
+        validate_mesh(mesh)
+        mesh = clean_mesh(mesh)
+    except StyleTexError as exc:
+        return {"error": str(exc)}
+    problem: str | None = "no UVs"
+    if mesh.uv is not None:
+        corners = np.ascontiguousarray(mesh.uv.corners)
+        digest = hashlib.sha1(f"{corners.dtype.str}{corners.shape}".encode() + corners.tobytes()).digest()
+        if digest not in problems:
+            problems[digest] = uv_problem(mesh)
+        problem = problems[digest]
+    choice = choose_uvs(mesh, density, config.bake, tileable=tileable, problem=problem)
+    authored = mesh.uv.name if mesh.uv is not None else None
+    return {
+        "uv": choice.source(authored),
+        "primvar": authored,  # a new set's primvar is named per prim (new_uv_names)
+        "layout": choice.kind,
+        "why": choice.why or None,
+        "estimated": choice.estimated,
+    }
+
+
+def _content_key(prim, uv: str | None, time_code, xforms) -> bytes:
+    """What a mesh's layout depends on, read raw: points, faces, its UV set (values, indices,
+    interpolation) and the linear part of its world transform."""
+    digest = hashlib.sha1(str(prim.GetTypeName()).encode())
+    names = ["points", "faceVertexCounts", "faceVertexIndices", "orientation", "holeIndices"]
+    if uv is not None:
+        names += [f"primvars:{uv}", f"primvars:{uv}:indices"]
+    for name in names:
+        attr = prim.GetAttribute(name)
+        value = attr.Get(time_code) if attr else None
+        try:
+            digest.update(memoryview(value).tobytes() if value is not None else b"-")
+        except TypeError:
+            digest.update(repr(value).encode("utf-8"))
+        digest.update(b"|")
+    if uv is not None:
+        attr = prim.GetAttribute(f"primvars:{uv}")
+        digest.update(str(attr.GetMetadata("interpolation") if attr else "").encode("utf-8"))
+    matrix = xforms.GetLocalToWorldTransform(prim)
+    digest.update(repr([matrix[i][j] for i in range(3) for j in range(3)]).encode())
+    return digest.digest()
 
 
 def forecast_label(forecast: dict[str, Any] | None) -> str:
