@@ -153,6 +153,8 @@ def test_a_glass_look_is_its_transmission_colour_and_its_transmission_is_said_lo
         assert np.allclose(old.corner_colors.reshape(-1, 3), expected, atol=1e-3)
     [phrase] = _objects(matrix)[prim]["not_carried"][prim]
     assert phrase.startswith("transmission") and "no transmission" in phrase
+    row = next(o for o in matrix["inspect"]["objects"] if o["prim"] == prim)
+    assert row["look"]["color_input"] == "transmission_color"
 
 
 def test_the_subsurface_look_says_its_subsurface_and_map_are_not_carried(matrix):

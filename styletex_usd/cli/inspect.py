@@ -182,6 +182,8 @@ def look_label(look: dict[str, Any] | None) -> str:
     if not look:
         return "-"
     label = look["source"] + (f"\n{look['texture']}" if look.get("texture") else "")
+    if look.get("color_input") == "transmission_color":  # a glass: painted from what it shows
+        label += "\ncolour: transmission_color"
     if look.get("texture_status") == "missing":  # stylize warns and paints from the rest of the look
         label += f" (missing: {look['texture_problem']})"
     if look.get("mtlx_file_status") == "missing":

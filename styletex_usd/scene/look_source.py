@@ -159,7 +159,9 @@ def describe(stage, prim, time_code) -> dict:
     """For ``inspect``: where ``prim``'s old look comes from and the texture it reads, with
     ``texture_status`` "missing" (and ``texture_problem``, why) when that file does not resolve or
     cannot be opened, as ``stylize`` then warns ("found", "not checked": ``texture_files``); the same
-    for the ``.mtlx`` file a look is read from (``mtlx_file_status``, ``mtlx_file_problem``)."""
+    for the ``.mtlx`` file a look is read from (``mtlx_file_status``, ``mtlx_file_problem``); and
+    ``color_input``, the input its colour is read from ("diffuseColor", "base_color",
+    "transmission_color"; None without a material read)."""
     from .texture_files import texture_status
 
     choice = material_look(stage, prim, time_code)
@@ -182,4 +184,6 @@ def describe(stage, prim, time_code) -> dict:
         "mtlx_file_status": ("missing" if choice.file_problem else "found") if choice.mtlx_file else None,
         "mtlx_file_problem": choice.file_problem or None,
         "note": choice.note.lstrip("; ") or None,
+        # The input the old colour is read from: a glass shows its transmission_color, not its base.
+        "color_input": "diffuseColor" if choice.preview is not None else (choice.mtlx.shows if choice.mtlx else None),
     }
