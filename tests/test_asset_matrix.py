@@ -53,6 +53,7 @@ def matrix(tmp_path_factory) -> dict:
     return {
         "scene": scene,
         "inspect": json.loads(looked.stdout),
+        "inspect_stderr": looked.stderr,
         "done": done,
         "summary": json.loads(done.stdout) if done.stdout.strip() else {},
         "input_untouched": before == after,
@@ -73,6 +74,8 @@ def test_every_object_of_every_kind_is_done(matrix):
     assert summary["failed"] == []
     objects = _objects(matrix)
     assert all(o["status"] == "ok" for o in objects.values())
+    # Nothing of USD's own text (a NodeGraph asked for a shader id made USD warn at every material).
+    assert "Warning: in" not in matrix["done"].stderr and "Warning: in" not in matrix["inspect_stderr"]
     missing = {kind: prim for kind, prim in KINDS.items() if prim not in objects}
     assert missing == {}
     assert matrix["input_untouched"]

@@ -15,8 +15,8 @@ and overrides only what the base colour needs:
   file (the same file however its path is written: relative, absolute, ``./``, through a search
   path). Such an input then reads the new texture as the base colour does: the other reader's own
   scale, bias and UVs stay behind with the old image. The alpha is re-pointed only when the new
-  texture carries the old cut-out's alpha (``ObjectResult.alpha``); otherwise opacity keeps reading the old texture through the old UVs,
-  which gives the same silhouette.
+  texture carries the old cut-out's alpha (``ObjectResult.alpha``); otherwise opacity keeps reading
+  the old texture through the old UVs, which gives the same silhouette.
 
 Everything else arrives through the reference exactly as authored: normal, roughness, metallic,
 occlusion, emission, opacity and opacityThreshold, clearcoat, displacement, ior, specular, their
@@ -234,8 +234,10 @@ def _readers_of_the_same_file(shaders, base_texture: Sdf.Path) -> set[Sdf.Path]:
 def _texture_file(prim) -> str | None:
     """The file a UsdUVTexture reads, as one absolute, normalised path (None for another shader):
     resolved where it exists, else anchored to the layer that authored it (a UDIM pattern)."""
+    if not prim or not prim.IsA(UsdShade.Shader):  # a NodeGraph has no shader id: asking makes USD warn
+        return None
     shader = UsdShade.Shader(prim)
-    file_input = shader.GetInput("file") if prim and shader.GetShaderId() == "UsdUVTexture" else None
+    file_input = shader.GetInput("file") if shader.GetShaderId() == "UsdUVTexture" else None
     if not file_input:
         return None
     sources = file_input.GetValueProducingAttributes()  # through the material's interface inputs
