@@ -89,7 +89,9 @@ def clean_mesh(mesh: MeshData) -> MeshData:
     """
     tris = np.asarray(mesh.triangles, dtype=np.int64)
     areas = triangle_areas(mesh.points, tris)
-    used = mesh.points[np.unique(tris)]
+    # The referenced points, in index order (as np.unique gives them, without the numpy.ma import
+    # that a plain np.unique makes on first use: inspect reads one such mesh per distinct layout).
+    used = mesh.points[np.bincount(tris.reshape(-1), minlength=len(mesh.points)) > 0]
     diag2 = float(np.sum((used.max(axis=0) - used.min(axis=0)) ** 2))
     zero_area = areas <= ZERO_AREA_RELATIVE * diag2
     # Repeated vertex indices are zero-area whatever the points.
