@@ -92,9 +92,7 @@ def run_prepared_task(run: PreparedRun, manifest: dict[str, Any], tid: str, repo
         "unreadable": {o.prim: o.to_json() for o in summary.objects if not o.key},
     }
     # Written last: its presence says every object of the task has its final result.json.
-    write_text_atomic(
-        task_record_path(run.output_dir, tid), json.dumps(record, indent=2, sort_keys=True)
-    )
+    write_text_atomic(task_record_path(run.output_dir, tid), json.dumps(record, indent=2, sort_keys=True))
     return summary
 
 
