@@ -266,16 +266,15 @@ def _uv_key(prim, uv_name: str, time) -> bytes:
 
     time_code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
     digest = hashlib.sha1(uv_name.encode("utf-8"))
-    names = ("points", "faceVertexCounts", "faceVertexIndices", f"primvars:{uv_name}", f"primvars:{uv_name}:indices")
-    for name in names:
-        attr = prim.GetAttribute(name)
+    uv = prim.GetAttribute(f"primvars:{uv_name}")
+    names = ("points", "faceVertexCounts", "faceVertexIndices", f"primvars:{uv_name}:indices")
+    for attr in [prim.GetAttribute(name) for name in names] + [uv]:
         value = attr.Get(time_code) if attr else None
-        try:
-            digest.update(memoryview(value).tobytes() if value is not None else b"-")
-        except TypeError:  # not an array of plain numbers: the check itself says what it is
+        try:  # USD's arrays hashed through the buffer protocol, not copied
+            digest.update(memoryview(value) if value is not None else b"-")
+        except (TypeError, BufferError):  # not an array of plain numbers: the check says what it is
             digest.update(repr(value).encode("utf-8"))
         digest.update(b"|")
-    uv = prim.GetAttribute(f"primvars:{uv_name}")
     digest.update(str(uv.GetMetadata("interpolation") if uv else "").encode("utf-8"))
     return digest.digest()
 
