@@ -88,6 +88,7 @@ def test_inspect_says_where_each_look_comes_from(tmp_path):
         "mtlx_file_status": "found",
         "mtlx_file_problem": None,
         "note": None,
+        "color_input": "base_color",  # an opaque surface is painted from its base colour
     }
     assert report["warnings"] == [NOTE]
     native = CliRunner().invoke(app, ["inspect", str(write_mtlx_scene(tmp_path, native=True)), "--json"])

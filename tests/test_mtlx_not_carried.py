@@ -102,3 +102,35 @@ def test_a_preview_surface_node_carries_its_specular_workflow():
     values = {c.name: c.value for c in carried}
     assert values["useSpecularWorkflow"] == 1 and values["specularColor"] == (0.2, 0.3, 0.4)
     assert skipped == []
+
+
+def test_a_preview_surface_that_cannot_be_edited_names_what_its_new_surface_leaves():
+    """A UsdPreviewSurface whose network reaches outside its material gets a new surface, which keeps
+    none of its other inputs: inspect and the writer say so alike."""
+    from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade
+
+    from styletex_usd.results import ObjectResult
+    from styletex_usd.scene.material_edit import carried_summary
+    from styletex_usd.scene.write_layer import not_carried
+
+    stage = Usd.Stage.CreateInMemory()
+    texture = UsdShade.Shader.Define(stage, "/Shared/Tex")
+    texture.CreateIdAttr("UsdUVTexture")
+    material = UsdShade.Material.Define(stage, "/Looks/M")
+    surface = UsdShade.Shader.Define(stage, "/Looks/M/Surface")
+    surface.CreateIdAttr("UsdPreviewSurface")
+    surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
+        texture.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+    )
+    surface.CreateInput("roughness", Sdf.ValueTypeNames.Float).Set(0.3)
+    surface.CreateInput("emissiveColor", Sdf.ValueTypeNames.Color3f).Set(Gf.Vec3f(0.1, 0.1, 0.1))
+    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
+    mesh = UsdGeom.Mesh.Define(stage, "/Mesh")
+    UsdShade.MaterialBindingAPI.Apply(mesh.GetPrim()).Bind(material)
+
+    summary = carried_summary(stage, mesh.GetPrim())
+    why = "its network connects to </Shared/Tex.outputs:rgb>, outside the material"
+    assert summary["how"] == "new" and summary["why"] == why
+    assert summary["not_carried"] == [f"emissiveColor: not carried, {why}", f"roughness: not carried, {why}"]
+    result = ObjectResult(prim="/Mesh", name="Mesh", key="k", status="ok")
+    assert not_carried(stage, [result]) == {"/Mesh": summary["not_carried"]}

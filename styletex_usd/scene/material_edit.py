@@ -356,4 +356,17 @@ def carried_summary(stage, prim, time_code=None) -> dict:
     surface = mtlx_surface(stage, prim, time_code)
     carried, skipped = carried_inputs(surface) if surface is not None else ([], [])
     inputs = [f"{c.name} (texture)" if c.texture is not None else c.name for c in carried]
+    skipped = skipped + preview_left_behind(stage, prim, edit, time_code)
     return {"how": "new", "source": None, "inputs": inputs, "not_carried": skipped, "why": edit}
+
+
+def preview_left_behind(stage, prim, why: str, time_code=None) -> list[str]:
+    """The inputs of a UsdPreviewSurface look that cannot be edited (``plan_edit`` says ``why``: its
+    network reaches outside its material), which the new surface made instead does not carry: one
+    phrase per input the old surface authored besides its base colour ("roughness (texture): ...")."""
+    time_code = Usd.TimeCode.Default() if time_code is None else time_code
+    choice = material_look(stage, prim, time_code)
+    if choice.origin != PREVIEW or choice.preview is None:
+        return []
+    material = UsdShade.Material(stage.GetPrimAtPath(choice.material))
+    return [f"{name}: not carried, {why}" for name in _carried(choice.preview, material, time_code)]

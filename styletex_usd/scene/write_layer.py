@@ -75,7 +75,15 @@ from ..naming import prim_slug
 from ..results import ObjectResult, results_digest
 from .instancing import classes_scope_path, copy_into, instance_material_path, is_instanced, plan_instancing
 from .look_source import bound_material_path
-from .material_edit import SOURCE_KEY, MaterialEdit, add_reference, author_edit, define_new_texture, plan_edit
+from .material_edit import (
+    SOURCE_KEY,
+    MaterialEdit,
+    add_reference,
+    author_edit,
+    define_new_texture,
+    plan_edit,
+    preview_left_behind,
+)
 from .stage_io import captured_usd_diagnostics
 
 MATERIAL_PREFIX = "StyleTex_"
@@ -484,7 +492,7 @@ def new_look_of(stage, source_prim) -> tuple[MaterialEdit | str, list, list[str]
     if isinstance(edit, MaterialEdit):
         return edit, [], []
     carried, dropped = mtlx_carried(stage, source_prim)
-    return edit, carried, dropped
+    return edit, carried, dropped + preview_left_behind(stage, source_prim, edit)
 
 
 def not_carried(stage, results: list[ObjectResult]) -> dict[str, list[str]]:
