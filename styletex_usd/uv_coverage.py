@@ -99,39 +99,38 @@ def _spans(pts: np.ndarray, r: int, on_triangle) -> tuple[list, list, list]:
     (triangle, row)'s inner span, and the centres between it and the outer span that are on it."""
     from .uv_raster import _closest_point_barycentric
 
-    a, b, c = pts[:, 0], pts[:, 1], pts[:, 2]
-    ab, ac = b - a, c - a
-    sign = np.sign(ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0])
+    # Per triangle and edge (p -> q): the inward unit normal n and c = n . p, so that on row y a
+    # centre at column x is n . (x, y) - c = nx * x + (ny * y - c) texels inside that edge's line.
+    ab, ac = pts[:, 1] - pts[:, 0], pts[:, 2] - pts[:, 0]
+    sign = np.sign(ab[:, 0] * ac[:, 1] - ab[:, 1] * ac[:, 0])[:, None]  # inward whatever the winding
+    d = np.roll(pts, -1, axis=1) - pts  # (F, 3, 2): edges 0->1, 1->2, 2->0
+    length = np.hypot(d[..., 0], d[..., 1])
+    nx, ny = -d[..., 1] * sign / length, d[..., 0] * sign / length
+    c = nx * pts[..., 0] + ny * pts[..., 1]
     # One (triangle, row) pair per texel row within MARGIN of the triangle's height.
     row_lo = np.maximum(np.ceil(pts[:, :, 1].min(axis=1) - MARGIN), 0).astype(np.int64)
     row_hi = np.minimum(np.floor(pts[:, :, 1].max(axis=1) + MARGIN), r - 1).astype(np.int64)
     rows = np.maximum(row_hi - row_lo + 1, 0)
     tri = np.repeat(np.arange(len(pts)), rows)
     row = row_lo[tri] + (np.arange(len(tri)) - np.repeat(np.cumsum(rows) - rows, rows))
-    y = row.astype(np.float64)
+    pnx = nx[tri]  # (P, 3)
+    k = ny[tri] * row[:, None] - c[tri]
+    steep = np.abs(pnx) > 1e-9
+    safe = np.where(steep, pnx, 1.0)
+    bound_in, bound_out = (MARGIN - k) / safe, (-MARGIN - k) / safe
+    left, right = steep & (pnx > 0), steep & (pnx < 0)  # x >= bound, x <= bound
+    lo_in = np.where(left, bound_in, -np.inf).max(axis=1)
+    hi_in = np.where(right, bound_in, np.inf).min(axis=1)
     # The outer span never leaves the triangle's box (offset lines of a sliver meet far away).
-    lo_out = np.ceil(pts[tri, :, 0].min(axis=1) - MARGIN)
-    hi_out = np.floor(pts[tri, :, 0].max(axis=1) + MARGIN)
-    lo_in, hi_in = np.full(len(tri), -np.inf), np.full(len(tri), np.inf)
-    for i, j in ((0, 1), (1, 2), (2, 0)):
-        p, d = pts[tri, i], pts[tri, j] - pts[tri, i]
-        length = np.hypot(d[:, 0], d[:, 1])
-        # Inward unit normal n: n . (x - p) >= 0 inside, whatever the winding.
-        nx, ny = -d[:, 1] * sign[tri] / length, d[:, 0] * sign[tri] / length
-        k = ny * (y - p[:, 1]) - nx * p[:, 0]  # n . (x - p) = nx * x + k on this row
-        steep = np.abs(nx) > 1e-9
-        safe = np.where(steep, nx, 1.0)
-        bound_in, bound_out = (MARGIN - k) / safe, (-MARGIN - k) / safe
-        left = steep & (nx > 0)  # x >= bound
-        right = steep & (nx < 0)  # x <= bound
-        lo_in = np.where(left, np.maximum(lo_in, bound_in), lo_in)
-        hi_in = np.where(right, np.minimum(hi_in, bound_in), hi_in)
-        lo_out = np.where(left, np.maximum(lo_out, np.ceil(bound_out)), lo_out)
-        hi_out = np.where(right, np.minimum(hi_out, np.floor(bound_out)), hi_out)
-        # An edge along the row decides the whole row: far inside, far outside, or near it.
-        flat = ~steep
-        lo_in = np.where(flat & (k < MARGIN), np.inf, lo_in)
-        hi_out = np.where(flat & (k < -MARGIN), -np.inf, hi_out)
+    lo_out = np.maximum(
+        np.ceil(pts[:, :, 0].min(axis=1) - MARGIN)[tri], np.ceil(np.where(left, bound_out, -np.inf).max(axis=1))
+    )
+    hi_out = np.minimum(
+        np.floor(pts[:, :, 0].max(axis=1) + MARGIN)[tri], np.floor(np.where(right, bound_out, np.inf).min(axis=1))
+    )
+    # An edge along the row decides the whole row: far inside, far outside, or near it.
+    lo_in = np.where((~steep & (k < MARGIN)).any(axis=1), np.inf, lo_in)
+    hi_out = np.where((~steep & (k < -MARGIN)).any(axis=1), -np.inf, hi_out)
     # Clipped to the texture (finite from here on): columns 0 .. r - 1.
     lo_out = np.clip(lo_out, 0.0, r)
     hi_out = np.clip(hi_out, -1.0, r - 1.0)
