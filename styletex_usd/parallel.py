@@ -23,6 +23,7 @@ from __future__ import annotations
 import contextlib
 import os
 import signal
+import sys
 import threading
 import time
 from collections import deque
@@ -50,17 +51,30 @@ def default_workers() -> int:
 def one_thread() -> Iterator[None]:
     """Compute with one thread inside the block: torch's intra-op threads, and the BLAS and OpenMP
     libraries numpy and scipy loaded (OpenBLAS splits a matrix product by thread count too). The
-    earlier counts are restored."""
-    import torch
+    earlier counts are restored.
+
+    Torch is not imported here: a run whose guidance does not compute with torch (the painter) then
+    never pays its import (2-3 s of CPU and some 200 MiB in every process and worker). Loaded, it is
+    limited; loaded inside the block (a module imported there that computes with it), it starts with
+    one thread, as it reads ``OMP_NUM_THREADS`` when it loads, and keeps it."""
     from threadpoolctl import threadpool_limits
 
-    before = torch.get_num_threads()
+    torch = sys.modules.get("torch")
+    before = torch.get_num_threads() if torch is not None else 1
     if before != 1:
         torch.set_num_threads(1)
+    saved_omp = os.environ.get("OMP_NUM_THREADS")
+    if torch is None:
+        os.environ["OMP_NUM_THREADS"] = "1"
     try:
         with threadpool_limits(limits=1):
             yield
     finally:
+        if torch is None:
+            if saved_omp is None:
+                os.environ.pop("OMP_NUM_THREADS", None)
+            else:
+                os.environ["OMP_NUM_THREADS"] = saved_omp
         if before != 1:
             torch.set_num_threads(before)
 

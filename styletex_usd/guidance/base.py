@@ -95,6 +95,12 @@ class Guidance(ABC):
     #: (``step``); a painter's ``step`` is never called.
     paints_texture: ClassVar[bool] = False
 
+    def computes_on_cpu(self) -> bool:
+        """Whether ``device`` is the CPU. A guidance that never set one has the class default, the
+        CPU, and is answered without importing torch."""
+        device = self.__dict__.get("device")
+        return device is None or device.type == "cpu"
+
     @classmethod
     def from_config(
         cls, config: PipelineConfig, *, models_dir: Path | None, device: str, cache_dir: Path | None

@@ -40,7 +40,7 @@ def object_workers(run: PreparedRun) -> int:
     """How many worker processes texture this run's objects: ``--workers`` (default: the CPU cores)
     for a guidance that computes on the CPU and allows it; 1 (this process) for any other."""
     guidance = run.load_guidance()
-    if not guidance.runs_in_workers or guidance.device.type != "cpu":
+    if not guidance.runs_in_workers or not guidance.computes_on_cpu():
         return 1
     return run.options.workers or default_workers()
 
