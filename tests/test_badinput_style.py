@@ -35,6 +35,14 @@ def stripes(h: int, w: int) -> np.ndarray:
     return ((xx + yy) // max(1, w // 16) % 2).astype(np.float32)
 
 
+def stripes_rgb8(h: int, w: int) -> np.ndarray:
+    """``stripes`` as 8-bit RGB, the same pixels, made without the float and 64-bit index planes
+    (an 8k image's took 6 s of the test's CPU)."""
+    rows, columns = np.arange(h, dtype=np.int32)[:, None], np.arange(w, dtype=np.int32)[None, :]
+    stripe = ((rows + columns) // max(1, w // 16) % 2 * 255).astype(np.uint8)
+    return np.repeat(stripe[:, :, None], 3, axis=2)
+
+
 @pytest.mark.parametrize("kind", ["missing", "not an image", "truncated", "a folder"])
 def test_unreadable_style_image_is_one_line_and_exit_2(scene, tmp_path, kind):
     path = tmp_path / "style.png"
@@ -98,7 +106,8 @@ def test_unusual_but_valid_style_images_all_work(scene, tmp_path):
 
 @pytest.mark.slow
 def test_an_8k_style_image_is_downsampled_and_works(scene, tmp_path):
-    huge = write_image(tmp_path / "huge.png", (np.dstack([stripes(8192, 8192)] * 3) * 255).astype(np.uint8), "uint8")
+    assert (stripes_rgb8(64, 48) == (np.dstack([stripes(64, 48)] * 3) * 255).astype(np.uint8)).all()
+    huge = write_image(tmp_path / "huge.png", stripes_rgb8(8192, 8192), "uint8")
     result = invoke(
         ["stylize", scene, "--style", huge, "--prim", "/World/Gray", *FAST, "-o", tmp_path / "out", "--json"]
     )
