@@ -105,7 +105,7 @@ def assemble(manifest_path: Path) -> RunSummary:
     from ..io.outdir import prepare_output_dir
     from ..scene.stage_io import open_stage
     from ..scene.variants import stage_selections
-    from ..scene.write_layer import LayerInfo, write_output_layer
+    from ..scene.write_layer import LayerInfo, not_carried, write_output_layer
 
     started = time.perf_counter()
     manifest_path = Path(manifest_path)
@@ -142,6 +142,7 @@ def assemble(manifest_path: Path) -> RunSummary:
         scene_look=manifest.get("scene_look"),
         texel_density=manifest.get("texel_density"),
         variants=[s.to_json() for s in stage_selections(stage)],
+        not_carried=not_carried(stage, results),
     )
     summary.seconds = time.perf_counter() - started
     return summary
