@@ -29,7 +29,11 @@ pytestmark = [
     pytest.mark.skipif(sys.platform == "win32" or not Path("/proc").is_dir(), reason="POSIX signals, /proc"),
 ]
 
-NAMES = ["Crate", "Barrel", "Lamp", "Stool"]
+# The smallest scenes that show each fault: two objects in flight, one on each worker, when the
+# signal lands, and (for a killed worker) one more that the run still finishes after it; every object
+# left is computed again by the rerun, at these iterations.
+NAMES = ["Crate", "Barrel", "Lamp"]
+BOTH_IN_FLIGHT = NAMES[:2]
 # Enough iterations that an object takes seconds, so a signal lands while both workers compute.
 ARGS = [*FAST, "--iterations", "100", "--seed", "5", "--workers", "2"]
 
@@ -133,7 +137,7 @@ def test_a_killed_worker_fails_only_its_object_and_a_rerun_redoes_only_it(tmp_pa
 def test_ctrl_c_stops_every_worker_leaves_no_partial_file_and_resumes(tmp_path, target):
     """``group``: a terminal's Ctrl-C, SIGINT to every process of the job; ``parent``: ``kill -INT``
     of the command alone, which must pass it on to its workers."""
-    scene = write_scene(tmp_path / "scene" / "shot.usda", NAMES)
+    scene = write_scene(tmp_path / "scene" / "shot.usda", BOTH_IN_FLIGHT)
     out = tmp_path / "out"
     run = Run(scene, out, new_session=True)
     try:
