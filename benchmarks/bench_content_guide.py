@@ -37,6 +37,7 @@ sys.path.insert(0, str(ROOT))  # benchmarks.evaluate: the measures and scenes, n
 
 def main(argv: list[str] | None = None) -> int:
     from benchmarks.evaluate.looks import object_look, rank_correlation
+    from styletex_usd.colour import luminance
     from styletex_usd.geometry.clean import clean_mesh
     from styletex_usd.geometry.uv_unwrap import ensure_uvs
     from styletex_usd.io.images import read_image_rgb
@@ -44,7 +45,6 @@ def main(argv: list[str] | None = None) -> int:
     from styletex_usd.painting.guides import shading_guide
     from styletex_usd.painting.looks import LookGuide, LookMap, scene_look
     from styletex_usd.painting.painter import paint_texture
-    from styletex_usd.painting.resample import luminance
     from styletex_usd.parallel import one_thread
     from styletex_usd.run import choose_style_scale
     from styletex_usd.scene.base_color import read_base_color

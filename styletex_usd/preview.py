@@ -23,11 +23,12 @@ from pathlib import Path
 
 import numpy as np
 
+from .colour import linear_to_srgb, srgb_to_linear
 from .datatypes import MeshData, UVSet
 from .errors import StyleTexError
 from .geometry.cameras import orbit_direction, up_vector
 from .geometry.gbuffer import Camera
-from .io.images import area_weights, linear_to_srgb, read_image_rgb, srgb_to_linear, write_texture
+from .io.images import area_weights, read_image_rgb, write_texture
 from .naming import prim_slug
 from .results import ObjectResult
 

@@ -18,8 +18,8 @@ import pytest
 PACKAGE = Path(__file__).resolve().parents[1] / "styletex_usd"
 
 LAYERS: list[set[str]] = [
-    # shared data and names: nothing of ours below them ("__init__" holds __version__)
-    {"__init__", "errors", "naming", "paths", "datatypes"},
+    # shared data, names and colour conversions: nothing of ours below them ("__init__" holds __version__)
+    {"__init__", "errors", "naming", "paths", "datatypes", "colour"},
     # files in and out, presets, the plug-in and device machinery, the console
     {"io", "config", "plugins", "devices", "uv_raster", "console", "parallel"},
     # records built from those

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from _meshes import shifted_quad as quad
 
+from styletex_usd.colour import srgb_to_lab
 from styletex_usd.datatypes import BaseColor
 from styletex_usd.painting.brushwork import Palette, StyleLayers, compose
 from styletex_usd.painting.config import PainterConfig
@@ -17,7 +18,6 @@ from styletex_usd.painting.looks import LookGuide, LookMap, scene_look
 from styletex_usd.painting.painter import paint_texture
 from styletex_usd.painting.quilt_terms import Coverage, box_sums
 from styletex_usd.painting.quilting import QuiltConfig, quilt
-from styletex_usd.painting.resample import srgb_to_lab
 from styletex_usd.painting.uniqueness import analyse_style
 
 

@@ -5,9 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from styletex_usd.colour import lab_to_srgb, srgb_to_lab
 from styletex_usd.painting.brushwork import Palette
-from styletex_usd.painting.colours import FAMILY_HUE, OwnColours, lab_to_srgb, same_family
-from styletex_usd.painting.resample import srgb_to_lab
+from styletex_usd.painting.colours import FAMILY_HUE, OwnColours, same_family
 
 
 def lab_of(rgb) -> np.ndarray:

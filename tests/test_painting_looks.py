@@ -8,11 +8,11 @@ import numpy as np
 import pytest
 from _meshes import shifted_quad as quad
 
+from styletex_usd.colour import srgb_to_lab
 from styletex_usd.datatypes import BaseColor
 from styletex_usd.painting.config import PainterConfig
 from styletex_usd.painting.looks import LookGuide, LookMap, SceneLook, rank_function, scene_look
 from styletex_usd.painting.painter import paint_texture
-from styletex_usd.painting.resample import srgb_to_lab
 
 
 def flat(rgb, mesh) -> BaseColor:

@@ -7,8 +7,8 @@ import pytest
 from _meshes import mesh_from, unit_quad, uv_sphere
 
 from styletex_usd.bake import sample_texture
+from styletex_usd.colour import luminance
 from styletex_usd.painting.painter import PainterConfig, match_histogram, paint_texture, texel_density
-from styletex_usd.painting.resample import luminance
 
 
 def stripes(size=96, period=12, width=3, angle_deg=0.0):

@@ -1,8 +1,11 @@
-"""Small image operations the benchmark's modules share: resizing, luminance, CIELAB."""
+"""Small image operations the benchmark's modules share: resizing, and CIELAB in float32 (the measures'
+dtype; the conversion, and the measures' float32 luma, are ``styletex_usd.colour``'s)."""
 
 from __future__ import annotations
 
 import numpy as np
+
+from styletex_usd import colour
 
 
 def resize(image: np.ndarray, height: int, width: int) -> np.ndarray:
@@ -28,14 +31,6 @@ def rescale(image: np.ndarray, scale: float) -> np.ndarray:
     return resize(image, max(8, round(h * scale)), max(8, round(w * scale)))
 
 
-def luminance(rgb: np.ndarray) -> np.ndarray:
-    """Rec. 709 luma of sRGB-encoded values (on the encoded values: what the eye sees as edges)."""
-    rgb = np.asarray(rgb, dtype=np.float32)
-    return rgb[..., 0] * 0.2126 + rgb[..., 1] * 0.7152 + rgb[..., 2] * 0.0722
-
-
 def srgb_to_lab(rgb: np.ndarray) -> np.ndarray:
     """sRGB in [0, 1] -> CIELAB (D65 white, float32), L in [0, 100]; Euclidean distance is Delta E 1976."""
-    from styletex_usd.painting.resample import srgb_to_lab as lab
-
-    return lab(rgb).astype(np.float32)
+    return colour.srgb_to_lab(rgb).astype(np.float32)

@@ -28,7 +28,7 @@ import numpy as np
 from scipy import fft as sfft
 from scipy.ndimage import maximum_filter
 
-from .imageops import luminance
+from styletex_usd.colour import luminance_float32 as luminance
 
 MARK_LEVEL = 0.5
 COVERED = 0.5  # a crop counts when this share of it is on the object (the ACF is masked)

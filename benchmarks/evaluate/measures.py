@@ -22,9 +22,10 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
+from styletex_usd.colour import luminance_float32 as luminance
 from styletex_usd.parallel import one_thread
 
-from .imageops import luminance, rescale, srgb_to_lab
+from .imageops import rescale, srgb_to_lab
 from .seam_measure import seam_score  # noqa: F401 (the table's seam column, kept importable from here)
 
 #: Downscales of the style tried by ``match_style_scale``: a texture can show the style's marks at

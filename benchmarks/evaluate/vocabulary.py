@@ -33,6 +33,8 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
+from styletex_usd.colour import luminance_float32
+
 PATCH = 8  # patch side, painted-style pixels: about one mark of a painting at 256-384 px across
 VIEW_STRIDE = 4  # view patches on this grid
 STYLE_STRIDE = 2  # style patches on this grid (the matched position is known to a cell of 8 anyway)
@@ -154,7 +156,7 @@ def patch_contrast(patches: np.ndarray) -> np.ndarray:
     if not len(patches):
         return np.zeros(0, np.float32)
     p = patches.reshape(len(patches), 3, -1)
-    lum = p[:, 0] * 0.2126 + p[:, 1] * 0.7152 + p[:, 2] * 0.0722
+    lum = luminance_float32(np.moveaxis(p, 1, -1))
     return lum.std(axis=1)
 
 

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..colour import linear_to_srgb, srgb_to_linear
 from ..datatypes import StyleReference
 from ..errors import InputError, OutputError
 from .atomic import atomic_path
@@ -26,18 +27,6 @@ MIN_STYLE_SIDE = 8  # smaller images are enlarged (nearest) so every consumer ca
 SRGB_COLORSPACE = "srgb_rec709_scene"
 LINEAR_COLORSPACE = "lin_rec709_scene"
 _LINEAR_FORMATS = {"openexr", "hdr", "rgbe"}
-
-
-def srgb_to_linear(c: np.ndarray) -> np.ndarray:
-    """The exact piecewise sRGB EOTF (IEC 61966-2-1)."""
-    c = np.asarray(c, dtype=np.float64)
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4)
-
-
-def linear_to_srgb(c: np.ndarray) -> np.ndarray:
-    """Inverse of ``srgb_to_linear`` (negative inputs clamp to 0)."""
-    c = np.maximum(np.asarray(c, dtype=np.float64), 0.0)
-    return np.where(c <= 0.0031308, c * 12.92, 1.055 * np.power(c, 1.0 / 2.4) - 0.055)
 
 
 # ---------------------------------------------------------------------------------------------------

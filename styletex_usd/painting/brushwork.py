@@ -28,7 +28,7 @@ import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
-from .resample import srgb_to_lab
+from ..colour import srgb_to_lab
 
 #: The tone layer: the style low-passed by a Gaussian of this many blocks. Marks smaller than a block
 #: (strokes, dabs, a fauvist patch) stay in the brushwork; only the composition's slow change of

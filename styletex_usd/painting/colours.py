@@ -21,10 +21,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..colour import lab_to_srgb, srgb_to_lab
 from .config import COLOR_MODES as MODES
-from .resample import srgb_to_lab
 
-__all__ = ["MODES", "OwnColours", "lab_to_srgb", "same_family"]
+__all__ = ["MODES", "OwnColours", "same_family"]
 #: A painting's colour serves a texel of this many CIELAB lightness units from it at most ...
 FAMILY_LIGHTNESS = 10.0
 #: ... of a hue this many degrees from it at most ...
@@ -68,23 +68,3 @@ def same_family(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     greys = (chroma_a < GREY_CHROMA) & (chroma_b < GREY_CHROMA)
     like_chroma = np.abs(chroma_a - chroma_b) <= FAMILY_CHROMA * np.maximum(chroma_a, chroma_b)
     return close_lightness & (greys | ((hue <= FAMILY_HUE) & like_chroma))
-
-
-def lab_to_srgb(lab: np.ndarray) -> np.ndarray:
-    """(..., 3) sRGB (not clipped) of CIELAB colours (D65), the inverse of ``resample.srgb_to_lab``."""
-    lab = np.asarray(lab, np.float64)
-    fy = (lab[..., 0] + 16.0) / 116.0
-    fx = fy + lab[..., 1] / 500.0
-    fz = fy - lab[..., 2] / 200.0
-    delta = 6.0 / 29.0
-
-    def finv(f):
-        return np.where(f > delta, f**3, 3 * delta**2 * (f - 4.0 / 29.0))
-
-    xyz = np.stack([0.95047 * finv(fx), finv(fy), 1.08883 * finv(fz)], axis=-1)
-    m = np.array(
-        [[3.2404542, -1.5371385, -0.4985314], [-0.9692660, 1.8760108, 0.0415560], [0.0556434, -0.2040259, 1.0572252]]
-    )
-    linear = xyz @ m.T
-    linear = np.clip(linear, 0.0, None)
-    return np.where(linear <= 0.0031308, 12.92 * linear, 1.055 * np.power(linear, 1.0 / 2.4) - 0.055)

@@ -10,10 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..colour import luminance
 from ..datatypes import MeshData
 from ..geometry.cameras import up_vector
 from .charts import face_normals, welded_triangles
-from .resample import luminance
 
 
 def albedo_guide(base_color):

@@ -35,8 +35,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..colour import lightness_to_luma, srgb_to_lab
 from ..datatypes import BaseColor, MeshData
-from .resample import shrink, srgb_to_lab
+from .resample import shrink
 
 #: Samples of each object's old look.
 SAMPLES_PER_OBJECT = 256
@@ -240,15 +241,6 @@ def low_passed_lab(rgb: np.ndarray) -> np.ndarray:
     sigma = max(0.5, LOW_PASS * rgb.shape[1])
     blurred = np.stack([gaussian_filter(rgb[..., c].astype(np.float64), sigma, mode="reflect") for c in range(3)], -1)
     return srgb_to_lab(blurred)
-
-
-def lightness_to_luma(lightness: np.ndarray) -> np.ndarray:
-    """The sRGB-encoded value of a grey of CIELAB lightness L* (its luma)."""
-    from ..io.images import linear_to_srgb
-
-    f = (np.asarray(lightness, np.float64) + 16.0) / 116.0
-    y = np.where(f > 6.0 / 29.0, f**3, 3 * (6.0 / 29.0) ** 2 * (f - 4.0 / 29.0))
-    return linear_to_srgb(np.clip(y, 0.0, 1.0)).astype(np.float32)
 
 
 def rank_function(values: np.ndarray, weights: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

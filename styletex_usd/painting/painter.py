@@ -30,6 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..colour import luminance
 from ..datatypes import MeshData
 from ..errors import MeshError
 from ..geometry.cameras import up_vector
@@ -41,7 +42,8 @@ from .colours import OwnColours
 from .config import PainterConfig
 from .guard import fitted_guard
 from .quilting import QuiltConfig, quilt
-from .resample import luminance, sample_bilinear, shrink
+from .resample import sample_bilinear, shrink
+from .result import MIN_BLOCK, Painting
 from .seams import cut_between
 from .uniqueness import StyleUniqueness, analyse_style_cached
 

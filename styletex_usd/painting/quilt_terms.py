@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..colour import luminance
 from .guard import SubjectGuard
 
 #: A wholly rare place costs, in the coverage term, as if copied this many times the average already.
@@ -146,10 +147,8 @@ class Tone:
     def __init__(
         self, style: np.ndarray, block: int, target: np.ndarray | None = None, plane: np.ndarray | None = None
     ) -> None:
-        if plane is not None:
-            lum = np.asarray(plane, np.float64)
-        else:
-            lum = style[..., :3].astype(np.float64) @ np.array([0.2126, 0.7152, 0.0722])
+        # Without a plane, the style's luma of a contiguous float64 copy, whatever the style's dtype.
+        lum = np.asarray(plane, np.float64) if plane is not None else luminance(style[..., :3].astype(np.float64))
         self.block = block
         self.means = box_sums(lum, block) / (block * block)  # (valid rows, valid cols)
         self.mean = float(self.means.mean())

@@ -1,30 +1,11 @@
-"""Small image operations the painter needs: luminance, CIELAB, bilinear reads, an area-filtered shrink."""
+"""Small image operations the painter needs: bilinear reads, an area-filtered shrink (colour conversions:
+``styletex_usd.colour``)."""
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..io.images import area_weights, srgb_to_linear
-
-#: Rec. 709 luma weights (on sRGB values: a perceptual lightness, which is what a guide matches).
-LUMA = np.array([0.2126, 0.7152, 0.0722])
-
-
-def luminance(rgb: np.ndarray) -> np.ndarray:
-    """(...,) luma of (..., 3) sRGB colours."""
-    return np.asarray(rgb, np.float64) @ LUMA
-
-
-def srgb_to_lab(rgb: np.ndarray) -> np.ndarray:
-    """sRGB in [0, 1] -> CIELAB (D65 white, float64), L in [0, 100]; Euclidean distance is Delta E 1976."""
-    linear = srgb_to_linear(np.clip(np.asarray(rgb, dtype=np.float64), 0.0, 1.0))
-    m = np.array(
-        [[0.4124564, 0.3575761, 0.1804375], [0.2126729, 0.7151522, 0.0721750], [0.0193339, 0.1191920, 0.9503041]]
-    )
-    xyz = linear @ m.T / np.array([0.95047, 1.0, 1.08883])
-    delta = 6.0 / 29.0
-    f = np.where(xyz > delta**3, np.cbrt(xyz), xyz / (3 * delta**2) + 4.0 / 29.0)
-    return np.stack([116.0 * f[..., 1] - 16.0, 500.0 * (f[..., 0] - f[..., 1]), 200.0 * (f[..., 1] - f[..., 2])], -1)
+from ..io.images import area_weights
 
 
 def sample_bilinear(image: np.ndarray, row: np.ndarray, col: np.ndarray) -> np.ndarray:

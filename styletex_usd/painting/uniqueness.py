@@ -33,7 +33,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .resample import shrink, srgb_to_lab
+from ..colour import srgb_to_lab
+from .resample import shrink
 
 #: Window sides, as fractions of the style image's width, judged by their uniqueness alone.
 SCALES = (1 / 16, 1 / 10, 1 / 8, 1 / 6, 1 / 4)
