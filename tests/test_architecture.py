@@ -189,6 +189,75 @@ def test_the_walk_sees_every_form_of_import():
     assert imported_units(PACKAGE / "farm" / "__init__.py", "from .manifest import plan\n") == {("farm", 1)}
 
 
+def module_name(path: Path) -> str:
+    parts = path.relative_to(PACKAGE.parent).with_suffix("").parts
+    return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
+
+
+def imported_modules(path: Path, source: str | None = None) -> set[str]:
+    """The package's modules that the module at ``path`` imports (inside functions too)."""
+    modules = {module_name(p) for p in PACKAGE.rglob("*.py")}
+    name = module_name(path)
+    package = name.split(".") if path.name == "__init__.py" else name.split(".")[:-1]
+    found = set()
+    source = path.read_text(encoding="utf-8") if source is None else source
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom):
+            base = package[: len(package) - (node.level - 1)] if node.level else []
+            target = ".".join(base + (node.module.split(".") if node.module else []))
+            found |= {m for m in [target, *(f"{target}.{a.name}" for a in node.names)] if m in modules}
+        elif isinstance(node, ast.Import):
+            found |= {a.name for a in node.names if a.name in modules}
+    return found - {name}
+
+
+def import_circles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """The groups of modules that import each other round a circle (strongly connected, > 1)."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    circles = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in stack:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            group = stack[stack.index(v) :]
+            del stack[stack.index(v) :]
+            if len(group) > 1:
+                circles.append(sorted(group))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return circles
+
+
+def test_no_modules_import_each_other_round_a_circle():
+    graph = {module_name(p): imported_modules(p) for p in sorted(PACKAGE.rglob("*.py"))}
+    circles = import_circles(graph)
+    assert not circles, f"these modules import each other (inside functions too): {circles}"
+
+
+def test_a_circle_through_an_import_inside_a_function_is_seen():
+    painter, tileable = PACKAGE / "painting" / "painter.py", PACKAGE / "painting" / "tileable.py"
+    graph = {
+        module_name(painter): imported_modules(painter, "from .tileable import paint_tileable\n"),
+        module_name(tileable): imported_modules(tileable, "def f():\n    from .painter import Painting\n"),
+    }
+    assert import_circles(graph) == [["styletex_usd.painting.painter", "styletex_usd.painting.tileable"]]
+    # "from .. import colour" imports the package and its module colour.
+    result = PACKAGE / "painting" / "result.py"
+    found = imported_modules(result, "from .. import colour\nfrom ..io.images import x\n")
+    assert found == {"styletex_usd", "styletex_usd.colour", "styletex_usd.io.images"}
+
+
 def test_the_mesh_and_tensor_layers_do_not_import_usd():
     wrong = [
         f"{path.relative_to(PACKAGE.parent)}:{line}"

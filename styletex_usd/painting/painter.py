@@ -26,7 +26,7 @@ transfer, ``paint_as_painted``).
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -45,6 +45,7 @@ from .quilting import QuiltConfig, quilt
 from .resample import sample_bilinear, shrink
 from .result import MIN_BLOCK, Painting
 from .seams import cut_between
+from .tileable import paint_tileable
 from .uniqueness import StyleUniqueness, analyse_style_cached
 
 #: (triangle (N,), barycentric (N, 2)) -> luminance (N,) in [0, 1] at those surface points, or a
@@ -54,20 +55,6 @@ Guide = Callable[[np.ndarray, np.ndarray], np.ndarray]
 #: Weight of the source's own tone, which travels with its brushwork, against the brushwork in
 #: quilting's match: enough to keep neighbouring blocks of one tone.
 TONE_MATCH = 0.5
-#: The smallest quilting block, in painting pixels: below it a block holds no structure to match.
-MIN_BLOCK = 6
-
-
-@dataclass
-class Painting:
-    rgb: np.ndarray  # (R, R, 3) float32 sRGB, row 0 = top, gutters padded: the first texture
-    stats: dict[str, float] = field(default_factory=dict)
-    # Every texture of the object's layout, in its order (one per UDIM tile); [rgb] for one texture.
-    tiles: list[np.ndarray] = field(default_factory=list)
-
-    def __post_init__(self) -> None:
-        if not self.tiles:
-            self.tiles = [self.rgb]
 
 
 def paint_texture(
@@ -93,8 +80,6 @@ def paint_texture(
     if not style_scale > 0:
         raise ValueError(f"style_scale = {style_scale}: give a positive length in scene units")
     if texture_layout is not None and texture_layout.kind == "tiled":
-        from .tileable import paint_tileable
-
         return paint_tileable(
             style, style_scale=style_scale, layout=texture_layout, config=config, seed=seed, uniqueness=uniqueness
         )

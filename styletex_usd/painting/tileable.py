@@ -30,6 +30,7 @@ from ..geometry.texture_layout import TextureLayout
 from .guard import SubjectGuard, fitted_guard
 from .quilting import QuiltConfig, block_errors, cut_mask, quilt
 from .resample import shrink
+from .result import MIN_BLOCK, Painting
 from .uniqueness import analyse_style_cached
 
 #: Blocks across one repeat at least: fewer and the wrapped last blocks would overlap the first ones.
@@ -42,8 +43,6 @@ def paint_tileable(
     """The one texture of a "tiled" layout (``config`` is the painter's ``PainterConfig``;
     ``uniqueness`` the style's ``analyse_style``, computed here when the guard is on and it is not
     given)."""
-    from .painter import MIN_BLOCK, Painting
-
     tile = layout.tiles[0]
     side, repeat = tile.side, layout.tile_world
     rng = np.random.default_rng(seed)
