@@ -15,6 +15,7 @@ from _farm_scene import (
     FAST,
     STYLE_IMAGE,
     assert_every_final_file_is_whole,
+    invoke,
     run_cli,
     styletex_exe,
     textures,
@@ -62,9 +63,11 @@ def test_sigkill_mid_object_then_rerun_recomputes_only_the_unfinished(tmp_path):
     assert not list(out.rglob(".tmp-*"))  # leftovers of the killed run were swept
     assert_every_final_file_is_whole(out)
 
+    # The uninterrupted run needs no process of its own (no signal is sent to it): in this process,
+    # one object after another, it also checks the killed run's workers against one process.
     reference = tmp_path / "uninterrupted"
-    whole = run_cli(["stylize", scene, "--style", STYLE_IMAGE, *ARGS, "-o", reference])
-    assert whole.returncode == 0, whole.stderr
+    whole = invoke(["stylize", scene, "--style", STYLE_IMAGE, *ARGS, "-o", reference])
+    assert whole.exit_code == 0, whole.output
     assert textures(out) == textures(reference)
     assert len(textures(out)) == 2 * len(NAMES)  # png and exr for every object
     assert (out / "shot.styletex.usda").read_bytes() == (reference / "shot.styletex.usda").read_bytes()
