@@ -57,7 +57,8 @@ EXPECTED = {
 }
 
 
-def write_bad_mesh_scene(path: Path) -> Path:
+def write_bad_mesh_scene(path: Path, only: set[str] | None = None) -> Path:
+    """The scene of every kind in ``EXPECTED``, or of the prims named in ``only``."""
     from pxr import Usd, UsdGeom
 
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -96,5 +97,9 @@ def write_bad_mesh_scene(path: Path) -> Path:
     points, counts, indices, st = _grid(2, offset=(15, 0, 0))
     # Every quad mapped onto the whole unit square: islands lie on top of each other.
     _mesh(stage, "/World/OverlappingUVs", points, counts, indices, [(0, 0), (1, 0), (1, 1), (0, 1)] * (len(st) // 4))
+    if only is not None:
+        assert only <= set(EXPECTED), only - set(EXPECTED)
+        for name in set(EXPECTED) - only:
+            stage.RemovePrim(f"/World/{name}")
     stage.GetRootLayer().Save()
     return path

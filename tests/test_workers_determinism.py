@@ -150,9 +150,14 @@ def test_a_farm_of_a_16_and_a_2_core_node_equals_one_stylize(scene, reference):
 
 
 def _bad_mesh_scene(folder: Path) -> Path:
+    """One mesh of each way a mesh goes wrong through workers, the fewest that show them all: one
+    that fails in its worker (every triangle of zero area), one the scan refuses before any worker
+    (NaN points), one without faces (skipped), one a worker cleans (a sliver and a duplicate) and one
+    it gives new UVs (NaN UVs), beside a good one. tests/test_badinput_meshes.py runs every kind."""
     from _bad_meshes import write_bad_mesh_scene
 
-    return write_bad_mesh_scene(folder / "bad.usda")
+    kinds = {"Good", "AllZeroArea", "NanPoint", "NoFaces", "ZeroAreaAndDuplicates", "NanUVs"}
+    return write_bad_mesh_scene(folder / "bad.usda", kinds)
 
 
 def _instanced_scene(folder: Path) -> Path:
