@@ -252,14 +252,11 @@ def count_copies(
     template: np.ndarray,
     mask: np.ndarray,
     world_size: float,
-    *,
-    turns: bool = False,
-    mirror: bool = False,
-    factors=SIZE_FACTORS,
-    aspects=(1.0,),
+    **search,
 ) -> list[tuple[float, np.ndarray]]:
     """Whole copies of a figure (its template and mask, ``world_size`` world units across its larger
-    side on the object) in an object's views: (NCC, 3-D position) each, merged across views."""
+    side on the object) in an object's views: (NCC, 3-D position) each, merged across views.
+    ``search`` is ``find_matches``' (turns, mirror, factors, aspects)."""
     found: list[tuple[float, np.ndarray]] = []
     for view in views:
         if not view.valid.any():
@@ -267,9 +264,7 @@ def count_copies(
         size = world_size / view.pixel
         if size < 8:
             continue
-        matches = find_matches(
-            view.image, view.valid, template, mask, size, turns=turns, mirror=mirror, factors=factors, aspects=aspects
-        )
+        matches = find_matches(view.image, view.valid, template, mask, size, **search)
         for match in matches:
             r = min(view.points.shape[0] - 1, max(0, round(match.row)))
             c = min(view.points.shape[1] - 1, max(0, round(match.col)))

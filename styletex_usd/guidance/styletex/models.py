@@ -345,38 +345,29 @@ def load_components(
 
     dtype_kw = _transformers_dtype_keyword()
 
-    def diffusers_model(cls, name):
+    def pretrained(cls, name, **options):
         c = checks[name]
         return _guarded(
             name,
             c.path,
             lambda: cls.from_pretrained(
-                str(c.path),
-                use_safetensors=True,
-                local_files_only=True,
-                variant=c.variant,
-                torch_dtype=dt,
-                low_cpu_mem_usage=False,
-            ),
-        )  # True needs `accelerate`, which is optional
-
-    def transformers_model(cls, name):
-        c = checks[name]
-        return _guarded(
-            name,
-            c.path,
-            lambda: cls.from_pretrained(
-                str(c.path), use_safetensors=True, local_files_only=True, variant=c.variant, **{dtype_kw: dt}
+                str(c.path), use_safetensors=True, local_files_only=True, variant=c.variant, **options
             ),
         )
 
+    # diffusers' low_cpu_mem_usage=True needs `accelerate`, which is optional.
+    diffusers = {"torch_dtype": dt, "low_cpu_mem_usage": False}
+    transformers = {dtype_kw: dt}
+
     with quiet_hf_libraries():  # the ViT-H repo is a whole CLIPModel: its unused tower's warning is expected
-        unet = diffusers_model(UNet2DConditionModel, "sd15/unet").to(dev)
-        vae = diffusers_model(AutoencoderKL, "sd15/vae").to(dev)
-        controlnets = [diffusers_model(ControlNetModel, n).to(dev) for n in ("controlnet_normal", "controlnet_depth")]
-        text_encoder = transformers_model(CLIPTextModel, "sd15/text_encoder").to(dev)
-        image_encoder = transformers_model(CLIPVisionModelWithProjection, "image_encoder").to(dev)
-        odcr_text = transformers_model(CLIPTextModelWithProjection, "odcr_text").to(dev)
+        unet = pretrained(UNet2DConditionModel, "sd15/unet", **diffusers).to(dev)
+        vae = pretrained(AutoencoderKL, "sd15/vae", **diffusers).to(dev)
+        controlnets = [
+            pretrained(ControlNetModel, n, **diffusers).to(dev) for n in ("controlnet_normal", "controlnet_depth")
+        ]
+        text_encoder = pretrained(CLIPTextModel, "sd15/text_encoder", **transformers).to(dev)
+        image_encoder = pretrained(CLIPVisionModelWithProjection, "image_encoder", **transformers).to(dev)
+        odcr_text = pretrained(CLIPTextModelWithProjection, "odcr_text", **transformers).to(dev)
         tokenizer = _guarded(
             "sd15/tokenizer",
             checks["sd15/tokenizer"].path,
