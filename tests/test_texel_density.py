@@ -23,6 +23,7 @@ from styletex_usd.geometry.texel_density import (
     layout_density,
     power_of_two_at_least,
     scene_density,
+    scene_texels,
     size_texture,
     triangle_uv_areas,
     triangle_world_areas,
@@ -96,6 +97,30 @@ def test_the_default_density_is_the_one_whose_textures_hold_the_budget_nearest()
     grid = np.geomspace(chosen / 8, chosen * 8, 4001)
     assert gap(chosen) <= min(gap(d) for d in grid) + 1e-9  # no density on a fine grid does better
     assert gap(chosen) < math.log(1.5)
+
+
+def test_the_scene_total_is_each_estimates_own_count_summed():
+    """``scene_texels`` (one numpy pass) against ``TexelEstimate.texels`` summed in Python, at every
+    breakpoint and just either side of it, over authored, repacked, repeating and UDIM estimates and
+    copies of one estimate."""
+    rng = np.random.default_rng(9)
+    for trial in range(40):
+        estimates = []
+        for _ in range(int(rng.integers(1, 30))):
+            area, fill = float(rng.lognormal(1.0, 2.0)), float(rng.choice([rng.uniform(1e-4, 1.0), 0.5, 0.25]))
+            kind = trial % 4 if rng.uniform() < 0.5 else int(rng.integers(0, 4))
+            if kind == 0:
+                parts = tuple((float(rng.lognormal(1.0, 2.0)), float(rng.uniform(0.01, 1))) for _ in range(3))
+                estimates.append(TexelEstimate(parts, udim=True))
+            else:
+                estimates.append(TexelEstimate(((area, fill),), 0.55 if kind > 1 else None, kind == 3))
+        estimates += estimates[: int(rng.integers(0, 4))]  # copies
+        lo, hi = [(32, 4096), (64, 1024), (16, 8192)][trial % 3]
+        tile_world = [1.0, 88.0, 3.3][trial % 3]
+        points = sorted({d for e in estimates for d in e.breakpoints(lo, hi, tile_world)})
+        densities = points + [d * (1 + 1e-9) for d in points] + [d * (1 - 1e-10) for d in points]
+        expected = [sum(e.texels(d, lo, hi, tile_world) for e in estimates) for d in densities]
+        assert scene_texels(estimates, densities, lo, hi, tile_world) == expected
 
 
 @pytest.mark.parametrize("preset", ["default", "preview"])

@@ -158,12 +158,70 @@ def scene_density(estimates: list[TexelEstimate], budget: float, lo: int, hi: in
     if not candidates:
         return 1.0
     best, best_gap = candidates[0], math.inf
-    for density in candidates:
-        total = sum(e.texels(density, lo, hi, tile_world) for e in estimates)
+    for density, total in zip(candidates, scene_texels(estimates, candidates, lo, hi, tile_world), strict=True):
         gap = abs(math.log(total / budget))
         if gap <= best_gap + 1e-12:
             best, best_gap = density, gap
     return round_down(best, DIGITS)
+
+
+#: Candidate densities x texture parts evaluated at once by ``scene_texels`` (bounds its memory).
+_CHUNK = 1 << 21
+
+
+def scene_texels(estimates: list[TexelEstimate], densities: list[float], lo: int, hi: int, tile_world: float):
+    """``sum(e.texels(d, lo, hi, tile_world) for e in estimates)`` for every ``d`` of ``densities``, as
+    Python ints equal to that sum's. Every object contributes a breakpoint or so per power of two, so
+    the sum per candidate would cost (objects)^2 in Python: here one numpy pass over all parts per
+    chunk of candidates, with ``TexelEstimate.texels``' own arithmetic (the same float operations;
+    ``log2`` alone may differ in its last bit, so sides whose ``log2`` is that close to a whole number
+    are computed again by ``power_of_two_at_least`` itself)."""
+    counted: dict[tuple, int] = {}  # copies of one prop are one part, counted
+    for e in estimates:
+        for w, u in e.parts:
+            key = (w, u, e.repack_fill, e.tileable, e.udim)
+            counted[key] = counted.get(key, 0) + 1
+    if not counted or not densities:
+        return [0] * len(densities)
+    parts = list(counted)
+    copies = np.array(list(counted.values()), np.int64)
+    world = np.array([p[0] for p in parts], np.float64)
+    uv = np.array([p[1] for p in parts], np.float64)
+    fill = np.array([math.nan if p[2] is None else p[2] for p in parts], np.float64)
+    tileable = np.array([p[3] for p in parts], bool)
+    udim = np.array([p[4] for p in parts], bool)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        scale = np.where(uv > 0, np.sqrt(world / uv), np.inf)  # needed_side's sqrt(world / uv)
+        refill = fill > uv  # False where fill is nan (no repack)
+        rescale = np.sqrt(world / np.where(refill, fill, 1.0))
+    totals: list[int] = []
+    step = max(1, _CHUNK // len(parts))
+    for start in range(0, len(densities), step):
+        d = np.asarray(densities[start : start + step], np.float64)[:, None]
+        with np.errstate(invalid="ignore", over="ignore"):
+            need = d * scale
+            big = (need > hi) & ~udim
+            need = np.where(big & refill, d * rescale, need)
+            need = np.where(big & (need > hi) & tileable, d * tile_world, need)
+            sides = _powers_of_two_at_least(need)
+        sides = np.minimum(np.maximum(sides, lo), hi)
+        totals.extend(int(t) for t in (sides * sides) @ copies)
+    return totals
+
+
+def _powers_of_two_at_least(need: np.ndarray) -> np.ndarray:
+    """``power_of_two_at_least`` of every element (int64; a side beyond any bound for inf)."""
+    reach = need * (1.0 - _REACH)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        exponent = np.log2(reach)
+    finite = np.isfinite(exponent)
+    exponent = np.where(finite, exponent, 62.0)
+    close = finite & (np.abs(exponent - np.round(exponent)) < 1e-9) & (need > 1.0)
+    sides = np.left_shift(1, np.clip(np.ceil(exponent), 0, 62).astype(np.int64))
+    sides = np.where(need > 1.0, sides, 1)
+    for index in zip(*np.nonzero(close), strict=True):  # log2 within round-off of a whole number
+        sides[index] = power_of_two_at_least(float(need[index]))
+    return sides
 
 
 def round_down(value: float, digits: int) -> float:
