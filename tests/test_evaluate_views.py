@@ -88,9 +88,9 @@ def test_shading_normals_are_smooth_on_a_sphere_and_sharp_on_a_box():
     positions = sphere.points[sphere.triangles]
     radial = positions / np.linalg.norm(positions, axis=2, keepdims=True)
     assert np.einsum("fkd,fkd->fk", normals, radial).min() > 0.99  # the sphere's true normals
-    from _farm_scene import _box
+    from benchmarks.evaluate.authoring import box
 
-    corners, _, indices = _box(1.0, (0.0, 0.0, 0.0))
+    corners, _, indices, _ = box(1.0, (0.0, 0.0, 0.0))
     quads = np.array(indices).reshape(-1, 4)
     tris = np.concatenate([quads[:, [0, 1, 2]], quads[:, [0, 2, 3]]])
     from _meshes import mesh_from
