@@ -22,6 +22,8 @@ from styletex_usd.scene.base_color import read_base_color
 from styletex_usd.scene.extract import read_mesh
 from styletex_usd.scene.validate import new_errors
 
+pytestmark = pytest.mark.slow  # whole runs of the tool on a stage of every kind of asset
+
 CLI = [sys.executable, "-m", "styletex_usd.cli.main"]
 OPTIONS = ["--preset", "preview", "--resolution", "8"]  # 8: the smallest texel budget --resolution takes
 

@@ -25,6 +25,8 @@ from styletex_usd.scene.base_color import read_base_color
 from styletex_usd.scene.extract import scan_stage
 from styletex_usd.scene.stage_io import open_stage
 
+pytestmark = pytest.mark.slow  # whole runs of the tool with a painting
+
 PAINTING = SHARED_DIR / "styles" / "paintings" / "starry_night.jpg"
 MIN_CORRELATION = 0.5
 
