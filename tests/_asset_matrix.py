@@ -41,7 +41,15 @@ from _mtlx_scene import _grid, write_mtlx_scene
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, UsdSkel, Vt
 
 from benchmarks.evaluate.authoring import bind as _bind
-from benchmarks.evaluate.material_scene import _box, _card, _preview, _texture, leaf_alpha, write_material_scene
+from benchmarks.evaluate.material_scene import (
+    _box,
+    _card,
+    _preview,
+    _texture,
+    cutout_material,
+    leaf_alpha,
+    write_material_scene,
+)
 from styletex_usd.io.images import write_texture
 from styletex_usd.scene.stage_io import captured_usd_diagnostics
 
@@ -152,15 +160,7 @@ def _textured(stage, path: str, file: str, **surface_inputs) -> UsdShade.Materia
 
 
 def _sparse_card(stage, files) -> None:
-    material, surface, st = _preview(stage, "/Matrix/Materials/CardMat")
-    leaf = _texture(stage, "/Matrix/Materials/CardMat", "Leaf", files["card.png"], st)
-    surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
-        leaf.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
-    )
-    surface.CreateInput("opacity", Sdf.ValueTypeNames.Float).ConnectToSource(
-        leaf.CreateOutput("a", Sdf.ValueTypeNames.Float)
-    )
-    surface.CreateInput("opacityThreshold", Sdf.ValueTypeNames.Float).Set(0.5)
+    material = cutout_material(stage, "/Matrix/Materials/CardMat", files["card.png"], 0.5)
     card = _card(stage, "/Matrix/SparseCard", (4.0, 0.6, 0.0), 1.2)
     lo, hi = CARD_SQUARE
     _set_st(card, [(lo, lo), (hi, lo), (hi, hi), (lo, hi)])

@@ -97,6 +97,21 @@ def _preview(stage, material_path: str) -> tuple[UsdShade.Material, UsdShade.Sha
     return material, surface, st_reader(stage, material_path)
 
 
+def cutout_material(stage, root: str, file: str, threshold: float) -> UsdShade.Material:
+    """A cut-out card's UsdPreviewSurface: diffuseColor from ``file``'s rgb, opacity from its alpha,
+    cut at ``threshold``."""
+    material, surface, st = _preview(stage, root)
+    leaf = _texture(stage, root, "Leaf", file, st)
+    surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
+        leaf.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
+    )
+    surface.CreateInput("opacity", Sdf.ValueTypeNames.Float).ConnectToSource(
+        leaf.CreateOutput("a", Sdf.ValueTypeNames.Float)
+    )
+    surface.CreateInput("opacityThreshold", Sdf.ValueTypeNames.Float).Set(threshold)
+    return material
+
+
 def write_material_scene(folder: Path, *, mtlx: bool = True) -> Path:
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -129,15 +144,7 @@ def write_material_scene(folder: Path, *, mtlx: bool = True) -> Path:
         surface.CreateInput(name, Sdf.ValueTypeNames.Float).Set(value)
     bind(_box(stage, "/World/Crate", (0, 0.5, 0), 1.0), material)
 
-    material, surface, st = _preview(stage, "/World/Looks/FernMat")
-    leaf = _texture(stage, "/World/Looks/FernMat", "Leaf", files["fern.png"], st)
-    surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
-        leaf.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
-    )
-    surface.CreateInput("opacity", Sdf.ValueTypeNames.Float).ConnectToSource(
-        leaf.CreateOutput("a", Sdf.ValueTypeNames.Float)
-    )
-    surface.CreateInput("opacityThreshold", Sdf.ValueTypeNames.Float).Set(FERN_THRESHOLD)
+    material = cutout_material(stage, "/World/Looks/FernMat", files["fern.png"], FERN_THRESHOLD)
     bind(_card(stage, "/World/Fern", (2.0, 0.6, 0), 1.2), material)
 
     material, surface, st = _preview(stage, "/World/Looks/LavaMat")
