@@ -90,3 +90,47 @@ def test_a_mesh_without_a_uv_set_never_reaches_the_check(scene, counted):
     assert len(verdicts) == 3
     assert read == [] and rasterised == []
     assert all(v["uv"] is None and v["new_uv"]["source"] == "xatlas" for v in verdicts.values())
+
+
+def test_the_command_reads_and_checks_each_distinct_mesh_once(scene, monkeypatch):
+    """inspect's table and its forecast of what stylize will do share one read of each distinct
+    mesh and one check of each distinct UV layout; the verdicts are the check's."""
+    import json
+
+    from typer.testing import CliRunner
+
+    from styletex_usd.cli.main import app
+    from styletex_usd.scene import extract
+
+    read: list[str] = []
+    rasterised: list[int] = []
+    read_mesh, covered_and_overlapped = extract.read_mesh, uv_coverage.covered_and_overlapped
+
+    def reading(stage, prim_path, **options):
+        read.append(prim_path)
+        return read_mesh(stage, prim_path, **options)
+
+    def rasterising(corners, resolution):
+        rasterised.append(len(corners))
+        return covered_and_overlapped(corners, resolution)
+
+    monkeypatch.setattr(extract, "read_mesh", reading)
+    monkeypatch.setattr(uv_coverage, "covered_and_overlapped", rasterising)
+    result = CliRunner().invoke(app, ["inspect", str(scene), "--json"])
+    assert result.exit_code == 0, result.output
+    # The copies once, the stacked and the larger box, and each bare box (the texel density sizes it).
+    assert sorted(read) == [
+        "/World/Bare_0",
+        "/World/Bare_1",
+        "/World/Bare_2",
+        "/World/Copy_0",
+        "/World/Larger",
+        "/World/Stacked",
+    ]
+    # The larger box has the copies' UV layout (the check reads the UVs alone): one check for both.
+    assert len(rasterised) == 2
+    rows = {row["prim"]: row for row in json.loads(result.stdout)["objects"]}
+    assert rows["/World/Stacked"]["uv"] is None and rows["/World/Stacked"]["uv_plan"]["uv"] == "xatlas"
+    assert "overlapping islands" in rows["/World/Stacked"]["uv_unused"][0]["reason"]
+    for k in range(COPIES):
+        assert rows[f"/World/Copy_{k}"]["uv"]["name"] == "st"

@@ -68,16 +68,17 @@ def inspect_command(
             prompt_template=prompt,
             style_prompt=style_prompt,
         )
-        report = scan_report(
-            scan,
-            settings,
-            looks=old_looks(stage, scan.objects, time),
-            uvs=uv_verdicts(stage, scan.objects, uv_name=uv, time=time),
-        )
+        # One read and one UV check per distinct mesh: the forecast's verdicts fill the UV column too.
         forecast = forecast_uvs(
             stage, config, include=list(prim), exclude=list(exclude), uv_name=uv, time=time,
             texel_density=texel_density, style_scale=style_scale, scan=scan,
         )  # fmt: skip
+        report = scan_report(
+            scan,
+            settings,
+            looks=old_looks(stage, scan.objects, time),
+            uvs=uv_verdicts(stage, scan.objects, uv_name=uv, time=time, checked=forecast.uv_problems),
+        )
         add_to_report(report, forecast)
         add_point_instancers(report, stage, Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time)))
         report |= variants_report(stage)
@@ -197,16 +198,24 @@ def look_label(look: dict[str, Any] | None) -> str:
     return label
 
 
-def uv_verdicts(stage, objects, *, uv_name: str | None, time) -> dict[str, dict[str, Any]]:
+def uv_verdicts(
+    stage, objects, *, uv_name: str | None, time, checked: dict[str, str | None] | None = None
+) -> dict[str, dict[str, Any]]:
     """Per mesh, what ``stylize`` does with its UV sets: the set it textures through (``uv``, None
     when it can use none), every UV set it leaves unused and why (``uv_unused``: the one it reads
     when that is unusable, at the scan or, overlapping islands, on the triangles; and any other set,
     which it never reads without --uv), and the set it makes instead (``new_uv``: xatlas UVs and the
-    primvar the output layer writes them as, ``scene.write_layer.new_uv_names``)."""
+    primvar the output layer writes them as, ``scene.uv_names.new_uv_names``).
+
+    ``checked``: per prim, the verdict of the check already made on it (``run.forecast``'s
+    ``uv_problems``); the others are read and checked here, once per distinct mesh."""
     from ..scene.primvars import uv_candidates
+    from ..scene.uv_names import new_uv_names
+
+    checked = checked or {}
 
     verdicts: dict[str, dict[str, Any]] = {}
-    checked: dict[bytes, str | None] = {}  # one check per distinct mesh and UV set (duplicated props)
+    problems: dict[bytes, str | None] = {}  # one check per distinct mesh and UV set (duplicated props)
     for mesh in objects:
         prim = stage.GetPrimAtPath(mesh.prim_path)
         candidates = uv_candidates(prim) if prim else []
@@ -216,14 +225,16 @@ def uv_verdicts(stage, objects, *, uv_name: str | None, time) -> dict[str, dict[
             rejected = _rejected_at_scan(mesh)
             if rejected is not None:
                 unused.append(rejected)
+        elif mesh.prim_path in checked:
+            problem = checked[mesh.prim_path]
         else:
             key = _uv_key(prim, uv["name"], time)
-            if key not in checked:
-                checked[key] = _layout_problem(stage, mesh.prim_path, uv_name, time)
-            problem = checked[key]
-            if problem is not None:
-                unused.append(_unused(uv["name"], uv["interpolation"], problem))
-                uv = None
+            if key not in problems:
+                problems[key] = _layout_problem(stage, mesh.prim_path, uv_name, time)
+            problem = problems[key]
+        if uv is not None and problem is not None:
+            unused.append(_unused(uv["name"], uv["interpolation"], problem))
+            uv = None
         read = unused[0]["name"] if unused else (uv["name"] if uv else None)
         for candidate in candidates:
             if candidate.name != read:
@@ -232,8 +243,6 @@ def uv_verdicts(stage, objects, *, uv_name: str | None, time) -> dict[str, dict[
                 unused.append(_unused(candidate.name, str(candidate.primvar.GetInterpolation()), reason, "not read"))
         new_uv = None
         if uv is None:
-            from ..scene.write_layer import new_uv_names  # only then: it imports numpy and more
-
             new_uv = {"source": "xatlas", "primvar": new_uv_names(stage, mesh.prim_path)[0]}
         verdicts[mesh.prim_path] = {"uv": uv, "uv_unused": unused, "new_uv": new_uv}
     return verdicts

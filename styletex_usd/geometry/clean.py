@@ -69,7 +69,7 @@ def validate_mesh(mesh: MeshData) -> None:
             )
 
 
-def clean_mesh(mesh: MeshData) -> MeshData:
+def clean_mesh(mesh: MeshData, *, count_nonmanifold: bool = True) -> MeshData:
     """A copy of ``mesh`` without zero-area and duplicate triangles; non-manifold edges are reported.
 
     Semantics (what the run may rely on):
@@ -86,6 +86,8 @@ def clean_mesh(mesh: MeshData) -> MeshData:
     - one warning per kind of change is appended to ``warnings``; the mesh is returned unchanged
       (same object) when nothing was removed and there is nothing to report.
     Call it after ``validate_mesh`` (it assumes valid indices and finite points).
+    ``count_nonmanifold=False`` leaves the non-manifold report out (it removes nothing): a caller
+    that only lays the mesh out (``inspect``'s forecast) saves its edge sort.
     """
     tris = np.asarray(mesh.triangles, dtype=np.int64)
     areas = triangle_areas(mesh.points, tris)
@@ -97,8 +99,7 @@ def clean_mesh(mesh: MeshData) -> MeshData:
     # Repeated vertex indices are zero-area whatever the points.
     zero_area |= (tris[:, 0] == tris[:, 1]) | (tris[:, 1] == tris[:, 2]) | (tris[:, 0] == tris[:, 2])
 
-    sorted_tris = np.sort(tris, axis=1)
-    _, first = np.unique(sorted_tris, axis=0, return_index=True)
+    _, first = _unique_rows(np.sort(tris, axis=1), len(mesh.points), return_index=True)
     duplicate = np.ones(len(tris), dtype=bool)
     duplicate[first] = False
     duplicate &= ~zero_area  # count each removed triangle once, as zero-area first
@@ -109,7 +110,7 @@ def clean_mesh(mesh: MeshData) -> MeshData:
         warnings.append(f"<{mesh.prim_path}>: removed {int(zero_area.sum())} zero-area triangle(s).")
     if duplicate.any():
         warnings.append(f"<{mesh.prim_path}>: removed {int(duplicate.sum())} duplicate triangle(s).")
-    nonmanifold = count_nonmanifold_edges(tris[keep])
+    nonmanifold = count_nonmanifold_edges(tris[keep]) if count_nonmanifold else 0
     if nonmanifold:
         warnings.append(
             f"<{mesh.prim_path}>: {nonmanifold} non-manifold edge(s) (shared by more than two "
@@ -118,6 +119,22 @@ def clean_mesh(mesh: MeshData) -> MeshData:
     if keep.all() and len(warnings) == len(mesh.warnings):
         return mesh
     return subset_triangles(mesh, keep, warnings=warnings)
+
+
+def _unique_rows(rows: np.ndarray, points: int, **options):
+    """``np.unique(rows, axis=0, **options)`` for rows of vertex indices in [0, points), but for
+    which rows are alike and where each first occurs (``return_index``, ``return_counts``) rather
+    than the rows' order: each row is one int64 (its indices as digits in base ``points``), and
+    ``np.unique`` of a 1-D array is several times faster than of rows. Where the digits would not
+    fit in 63 bits, the rows themselves."""
+    width = rows.shape[1] if rows.ndim == 2 else 0
+    base = max(int(points), 1)
+    if width == 0 or len(rows) == 0 or base**width >= 1 << 63 or rows.min() < 0 or rows.max() >= base:
+        return np.unique(rows, axis=0, **options)
+    keys = rows[:, 0].astype(np.int64)
+    for column in range(1, width):
+        keys = keys * base + rows[:, column]
+    return np.unique(keys, **options)
 
 
 def subset_triangles(mesh: MeshData, keep: np.ndarray, *, warnings: list[str] | None = None) -> MeshData:
@@ -147,7 +164,8 @@ def count_nonmanifold_edges(triangles: np.ndarray) -> int:
     """Edges (unordered vertex pairs) used by more than two triangles."""
     if len(triangles) == 0:
         return 0
+    triangles = np.asarray(triangles, dtype=np.int64)
     edges = np.concatenate([triangles[:, [0, 1]], triangles[:, [1, 2]], triangles[:, [2, 0]]])
     edges = np.sort(edges, axis=1)
-    _, counts = np.unique(edges, axis=0, return_counts=True)
+    _, counts = _unique_rows(edges, int(triangles.max()) + 1, return_counts=True)
     return int((counts > 2).sum())

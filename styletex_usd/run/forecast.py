@@ -12,7 +12,7 @@ told "estimated" and turn out otherwise.
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -33,6 +33,9 @@ class UVForecast:
 
     objects: dict[str, dict[str, Any]]
     texel_density: dict[str, Any]
+    # Per prim with a UV set that the run reads and lays out: ``uv_problem`` of it, the check's verdict
+    # (None: usable). ``inspect``'s UV column says the same, from this one check.
+    uv_problems: dict[str, str | None] = field(default_factory=dict)
 
 
 def forecast_config(
@@ -70,7 +73,7 @@ def forecast_uvs(
 
     from ..guidance.registry import GUIDANCES
     from ..scene.extract import read_mesh, scan_stage
-    from ..scene.write_layer import new_uv_names
+    from ..scene.uv_names import new_uv_names
     from .prepared import choose_style_scale, texel_density_of
 
     if scan is None:
@@ -92,6 +95,7 @@ def forecast_uvs(
     problems: dict[bytes, str | None] = {}  # the overlap check once per distinct UV layout
     decided: dict[bytes, dict[str, Any]] = {}
     out: dict[str, dict[str, Any]] = {}
+    checked: dict[str, str | None] = {}
     for summary in scan.objects:
         key = meshes[summary.prim_path]
         mesh = read[key]
@@ -100,18 +104,23 @@ def forecast_uvs(
         if key not in decided:
             decided[key] = _decide(mesh, density.value, config, tileable=tileable, problems=problems)
         plan = dict(decided[key])
+        if plan.pop("checked", False):
+            checked[summary.prim_path] = plan["problem"]
+        plan.pop("problem", None)
         if "error" not in plan and not plan["uv"].startswith("existing:"):
             xatlas_name, other = new_uv_names(stage, summary.prim_path)
             plan["primvar"] = xatlas_name if plan["uv"] == "xatlas" else other
         out[summary.prim_path] = plan
-    return UVForecast(out, density.to_json())
+    return UVForecast(out, density.to_json(), checked)
 
 
 def _decide(mesh, density: float, config: PipelineConfig, *, tileable: bool, problems: dict) -> dict[str, Any]:
-    """One mesh's forecast, laid out as ``stylize_object`` lays it out (validated, cleaned)."""
+    """One mesh's forecast, laid out as ``stylize_object`` lays it out (validated, cleaned), with
+    ``problem`` (its ``uv_problem``) and ``checked`` (whether the check ran) for ``forecast_uvs``.
+    The cleaning's non-manifold count is skipped: it only adds a warning, never drops a triangle."""
     try:
         validate_mesh(mesh)
-        mesh = clean_mesh(mesh)
+        mesh = clean_mesh(mesh, count_nonmanifold=False)
     except StyleTexError as exc:
         return {"error": str(exc)}
     problem: str | None = "no UVs"
@@ -129,6 +138,8 @@ def _decide(mesh, density: float, config: PipelineConfig, *, tileable: bool, pro
         "layout": choice.kind,
         "why": choice.why or None,
         "estimated": choice.estimated,
+        "problem": problem,
+        "checked": mesh.uv is not None,
     }
 
 

@@ -85,6 +85,7 @@ from .material_edit import (
     preview_left_behind,
 )
 from .stage_io import captured_usd_diagnostics
+from .uv_names import new_uv_names as new_uv_names  # its home is uv_names; named here too
 
 MATERIAL_PREFIX = "StyleTex_"
 MAX_NAME = 63  # what Blender keeps of an imported name (its IDs hold 63 bytes)
@@ -92,7 +93,6 @@ LOOKS_SCOPE = "Looks"
 FALLBACK_LOOKS_ROOT = "/StyleTexLooks"
 EXR_ATTRIBUTE = "styletex:basecolorExr"
 FALLBACK_GREY = (0.5, 0.5, 0.5)
-NEW_UV_NAME = "st_styletex"  # a UV set the tool makes, beside the authored ones
 # A texture of one UDIM tile, as the run names it: basecolor.<tile 1001-1100>.<ext>.
 _UDIM_FILE = re.compile(r"(basecolor)\.(1[01]\d\d)(\.[A-Za-z]+)")
 # Root-layer-only metadata: a new root layer must carry these, or the composed stage changes
@@ -148,24 +148,6 @@ def material_path_for(stage, prim_path: str) -> str:
     return instance_material_path(stage, prim_path, material_name(prim_path)) or (
         f"{looks_scope_path(stage)}/{material_name(prim_path)}"
     )
-
-
-def new_uv_names(stage, prim_path: str) -> tuple[str, str]:
-    """(name for xatlas UVs, name for any other new UV set) of the mesh at ``prim_path``: a new set
-    never takes the name of a primvar the input has on the mesh. xatlas UVs of a mesh with no
-    ``primvars:st`` are ``st`` (what a mesh without UVs is read through by convention); repacked and
-    tiled sets, and xatlas UVs replacing an unusable ``st``, are ``st_styletex`` (``st_styletex1``, ...
-    if that is taken)."""
-    from pxr import UsdGeom
-
-    prim = stage.GetPrimAtPath(prim_path)
-    taken = {p.GetPrimvarName() for p in UsdGeom.PrimvarsAPI(prim).GetPrimvars()} if prim else set()
-    own = NEW_UV_NAME
-    suffix = 0
-    while own in taken:
-        suffix += 1
-        own = f"{NEW_UV_NAME}{suffix}"
-    return ("st" if "st" not in taken else own), own
 
 
 def relative_asset_path(target: str | os.PathLike[str], anchor_dir: Path) -> str:
