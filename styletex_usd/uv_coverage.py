@@ -119,18 +119,18 @@ def _spans(pts: np.ndarray, r: int, on_triangle) -> tuple[list, list, list]:
     safe = np.where(steep, pnx, 1.0)
     bound_in, bound_out = (MARGIN - k) / safe, (-MARGIN - k) / safe
     left, right = steep & (pnx > 0), steep & (pnx < 0)  # x >= bound, x <= bound
-    lo_in = np.where(left, bound_in, -np.inf).max(axis=1)
-    hi_in = np.where(right, bound_in, np.inf).min(axis=1)
+    lo_in = _max3(np.where(left, bound_in, -np.inf))
+    hi_in = _min3(np.where(right, bound_in, np.inf))
     # The outer span never leaves the triangle's box (offset lines of a sliver meet far away).
     lo_out = np.maximum(
-        np.ceil(pts[:, :, 0].min(axis=1) - MARGIN)[tri], np.ceil(np.where(left, bound_out, -np.inf).max(axis=1))
+        np.ceil(pts[:, :, 0].min(axis=1) - MARGIN)[tri], np.ceil(_max3(np.where(left, bound_out, -np.inf)))
     )
     hi_out = np.minimum(
-        np.floor(pts[:, :, 0].max(axis=1) + MARGIN)[tri], np.floor(np.where(right, bound_out, np.inf).min(axis=1))
+        np.floor(pts[:, :, 0].max(axis=1) + MARGIN)[tri], np.floor(_min3(np.where(right, bound_out, np.inf)))
     )
     # An edge along the row decides the whole row: far inside, far outside, or near it.
-    lo_in = np.where((~steep & (k < MARGIN)).any(axis=1), np.inf, lo_in)
-    hi_out = np.where((~steep & (k < -MARGIN)).any(axis=1), -np.inf, hi_out)
+    lo_in = np.where(_any3(~steep & (k < MARGIN)), np.inf, lo_in)
+    hi_out = np.where(_any3(~steep & (k < -MARGIN)), -np.inf, hi_out)
     # Clipped to the texture (finite from here on): columns 0 .. r - 1.
     lo_out = np.clip(lo_out, 0.0, r)
     hi_out = np.clip(hi_out, -1.0, r - 1.0)
@@ -156,3 +156,18 @@ def _spans(pts: np.ndarray, r: int, on_triangle) -> tuple[list, list, list]:
         los.append(col[on])
         his.append(col[on])
     return rows, los, his
+
+
+# Per (triangle, row) pair over its three edges. The same values as ``.max(axis=1)`` and the rest
+# (a maximum is exact, whatever the order), without a reduction along a 3-wide axis, which numpy
+# does element by element: most of the check's time on a mesh of a few thousand pairs.
+def _max3(a: np.ndarray) -> np.ndarray:
+    return np.maximum(np.maximum(a[:, 0], a[:, 1]), a[:, 2])
+
+
+def _min3(a: np.ndarray) -> np.ndarray:
+    return np.minimum(np.minimum(a[:, 0], a[:, 1]), a[:, 2])
+
+
+def _any3(a: np.ndarray) -> np.ndarray:
+    return a[:, 0] | a[:, 1] | a[:, 2]
