@@ -144,8 +144,15 @@ def load_preset(name_or_path: str) -> PipelineConfig:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise InputError(f"@{path}@: cannot read preset: {exc}") from None
-    validate_with_schema(data, "preset.schema.json", what=f"preset @{path}@")
+    if not is_shipped_preset(path):  # a shipped one is validated by the tests, not at every start
+        validate_with_schema(data, "preset.schema.json", what=f"preset @{path}@")
     return _from_dict(data, source=str(path))
+
+
+def is_shipped_preset(path: Path) -> bool:
+    """Whether ``path`` is one of the package's own ``pipelines/*.toml``. Validating those at every
+    load would import jsonschema (about 0.1 s) into every command; the tests validate each one."""
+    return path.suffix == ".toml" and path.resolve().parent == PIPELINES_DIR.resolve()
 
 
 def _from_dict(data: dict[str, Any], source: str) -> PipelineConfig:
