@@ -31,7 +31,7 @@ _EPS = 1e-9
 # Triangles are rasterised over at most this many texture tiles in each direction.
 MAX_TILES = 4
 # A texel centre this close to a triangle (in texels) lies on it: UVs a rounding error off a texel
-# centre still cover it. The one criterion of ``UVRaster.inside`` and ``coverage_counts``, applied to
+# centre still cover it. The one criterion of ``UVRaster.inside`` and ``uv_coverage.coverage_counts``, applied to
 # the float32 distance ``UVRaster`` stores, so the two always agree on every texel.
 ON_TRIANGLE = np.float32(1e-6)
 
@@ -94,18 +94,6 @@ def rasterize_uv(corners: np.ndarray, resolution: int) -> UVRaster:
         barycentric=best_bary.reshape(r, r, 2),
         distance=best_dist.reshape(r, r),
     )
-
-
-def coverage_counts(corners: np.ndarray, resolution: int) -> np.ndarray:
-    """(R, R) int32: how many triangles contain each texel centre (no conservative dilation).
-
-    A centre counts for a triangle exactly when ``rasterize_uv`` would call it ``inside`` had that
-    triangle won it (``ON_TRIANGLE``), so ``counts > 0`` is ``rasterize_uv(...).inside``. Counted
-    by ``uv_coverage``, which measures only the centres near an edge.
-    """
-    from .uv_coverage import coverage_counts as counts_by_spans
-
-    return counts_by_spans(corners, resolution)
 
 
 def _on_triangle(distance: np.ndarray) -> np.ndarray:

@@ -22,6 +22,8 @@ LAYERS: list[set[str]] = [
     {"__init__", "errors", "naming", "paths", "datatypes", "colour"},
     # files in and out, presets, the plug-in and device machinery, the console
     {"io", "config", "plugins", "devices", "uv_raster", "console", "parallel"},
+    # the UV overlap check's counts, by the rasteriser's own criterion
+    {"uv_coverage"},
     # records built from those
     {"results", "object_key"},
     # the method's independent parts
@@ -35,7 +37,8 @@ LAYERS: list[set[str]] = [
     {"run"},
     {"farm"},
     # the command line, and ``python -m styletex_usd`` (a farm task's argv) in front of it
-    {"cli", "__main__"},
+    {"cli"},
+    {"__main__"},
 ]
 
 # What lives beside the package and is not installed with it: the benchmarks and their measures and

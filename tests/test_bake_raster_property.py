@@ -7,7 +7,8 @@ import numpy as np
 from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
-from styletex_usd.uv_raster import coverage_counts, rasterize_uv
+from styletex_usd.uv_coverage import coverage_counts
+from styletex_usd.uv_raster import rasterize_uv
 
 coord = st.floats(min_value=-0.25, max_value=1.25, allow_nan=False)
 # Snap some coordinates to texel centres/edges, where off-by-one errors live.

@@ -31,7 +31,7 @@ from styletex_usd.geometry.texel_density import (
 from styletex_usd.geometry.texture_layout import plan_texture
 from styletex_usd.geometry.tiled_uv import world_tile_uvs
 from styletex_usd.geometry.uv_unwrap import ensure_uvs, repack_uvs, uv_problem
-from styletex_usd.uv_raster import coverage_counts
+from styletex_usd.uv_coverage import coverage_counts
 
 MARKET = EXAMPLES_DIR / "scenes" / "market" / "market.usda"
 

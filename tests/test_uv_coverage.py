@@ -10,8 +10,8 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from styletex_usd import uv_raster as raster
-from styletex_usd.uv_coverage import covered_and_overlapped
-from styletex_usd.uv_raster import _candidates, _on_triangle, coverage_counts
+from styletex_usd.uv_coverage import coverage_counts, covered_and_overlapped
+from styletex_usd.uv_raster import _candidates, _on_triangle
 
 
 def measured_counts(corners: np.ndarray, resolution: int) -> np.ndarray:
