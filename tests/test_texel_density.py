@@ -263,3 +263,42 @@ def test_tile_units_are_upright_unmirrored_world_lengths():
     np.testing.assert_allclose(ds, dp[:, :2] / 1.5, atol=1e-6)
     flat = dataclasses.replace(quad, uv=UVSet("st", "faceVarying", st.astype(np.float32), "tiled"))
     assert float(triangle_uv_areas(flat.uv.corners).sum()) == pytest.approx(16.0)  # (6 / 1.5)^2 repeats
+
+
+def test_the_scene_total_by_steps_is_the_total_everywhere():
+    """``scene_texels`` sizes each part only near the densities where its size can step: the same
+    totals as sizing every part at every density, and as ``TexelEstimate.texels`` summed, at
+    densities on, just off and near the edge of those windows, and random ones; parts with next to no UV
+    area, UDIM tiles without surface, repeating and repacked parts, copies."""
+    from styletex_usd.geometry import texel_density
+
+    rng = np.random.default_rng(17)
+    for trial in range(60):
+        estimates = []
+        for _ in range(int(rng.integers(1, 25))):
+            area = float(rng.choice([rng.lognormal(1.0, 2.5), 4.0, 0.25]))
+            fill = float(rng.choice([rng.uniform(1e-4, 1.0), 0.5, 0.25, 1e-9]))
+            kind = int(rng.integers(0, 4))
+            if kind == 0:
+                parts = tuple(
+                    (float(rng.choice([rng.lognormal(), 0.0])), float(rng.uniform(0.01, 1))) for _ in range(2)
+                )
+                estimates.append(TexelEstimate(parts, udim=True))
+            else:
+                estimates.append(TexelEstimate(((area, fill),), 0.55 if kind > 1 else None, kind == 3))
+        estimates += estimates[: int(rng.integers(0, 4))]
+        lo, hi = [(32, 4096), (64, 1024), (16, 8192), (48, 3000)][trial % 4]
+        tile_world = [1.0, 88.0, 3.3, 0.0][trial % 4]
+        points = sorted({d for e in estimates for d in e.breakpoints(lo, hi, tile_world)} | {1.0, 2.0, 4.0})
+        near = [d * (1 + f) for d in points for f in (1e-12, -1e-12, 1e-9, -1e-10, 9.9e-7, -1.01e-6, 3e-6, 0.37)]
+        densities = points + near + list(rng.lognormal(0.0, 3.0, 50))
+        rng.shuffle(densities)
+        expected = [sum(e.texels(d, lo, hi, tile_world) for e in estimates) for d in densities]
+        assert scene_texels(estimates, densities, lo, hi, tile_world) == expected
+        counted = {}
+        for e in estimates:
+            for w, u in e.parts:
+                key = (w, u, e.repack_fill, e.tileable, e.udim)
+                counted[key] = counted.get(key, 0) + 1
+        parts = texel_density._Parts(list(counted), np.array(list(counted.values()), np.int64), tile_world)
+        assert texel_density._scene_texels_everywhere(parts, np.asarray(densities), lo, hi) == expected

@@ -165,17 +165,25 @@ def scene_density(estimates: list[TexelEstimate], budget: float, lo: int, hi: in
     return round_down(best, DIGITS)
 
 
-#: Candidate densities x texture parts evaluated at once by ``scene_texels`` (bounds its memory).
+#: Candidate densities x texture parts evaluated at once by ``_part_sides`` (bounds its memory).
 _CHUNK = 1 << 21
+#: How near (relative) a candidate density must be to one where a part's texture may change size
+#: for ``scene_texels`` to size that part at it; elsewhere the size is known to be its neighbour's.
+#: Far above the round-off of the sizing (1e-15) and of ``_REACH`` (1e-9).
+_NEAR = 1e-6
 
 
 def scene_texels(estimates: list[TexelEstimate], densities: list[float], lo: int, hi: int, tile_world: float):
     """``sum(e.texels(d, lo, hi, tile_world) for e in estimates)`` for every ``d`` of ``densities``, as
     Python ints equal to that sum's. Every object contributes a breakpoint or so per power of two, so
-    the sum per candidate would cost (objects)^2 in Python: here one numpy pass over all parts per
-    chunk of candidates, with ``TexelEstimate.texels``' own arithmetic (the same float operations;
-    ``log2`` alone may differ in its last bit, so sides whose ``log2`` is that close to a whole number
-    are computed again by ``power_of_two_at_least`` itself)."""
+    sizing every object at every candidate would cost (objects)^2: instead each texture part is
+    sized only at the candidates near a density where its size can change (its need crosses a power
+    of two or ``hi`` on one of its three ways of being sized: ``d * sqrt(world / uv)``, repacked,
+    repeated), and at the first candidate of each stretch between them, whose size the whole stretch
+    shares: a part's size is a step function of the density that steps only there. Each sizing is
+    ``TexelEstimate.texels``' own arithmetic (the same float operations; ``log2`` alone may differ in
+    its last bit, so sides whose ``log2`` is that close to a whole number are computed again by
+    ``power_of_two_at_least`` itself)."""
     counted: dict[tuple, int] = {}  # copies of one prop are one part, counted
     for e in estimates:
         for w, u in e.parts:
@@ -183,30 +191,122 @@ def scene_texels(estimates: list[TexelEstimate], densities: list[float], lo: int
             counted[key] = counted.get(key, 0) + 1
     if not counted or not densities:
         return [0] * len(densities)
-    parts = list(counted)
-    copies = np.array(list(counted.values()), np.int64)
-    world = np.array([p[0] for p in parts], np.float64)
-    uv = np.array([p[1] for p in parts], np.float64)
-    fill = np.array([math.nan if p[2] is None else p[2] for p in parts], np.float64)
-    tileable = np.array([p[3] for p in parts], bool)
-    udim = np.array([p[4] for p in parts], bool)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        scale = np.where(uv > 0, np.sqrt(world / uv), np.inf)  # needed_side's sqrt(world / uv)
-        refill = fill > uv  # False where fill is nan (no repack)
-        rescale = np.sqrt(world / np.where(refill, fill, 1.0))
+    parts = _Parts(list(counted), np.array(list(counted.values()), np.int64), tile_world)
+    d = np.asarray(densities, np.float64)
+    if not (np.isfinite(d).all() and (d > 0).all()):
+        return _scene_texels_everywhere(parts, d, lo, hi)
+    order = np.argsort(d, kind="stable")
+    totals = _scene_texels_by_steps(parts, d[order], lo, hi)
+    if totals is None:
+        return _scene_texels_everywhere(parts, d, lo, hi)
+    out = np.empty(len(d), object)
+    out[order] = totals
+    return [int(t) for t in out]
+
+
+class _Parts:
+    """The distinct texture parts of ``scene_texels`` as arrays: per part its copies, the three
+    factors its need is the density times (``scale``; ``rescale`` where ``refill``, it is repacked
+    when too large; ``tile_world`` where ``tileable``, it repeats), and whether it is a UDIM tile."""
+
+    def __init__(self, parts: list[tuple], copies: np.ndarray, tile_world: float) -> None:
+        self.copies = copies
+        world = np.array([p[0] for p in parts], np.float64)
+        uv = np.array([p[1] for p in parts], np.float64)
+        fill = np.array([math.nan if p[2] is None else p[2] for p in parts], np.float64)
+        self.tileable = np.array([p[3] for p in parts], bool)
+        self.udim = np.array([p[4] for p in parts], bool)
+        self.tile_world = tile_world
+        with np.errstate(divide="ignore", invalid="ignore"):
+            self.scale = np.where(uv > 0, np.sqrt(world / uv), np.inf)  # needed_side's sqrt(world / uv)
+            self.refill = fill > uv  # False where fill is nan (no repack)
+            self.rescale = np.sqrt(world / np.where(self.refill, fill, 1.0))
+
+    def __len__(self) -> int:
+        return len(self.copies)
+
+
+def _part_sides(parts: _Parts, index: np.ndarray, d: np.ndarray, lo: int, hi: int) -> np.ndarray:
+    """The side of part ``index[i]``'s texture at density ``d[i]``: ``TexelEstimate.texels``' sizing
+    of one part, elementwise."""
+    with np.errstate(invalid="ignore", over="ignore"):
+        need = d * parts.scale[index]
+        big = (need > hi) & ~parts.udim[index]
+        need = np.where(big & parts.refill[index], d * parts.rescale[index], need)
+        need = np.where(big & (need > hi) & parts.tileable[index], d * parts.tile_world, need)
+        sides = _powers_of_two_at_least(need)
+    return np.minimum(np.maximum(sides, lo), hi)
+
+
+def _scene_texels_everywhere(parts: _Parts, d: np.ndarray, lo: int, hi: int) -> list[int]:
+    """``scene_texels`` by sizing every part at every density (any densities), a chunk of
+    densities at a time, all parts at once."""
     totals: list[int] = []
     step = max(1, _CHUNK // len(parts))
-    for start in range(0, len(densities), step):
-        d = np.asarray(densities[start : start + step], np.float64)[:, None]
+    for start in range(0, len(d), step):
+        chunk = d[start : start + step][:, None]
         with np.errstate(invalid="ignore", over="ignore"):
-            need = d * scale
-            big = (need > hi) & ~udim
-            need = np.where(big & refill, d * rescale, need)
-            need = np.where(big & (need > hi) & tileable, d * tile_world, need)
+            need = chunk * parts.scale
+            big = (need > hi) & ~parts.udim
+            need = np.where(big & parts.refill, chunk * parts.rescale, need)
+            need = np.where(big & (need > hi) & parts.tileable, chunk * parts.tile_world, need)
             sides = _powers_of_two_at_least(need)
         sides = np.minimum(np.maximum(sides, lo), hi)
-        totals.extend(int(t) for t in (sides * sides) @ copies)
+        totals.extend(int(t) for t in (sides * sides) @ parts.copies)
     return totals
+
+
+def _scene_texels_by_steps(parts: _Parts, d: np.ndarray, lo: int, hi: int) -> np.ndarray | None:
+    """``scene_texels`` at ascending, positive, finite densities ``d``, each part sized only where
+    its size may change and once per stretch between (see ``scene_texels``); None where that would
+    size at least a quarter as many (part, density) pairs as sizing every part at every density."""
+    n, count = len(parts), len(d)
+    # Every density at which some part's need, on one of its ways of being sized, crosses a power
+    # of two (up to past hi) or hi itself: the only places its clipped power-of-two side can step.
+    levels = np.array(sorted({float(1 << k) for k in range(0, int(hi).bit_length() + 2)} | {float(hi)}))
+    factors = np.stack(
+        [
+            parts.scale,
+            np.where(parts.refill & ~parts.udim, parts.rescale, 0.0),
+            np.where(parts.tileable & ~parts.udim, parts.tile_world, 0.0),
+        ],
+        axis=1,
+    )
+    with np.errstate(divide="ignore", invalid="ignore"):
+        steps = levels[None, None, :] / factors[:, :, None]
+    steps = np.where(np.isfinite(steps) & (steps > 0), steps, np.inf).reshape(n, -1)
+    steps.sort(axis=1)
+    # Per part, the candidates near each step (a window; windows in order, made disjoint) ...
+    first = np.searchsorted(d, steps * (1.0 - _NEAR), side="left")
+    last = np.searchsorted(d, steps * (1.0 + _NEAR), side="right")
+    ends = np.maximum.accumulate(last, axis=1)
+    starts = np.maximum(first, np.concatenate([np.zeros((n, 1), np.int64), ends[:, :-1]], axis=1))
+    # ... and the stretches between windows, each sized at its first candidate.
+    gap_lo = np.concatenate([np.zeros((n, 1), np.int64), ends], axis=1)
+    gap_hi = np.concatenate([starts, np.full((n, 1), count, np.int64)], axis=1)
+    gap_lo = np.minimum(gap_lo, gap_hi)
+    width = np.maximum(ends - starts, 0).reshape(-1)
+    if 4 * (int(width.sum()) + gap_lo.size) > n * count:
+        return None  # densities in clusters (props alike in shape): every part at every one is as cheap
+    totals = np.zeros(count + 1, np.int64)
+    if width.sum():
+        owner = np.repeat(np.repeat(np.arange(n), steps.shape[1]), width)
+        at = np.repeat(starts.reshape(-1), width) + (
+            np.arange(int(width.sum())) - np.repeat(np.cumsum(width) - width, width)
+        )
+        sides = _part_sides(parts, owner, d[at], lo, hi)
+        np.add.at(totals, at, sides * sides * parts.copies[owner])
+    has = (gap_hi > gap_lo).reshape(-1)
+    if has.any():
+        owner = np.repeat(np.arange(n), gap_lo.shape[1])[has]
+        begin, stop = gap_lo.reshape(-1)[has], gap_hi.reshape(-1)[has]
+        sides = _part_sides(parts, owner, d[begin], lo, hi)
+        weight = sides * sides * parts.copies[owner]
+        change = np.zeros(count + 1, np.int64)
+        np.add.at(change, begin, weight)
+        np.add.at(change, stop, -weight)
+        totals += np.cumsum(change)
+    return totals[:count]
 
 
 def _powers_of_two_at_least(need: np.ndarray) -> np.ndarray:
