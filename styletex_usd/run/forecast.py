@@ -153,9 +153,9 @@ def _content_key(prim, uv: str | None, time_code, xforms) -> bytes:
     for name in names:
         attr = prim.GetAttribute(name)
         value = attr.Get(time_code) if attr else None
-        try:
-            digest.update(memoryview(value).tobytes() if value is not None else b"-")
-        except TypeError:
+        try:  # USD's arrays hashed through the buffer protocol, not copied
+            digest.update(memoryview(value) if value is not None else b"-")
+        except (TypeError, BufferError):
             digest.update(repr(value).encode("utf-8"))
         digest.update(b"|")
     if uv is not None:

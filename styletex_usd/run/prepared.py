@@ -149,10 +149,13 @@ def choose_style_scale(objects: list[MeshData], given: float | None) -> tuple[fl
     if given is not None:
         return float(given), "--style-scale"
     sizes = []
+    measured: dict[int, float | None] = {}  # one mesh listed for many copies (a forecast) is measured once
     for mesh in objects:
-        used = mesh.points[np.unique(mesh.triangles)] if mesh.triangles.size else mesh.points
-        if len(used):
-            sizes.append(float(np.ptp(used, axis=0).max()))
+        if id(mesh) not in measured:
+            used = mesh.points[np.unique(mesh.triangles)] if mesh.triangles.size else mesh.points
+            measured[id(mesh)] = float(np.ptp(used, axis=0).max()) if len(used) else None
+        if measured[id(mesh)] is not None:
+            sizes.append(measured[id(mesh)])
     sizes = [s for s in sizes if s > 0 and np.isfinite(s)]
     if not sizes:
         return 1.0, "no object has a size: one scene unit"
