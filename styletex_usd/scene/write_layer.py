@@ -501,7 +501,6 @@ def mtlx_carried(stage, prim) -> tuple[list, list[str]]:
     return carried_inputs(surface) if surface is not None else ([], [])
 
 
-
 def _mark_material(material, result: ObjectResult, exr: str | None, anchor: Path) -> None:
     """What every new material records: the prim it was made for, its key, and the EXR master."""
     from pxr import Sdf
