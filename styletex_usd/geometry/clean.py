@@ -14,6 +14,7 @@ import numpy as np
 
 from ..datatypes import MeshData, Subset
 from ..errors import MeshError
+from .vectors import cross3
 
 # A triangle whose area is below this fraction of the squared bounding-box diagonal is "zero area":
 # float64 cross products of real, tiny triangles stay far above it.
@@ -24,7 +25,7 @@ def triangle_areas(points: np.ndarray, triangles: np.ndarray) -> np.ndarray:
     """(F,) float64 areas of the triangles."""
     p = np.asarray(points, dtype=np.float64)
     a, b, c = p[triangles[:, 0]], p[triangles[:, 1]], p[triangles[:, 2]]
-    return 0.5 * np.linalg.norm(np.cross(b - a, c - a), axis=1)
+    return 0.5 * np.linalg.norm(cross3(b - a, c - a), axis=1)
 
 
 def validate_mesh(mesh: MeshData) -> None:

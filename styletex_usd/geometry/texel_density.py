@@ -26,6 +26,7 @@ import numpy as np
 
 from ..datatypes import MeshData
 from .udim import FIRST_TILE, udim_tiles
+from .vectors import cross3
 
 #: The fraction of its square a layout packed by xatlas fills (0.52-0.60 on the example scene's
 #: unwrapped and repacked objects).
@@ -38,7 +39,7 @@ _REACH = 1e-9  # relative slack: a texture that reaches the density up to round-
 
 def triangle_world_areas(mesh: MeshData) -> np.ndarray:
     p = np.asarray(mesh.points, np.float64)[np.asarray(mesh.triangles, np.int64)]
-    return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
+    return 0.5 * np.linalg.norm(cross3(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1)
 
 
 def triangle_uv_areas(corners: np.ndarray) -> np.ndarray:

@@ -18,10 +18,14 @@ def new_uv_names(stage, prim_path: str) -> tuple[str, str]:
     from pxr import UsdGeom
 
     prim = stage.GetPrimAtPath(prim_path)
-    taken = {p.GetPrimvarName() for p in UsdGeom.PrimvarsAPI(prim).GetPrimvars()} if prim else set()
+    primvars = UsdGeom.PrimvarsAPI(prim) if prim else None
+
+    def taken(name: str) -> bool:  # asked per name: listing every primvar costs 0.1 ms a mesh
+        return primvars is not None and primvars.HasPrimvar(name)
+
     own = NEW_UV_NAME
     suffix = 0
-    while own in taken:
+    while taken(own):
         suffix += 1
         own = f"{NEW_UV_NAME}{suffix}"
-    return ("st" if "st" not in taken else own), own
+    return ("st" if not taken("st") else own), own
