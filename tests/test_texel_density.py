@@ -302,3 +302,22 @@ def test_the_scene_total_by_steps_is_the_total_everywhere():
                 counted[key] = counted.get(key, 0) + 1
         parts = texel_density._Parts(list(counted), np.array(list(counted.values()), np.int64), tile_world)
         assert texel_density._scene_texels_everywhere(parts, np.asarray(densities), lo, hi) == expected
+
+
+def test_props_of_one_shape_at_other_sizes_are_sized_as_one_part():
+    """Parts whose sizing reads the same factors (one shape at two sizes, no repack) become one part
+    with their copies added; the totals are those of each estimate summed."""
+    from styletex_usd.geometry import texel_density
+
+    estimates = [
+        TexelEstimate(((8.0, 1.0),), None, True),
+        TexelEstimate(((1.0, 0.125),), None, True),  # the same sqrt(world / uv): one part with the first
+        TexelEstimate(((4.0, 0.5),), 0.55, False),
+        TexelEstimate(((2.0, 0.25),), 0.55, False),  # same scale, another repacked one: a part of its own
+    ]
+    keys = [(w, u, e.repack_fill, e.tileable, e.udim) for e in estimates for w, u in e.parts]
+    parts = texel_density._Parts(keys, np.ones(len(keys), np.int64), 3.0)
+    assert len(parts) == 3 and sorted(parts.copies.tolist()) == [1, 1, 2]
+    densities = sorted({d for e in estimates for d in e.breakpoints(64, 4096, 3.0)})
+    expected = [sum(e.texels(d, 64, 4096, 3.0) for e in estimates) for d in densities]
+    assert scene_texels(estimates, densities, 64, 4096, 3.0) == expected

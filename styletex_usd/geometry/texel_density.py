@@ -222,9 +222,32 @@ class _Parts:
             self.scale = np.where(uv > 0, np.sqrt(world / uv), np.inf)  # needed_side's sqrt(world / uv)
             self.refill = fill > uv  # False where fill is nan (no repack)
             self.rescale = np.sqrt(world / np.where(self.refill, fill, 1.0))
+        self._merge_alike()
 
     def __len__(self) -> int:
         return len(self.copies)
+
+    def _merge_alike(self) -> None:
+        """One part for all parts alike in what sizing reads of them (the same factor bits, the same
+        flags), their copies added: props of one shape at other sizes share a ``scale``."""
+        rows = np.stack(
+            [
+                self.scale,
+                np.where(self.refill, self.rescale, 0.0),
+                self.refill.astype(np.float64),
+                self.tileable.astype(np.float64),
+                self.udim.astype(np.float64),
+            ],
+            axis=1,
+        )
+        _, first, inverse = np.unique(rows, axis=0, return_index=True, return_inverse=True)
+        if len(first) == len(rows):
+            return
+        copies = np.zeros(len(first), np.int64)
+        np.add.at(copies, inverse.reshape(-1), self.copies)
+        self.copies = copies
+        for name in ("scale", "refill", "rescale", "tileable", "udim"):
+            setattr(self, name, getattr(self, name)[first])
 
 
 def _part_sides(parts: _Parts, index: np.ndarray, d: np.ndarray, lo: int, hi: int) -> np.ndarray:
