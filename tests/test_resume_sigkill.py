@@ -9,6 +9,7 @@ import os
 import signal
 import subprocess
 import time
+from pathlib import Path
 
 import pytest
 from _farm_scene import (
@@ -30,6 +31,36 @@ NAMES = ["Crate", "Barrel", "Lamp", "Stool"]
 ARGS = [*FAST, "--iterations", "8", "--format", "both", "--seed", "5"]
 
 
+def live_children(pid: int) -> set[int]:
+    """The live child processes of ``pid`` (the run's workers), read from /proc where it exists."""
+    found = set()
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and fields[0] not in ("Z", "X"):
+            found.add(int(stat.parent.name))
+    return found
+
+
+def wait_until_gone(pids: set[int], timeout: float = 30) -> None:
+    """A worker outlives its killed parent for up to a second (it then exits by itself) and may finish
+    its object meanwhile: what the kill left is read once the workers are gone."""
+    deadline = time.monotonic() + timeout
+    while pids and time.monotonic() < deadline:
+        pids = {pid for pid in pids if Path(f"/proc/{pid}/stat").exists() and not _zombie(pid)}
+        time.sleep(0.05)
+    assert not pids, f"workers {sorted(pids)} outlived their killed parent by {timeout} s"
+
+
+def _zombie(pid: int) -> bool:
+    try:
+        return Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0] in ("Z", "X")
+    except OSError:
+        return True
+
+
 def test_sigkill_mid_object_then_rerun_recomputes_only_the_unfinished(tmp_path):
     scene = write_scene(tmp_path / "scene" / "shot.usda", NAMES)
     out = tmp_path / "killed"
@@ -43,10 +74,12 @@ def test_sigkill_mid_object_then_rerun_recomputes_only_the_unfinished(tmp_path):
             assert process.poll() is None, "the run ended before any object finished"
             assert time.monotonic() < deadline, "no object finished within 120 s"
             time.sleep(0.02)
+        workers = live_children(process.pid)
         os.kill(process.pid, signal.SIGKILL)
     finally:
         process.wait(timeout=30)
     assert process.returncode == -signal.SIGKILL
+    wait_until_gone(workers)
 
     finished = {json.loads(p.read_text())["prim"] for p in out.glob("objects/*/result.json")}
     assert 1 <= len(finished) < len(NAMES), "the kill must land with work left to do"
