@@ -46,7 +46,7 @@ def check_command(
     json_out: opt.Json = False,
     debug: opt.Debug = False,
 ) -> None:
-    """List every component the preset's [guidance.styletex.models] names as found / missing, with
+    """List every component the preset's guidance.styletex.models table names as found / missing, with
     the path looked at (loads nothing)."""
     from ..console import make_output
     from ..errors import EXIT_OK, EXIT_USAGE
@@ -101,7 +101,7 @@ def fetch_command(
     fp16: Annotated[bool, typer.Option("--fp16", help="Fetch the half-size *.fp16.safetensors weights.")] = False,
     debug: opt.Debug = False,
 ) -> None:
-    """Download the components the preset's [guidance.styletex.models] names (needs a network;
+    """Download the components the preset's guidance.styletex.models table names (needs a network;
     safetensors, configs and tokenizers only)."""
     from ..console import make_output
     from .common import handle_errors
