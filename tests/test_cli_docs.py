@@ -62,4 +62,4 @@ def test_angle_brackets_outside_code_are_escaped_and_the_text_is_width_independe
     monkeypatch.setenv("COLUMNS", "30")
     assert render() == text
     assert "OUTDIR/\\<scene\\>.styletex.usdz" in text  # else a Markdown page drops "<scene>"
-    assert "`-o, --output <path>`" in text  # code spans are left as they are
+    assert "`-o, --output PATH`" in text and "`--models PATH`" in text  # code spans are left as they are
