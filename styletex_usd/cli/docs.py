@@ -6,7 +6,7 @@ and option with its help, default and environment variable), so it cannot drift 
 
 It reads what the commands declare (their signatures and the ``typer.Option``/``typer.Argument`` of
 each parameter, ``options.py``), not how a Typer release renders them, so the same code gives the
-same file under any Typer the project allows, at any terminal width. What the reference does not
+same file under Typer 0.28 and 0.29 alike (their renderers differ), at any terminal width. What the reference does not
 hold (exit codes, per-prim USD settings, the options at length) is in ``docs/usage.md``.
 """
 
