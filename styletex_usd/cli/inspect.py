@@ -77,7 +77,14 @@ def inspect_command(
             scan,
             settings,
             looks=old_looks(stage, scan.objects, time),
-            uvs=uv_verdicts(stage, scan.objects, uv_name=uv, time=time, checked=forecast.uv_problems),
+            uvs=uv_verdicts(
+                stage,
+                scan.objects,
+                uv_name=uv,
+                time=time,
+                checked=forecast.uv_problems,
+                xatlas_names={p: f["primvar"] for p, f in forecast.objects.items() if f.get("uv") == "xatlas"},
+            ),
         )
         add_to_report(report, forecast)
         add_point_instancers(report, stage, Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time)))
@@ -173,7 +180,8 @@ def old_looks(stage, objects, time) -> dict[str, dict[str, Any]]:
             prim = stage.GetPrimAtPath(path)
             if prim:
                 look = describe(stage, prim, time_code)
-                if look["material"] not in carried or look["material"] is None:
+                # Without a bound material (None) every prim's summary is the same: nothing read.
+                if look["material"] not in carried:
                     carried[look["material"]] = carried_summary(stage, prim, time_code)
                 looks[path] = look | {"new_material": carried[look["material"]]}
     return looks
@@ -199,7 +207,13 @@ def look_label(look: dict[str, Any] | None) -> str:
 
 
 def uv_verdicts(
-    stage, objects, *, uv_name: str | None, time, checked: dict[str, str | None] | None = None
+    stage,
+    objects,
+    *,
+    uv_name: str | None,
+    time,
+    checked: dict[str, str | None] | None = None,
+    xatlas_names: dict[str, str] | None = None,
 ) -> dict[str, dict[str, Any]]:
     """Per mesh, what ``stylize`` does with its UV sets: the set it textures through (``uv``, None
     when it can use none), every UV set it leaves unused and why (``uv_unused``: the one it reads
@@ -208,11 +222,13 @@ def uv_verdicts(
     primvar the output layer writes them as, ``scene.uv_names.new_uv_names``).
 
     ``checked``: per prim, the verdict of the check already made on it (``run.forecast``'s
-    ``uv_problems``); the others are read and checked here, once per distinct mesh."""
+    ``uv_problems``); the others are read and checked here, once per distinct mesh. ``xatlas_names``:
+    per prim, the xatlas primvar the forecast named already (``new_uv_names``' first)."""
     from ..scene.primvars import uv_candidates
     from ..scene.uv_names import new_uv_names
 
     checked = checked or {}
+    xatlas_names = xatlas_names or {}
 
     verdicts: dict[str, dict[str, Any]] = {}
     problems: dict[bytes, str | None] = {}  # one check per distinct mesh and UV set (duplicated props)
@@ -243,7 +259,8 @@ def uv_verdicts(
                 unused.append(_unused(candidate.name, str(candidate.primvar.GetInterpolation()), reason, "not read"))
         new_uv = None
         if uv is None:
-            new_uv = {"source": "xatlas", "primvar": new_uv_names(stage, mesh.prim_path)[0]}
+            name = xatlas_names.get(mesh.prim_path) or new_uv_names(stage, mesh.prim_path)[0]
+            new_uv = {"source": "xatlas", "primvar": name}
         verdicts[mesh.prim_path] = {"uv": uv, "uv_unused": unused, "new_uv": new_uv}
     return verdicts
 
