@@ -25,15 +25,52 @@ through ``Reporter`` (``reporting.py``).
 
 from __future__ import annotations
 
+import importlib
 import time
+from typing import TYPE_CHECKING
 
-from ..results import RunSummary
-from .finish import finish_run, write_run_previews
-from .objects import object_key_of, object_seed, stylize_object, texture_object
-from .options import StylizeOptions, absolute_options, check_options, output_layer_path, with_content_guide
-from .prepared import OBJECTS_DIR, PreparedRun, StyleKey, choose_style_scale, prepare_run
-from .reporting import Reporter, SilentReporter
-from .workers import texture_objects
+if TYPE_CHECKING:  # the names below are loaded on first use (see __getattr__)
+    from ..results import RunSummary
+    from .finish import finish_run, write_run_previews
+    from .objects import object_key_of, object_seed, stylize_object, texture_object
+    from .options import StylizeOptions, absolute_options, check_options, output_layer_path, with_content_guide
+    from .prepared import OBJECTS_DIR, PreparedRun, StyleKey, choose_style_scale, prepare_run
+    from .reporting import Reporter, SilentReporter
+    from .workers import texture_objects
+
+# Where each public name lives. Loaded on first use: a command that needs one part (``inspect``
+# reads the style scale of ``prepared``) does not import the run's writers, workers and resume.
+_HOME = {
+    "finish_run": "finish",
+    "write_run_previews": "finish",
+    "object_key_of": "objects",
+    "object_seed": "objects",
+    "stylize_object": "objects",
+    "texture_object": "objects",
+    "StylizeOptions": "options",
+    "absolute_options": "options",
+    "check_options": "options",
+    "output_layer_path": "options",
+    "with_content_guide": "options",
+    "OBJECTS_DIR": "prepared",
+    "PreparedRun": "prepared",
+    "StyleKey": "prepared",
+    "choose_style_scale": "prepared",
+    "prepare_run": "prepared",
+    "Reporter": "reporting",
+    "SilentReporter": "reporting",
+    "texture_objects": "workers",
+}
+
+
+def __getattr__(name: str):
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f"{__name__}.{home}"), name)
+    globals()[name] = value
+    return value
+
 
 __all__ = [
     "OBJECTS_DIR",
@@ -61,8 +98,10 @@ __all__ = [
 
 def stylize(options: StylizeOptions, reporter: Reporter | None = None) -> RunSummary:
     """Texture every mesh of ``options.scene`` and write the output layer; returns the summary."""
+    from . import finish, prepared, workers
+
     started = time.perf_counter()
-    run = prepare_run(options, reporter)
-    summary = finish_run(run, texture_objects(run, reporter))
+    run = prepared.prepare_run(options, reporter)
+    summary = finish.finish_run(run, workers.texture_objects(run, reporter))
     summary.seconds = time.perf_counter() - started
     return summary
