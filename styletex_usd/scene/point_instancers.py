@@ -55,7 +55,9 @@ def add_to_report(report: dict, stage, time_code) -> None:
     for a mesh no PointInstancer shows)."""
     uses = prototype_uses(stage, time_code)
     for row in report["objects"]:
-        row["point_instancers"] = point_instancing(uses, [row["prim"], *row.get("instance_roots", [])])
+        # Most scenes have no PointInstancer: then no mesh's prefixes need looking up.
+        paths = [row["prim"], *row.get("instance_roots", [])]
+        row["point_instancers"] = point_instancing(uses, paths) if uses else []
 
 
 def label(uses: list[dict]) -> str:
