@@ -6,7 +6,6 @@ The table goes to stderr; ``--json`` prints one object on stdout instead.
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 import typer
@@ -90,7 +89,9 @@ def inspect_command(
         add_point_instancers(report, stage, Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time)))
         report |= variants_report(stage)
         if json_out:
-            out.print_json(json.dumps(report, indent=2))
+            from ..io.json_text import dumps  # json.dumps(indent=2)'s text, in a third less time
+
+            out.print_json(dumps(report))
         else:
             print_report(out, report, verbose=verbose)
             print_variants(out, report)
