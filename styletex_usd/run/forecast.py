@@ -87,7 +87,7 @@ def forecast_uvs(
         key = _content_key(prim, summary.uv.name if summary.uv is not None else None, time_code, xforms)
         meshes[summary.prim_path] = key
         if key not in read:
-            read[key] = read_mesh(stage, summary.prim_path, uv_name=uv_name, time=time)
+            read[key] = read_mesh(stage, summary.prim_path, uv_name=uv_name, time=time, xform_cache=xforms)
     objects = [read[meshes[s.prim_path]] for s in scan.objects if read[meshes[s.prim_path]] is not None]
     scale, _ = choose_style_scale(objects, style_scale)
     density = texel_density_of(objects, config, texel_density, scale)

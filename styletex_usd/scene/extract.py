@@ -170,11 +170,15 @@ def scan_stage(
     return scan
 
 
-def read_mesh(stage, prim_path: str, *, uv_name: str | None = None, time: float | None = None) -> MeshData | None:
+def read_mesh(
+    stage, prim_path: str, *, uv_name: str | None = None, time: float | None = None, xform_cache=None
+) -> MeshData | None:
     """The mesh at ``prim_path`` (an instance proxy too) read whole, as ``stylize`` reads it:
     triangulated, its UV set flattened to corners. None when it is empty or invalid (``scan_stage``
     says why). ``inspect`` reads a mesh this way to tell whether its UV set is one ``stylize`` can
-    texture through (overlapping islands are only seen on the triangles)."""
+    texture through (overlapping islands are only seen on the triangles). ``xform_cache``: a
+    ``UsdGeom.XformCache`` at the same time, kept by a caller reading many meshes (their ancestors'
+    transforms are then computed once)."""
     time_code = Usd.TimeCode.Default() if time is None else Usd.TimeCode(float(time))
     scratch = Scan(
         up_axis=str(UsdGeom.GetStageUpAxis(stage)), meters_per_unit=float(UsdGeom.GetStageMetersPerUnit(stage))
@@ -182,7 +186,8 @@ def read_mesh(stage, prim_path: str, *, uv_name: str | None = None, time: float 
     prim = stage.GetPrimAtPath(prim_path)
     if not prim or not prim.IsA(UsdGeom.Mesh):
         return None
-    return _MeshReader(time_code, UsdGeom.XformCache(time_code), uv_name, scratch).read(prim)
+    xforms = UsdGeom.XformCache(time_code) if xform_cache is None else xform_cache
+    return _MeshReader(time_code, xforms, uv_name, scratch).read(prim)
 
 
 def _state_of(prim, parent: _State, time_code) -> _State:
