@@ -129,6 +129,7 @@ def object_settings(
     """
     from ..errors import StyleTexError
     from ..scene.prompts import fill_template, object_name, resolve_object_texts
+    from ..scene.schema import InheritedLookup
 
     def row(text) -> dict[str, Any]:
         return {
@@ -145,6 +146,7 @@ def object_settings(
         "default_content": default_content,
         "prompt_template": prompt_template,
         "style_prompt": style_prompt,
+        "lookup": InheritedLookup(),  # one for every call below: each ancestor is read once
     }
     try:  # the usual case, in one pass (ancestor lookups are shared)
         return {path: row(text) for path, text in resolve_object_texts(stage, objects, **options).items()}

@@ -132,15 +132,17 @@ def resolve_object_texts(
     default_content: str = "",
     prompt_template: str = "{name}, {style}",
     style_prompt: str | None = None,
+    lookup: InheritedLookup | None = None,
 ) -> dict[str, ObjectText]:
     """The texts :func:`resolve_object_settings` groups into ObjectPrompts, with where each style came
-    from (``inspect`` shows them)."""
+    from (``inspect`` shows them). ``lookup``: an ``InheritedLookup`` of the same stage kept across
+    calls (``inspect`` asks again per object when one has no style), so ancestors are read once."""
     check_template(prompt_template)
     overrides = [(pattern, Path(image)) for pattern, image in style_overrides or []]
     default_style = Path(default_style) if default_style is not None else None
     default_resolved = _absolute(default_style) if default_style is not None else None
     texts: dict[str, ObjectText] = {}
-    lookup = InheritedLookup()
+    lookup = InheritedLookup() if lookup is None else lookup
     for mesh in objects:
         prim = stage.GetPrimAtPath(mesh.prim_path)
         if not prim:
