@@ -41,6 +41,7 @@ def inspect_command(
     from ..console import make_output
     from .common import handle_errors
 
+    _one_blas_thread()
     out = make_output(json_mode=json_out)
     with handle_errors(out, debug):
         from pxr import Usd
@@ -95,6 +96,22 @@ def inspect_command(
         else:
             print_report(out, report, verbose=verbose)
             print_variants(out, report)
+
+
+def _one_blas_thread() -> None:
+    """Have numpy's BLAS (and OpenMP) load with one thread, as ``stylize`` computes each object
+    (``parallel.one_thread``): inspect's arrays are small, and the idle threads of a second one spin
+    for CPU the command never uses. Only before numpy loads (the CLI, not a process that has it
+    already), and never over a count the user set."""
+    import os
+    import sys
+
+    if "numpy" in sys.modules:
+        return
+    from ..parallel import THREAD_VARIABLES
+
+    for name in THREAD_VARIABLES:
+        os.environ.setdefault(name, "1")
 
 
 def variants_report(stage) -> dict[str, Any]:
