@@ -6,6 +6,7 @@ The table goes to stderr; ``--json`` prints one object on stdout instead.
 
 from __future__ import annotations
 
+import contextlib
 from typing import Any
 
 import typer
@@ -43,7 +44,7 @@ def inspect_command(
 
     _one_blas_thread()
     out = make_output(json_mode=json_out)
-    with handle_errors(out, debug):
+    with handle_errors(out, debug), contextlib.ExitStack() as opened:
         from pxr import Usd
 
         from ..run.forecast import add_to_report, forecast_config, forecast_uvs
@@ -57,6 +58,7 @@ def inspect_command(
         config = forecast_config(preset, resolution=resolution, guidance=guidance, uv_repack=uv_repack)
         default_style, overrides = parse_style_options(list(style))
         stage = open_stage(scene, list(variant))
+        opened.enter_context(_serial_usd())
         # Inspect shows no geometry, so it skips triangulating and transforming (same verdicts).
         scan = scan_stage(stage, include=list(prim), exclude=list(exclude), uv_name=uv, time=time, geometry=False)
         settings = object_settings(
@@ -96,6 +98,22 @@ def inspect_command(
         else:
             print_report(out, report, verbose=verbose)
             print_variants(out, report)
+
+
+@contextlib.contextmanager
+def _serial_usd():
+    """USD's work on one thread inside the block, the limit it had restored after. Once the stage
+    is open, inspect asks USD for one prim at a time, and its worker threads, left waiting for work
+    between those calls, took about a fifth more CPU than the whole command on 1,000 meshes (the
+    open itself keeps every thread)."""
+    from pxr import Work
+
+    before = Work.GetConcurrencyLimit()
+    Work.SetConcurrencyLimit(1)
+    try:
+        yield
+    finally:
+        Work.SetConcurrencyLimit(before)
 
 
 def _one_blas_thread() -> None:
