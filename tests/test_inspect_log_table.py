@@ -108,3 +108,35 @@ def test_on_a_terminal_the_table_is_fitted_to_its_width(scene):
     # Folded to fit, as Rich does on a terminal: no line holds a whole prim path.
     assert not any(row["prim"] in line for row in report["objects"] for line in lines)
     assert len(table_rows(stream.getvalue())) > 2 * MESHES
+
+
+def test_stylize_s_results_table_in_a_log_keeps_every_prim_path_and_texture_whole(tmp_path):
+    """The same for ``stylize``'s table of results (prim, status, UV set, seconds, texture): piped,
+    each object is one line holding its whole prim path and texture path, at any claimed width."""
+    from _farm_scene import FAST, STYLE_IMAGE
+    from pxr import Usd, UsdGeom
+
+    scene = tmp_path / "shelf.usda"
+    stage = Usd.Stage.CreateNew(str(scene))
+    UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
+    stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/World").GetPrim())
+    shelf = "/World/Environment/SetDressing_Pantry_Shelf"
+    prims = [f"{shelf}/Ceramic_Storage_Jar_{k:03d}/Geometry/Body" for k in range(2)]
+    for k, prim in enumerate(prims):
+        add_box(stage, prim, offset=(2.0 * k, 0.0, 0.0))
+    stage.GetRootLayer().Save()
+    out = tmp_path / "out"
+    argv = [sys.executable, "-m", "styletex_usd.cli.main", "stylize", str(scene), "--style", str(STYLE_IMAGE)]
+    done = subprocess.run(
+        [*argv, *FAST, "-o", str(out), "--workers", "1"],
+        capture_output=True,
+        text=True,
+        env={**os.environ, "COLUMNS": "40"},
+        check=True,
+    )
+    rows = table_rows(done.stderr)
+    assert len(rows) == len(prims)
+    results = {json.loads(p.read_text())["prim"]: p.parent for p in (out / "objects").glob("*/result.json")}
+    for prim, row in zip(prims, rows, strict=True):
+        assert f" {prim} " in row
+        assert f"objects/{results[prim].name}/basecolor.png" in row

@@ -495,7 +495,7 @@ def print_report(out, report: dict[str, Any], *, verbose: bool = False) -> None:
     from rich.table import Table
     from rich.text import Text
 
-    from .inspect_table import print_table
+    from .tables import print_table
 
     objects = report["objects"]
     table = Table(

@@ -87,7 +87,9 @@ def _print_table(out, checks, where: str) -> None:
         for c in checks:
             status = f"[green]found[/] ({c.detail})" if c.found else f"[red]missing[/] ({c.detail})"
             table.add_row(c.name, c.repo, status, str(c.path))
-        out.console.print(table)
+        from .tables import print_table
+
+        print_table(out.console, table)
         return
     out.info(f"StyleTex components ({where}):")
     for c in checks:

@@ -96,7 +96,9 @@ def plan_command(
                 table.add_column(column, justify="left" if column == "task" else "right")
             for task in manifest["tasks"]:
                 table.add_row(task["id"], str(len(task["objects"])), f"{task['cost']:.3g}")
-            out.console.print(table)
+            from .tables import print_table
+
+            print_table(out.console, table)
             manifest_path = options.output_dir / MANIFEST_FILE
             out.info(f"manifest: {manifest_path}")
             out.info(f"run every task's 'argv', then: styletex-usd assemble {manifest_path}")

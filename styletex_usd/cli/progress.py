@@ -187,7 +187,9 @@ def finish(out: Output, summary: RunSummary, *, json_out: bool) -> int:
     if json_out:
         out.print_json(json.dumps(summary.to_json(), indent=2))
     elif not out.quiet:
-        out.console.print(summary_table(summary))
+        from .tables import print_table
+
+        print_table(out.console, summary_table(summary))
         out.info(f"output layer: {summary.output_layer}")
         if summary.usdz:
             out.info(f"usdz package: {summary.usdz}")

@@ -1,4 +1,5 @@
-"""How ``inspect`` prints its tables: fitted to a terminal, at their own width in a log.
+"""How the commands print their tables (inspect's meshes, stylize's results, plan's tasks, models'
+components): fitted to a terminal, at their own width in a log.
 
 On a terminal Rich fits a table to the window, folding long cells. Piped, redirected or in CI there
 is no window: Rich would assume 80 columns (or ``COLUMNS``) and fold every cell over many lines,
