@@ -19,6 +19,7 @@ from pathlib import Path
 import numpy as np
 from pxr import Gf, Sdf, Usd, UsdGeom, UsdShade, Vt
 
+from benchmarks.evaluate.material_scene import cutout_material
 from styletex_usd.io.images import write_texture
 
 THRESHOLD = 0.5
@@ -95,28 +96,10 @@ def write_card_scene(folder: Path) -> Path:
     UsdGeom.SetStageUpAxis(stage, UsdGeom.Tokens.y)
     UsdGeom.SetStageMetersPerUnit(stage, 1.0)
     stage.SetDefaultPrim(UsdGeom.Xform.Define(stage, "/World").GetPrim())
-    material = UsdShade.Material.Define(stage, "/World/Looks/CardMat")
-    surface = UsdShade.Shader.Define(stage, "/World/Looks/CardMat/Surface")
-    surface.CreateIdAttr("UsdPreviewSurface")
-    material.CreateSurfaceOutput().ConnectToSource(surface.ConnectableAPI(), "surface")
-    reader = UsdShade.Shader.Define(stage, "/World/Looks/CardMat/StReader")
-    reader.CreateIdAttr("UsdPrimvarReader_float2")
-    reader.CreateInput("varname", Sdf.ValueTypeNames.String).Set("st")
-    texture = UsdShade.Shader.Define(stage, "/World/Looks/CardMat/Leaf")
-    texture.CreateIdAttr("UsdUVTexture")
-    texture.CreateInput("file", Sdf.ValueTypeNames.Asset).Set("./textures/cards.png")
-    texture.CreateInput("wrapS", Sdf.ValueTypeNames.Token).Set("repeat")
-    texture.CreateInput("wrapT", Sdf.ValueTypeNames.Token).Set("repeat")
-    texture.CreateInput("st", Sdf.ValueTypeNames.Float2).ConnectToSource(
-        reader.CreateOutput("result", Sdf.ValueTypeNames.Float2)
+    # Wrapped, so the card in UDIM tile 1002 reads the one texture through its repeat.
+    material = cutout_material(
+        stage, "/World/Looks/CardMat", "./textures/cards.png", THRESHOLD, wrapS="repeat", wrapT="repeat"
     )
-    surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
-        texture.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
-    )
-    surface.CreateInput("opacity", Sdf.ValueTypeNames.Float).ConnectToSource(
-        texture.CreateOutput("a", Sdf.ValueTypeNames.Float)
-    )
-    surface.CreateInput("opacityThreshold", Sdf.ValueTypeNames.Float).Set(THRESHOLD)
 
     for index, prim in enumerate(CARDS):
         mesh = UsdGeom.Mesh.Define(stage, prim)

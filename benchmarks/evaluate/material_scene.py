@@ -97,11 +97,11 @@ def _preview(stage, material_path: str) -> tuple[UsdShade.Material, UsdShade.Sha
     return material, surface, st_reader(stage, material_path)
 
 
-def cutout_material(stage, root: str, file: str, threshold: float) -> UsdShade.Material:
+def cutout_material(stage, root: str, file: str, threshold: float, **inputs) -> UsdShade.Material:
     """A cut-out card's UsdPreviewSurface: diffuseColor from ``file``'s rgb, opacity from its alpha,
-    cut at ``threshold``."""
+    cut at ``threshold``; ``inputs`` go to the texture reader (wrap modes)."""
     material, surface, st = _preview(stage, root)
-    leaf = _texture(stage, root, "Leaf", file, st)
+    leaf = _texture(stage, root, "Leaf", file, st, **inputs)
     surface.CreateInput("diffuseColor", Sdf.ValueTypeNames.Color3f).ConnectToSource(
         leaf.CreateOutput("rgb", Sdf.ValueTypeNames.Float3)
     )
